@@ -1,0 +1,27 @@
+"""mjsoccer: a vision-based Q-learning soccer robot in MuJoCo.
+
+Reproduces Asada, Uchibe, Noda, Tawaratsumida and Hosoda, "Coordination of
+multiple behaviors acquired by a vision-based reinforcement learning" (IROS
+1994): a robot that sees only through its camera learns to shoot a ball into a
+goal, learns separately to avoid a moving enemy, and coordinates the two.
+"""
+
+import os as _os
+
+# Off-screen rendering without a display. Set before mujoco is first imported;
+# a user's own MUJOCO_GL (glfw, osmesa) wins.
+_os.environ.setdefault("MUJOCO_GL", "egl")
+
+__version__ = "0.1.0"
+
+MUJOCO_GL_BACKENDS = ("egl", "osmesa", "glfw", "glx")
+
+
+def check_mujoco_gl() -> None:
+  """Raises a clear error if MUJOCO_GL names no rendering backend."""
+  value = _os.environ.get("MUJOCO_GL", "").lower().strip()
+  if value not in MUJOCO_GL_BACKENDS:
+    raise RuntimeError(
+        f"MUJOCO_GL={value!r} is not a rendering backend mjsoccer can use; set "
+        "MUJOCO_GL to one of: egl (headless, GPU or Mesa), osmesa (software), "
+        "glfw or glx (a display)")

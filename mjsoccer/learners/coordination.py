@@ -1,0 +1,395 @@
+"""Coordinating Q^g (shooting) and Q^r (avoiding): sections 3 and 6.
+
+Every method is one entry of `COORDINATIONS`:
+
+===========  ======  ====================================================
+name         learns  action values
+===========  ======  ====================================================
+``only_qg``  no      Q^g(s^g, a); ignores the enemy (Table 1's baseline)
+``sum``      no      eq. 10: Q^g(s^g, a) + Q^r(s^r, a)
+``switch``   no      eq. 11: Q^r(s^r, a) when a `SwitchRule` holds, else Q^g
+``learn``    yes     Q^c on S^c, initialised by eq. 12 from Q^g + Q^r
+``scratch``  yes     Q^c on S^c from zeros (ablation of ``learn``)
+===========  ======  ====================================================
+
+Fixed methods read plain perception, the pair (s^g, s^r) (``state_space``
+"g"); learned methods read the S^c index with occluded substates
+(``state_space`` "c"). A policy acts greedily by eq. 5 with random ties.
+
+Learning a coordinated behaviour is assumed to use eq. 4 (max backup,
+gamma 0.8) on the reward of both tasks, 3 per goal plus -1 per collision, the
+reward whose return Q^g + Q^r approximates; the paper does not state it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
+from mjsoccer.perception import states
+
+STATE_SPACE_PLAIN = "g"  # reads (s^g, s^r)
+STATE_SPACE_COMBINED = "c"  # reads s^c
+
+# Section 6(c): low (conservative) temperature at normal states, which start
+# from the already good Q^g + Q^r, and high (random) at the new substates,
+# whose initial values are only a guess. Q^c lies roughly in [-1, 3].
+NORMAL_TEMPERATURE_START = 0.1
+NORMAL_TEMPERATURE_END = 0.02
+SUBSTATE_TEMPERATURE_START = exploration.GOAL_DIRECTED_TEMPERATURE_START
+SUBSTATE_TEMPERATURE_END = exploration.GOAL_DIRECTED_TEMPERATURE_END
+
+
+def _check_table(name: str, q: np.ndarray, n_states: int) -> np.ndarray:
+  q = np.asarray(q)
+  if q.shape != (n_states, q_learning.N_ACTIONS):
+    raise ValueError(f"{name} has shape {q.shape}, expected "
+                     f"({n_states}, {q_learning.N_ACTIONS})")
+  if not np.isfinite(q).all():
+    raise ValueError(f"{name} holds NaN or infinite values; retrain it")
+  table = np.array(q, dtype=np.float64)  # a private copy
+  table.flags.writeable = False
+  return table
+
+
+def _check_state(name: str, value: int | None, upper: int) -> int:
+  if value is None:
+    raise ValueError(f"{name} is None, but this policy reads it; pass the "
+                     "perceived state index")
+  if int(value) != value or not 0 <= value < upper:
+    raise ValueError(f"{name}={value!r} out of range; expected an integer "
+                     f"0 <= {name} < {upper}")
+  return int(value)
+
+
+class CoordinatedPolicy:
+  """A coordinated behaviour: action values per state, greedy action (eq. 5).
+
+  ``state_space`` is "g" if the policy reads plain perception (state_g and
+  state_r) and "c" if it reads the S^c index; the unused arguments may be
+  None.
+  """
+  state_space: str = STATE_SPACE_PLAIN
+
+  def action_values(self, state_g: int | None, state_r: int | None,
+                    state_c: int | None) -> np.ndarray:
+    """The 9 action values the policy maximises in this state."""
+    raise NotImplementedError
+
+  def act(self, state_g: int | None, state_r: int | None, state_c: int | None,
+          rng: np.random.Generator) -> int:
+    """Eq. 5: a best action, ties broken at random through ``rng``."""
+    return q_learning.greedy_action(
+        self.action_values(state_g, state_r, state_c), rng)
+
+
+class OnlyQgPolicy(CoordinatedPolicy):
+  """Q^g alone: shoots and ignores the enemy."""
+
+  def __init__(self, q_g: np.ndarray):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+
+  def action_values(self, state_g, state_r, state_c):
+    return self.q_g[_check_state("state_g", state_g, states.N_STATES_G)]
+
+
+class SumPolicy(CoordinatedPolicy):
+  """Eq. 10: Q^g(s^g, a) + Q^r(s^r, a)."""
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+
+  def action_values(self, state_g, state_r, state_c):
+    g = _check_state("state_g", state_g, states.N_STATES_G)
+    r = _check_state("state_r", state_r, states.N_STATES_R)
+    return self.q_g[g] + self.q_r[r]  # eq. 10
+
+
+def summed_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
+  """Eq. 10 over S^g x S^r: a (3509, 9) table indexed g * 11 + r."""
+  q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+  q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+  product = q_g[:, None, :] + q_r[None, :, :]  # eq. 10
+  return product.reshape(states.N_STATES_PRODUCT, q_learning.N_ACTIONS)
+
+
+@dataclasses.dataclass(frozen=True)
+class SwitchRule:
+  """When eq. 11 switches from Q^g to Q^r.
+
+  Attributes:
+    only_enemy_seen: also require the ball and the goal to be lost.
+    min_enemy_size: smallest enemy image size that switches (`states.SMALL`:
+      any visible enemy; `states.LARGE`: only a very near one).
+  """
+  only_enemy_seen: bool = True
+  min_enemy_size: int = states.LARGE
+
+  def __post_init__(self):
+    if self.min_enemy_size not in range(len(states.SIZES)):
+      raise ValueError(f"min_enemy_size={self.min_enemy_size!r}; choose one "
+                       "of states.SMALL, MEDIUM, LARGE (0, 1, 2)")
+
+  def uses_reflexive(self, state_g: int, state_r: int) -> bool:
+    """Whether eq. 11 takes Q^r in this plain-perception state."""
+    state_g = _check_state("state_g", state_g, states.N_STATES_G)
+    state_r = _check_state("state_r", state_r, states.N_STATES_R)
+    if state_r >= states.ENEMY_LOST_LEFT:
+      return False
+    enemy_size = state_r % len(states.SIZES)
+    if enemy_size < self.min_enemy_size:
+      return False
+    if not self.only_enemy_seen:
+      return True
+    ball, goal = states.decode_g(state_g)
+    return ball >= states.BALL_LOST_LEFT and goal >= states.GOAL_LOST_LEFT
+
+
+SWITCH_RULES = {
+    # Section 7.1: Q^g "unless only the enemy can be observed very largely".
+    "only_enemy_large": SwitchRule(only_enemy_seen=True,
+                                   min_enemy_size=states.LARGE),
+    # Section 6(b)'s two simple rules, and a large-enemy variant.
+    "only_enemy": SwitchRule(only_enemy_seen=True, min_enemy_size=states.SMALL),
+    "enemy_seen": SwitchRule(only_enemy_seen=False,
+                             min_enemy_size=states.SMALL),
+    "enemy_large": SwitchRule(only_enemy_seen=False,
+                              min_enemy_size=states.LARGE),
+}
+DEFAULT_SWITCH_RULE = "only_enemy_large"
+
+
+def get_switch_rule(name: str) -> SwitchRule:
+  """The named `SwitchRule`."""
+  if name not in SWITCH_RULES:
+    raise ValueError(f"unknown switch rule {name!r}; choose one of: "
+                     f"{', '.join(SWITCH_RULES)}")
+  return SWITCH_RULES[name]
+
+
+class SwitchPolicy(CoordinatedPolicy):
+  """Eq. 11: Q^r(s^r, a) when ``rule`` holds, Q^g(s^g, a) otherwise."""
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray,
+               rule: SwitchRule | str = DEFAULT_SWITCH_RULE):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.rule = get_switch_rule(rule) if isinstance(rule, str) else rule
+
+  def action_values(self, state_g, state_r, state_c):
+    g = _check_state("state_g", state_g, states.N_STATES_G)
+    r = _check_state("state_r", state_r, states.N_STATES_R)
+    if self.rule.uses_reflexive(g, r):  # eq. 11, "some situations"
+      return self.q_r[r]
+    return self.q_g[g]  # eq. 11, "otherwise"
+
+
+class TablePolicy(CoordinatedPolicy):
+  """Greedy on a learned Q^c over S^c (after ``learn`` or ``scratch``)."""
+  state_space = STATE_SPACE_COMBINED
+
+  def __init__(self, q_c: np.ndarray):
+    self.q_c = _check_table("Q^c", q_c, states.N_STATES_C)
+
+  def action_values(self, state_g, state_r, state_c):
+    return self.q_c[_check_state("state_c", state_c, states.N_STATES_C)]
+
+
+def learn_initial_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
+  """Eq. 12: the initial Q^c_rl over S^c (3770 states).
+
+  A product state starts at Q_ss = Q^g + Q^r. An occluded substate starts at
+  "the original value of Q_ss": the mean of Q_ss over the ball-lost product
+  states it used to be perceived as (`states.substate_origins`).
+  """
+  q_ss = summed_table(q_g, q_r)
+  q_c = np.empty((states.N_STATES_C, q_learning.N_ACTIONS))
+  q_c[:states.N_STATES_PRODUCT] = q_ss  # eq. 12, normal states
+  for c in range(states.N_STATES_PRODUCT, states.N_STATES_C):
+    origins = [g * states.N_STATES_R + r for g, r in states.substate_origins(c)]
+    q_c[c] = q_ss[origins].mean(axis=0)  # eq. 12, new substates
+  return q_c
+
+
+def scratch_initial_table(q_g: np.ndarray | None = None,
+                          q_r: np.ndarray | None = None) -> np.ndarray:
+  """All-zero Q^c over S^c; the learned behaviours are not used."""
+  return np.zeros((states.N_STATES_C, q_learning.N_ACTIONS))
+
+
+def _substate_mask() -> np.ndarray:
+  mask = np.zeros(states.N_STATES_C, dtype=bool)
+  mask[states.N_STATES_PRODUCT:] = True
+  return mask
+
+
+def _normal_schedule() -> exploration.TemperatureSchedule:
+  return exploration.TemperatureSchedule(
+      NORMAL_TEMPERATURE_START, NORMAL_TEMPERATURE_END,
+      exploration.DEFAULT_DECAY_STEPS)
+
+
+def _substate_schedule() -> exploration.TemperatureSchedule:
+  return exploration.TemperatureSchedule(
+      SUBSTATE_TEMPERATURE_START, SUBSTATE_TEMPERATURE_END,
+      exploration.DEFAULT_DECAY_STEPS)
+
+
+@dataclasses.dataclass(frozen=True)
+class _CoordinatedLearningConfig:
+  """Shared hyperparameters of the learned coordinations (eq. 4 on S^c)."""
+  alpha: float
+  gamma: float = q_learning.GOAL_DIRECTED_GAMMA
+  reward_goal: float = q_learning.REWARD_GOAL
+  reward_collision: float = q_learning.REWARD_COLLISION
+  discounting: str = holding.DEFAULT_DISCOUNTING
+
+  def __post_init__(self):
+    q_learning.check_alpha(self.alpha)
+    q_learning.check_gamma(self.gamma)
+    holding.check_discounting(self.discounting)
+    if not (np.isfinite(self.reward_goal) and self.reward_goal > 0):
+      raise ValueError(f"reward_goal={self.reward_goal} must be finite and > 0")
+    if not (np.isfinite(self.reward_collision) and self.reward_collision < 0):
+      raise ValueError(f"reward_collision={self.reward_collision} must be "
+                       "finite and < 0")
+
+  def temperature(self, step: int, state_c: int) -> float:
+    """Boltzmann temperature (eq. 6) at ``state_c`` after ``step`` decisions."""
+    raise NotImplementedError
+
+  def temperatures(self, step: int) -> np.ndarray:
+    """Temperatures of all 3770 S^c states after ``step`` decisions."""
+    raise NotImplementedError
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnConfig(_CoordinatedLearningConfig):
+  """Section 6(c): eq. 4 on S^c from eq. 12, with two temperatures.
+
+  Attributes:
+    normal_temperature: schedule at product states (low, conservative).
+    substate_temperature: schedule at occluded substates (high, random).
+  """
+  normal_temperature: exploration.TemperatureSchedule = dataclasses.field(
+      default_factory=_normal_schedule)
+  substate_temperature: exploration.TemperatureSchedule = dataclasses.field(
+      default_factory=_substate_schedule)
+
+  def temperature(self, step: int, state_c: int) -> float:
+    c = _check_state("state_c", state_c, states.N_STATES_C)
+    if c >= states.N_STATES_PRODUCT:
+      return self.substate_temperature.value(step)
+    return self.normal_temperature.value(step)
+
+  def temperatures(self, step: int) -> np.ndarray:
+    return np.where(_substate_mask(), self.substate_temperature.value(step),
+                    self.normal_temperature.value(step))
+
+
+@dataclasses.dataclass(frozen=True)
+class ScratchConfig(_CoordinatedLearningConfig):
+  """Ablation: eq. 4 on S^c from zeros, one temperature everywhere.
+
+  Attributes:
+    temperature_schedule: the schedule of a fresh goal-directed learner.
+  """
+  temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
+      default_factory=exploration.goal_directed_schedule)
+
+  def temperature(self, step: int, state_c: int) -> float:
+    _check_state("state_c", state_c, states.N_STATES_C)
+    return self.temperature_schedule.value(step)
+
+  def temperatures(self, step: int) -> np.ndarray:
+    return np.full(states.N_STATES_C, self.temperature_schedule.value(step))
+
+
+def _build_only_qg(q_g, q_r, config=None) -> CoordinatedPolicy:
+  _no_config("only_qg", config)
+  return OnlyQgPolicy(q_g)
+
+
+def _build_sum(q_g, q_r, config=None) -> CoordinatedPolicy:
+  _no_config("sum", config)
+  return SumPolicy(q_g, q_r)
+
+
+def _build_switch(q_g, q_r, config=None) -> CoordinatedPolicy:
+  return SwitchPolicy(q_g, q_r, DEFAULT_SWITCH_RULE if config is None else
+                      config)
+
+
+def _no_config(name: str, config: Any) -> None:
+  if config is not None:
+    raise ValueError(f"coordination {name!r} takes no configuration, got "
+                     f"{config!r}; pass None")
+
+
+@dataclasses.dataclass(frozen=True)
+class CoordinationSpec:
+  """One coordination method.
+
+  Attributes:
+    name: registry key.
+    description: one line for help texts and reports.
+    learns: whether the method learns a new table on S^c.
+    state_space: "g" (reads s^g, s^r) or "c" (reads s^c).
+    config_type: its configuration dataclass (None if it takes none).
+    build: fixed methods: ``build(q_g, q_r, config) -> CoordinatedPolicy``.
+    initial_table: learning methods: ``initial_table(q_g, q_r)``, a
+      (3770, 9) table to learn from; act with `TablePolicy` afterwards.
+  """
+  name: str
+  description: str
+  learns: bool
+  state_space: str
+  config_type: type | None = None
+  build: Callable[..., CoordinatedPolicy] | None = None
+  initial_table: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+
+  def policy_from_table(self, q_c: np.ndarray) -> CoordinatedPolicy:
+    """The policy after learning: greedy on the learned Q^c."""
+    if not self.learns:
+      raise ValueError(f"coordination {self.name!r} does not learn; use "
+                       "build(q_g, q_r, config)")
+    return TablePolicy(q_c)
+
+
+COORDINATIONS: dict[str, CoordinationSpec] = {
+    spec.name: spec for spec in (
+        CoordinationSpec(
+            "only_qg", "Q^g alone, ignoring the enemy", learns=False,
+            state_space=STATE_SPACE_PLAIN, build=_build_only_qg),
+        CoordinationSpec(
+            "sum", "eq. 10: Q^g + Q^r", learns=False,
+            state_space=STATE_SPACE_PLAIN, build=_build_sum),
+        CoordinationSpec(
+            "switch", "eq. 11: Q^r when a switch rule holds, else Q^g",
+            learns=False, state_space=STATE_SPACE_PLAIN,
+            config_type=SwitchRule, build=_build_switch),
+        CoordinationSpec(
+            "learn", "section 3(c): learn Q^c on S^c from eq. 12",
+            learns=True, state_space=STATE_SPACE_COMBINED,
+            config_type=LearnConfig, initial_table=learn_initial_table),
+        CoordinationSpec(
+            "scratch", "ablation: learn Q^c on S^c from zeros", learns=True,
+            state_space=STATE_SPACE_COMBINED, config_type=ScratchConfig,
+            initial_table=scratch_initial_table),
+    )
+}
+
+
+def get_coordination(name: str) -> CoordinationSpec:
+  """The registered coordination method ``name``."""
+  if name not in COORDINATIONS:
+    raise ValueError(f"unknown coordination method {name!r}; choose one of: "
+                     f"{', '.join(COORDINATIONS)}")
+  return COORDINATIONS[name]

@@ -1,0 +1,128 @@
+"""Boltzmann action selection (eq. 6) and temperature schedules.
+
+Temperatures are in units of Q. The default schedules are set from the value
+scales the paper's rewards give:
+
+* Q^g: reward 3 at a goal, 0 otherwise, gamma 0.8, so Q^g lies in [0, 3] and
+  a state n decisions from a goal is worth about 3 * 0.8^n. T = 1 starts close
+  to uniform (a gap of 0.3 is only a factor 1.35) except next to the goal;
+  T = 0.05 ends near-greedy (a gap of 0.15 is a factor 20).
+* Q^r: reward -1 at a collision, gamma 0.1, so Q^r lies in [-1, 0] with the
+  colliding actions near -1 and the others near 0. The reflexive learner
+  seeks collisions while learning (section 2.2), so its distribution is taken
+  over -Q^r; T = 0.5 -> 0.05 keeps trying other actions early and ends nearly
+  always taking the known colliding action.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+SCHEDULE_EXPONENTIAL = "exponential"
+SCHEDULE_LINEAR = "linear"
+SCHEDULE_KINDS = (SCHEDULE_EXPONENTIAL, SCHEDULE_LINEAR)
+
+# Decisions (Q updates) over which the default schedules decay. A training run
+# should pass its own budget; after decay_steps the temperature stays at end.
+DEFAULT_DECAY_STEPS = 100_000
+GOAL_DIRECTED_TEMPERATURE_START = 1.0
+GOAL_DIRECTED_TEMPERATURE_END = 0.05
+REFLEXIVE_TEMPERATURE_START = 0.5
+REFLEXIVE_TEMPERATURE_END = 0.05
+
+
+def _check_temperature(temperature: float) -> float:
+  temperature = float(temperature)
+  if not (np.isfinite(temperature) and temperature > 0.0):
+    raise ValueError(f"temperature T={temperature} must be finite and > 0; "
+                     "for greedy selection use greedy_action instead")
+  return temperature
+
+
+def check_action_values(q_row: np.ndarray) -> np.ndarray:
+  """One state's action values as a finite 1-D float64 array, else raises."""
+  q_row = np.asarray(q_row, dtype=np.float64)
+  if q_row.ndim != 1 or q_row.size == 0:
+    raise ValueError(f"expected one state's action values (a 1-D array), got "
+                     f"shape {q_row.shape}")
+  if not np.isfinite(q_row).all():
+    raise ValueError(f"action values must be finite, got {q_row}; the Q-table "
+                     "has diverged or was loaded corrupt")
+  return q_row
+
+
+def boltzmann_probabilities(q_row: np.ndarray,
+                            temperature: float) -> np.ndarray:
+  """Eq. 6: P(a) = exp(Q(s,a)/T) / sum_b exp(Q(s,b)/T)."""
+  q_row = check_action_values(q_row)
+  temperature = _check_temperature(temperature)
+  # Subtracting the max leaves eq. 6 unchanged and keeps every exponent <= 0.
+  weights = np.exp((q_row - q_row.max()) / temperature)  # eq. 6 numerators
+  return weights / weights.sum()  # eq. 6
+
+
+def boltzmann_action(q_row: np.ndarray, temperature: float,
+                     rng: np.random.Generator) -> int:
+  """Samples an action by eq. 6 (higher Q is likelier)."""
+  probabilities = boltzmann_probabilities(q_row, temperature)
+  return int(rng.choice(probabilities.size, p=probabilities))
+
+
+def reflexive_boltzmann_action(q_row: np.ndarray, temperature: float,
+                               rng: np.random.Generator) -> int:
+  """Eq. 6 over -Q^r: the reflexive learner prefers low (colliding) actions."""
+  return boltzmann_action(-np.asarray(q_row, dtype=np.float64), temperature,
+                          rng)
+
+
+@dataclasses.dataclass(frozen=True)
+class TemperatureSchedule:
+  """Temperature that decays from ``start`` to ``end`` over ``decay_steps``.
+
+  ``kind="exponential"`` interpolates geometrically,
+  ``start * (end / start) ** (step / decay_steps)``; ``"linear"`` linearly.
+  The temperature is ``end`` from ``decay_steps`` on; use ``start == end``
+  for a constant temperature.
+  """
+  start: float
+  end: float
+  decay_steps: int
+  kind: str = SCHEDULE_EXPONENTIAL
+
+  def __post_init__(self):
+    for name in ("start", "end"):
+      value = getattr(self, name)
+      if not (np.isfinite(value) and value > 0):
+        raise ValueError(f"TemperatureSchedule.{name}={value} must be finite "
+                         "and > 0 (a temperature in units of Q)")
+    if int(self.decay_steps) != self.decay_steps or self.decay_steps < 1:
+      raise ValueError(f"TemperatureSchedule.decay_steps={self.decay_steps!r} "
+                       "must be a positive integer number of steps")
+    if self.kind not in SCHEDULE_KINDS:
+      raise ValueError(f"unknown schedule kind {self.kind!r}; choose one of: "
+                       f"{', '.join(SCHEDULE_KINDS)}")
+
+  def value(self, step: int) -> float:
+    """Temperature at ``step`` (0 = start of learning)."""
+    if step < 0:
+      raise ValueError(f"step {step} is negative; steps count from 0")
+    fraction = min(step / self.decay_steps, 1.0)
+    if self.kind == SCHEDULE_LINEAR:
+      return float(self.start + (self.end - self.start) * fraction)
+    return float(self.start * (self.end / self.start)**fraction)
+
+
+def goal_directed_schedule(
+    decay_steps: int = DEFAULT_DECAY_STEPS) -> TemperatureSchedule:
+  """Default schedule for learning Q^g (and Q^c from scratch)."""
+  return TemperatureSchedule(GOAL_DIRECTED_TEMPERATURE_START,
+                             GOAL_DIRECTED_TEMPERATURE_END, decay_steps)
+
+
+def reflexive_schedule(
+    decay_steps: int = DEFAULT_DECAY_STEPS) -> TemperatureSchedule:
+  """Default schedule for learning Q^r (applied to -Q^r)."""
+  return TemperatureSchedule(REFLEXIVE_TEMPERATURE_START,
+                             REFLEXIVE_TEMPERATURE_END, decay_steps)

@@ -1,0 +1,188 @@
+"""Held actions and how a held action's rewards are discounted.
+
+Asada et al.'s shooting robot [8] does not decide at every camera frame: an
+*action* is one motor command held until the quantised state changes, so that
+each decision moves the robot to a new state (the paper's section 5 speaks of
+spaces in which "each action causes the state transition"). `ActionHold` keeps
+that bookkeeping, and caps the hold so a robot that sees nothing (both ball
+and goal lost) or that chose "stop" in a static scene still decides again.
+
+Discounting a held action
+-------------------------
+A hold of ``k`` control steps with rewards ``r_0 .. r_{k-1}`` ends in ``s'``.
+Eq. 4's target ``r + gamma * max Q(s', .)`` is read in one of two ways:
+
+``"decision"`` (default)
+  One decision is one step of eq. 4: ``r = sum_i r_i`` and the bootstrap is
+  discounted by ``gamma`` once. This is [8]'s reading, where gamma counts
+  state-changing actions, and the one under which the paper's constants make
+  sense: gamma^g = 0.8 is "slightly less than 1" per decision, while per 1/30 s
+  frame 0.8^30 ~ 0.001 would erase Q^g one second from the goal; gamma^r = 0.1
+  per decision already makes the avoidance behaviour reactive.
+``"smdp"``
+  Semi-MDP Q-learning (Bradtke & Duff 1995): ``r = sum_i gamma^i r_i`` and the
+  bootstrap is discounted by ``gamma^k``, so gamma is a per-control-step
+  discount and long holds cost more. Offered for comparison.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+DISCOUNTING_DECISION = "decision"
+DISCOUNTING_SMDP = "smdp"
+DISCOUNTING_MODES = (DISCOUNTING_DECISION, DISCOUNTING_SMDP)
+DEFAULT_DISCOUNTING = DISCOUNTING_DECISION
+
+CONTROL_PERIOD_S = 1.0 / 30.0  # the paper's vision period (section 7.2)
+# One second of control. Long enough for a wheel command to move the ball,
+# goal or enemy across a quantisation boundary in the 30-degree view, short
+# enough that a lost or stopped robot re-decides (and explores) every second.
+DEFAULT_MAX_HOLD_STEPS = 30
+
+
+def check_discounting(mode: str) -> str:
+  """Returns ``mode`` if it is a known discounting mode, else raises."""
+  if mode not in DISCOUNTING_MODES:
+    raise ValueError(f"unknown discounting mode {mode!r}; choose one of: "
+                     f"{', '.join(DISCOUNTING_MODES)}")
+  return mode
+
+
+def check_gamma(gamma: float) -> float:
+  """Returns the discount factor if 0 <= gamma < 1, else raises."""
+  gamma = float(gamma)
+  if not 0.0 <= gamma < 1.0:
+    raise ValueError(f"discount factor gamma={gamma} out of range; "
+                     "use 0 <= gamma < 1 (the paper: 0.8 for Q^g, 0.1 for Q^r)")
+  return gamma
+
+
+def _check_hold_steps(hold_steps: int) -> int:
+  if int(hold_steps) != hold_steps or hold_steps < 1:
+    raise ValueError(f"hold length {hold_steps!r} is not a positive integer; a "
+                     "held action lasts at least one control step")
+  return int(hold_steps)
+
+
+def hold_return(rewards: Sequence[float], gamma: float, mode: str) -> float:
+  """Reward term of eq. 4/7 for an action held over ``len(rewards)`` steps."""
+  check_discounting(mode)
+  gamma = check_gamma(gamma)
+  _check_hold_steps(len(rewards))
+  if mode == DISCOUNTING_DECISION:
+    return float(sum(float(r) for r in rewards))
+  return float(sum(gamma**i * float(r) for i, r in enumerate(rewards)))
+
+
+def bootstrap_factor(gamma: float, hold_steps: int, mode: str) -> float:
+  """Discount on eq. 4/7's bootstrap term after ``hold_steps`` steps."""
+  check_discounting(mode)
+  gamma = check_gamma(gamma)
+  hold_steps = _check_hold_steps(hold_steps)
+  return gamma if mode == DISCOUNTING_DECISION else gamma**hold_steps
+
+
+@dataclasses.dataclass(frozen=True)
+class HeldAction:
+  """One decision: ``action`` taken in ``state`` and held ``steps`` steps."""
+  state: int
+  action: int
+  rewards: tuple[float, ...]
+
+  @property
+  def steps(self) -> int:
+    """The hold length k."""
+    return len(self.rewards)
+
+
+class ActionHold:
+  """Holds an action until the quantised state changes or the cap is reached.
+
+  The training loop, once per control step::
+
+    if hold.needs_decision(state):
+      if hold.active:
+        held = hold.finish()  # update Q: held.state/action/rewards -> state
+      hold.start(state, choose_action(state))
+    reward = env.step(hold.action)
+    hold.tick(reward)
+
+  At a terminal step call `finish` right after `tick` and update with
+  ``terminal=True``.
+  """
+
+  def __init__(self, max_hold_steps: int = DEFAULT_MAX_HOLD_STEPS):
+    if int(max_hold_steps) != max_hold_steps or max_hold_steps < 1:
+      raise ValueError(f"max_hold_steps={max_hold_steps!r} must be a positive "
+                       f"integer (default {DEFAULT_MAX_HOLD_STEPS} = 1 s)")
+    self.max_hold_steps = int(max_hold_steps)
+    self._state: int | None = None
+    self._action: int | None = None
+    self._rewards: list[float] = []
+
+  @property
+  def active(self) -> bool:
+    """Whether an action is being held."""
+    return self._action is not None
+
+  @property
+  def state(self) -> int:
+    """The state in which the held action was chosen."""
+    self._require_active("state")
+    return self._state
+
+  @property
+  def action(self) -> int:
+    """The held action, to send to the motors this control step."""
+    self._require_active("action")
+    return self._action
+
+  @property
+  def steps(self) -> int:
+    """Control steps the action has been held so far (k)."""
+    return len(self._rewards)
+
+  @property
+  def rewards(self) -> tuple[float, ...]:
+    """Rewards received so far during the hold."""
+    return tuple(self._rewards)
+
+  def needs_decision(self, state: int) -> bool:
+    """True if nothing is held, ``state`` differs, or the cap is reached."""
+    if not self.active:
+      return True
+    return state != self._state or self.steps >= self.max_hold_steps
+
+  def start(self, state: int, action: int) -> None:
+    """Begins holding ``action`` chosen in ``state``."""
+    if self.active:
+      raise RuntimeError(
+          f"action {self._action} from state {self._state} is still held; "
+          "call finish() (or reset()) before start()")
+    self._state, self._action, self._rewards = int(state), int(action), []
+
+  def tick(self, reward: float) -> None:
+    """Records the reward of one control step of the held action."""
+    self._require_active("tick")
+    self._rewards.append(float(reward))
+
+  def finish(self) -> HeldAction:
+    """Ends the hold and returns its transition (state, action, rewards)."""
+    self._require_active("finish")
+    if not self._rewards:
+      raise RuntimeError("finish() called before any tick(); hold the action "
+                         "for at least one control step")
+    held = HeldAction(self._state, self._action, tuple(self._rewards))
+    self.reset()
+    return held
+
+  def reset(self) -> None:
+    """Drops the hold without a transition (e.g. a discarded episode)."""
+    self._state, self._action, self._rewards = None, None, []
+
+  def _require_active(self, what: str) -> None:
+    if not self.active:
+      raise RuntimeError(f"{what}: no action is held; call "
+                         "start(state, action) first")

@@ -1,0 +1,156 @@
+"""Image features of each object: its largest blob's centroid, area and box.
+
+Coordinates are continuous pixel coordinates: pixel column ``i`` covers
+``[i, i + 1)``, the left border is ``x = 0`` and the right border ``x = width``
+(likewise for ``y``, top to bottom). A centroid is the mean pixel centre, and a
+bounding box ``(x0, y0, x1, y1)`` is *exclusive*: the blob fills columns
+``x0 .. x1 - 1``, so ``x1 - x0`` is its width in pixels. With this convention a
+scene drawn at twice the resolution has exactly twice the coordinates.
+
+Each object is its mask's *largest 8-connected component*, not all its mask
+pixels: a stray speck or a colour fringe elsewhere in the image then neither
+drags the centroid nor stretches the box. Components are labelled only inside
+the bounding rectangle of the mask's pixels, which keeps the cost low (the
+whole perception is ~0.1 ms at 160x120; see `bench_perception`). The object is
+visible when that component has at least the minimum blob area.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import cv2
+import numpy as np
+
+from mjsoccer.perception.segmentation import Masks
+from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
+from mjsoccer.perception.thresholds import min_blob_pixels
+
+Box = tuple[int, int, int, int]
+NO_BOX: Box = (0, 0, 0, 0)
+PIXEL_CENTRE = 0.5  # Offset from a pixel's index to its centre.
+CONNECTIVITY = 8
+EDGE_WINDOW_FRACTION = 0.02
+"""Width of the goal-edge window as a fraction of the image width (0.6 degrees
+at a 30-degree field of view: 4 columns at 160 wide, 2 at 80 wide)."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class ObjectFeatures:
+  """One object's largest blob; the numbers are meaningless if not visible."""
+
+  visible: bool
+  centroid_x: float
+  """Mean pixel centre, continuous pixel coordinates (0 = left border)."""
+  centroid_y: float
+  area: int
+  """Pixels in the blob."""
+  bbox: Box
+  """``(x0, y0, x1, y1)``, exclusive: the blob spans ``x1 - x0`` columns."""
+
+  @property
+  def width(self) -> int:
+    return self.bbox[2] - self.bbox[0]
+
+  @property
+  def height(self) -> int:
+    return self.bbox[3] - self.bbox[1]
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class GoalFeatures(ObjectFeatures):
+  """The goal's blob plus the heights of its left and right edges."""
+
+  left_edge_height: int
+  """Pixels of the blob in its tallest column among the leftmost few
+  (`EDGE_WINDOW_FRACTION` of the image width), so a short one-pixel column
+  at the very edge does not decide it."""
+  right_edge_height: int
+  """The same for the rightmost columns."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class SceneFeatures:
+  """Features of all three objects in an image of ``width`` x ``height``."""
+
+  ball: ObjectFeatures
+  goal: GoalFeatures
+  enemy: ObjectFeatures
+  width: int
+  height: int
+
+
+NOT_VISIBLE = ObjectFeatures(False, math.nan, math.nan, 0, NO_BOX)
+GOAL_NOT_VISIBLE = GoalFeatures(False, math.nan, math.nan, 0, NO_BOX, 0, 0)
+
+
+def _largest_blob(mask: np.ndarray, min_pixels: int):
+  """(features, labels inside its bbox, its label) of the largest component.
+
+  None if the mask is empty or its largest component has < ``min_pixels``.
+  """
+  mask_u8 = mask.view(np.uint8)  # A bool array viewed as 0/1 bytes, no copy.
+  x, y, w, h = cv2.boundingRect(mask_u8)
+  if w == 0:
+    return None
+  roi = mask_u8[y:y + h, x:x + w]
+  count, labels, stats, centroids = cv2.connectedComponentsWithStats(
+      roi, connectivity=CONNECTIVITY)
+  label = 1 if count == 2 else 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+  left, top, width, height, area = (int(v) for v in stats[label])
+  if area < min_pixels:
+    return None
+  features = ObjectFeatures(
+      visible=True,
+      centroid_x=x + float(centroids[label, 0]) + PIXEL_CENTRE,
+      centroid_y=y + float(centroids[label, 1]) + PIXEL_CENTRE,
+      area=area,
+      bbox=(x + left, y + top, x + left + width, y + top + height))
+  return features, labels[top:top + height, left:left + width], label
+
+
+def _goal_features(mask: np.ndarray, min_pixels: int) -> GoalFeatures:
+  found = _largest_blob(mask, min_pixels)
+  if found is None:
+    return GOAL_NOT_VISIBLE
+  blob, labels, label = found
+  window = min(labels.shape[1],
+               max(1, math.ceil(EDGE_WINDOW_FRACTION * mask.shape[1])))
+  left_heights = (labels[:, :window] == label).sum(axis=0)
+  right_heights = (labels[:, -window:] == label).sum(axis=0)
+  return GoalFeatures(blob.visible, blob.centroid_x, blob.centroid_y,
+                      blob.area, blob.bbox,
+                      left_edge_height=int(left_heights.max()),
+                      right_edge_height=int(right_heights.max()))
+
+
+def _object_features(mask: np.ndarray, min_pixels: int) -> ObjectFeatures:
+  found = _largest_blob(mask, min_pixels)
+  return NOT_VISIBLE if found is None else found[0]
+
+
+def _check_masks(masks: Masks) -> tuple[int, int]:
+  if not isinstance(masks, Masks):
+    raise ValueError(f"expected Masks (from segment); got {type(masks).__name__}")
+  shape = masks.ball.shape
+  for name in ("ball", "goal", "enemy"):
+    mask = getattr(masks, name)
+    if mask.dtype != np.bool_ or mask.ndim != 2 or mask.shape != shape:
+      raise ValueError(f"mask {name} must be a 2-D bool array of shape {shape}; "
+                       f"got {mask.dtype} of shape {mask.shape}")
+  return shape
+
+
+def extract_features(masks: Masks,
+                     min_blob_fraction: float | None = None) -> SceneFeatures:
+  """`SceneFeatures` of ``masks``; blobs smaller than ``min_blob_fraction`` of
+  the image (default: `DEFAULT_THRESHOLDS`'s) count as not visible."""
+  if min_blob_fraction is None:
+    min_blob_fraction = DEFAULT_THRESHOLDS.min_blob_fraction
+  height, width = _check_masks(masks)
+  min_pixels = min_blob_pixels(min_blob_fraction, width, height)
+  return SceneFeatures(ball=_object_features(masks.ball, min_pixels),
+                       goal=_goal_features(masks.goal, min_pixels),
+                       enemy=_object_features(masks.enemy, min_pixels),
+                       width=width, height=height)

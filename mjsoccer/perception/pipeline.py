@@ -1,0 +1,122 @@
+"""The robot's perception: camera image in, S^g / S^r / S^c states out.
+
+Pure numpy and OpenCV, so the real robot uses it unchanged::
+
+  perception = Perception()
+  perception.reset(initial_side=states.SIDE_LEFT)  # at each episode start
+  percept = perception(image_rgb)  # HxWx3 uint8
+  percept.state_c, percept.label("c")
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from mjsoccer.perception import states
+from mjsoccer.perception.features import SceneFeatures
+from mjsoccer.perception.features import extract_features
+from mjsoccer.perception.quantise import ObjectMemory
+from mjsoccer.perception.quantise import QuantiserConfig
+from mjsoccer.perception.quantise import quantise_scene
+from mjsoccer.perception.segmentation import Masks
+from mjsoccer.perception.segmentation import segment
+from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
+from mjsoccer.perception.thresholds import ColourThresholds
+
+DEFAULT_HORIZONTAL_FOV_DEG = 30.0  # Section 7.1: "its visual angle is 30 degrees".
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class PerceptionConfig:
+  """Everything perception needs to know about colours and the camera."""
+
+  thresholds: ColourThresholds = DEFAULT_THRESHOLDS
+  """Colour segmentation thresholds."""
+  quantiser: QuantiserConfig = QuantiserConfig()
+  """Size, orientation and occlusion thresholds (angles)."""
+  horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG
+  """The camera's horizontal visual angle; turns pixels into degrees."""
+
+  def __post_init__(self):
+    if not isinstance(self.thresholds, ColourThresholds):
+      raise ValueError("thresholds must be ColourThresholds; "
+                       f"got {type(self.thresholds).__name__}")
+    if not isinstance(self.quantiser, QuantiserConfig):
+      raise ValueError("quantiser must be a QuantiserConfig; "
+                       f"got {type(self.quantiser).__name__}")
+    fov = self.horizontal_fov_deg
+    if (isinstance(fov, bool) or not isinstance(fov, (int, float))
+        or not math.isfinite(fov) or not 0.0 < fov < 180.0):
+      raise ValueError(f"horizontal_fov_deg = {fov!r} is out of range; "
+                       "expected 0 < horizontal_fov_deg < 180 (the paper's "
+                       "camera: 30)")
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class Percept:
+  """What the robot perceives in one image."""
+
+  masks: Masks
+  features: SceneFeatures
+  ball_code: int
+  """0-8 visible, 9 lost-left, 10 lost-right, 11 occluded (see `states`)."""
+  goal_code: int
+  enemy_code: int
+  state_g: int
+  """S^g index (an occluded ball counts as lost to its last side)."""
+  state_r: int
+  """S^r index: the enemy code."""
+  state_c: int
+  """S^c index, with the occluded substates."""
+
+  def label(self, space: str = "c") -> str:
+    """Readable state of space ``"g"``, ``"r"`` or ``"c"``."""
+    index = {"g": self.state_g, "r": self.state_r, "c": self.state_c}.get(space)
+    if index is None:
+      raise ValueError(f"unknown state space {space!r}; choose one of: g, r, c")
+    return states.state_label(space, index)
+
+
+class Perception:
+  """Segments, measures and quantises images, remembering where objects went.
+
+  Call `reset` at each episode start. Calling it twice on one image gives the
+  same percept: memory only changes for objects visible in the image, and
+  their codes do not depend on it.
+  """
+
+  def __init__(self, config: PerceptionConfig | None = None):
+    self._config = PerceptionConfig() if config is None else config
+    self._memory = ObjectMemory()
+
+  @property
+  def config(self) -> PerceptionConfig:
+    return self._config
+
+  @property
+  def memory(self) -> ObjectMemory:
+    """A copy of the memory: the side each object was last seen on."""
+    return dataclasses.replace(self._memory)
+
+  def reset(self, initial_side: int = states.SIDE_LEFT) -> None:
+    """Forgets all sightings; unseen objects are lost to ``initial_side``."""
+    self._memory.reset(initial_side)
+
+  def __call__(self, image_rgb: np.ndarray) -> Percept:
+    config = self._config
+    masks = segment(image_rgb, config.thresholds)
+    for mask in (masks.ball, masks.goal, masks.enemy):
+      mask.flags.writeable = False  # A percept is a record; keep it one.
+    scene = extract_features(masks, config.thresholds.min_blob_fraction)
+    codes = quantise_scene(scene, self._memory, config.quantiser,
+                           config.horizontal_fov_deg)
+    self._memory.update(scene)
+    return Percept(
+        masks=masks, features=scene,
+        ball_code=codes.ball, goal_code=codes.goal, enemy_code=codes.enemy,
+        state_g=states.encode_g(codes.ball_g, codes.goal),
+        state_r=codes.enemy,
+        state_c=states.encode_c(codes.ball, codes.goal, codes.enemy))

@@ -1,0 +1,128 @@
+"""Opens a recorded episode (.rrd) in the Rerun viewer.
+
+    python -m mjsoccer.replay runs/shoot/episode_0012.rrd
+    python -m mjsoccer.replay --web runs/shoot/episode_0012.rrd
+
+The file is checked first (it must be a readable Rerun recording). Without a
+display (Linux with neither DISPLAY nor WAYLAND_DISPLAY set) the native viewer
+cannot open, so the command prints how to view the file instead and exits 0.
+``--web`` serves the web viewer, which needs no display here.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping, Sequence
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import rerun as rr
+
+from mjsoccer.recording.rerun_episode import read_rrd_summary
+
+DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY")
+# Ports of `rerun --serve-web` (rerun-sdk 0.41 defaults).
+WEB_VIEWER_PORT = 9090
+GRPC_PORT = 9876
+EXIT_OK = 0
+EXIT_BAD_FILE = 2
+
+Launcher = Callable[[list[str]], int]
+
+
+def has_display(environ: Mapping[str, str], platform: str) -> bool:
+  """Whether a native viewer window can open; only Linux can tell it cannot."""
+  if not platform.startswith("linux"):
+    return True
+  return any(environ.get(name) for name in DISPLAY_VARIABLES)
+
+
+def rerun_executable() -> str:
+  """The `rerun` CLI bundled with rerun-sdk (else the one on PATH)."""
+  try:
+    import rerun_cli  # pylint: disable=import-outside-toplevel
+    bundled = pathlib.Path(rerun_cli.__file__).parent / "rerun"
+    if bundled.is_file():
+      return str(bundled)
+  except ImportError:
+    pass
+  found = shutil.which("rerun")
+  if found is None:
+    raise FileNotFoundError("no `rerun` executable found; install the viewer "
+                            f"with `pip install rerun-sdk=={rr.__version__}`")
+  return found
+
+
+def viewing_instructions(path: pathlib.Path) -> str:
+  """How to view `path` from a machine without a display."""
+  web_url = (f"http://127.0.0.1:{WEB_VIEWER_PORT}"
+             f"?url=rerun%2Bhttp%3A%2F%2Flocalhost%3A{GRPC_PORT}%2Fproxy")
+  return "\n".join([
+      "No display found (DISPLAY and WAYLAND_DISPLAY are unset), so the Rerun "
+      "viewer was not started. To view the recording:",
+      "",
+      "  * on a machine with a display: copy the file there and run",
+      f"      pip install rerun-sdk=={rr.__version__}",
+      f"      rerun {path.name}",
+      "",
+      "  * in a browser, served from this machine:",
+      f"      python -m mjsoccer.replay --web {path}",
+      f"    (that is `rerun --serve-web {path}`); forward the ports if you are "
+      "on ssh:",
+      f"      ssh -L {WEB_VIEWER_PORT}:localhost:{WEB_VIEWER_PORT} "
+      f"-L {GRPC_PORT}:localhost:{GRPC_PORT} <this host>",
+      f"    and open {web_url}",
+  ])
+
+
+def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+  parser = argparse.ArgumentParser(
+      prog="python -m mjsoccer.replay",
+      description="Open a recorded mjsoccer episode (.rrd) in the Rerun "
+                  "viewer.")
+  parser.add_argument("file", type=pathlib.Path,
+                      help="the .rrd recording, as written by "
+                           "mjsoccer.recording.record_episode")
+  parser.add_argument("--web", action="store_true",
+                      help="serve the web viewer (`rerun --serve-web FILE`) "
+                           "instead of opening a window; needs no display")
+  return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None, *,
+         environ: Mapping[str, str] | None = None,
+         platform: str | None = None,
+         launch: Launcher = subprocess.call) -> int:
+  """Runs the command; returns the exit status.
+
+  `environ`, `platform` and `launch` (runs a command line, returns its exit
+  status) default to the process's own and exist for tests.
+  """
+  args = _parse_args(argv)
+  environ = os.environ if environ is None else environ
+  platform = sys.platform if platform is None else platform
+  path: pathlib.Path = args.file
+  try:
+    summary = read_rrd_summary(path)
+  except (FileNotFoundError, ValueError) as error:
+    print(f"error: {error}", file=sys.stderr)
+    return EXIT_BAD_FILE
+  print(f"{path}: {len(summary['entity_paths'])} entities, "
+        f"{summary['num_rows']} rows on timelines "
+        f"{', '.join(summary['timelines']) or '(none)'}")
+  if not summary["has_footer"]:
+    print("warning: the file has no footer; its writer may not have finished",
+          file=sys.stderr)
+  if args.web:
+    return launch([rerun_executable(), "--serve-web", str(path)])
+  if not has_display(environ, platform):
+    print(viewing_instructions(path))
+    return EXIT_OK
+  return launch([rerun_executable(), str(path)])
+
+
+if __name__ == "__main__":
+  sys.exit(main())

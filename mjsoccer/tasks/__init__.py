@@ -1,0 +1,17 @@
+"""The soccer tasks as dm_control environments.
+
+>>> env = mjsoccer.tasks.load("shoot_avoid", seed=0)
+"""
+
+import mjsoccer
+
+mjsoccer.check_mujoco_gl()  # Before mujoco is imported, which fails obscurely.
+
+from mjsoccer.tasks.actions import NUM_ACTIONS, action_label
+from mjsoccer.tasks.soccer import (CONTROL_TIMESTEP, REWARD_COLLISION, REWARD_GOAL,
+                                   TASK_KINDS, SoccerTask, TaskOptions, load)
+
+TASKS = tuple(TASK_KINDS)
+
+__all__ = ["TASKS", "load", "TaskOptions", "SoccerTask", "NUM_ACTIONS", "action_label",
+           "CONTROL_TIMESTEP", "REWARD_GOAL", "REWARD_COLLISION"]

@@ -1,0 +1,204 @@
+"""The soccer physics: poses by name, motors, contact events and the cameras."""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+
+import mujoco
+import numpy as np
+from dm_control.mujoco import engine
+
+from mjsoccer.tasks import model as names
+
+HORIZONTAL_FOV_DEG = 30.0  # The robot camera's visual angle (section 7.1).
+# Centre distance below which robot and enemy are checked for contact at every
+# physics substep: two footprint circles plus what both can travel in a step.
+_CONTACT_WATCH_DISTANCE = 2 * names.ROBOT_RADIUS + 0.1
+_GL_BACKENDS = "egl (headless GPU or Mesa), osmesa (software) or glfw (a display)"
+
+
+def vertical_fov_deg(width: int, height: int,
+                     horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> float:
+  """MuJoCo's `fovy` (vertical) giving `horizontal_fov_deg` across the image."""
+  half = math.radians(horizontal_fov_deg) / 2
+  return math.degrees(2 * math.atan(math.tan(half) * height / width))
+
+
+def _yaw_from_quat(quat: np.ndarray) -> float:
+  w, x, y, z = quat
+  return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+class SoccerPhysics(engine.Physics):
+  """Physics with named poses, motors, robot-enemy contact and the robot camera."""
+
+  @functools.cached_property
+  def _ids(self):
+    model = self.model.ptr
+    def find(kind, name):
+      index = mujoco.mj_name2id(model, kind, name)
+      return None if index < 0 else index
+    joints = {name: find(mujoco.mjtObj.mjOBJ_JOINT, joint)
+              for name, joint in names.FREE_JOINT_NAMES.items()}
+    joints = {name: index for name, index in joints.items() if index is not None}
+    bodies = {name: find(mujoco.mjtObj.mjOBJ_BODY, body)
+              for name, body in names.BODY_NAMES.items() if name in joints}
+    motors = {name: [find(mujoco.mjtObj.mjOBJ_ACTUATOR, m) for m in pair]
+              for name, pair in names.MOTORS.items() if name in joints}
+    def subtree_geoms(root):
+      if root is None:
+        return np.zeros(model.ngeom, bool)
+      body_root = model.body_rootid[model.geom_bodyid]
+      return body_root == model.body_rootid[root]
+    robot_geoms = subtree_geoms(bodies.get(names.ROBOT))
+    enemy_geoms = subtree_geoms(bodies.get(names.ENEMY))
+    return dict(
+        joints=joints, bodies=bodies, motors=motors,
+        qpos={n: model.jnt_qposadr[j] for n, j in joints.items()},
+        dof={n: model.jnt_dofadr[j] for n, j in joints.items()},
+        robot_geoms=robot_geoms, enemy_geoms=enemy_geoms,
+        robot_camera=find(mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA),
+        overhead_camera=find(mujoco.mjtObj.mjOBJ_CAMERA, names.OVERHEAD_CAMERA),
+    )
+
+  # --- Objects ---------------------------------------------------------------
+
+  @property
+  def objects(self) -> tuple[str, ...]:
+    """Names of the objects this scene has, of "robot", "enemy" and "ball"."""
+    return tuple(self._ids["joints"])
+
+  def _check_object(self, name: str) -> None:
+    if name not in self._ids["joints"]:
+      raise ValueError(f"unknown object {name!r}; this scene has: "
+                       f"{', '.join(self.objects)}")
+
+  def pose(self, name: str) -> tuple[float, float, float]:
+    """(x, y, yaw) of "robot", "enemy" or "ball" in metres and radians.
+
+    The origin is the field's centre, +y points at the goal, and yaw 0 faces +x.
+    """
+    self._check_object(name)
+    adr = self._ids["qpos"][name]
+    qpos = self.data.qpos
+    return (float(qpos[adr]), float(qpos[adr + 1]),
+            _yaw_from_quat(qpos[adr + 3:adr + 7]))
+
+  def set_pose(self, name: str, x: float, y: float, yaw: float = 0.0) -> None:
+    """Places an object at rest; the next observation shows the new scene."""
+    self._check_object(name)
+    limit = names.FIELD_HALF_SIZE + names.GOAL_DEPTH
+    if not (abs(x) <= names.FIELD_HALF_SIZE and -names.FIELD_HALF_SIZE <= y <= limit):
+      raise ValueError(f"pose ({x:.3f}, {y:.3f}) of {name!r} is off the field; "
+                       f"x must be in [-1, 1] and y in [-1, {limit}] metres")
+    adr = self._ids["qpos"][name]
+    z = names.BALL_RADIUS if name == names.BALL else 0.0
+    self.data.qpos[adr:adr + 3] = (x, y, z)
+    self.data.qpos[adr + 3:adr + 7] = (math.cos(yaw / 2), 0, 0, math.sin(yaw / 2))
+    dof = self._ids["dof"][name]
+    self.data.qvel[dof:dof + 6] = 0
+    mujoco.mj_forward(self.model.ptr, self.data.ptr)
+
+  def set_motors(self, name: str, left: float, right: float) -> None:
+    """Sets wheel commands of "robot" or "enemy", each in [-1, 1] of full speed."""
+    self._check_object(name)
+    left_id, right_id = self._ids["motors"][name]
+    self.data.ctrl[left_id] = float(np.clip(left, -1, 1)) * names.MOTOR_SPEED
+    self.data.ctrl[right_id] = float(np.clip(right, -1, 1)) * names.MOTOR_SPEED
+
+  # --- Events ----------------------------------------------------------------
+
+  def ball_in_goal(self) -> bool:
+    """Whether the whole ball has crossed the goal line between the posts."""
+    if names.BALL not in self._ids["joints"]:
+      return False
+    x, y, _ = self.pose(names.BALL)
+    return (y > names.GOAL_LINE_Y + names.BALL_RADIUS
+            and abs(x) < names.GOAL_HALF_WIDTH)
+
+  def robot_enemy_contact(self) -> bool:
+    """Whether any robot geom touches any enemy geom now."""
+    ncon = self.data.ncon
+    if ncon == 0 or not self._ids["enemy_geoms"].any():
+      return False
+    pairs = self.data.contact.geom[:ncon]
+    robot, enemy = self._ids["robot_geoms"], self._ids["enemy_geoms"]
+    hits = (robot[pairs[:, 0]] & enemy[pairs[:, 1]]) | (
+        robot[pairs[:, 1]] & enemy[pairs[:, 0]])
+    return bool(hits.any())
+
+  @property
+  def contact_in_last_step(self) -> bool:
+    """Whether robot and enemy touched at any substep of the last `step`."""
+    return getattr(self, "_contact_in_step", False)
+
+  def step(self, nstep: int = 1) -> None:
+    """Advances `nstep` substeps, noting any robot-enemy contact among them.
+
+    While the two robots are far apart no contact is possible within a control
+    step, and all substeps run in one call into MuJoCo; when they are close,
+    each substep is checked.
+    """
+    self._contact_in_step = False
+    enemy = self._ids["joints"].get(names.ENEMY)
+    near = False
+    if enemy is not None:
+      rx, ry, _ = self.pose(names.ROBOT)
+      ex, ey, _ = self.pose(names.ENEMY)
+      near = math.hypot(rx - ex, ry - ey) < _CONTACT_WATCH_DISTANCE
+    if not near:
+      super().step(nstep)
+      return
+    for _ in range(nstep):
+      super().step(1)
+      if self.robot_enemy_contact():
+        self._contact_in_step = True
+
+  # --- Cameras ---------------------------------------------------------------
+
+  def _renderer(self, key: str, width: int, height: int) -> mujoco.Renderer:
+    renderers = self.__dict__.setdefault("_renderers", {})
+    renderer = renderers.get(key)
+    if renderer is None or (renderer.width, renderer.height) != (width, height):
+      if renderer is not None:
+        renderer.close()
+      try:
+        renderer = mujoco.Renderer(self.model.ptr, height, width)
+      except Exception as error:  # OpenGL context creation failed.
+        backend = os.environ.get("MUJOCO_GL", "<unset>")
+        raise RuntimeError(
+            f"cannot start off-screen rendering with MUJOCO_GL={backend} ({error}). "
+            f"Set MUJOCO_GL to one of: {_GL_BACKENDS}; on a machine without a "
+            "GPU or display install Mesa's EGL (libegl1, libgl1-mesa-dri) or "
+            "OSMesa (libosmesa6) and use MUJOCO_GL=egl or MUJOCO_GL=osmesa") from error
+      # The CPU renderer spends ~10x a frame on these; the robot camera needs none.
+      for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                   mujoco.mjtRndFlag.mjRND_SKYBOX):
+        renderer.scene.flags[flag] = 0
+      renderers[key] = renderer
+    return renderer
+
+  def configure_robot_camera(self, width: int, height: int) -> None:
+    """Sets the robot camera's image size, keeping its 30 degree horizontal angle."""
+    camera = self._ids["robot_camera"]
+    self.model.cam_fovy[camera] = vertical_fov_deg(width, height)
+    self._robot_camera_size = (width, height)
+
+  def render_robot_camera(self) -> np.ndarray:
+    """What the robot sees: a new (H, W, 3) uint8 RGB image."""
+    width, height = getattr(self, "_robot_camera_size", (160, 120))
+    renderer = self._renderer("robot", width, height)
+    renderer.update_scene(self.data.ptr, camera=self._ids["robot_camera"])
+    return renderer.render()
+
+  def render_overhead(self, width: int = 320, height: int = 320) -> np.ndarray:
+    """The whole field from above, for videos: (H, W, 3) uint8 RGB."""
+    renderer = self._renderer("overhead", width, height)
+    renderer.update_scene(self.data.ptr, camera=self._ids["overhead_camera"])
+    return renderer.render()
+
+  def close_renderers(self) -> None:
+    for renderer in self.__dict__.pop("_renderers", {}).values():
+      renderer.close()

@@ -1,0 +1,249 @@
+"""The soccer tasks: shoot, avoid, and shoot while avoiding (sections 4-5).
+
+Actions are `mjsoccer.tasks.actions`' nine (left, right) motor pairs, as a
+``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: ten
+physics substeps of 1/300 s, then one render of the robot camera.
+
+Observations (only what the camera shows, plus the events of the step):
+
+=============  ==================  =======================================
+key            spec                meaning
+=============  ==================  =======================================
+pixels         uint8 (H, W, 3)     the robot camera's RGB image
+state_g        DiscreteArray(319)  shooting state S^g (shoot, shoot_avoid)
+state_r        DiscreteArray(11)   enemy state S^r (avoid, shoot_avoid)
+state_c        DiscreteArray(3770) combined state S^c (shoot_avoid)
+goal_scored    DiscreteArray(2)    1 if the ball entered the goal this step
+collision      DiscreteArray(2)    1 if robot and enemy touched this step
+=============  ==================  =======================================
+
+Rewards follow the paper: 3 for a goal (section 5.1) and -1 for a collision
+(section 5.2). The timestep's reward is their sum over the events present in
+the task; `goal_scored` and `collision` expose both events, so each learner
+takes its own reward (Q^g: 3 x goal_scored; Q^r: -1 x collision).
+
+A trial ends with success (discount 0) when the ball enters the goal, and
+otherwise at `time_limit_steps` control steps (default 1000, 33 s: enough to
+cross the 2 m field several times at 0.3 m/s; discount 1, a truncation).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from mjsoccer import perception
+from mjsoccer.perception import states
+from mjsoccer.tasks import actions
+from mjsoccer.tasks import enemy as enemy_lib
+from mjsoccer.tasks import model as names
+from mjsoccer.tasks import placement
+from mjsoccer.tasks.physics import SoccerPhysics
+
+CONTROL_TIMESTEP = 1 / 30  # The paper's video rate.
+PHYSICS_SUBSTEPS = 10  # field.xml's timestep is 1/300 s.
+REWARD_GOAL = 3.0
+REWARD_COLLISION = -1.0
+DEFAULT_TIME_LIMIT_STEPS = 1000
+MIN_IMAGE_SIZE = 16
+MAX_IMAGE_SIZE = 640  # field.xml's off-screen buffer.
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskOptions:
+  """Options of every task; pass them as keywords to `mjsoccer.tasks.load`."""
+  image_width: int = 160
+  """Robot camera image width in pixels (the 30 degree horizontal view spans it)."""
+  image_height: int = 120
+  """Robot camera image height in pixels."""
+  time_limit_steps: int = DEFAULT_TIME_LIMIT_STEPS
+  """A trial without a goal ends after this many control steps."""
+  enemy_mode: str = "paper"
+  """How the enemy moves: "paper" (section 5.2), "static" or "goalkeeper"."""
+  mission_distance: float | None = None
+  """Easy missions ([8]): the ball starts within this distance (m) of the goal,
+  the robot just behind it. None places everything at random on the field."""
+  perception: perception.PerceptionConfig | None = None
+  """Segmentation thresholds and quantiser settings; None for the defaults."""
+
+  def __post_init__(self):
+    for field in ("image_width", "image_height"):
+      value = getattr(self, field)
+      if not isinstance(value, (int, np.integer)) or not (
+          MIN_IMAGE_SIZE <= value <= MAX_IMAGE_SIZE):
+        raise ValueError(f"{field}={value!r} is invalid; use an integer in "
+                         f"[{MIN_IMAGE_SIZE}, {MAX_IMAGE_SIZE}]")
+    if not isinstance(self.time_limit_steps, (int, np.integer)) or self.time_limit_steps < 1:
+      raise ValueError(f"time_limit_steps={self.time_limit_steps!r} is invalid; "
+                       "use a positive integer")
+    if self.enemy_mode not in enemy_lib.ENEMY_MODES:
+      raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
+                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+    if self.mission_distance is not None and not self.mission_distance > 0:
+      raise ValueError(f"mission_distance={self.mission_distance!r} is invalid; "
+                       "use a positive distance in metres or None")
+
+
+@dataclasses.dataclass(frozen=True)
+class TaskKind:
+  with_ball: bool
+  with_enemy: bool
+
+
+TASK_KINDS = {
+    "shoot": TaskKind(with_ball=True, with_enemy=False),
+    "avoid": TaskKind(with_ball=False, with_enemy=True),
+    "shoot_avoid": TaskKind(with_ball=True, with_enemy=True),
+}
+
+
+class SoccerTask(base.Task):
+  """One of the soccer tasks; the kind decides which objects exist."""
+
+  def __init__(self, kind: TaskKind, options: TaskOptions, seed=None):
+    super().__init__(random=None)
+    self._kind = kind
+    self._options = options
+    self._rng = np.random.default_rng(seed)
+    self._perceive = perception.Perception(
+        options.perception or perception.PerceptionConfig())
+    self._enemy = enemy_lib.make_enemy(options.enemy_mode)
+    self.mission_distance = options.mission_distance
+    self._steps = 0
+    self._goal = False
+    self._collision = False
+    self.last_percept = None
+
+  @property
+  def kind(self) -> TaskKind:
+    return self._kind
+
+  @property
+  def options(self) -> TaskOptions:
+    return self._options
+
+  @property
+  def rng(self) -> np.random.Generator:
+    return self._rng
+
+  def initialize_episode(self, physics: SoccerPhysics):
+    physics.configure_robot_camera(self._options.image_width, self._options.image_height)
+    poses = placement.random_placement(
+        self._rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
+        mission_distance=self.mission_distance if self._kind.with_ball else None)
+    for name, (x, y, yaw) in poses.items():
+      physics.set_pose(name, x, y, yaw)
+    for name in (names.ROBOT, names.ENEMY):
+      if name in physics.objects:
+        physics.set_motors(name, 0, 0)
+    self._enemy.reset(self._rng)
+    # The robot has seen nothing yet; its "lost" memory starts on a random side.
+    self._perceive.reset(initial_side=int(self._rng.integers(2)))
+    self._steps = 0
+    self._goal = False
+    self._collision = False
+    self.last_percept = None
+
+  def action_spec(self, physics):
+    return specs.DiscreteArray(actions.NUM_ACTIONS, dtype=np.int32, name="action")
+
+  def before_step(self, action, physics: SoccerPhysics):
+    action = np.asarray(action)
+    if action.shape != () or not np.issubdtype(action.dtype, np.integer) or not (
+        0 <= int(action) < actions.NUM_ACTIONS):
+      raise ValueError(f"action {action!r} is invalid; use an integer in "
+                       f"[0, {actions.NUM_ACTIONS}) (see mjsoccer.tasks.actions)")
+    left, right = actions.MOTOR_SIGNS[int(action)]
+    physics.set_motors(names.ROBOT, left, right)
+    if self._kind.with_enemy:
+      scene = enemy_lib.Scene(
+          enemy=physics.pose(names.ENEMY), robot=physics.pose(names.ROBOT),
+          ball=physics.pose(names.BALL) if self._kind.with_ball else None)
+      physics.set_motors(names.ENEMY, *self._enemy.motors(scene, self._rng))
+
+  def after_step(self, physics: SoccerPhysics):
+    self._steps += 1
+    self._goal = physics.ball_in_goal()
+    self._collision = physics.contact_in_last_step
+
+  def observation_spec(self, physics):
+    spec = collections.OrderedDict()
+    spec["pixels"] = specs.Array(
+        (self._options.image_height, self._options.image_width, 3), np.uint8, name="pixels")
+    if self._kind.with_ball:
+      spec["state_g"] = specs.DiscreteArray(states.N_STATES_G, dtype=np.int32, name="state_g")
+    if self._kind.with_enemy:
+      spec["state_r"] = specs.DiscreteArray(states.N_STATES_R, dtype=np.int32, name="state_r")
+    if self._kind.with_ball and self._kind.with_enemy:
+      spec["state_c"] = specs.DiscreteArray(states.N_STATES_C, dtype=np.int32, name="state_c")
+    if self._kind.with_ball:
+      spec["goal_scored"] = specs.DiscreteArray(2, dtype=np.int32, name="goal_scored")
+    if self._kind.with_enemy:
+      spec["collision"] = specs.DiscreteArray(2, dtype=np.int32, name="collision")
+    return spec
+
+  def get_observation(self, physics: SoccerPhysics):
+    pixels = physics.render_robot_camera()
+    percept = self._perceive(pixels)
+    self.last_percept = percept
+    obs = collections.OrderedDict()
+    obs["pixels"] = pixels
+    if self._kind.with_ball:
+      obs["state_g"] = np.int32(percept.state_g)
+    if self._kind.with_enemy:
+      obs["state_r"] = np.int32(percept.state_r)
+    if self._kind.with_ball and self._kind.with_enemy:
+      obs["state_c"] = np.int32(percept.state_c)
+    if self._kind.with_ball:
+      obs["goal_scored"] = np.int32(self._goal)
+    if self._kind.with_enemy:
+      obs["collision"] = np.int32(self._collision)
+    return obs
+
+  def get_reward(self, physics):
+    reward = 0.0
+    if self._goal:
+      reward += REWARD_GOAL
+    if self._collision:
+      reward += REWARD_COLLISION
+    return reward
+
+  def get_termination(self, physics):
+    if self._goal:
+      return 0.0
+    if self._steps >= self._options.time_limit_steps:
+      return 1.0
+    return None
+
+
+def make_physics(kind: TaskKind) -> SoccerPhysics:
+  xml = names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy)
+  return SoccerPhysics.from_xml_string(xml)
+
+
+def load(name: str, *, seed=None, **options) -> control.Environment:
+  """A dm_control environment for task `name` ("shoot", "avoid" or "shoot_avoid").
+
+  `seed` seeds the task's own generator (placements, the enemy, the robot's
+  initial "lost" side); the same seed gives the same trajectories. Keyword
+  options are the fields of `TaskOptions`.
+  """
+  if name not in TASK_KINDS:
+    raise ValueError(f"unknown task {name!r}; choose one of: {', '.join(TASK_KINDS)}")
+  valid = {field.name for field in dataclasses.fields(TaskOptions)}
+  unknown = sorted(set(options) - valid)
+  if unknown:
+    raise ValueError(f"unknown option(s) {', '.join(map(repr, unknown))} for task "
+                     f"{name!r}; valid options: {', '.join(sorted(valid))}")
+  kind = TASK_KINDS[name]
+  task = SoccerTask(kind, TaskOptions(**options), seed=seed)
+  physics = make_physics(kind)
+  # The task ends trials itself after time_limit_steps (exact step counts).
+  # legacy_step=False: one mj_step call for all substeps, no extra forward pass.
+  return control.Environment(physics, task, n_sub_steps=PHYSICS_SUBSTEPS,
+                             legacy_step=False)

@@ -1,0 +1,73 @@
+<!--
+  The soccer field of Asada et al. (section 7.1) at 1 unit = 1 cm, here in metres:
+  a 2.0 m x 2.0 m square centred at the origin with low walls, and a blue goal
+  0.50 m wide and 0.10 m high at the centre of the +y side. The goal line is
+  y = +1.0; a ball whose centre passes y = 1.0 + its radius between the posts
+  has scored. The ball is red, 6 cm in diameter.
+
+  mjsoccer.tasks.model attaches robot.xml twice at run time, each on a free
+  joint: the learner as "robot/" and the yellow enemy as "enemy/".
+-->
+<mujoco model="field">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.0033333333333333335" integrator="implicitfast" cone="pyramidal"/>
+  <visual>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
+    <quality shadowsize="0"/>
+    <global offwidth="640" offheight="640"/>
+  </visual>
+
+  <default>
+    <default class="field">
+      <default class="wall">
+        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"/>
+      </default>
+      <default class="goal">
+        <geom type="box" material="goal_paint" condim="3" friction="0.3 0.005 0.0001"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="turf" rgba="0.25 0.5 0.25 1"/>
+    <material name="outside" rgba="0.45 0.45 0.42 1"/>
+    <material name="wall_paint" rgba="0.85 0.85 0.85 1"/>
+    <material name="goal_paint" rgba="0.1 0.2 0.9 1"/>
+    <material name="ball_paint" rgba="0.9 0.1 0.1 1"/>
+  </asset>
+
+  <worldbody>
+    <light name="top_light" pos="0 0 3" dir="0 0 -1" directional="true" castshadow="false"
+           diffuse="0.5 0.5 0.5" specular="0 0 0"/>
+    <camera name="overhead" pos="0 0.05 2.9" xyaxes="1 0 0 0 1 0" fovy="46"/>
+    <geom name="floor" class="field" type="plane" size="1.6 1.6 0.05" material="outside"
+          condim="3" friction="0.8 0.005 0.0001"/>
+    <geom name="turf" class="field" type="box" size="1 1 0.0005" pos="0 0 -0.0004"
+          material="turf" contype="0" conaffinity="0"/>
+
+    <!-- Low walls, 8 cm high and 2 cm thick, inner faces on the field's edges. -->
+    <geom name="wall_south" class="wall" size="1.02 0.01 0.04" pos="0 -1.01 0.04"/>
+    <geom name="wall_west" class="wall" size="0.01 1.02 0.04" pos="-1.01 0 0.04"/>
+    <geom name="wall_east" class="wall" size="0.01 1.02 0.04" pos="1.01 0 0.04"/>
+    <geom name="wall_north_west" class="wall" size="0.385 0.01 0.04" pos="-0.635 1.01 0.04"/>
+    <geom name="wall_north_east" class="wall" size="0.385 0.01 0.04" pos="0.635 1.01 0.04"/>
+
+    <!-- The goal: posts, crossbar, side panels and back panel, all blue, 0.15 m deep. -->
+    <body name="goal" pos="0 1 0">
+      <geom name="goal_post_left" class="goal" size="0.01 0.01 0.05" pos="-0.26 0.0 0.05"/>
+      <geom name="goal_post_right" class="goal" size="0.01 0.01 0.05" pos="0.26 0.0 0.05"/>
+      <geom name="goal_crossbar" class="goal" size="0.27 0.01 0.01" pos="0 0.0 0.11"/>
+      <geom name="goal_side_left" class="goal" size="0.01 0.075 0.05" pos="-0.26 0.075 0.05"/>
+      <geom name="goal_side_right" class="goal" size="0.01 0.075 0.05" pos="0.26 0.075 0.05"/>
+      <geom name="goal_back" class="goal" size="0.27 0.01 0.05" pos="0 0.16 0.05"/>
+    </body>
+
+    <body name="ball" pos="0 0 0.03">
+      <freejoint name="ball_joint"/>
+      <!-- 45 g; rolling friction 3e-4 m stops a ball rolling at 0.3 m/s in about 0.5 m. -->
+      <geom name="ball_geom" type="sphere" size="0.03" mass="0.045" material="ball_paint"
+            condim="6" friction="0.6 0.005 0.0003"/>
+    </body>
+
+  </worldbody>
+</mujoco>

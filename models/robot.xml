@@ -1,0 +1,72 @@
+<!--
+  A small two-motor differential-drive soccer robot (power-wheeled steering).
+
+  Body 0.16 m wide (y) and 0.20 m long (x), forward is +x. Two driven wheels
+  sit in wheel wells inside the body's width; two frictionless ball casters,
+  front and back, are the passive support. A horizontal camera (no tilt) at the
+  front looks along +x.
+
+  The scene attaches this model twice: once as the learner ("robot/"), once as
+  the enemy ("enemy/", repainted yellow by mjsoccer.tasks.model).
+-->
+<mujoco model="robot">
+  <compiler angle="radian" autolimits="true"/>
+
+  <default>
+    <default class="robot">
+      <!-- The few simple geoms both collide and are seen (group 2, shown by default). -->
+      <default class="collision">
+        <geom group="2" condim="3" friction="0.4 0.005 0.0001"/>
+        <default class="wheel">
+          <geom type="cylinder" size="0.03 0.008" condim="3" friction="1.2 0.01 0.0001"
+                material="wheel_paint"/>
+        </default>
+        <default class="caster">
+          <geom type="sphere" size="0.015" condim="1" friction="0" material="wheel_paint"/>
+        </default>
+      </default>
+      <default class="wheel_joint">
+        <joint type="hinge" axis="0 1 0" damping="0.0002" armature="0.0001"/>
+      </default>
+      <default class="motor">
+        <!-- Target wheel speed in rad/s; 10 rad/s x 0.03 m radius = 0.3 m/s. -->
+        <velocity kv="0.05" ctrlrange="-10 10" forcerange="-0.3 0.3"/>
+      </default>
+    </default>
+  </default>
+
+  <asset>
+    <material name="body_paint" rgba="0.22 0.22 0.25 1"/>
+    <material name="wheel_paint" rgba="0.08 0.08 0.08 1"/>
+  </asset>
+
+  <worldbody>
+    <body name="chassis" childclass="robot">
+      <inertial pos="0.025 0 0.04" mass="0.9" diaginertia="0.002 0.003 0.004"/>
+      <geom name="shell" class="collision" type="box" size="0.1 0.08 0.04" pos="0 0 0.055"
+            material="body_paint" mass="0"/>
+      <!-- Three-point support: the wheels and the front caster; the centre of mass
+           sits ahead of the axle. The rear caster rides 3 mm above the floor and
+           only catches the body when it pitches back under hard acceleration. -->
+      <geom name="front_caster" class="caster" pos="0.08 0 0.015"/>
+      <geom name="rear_caster" class="caster" pos="-0.08 0 0.018"/>
+      <!-- Horizontal camera, 30 degree horizontal visual angle. MuJoCo's fovy is the
+           vertical angle: fovy = 2 atan(tan(30/2) * H / W) = 22.727 degrees for a
+           4:3 image. mjsoccer.tasks recomputes it for other aspect ratios. -->
+      <camera name="eye" pos="0.101 0 0.05" xyaxes="0 -1 0 0 0 1" fovy="22.727"/>
+      <body name="left_wheel" pos="0 0.07 0.03">
+        <joint name="left_wheel_hinge" class="wheel_joint"/>
+        <geom name="left_tyre" class="wheel" euler="1.5707963 0 0" mass="0.05"/>
+      </body>
+      <body name="right_wheel" pos="0 -0.07 0.03">
+        <joint name="right_wheel_hinge" class="wheel_joint"/>
+        <geom name="right_tyre" class="wheel" euler="1.5707963 0 0" mass="0.05"/>
+      </body>
+    </body>
+  </worldbody>
+
+  <actuator>
+    <velocity name="left_motor" class="motor" joint="left_wheel_hinge"/>
+    <velocity name="right_motor" class="motor" joint="right_wheel_hinge"/>
+  </actuator>
+</mujoco>

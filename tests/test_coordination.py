@@ -1,0 +1,207 @@
+"""Tests of the coordination methods (eqs. 10-12) and their registry."""
+
+import numpy as np
+import pytest
+
+from mjsoccer.learners import coordination
+from mjsoccer.learners import q_learning
+from mjsoccer.perception import states
+
+N_G, N_R, N_C = 319, 11, 3770
+
+
+def _tables():
+  return np.zeros((N_G, 9)), np.zeros((N_R, 9))
+
+
+def test_registry_lists_the_methods():
+  assert list(coordination.COORDINATIONS) == [
+      "only_qg", "sum", "switch", "learn", "scratch"]
+  for name, spec in coordination.COORDINATIONS.items():
+    assert spec.name == name and spec.description
+    assert spec.learns == (name in ("learn", "scratch"))
+    assert spec.state_space == ("c" if spec.learns else "g")
+    assert (spec.build is None) == spec.learns
+    assert (spec.initial_table is None) != spec.learns
+
+
+def test_unknown_method_error_names_the_choices():
+  with pytest.raises(ValueError) as error:
+    coordination.get_coordination("x")
+  assert str(error.value) == (
+      "unknown coordination method 'x'; choose one of: only_qg, sum, switch, "
+      "learn, scratch")
+
+
+def test_only_qg_ignores_the_enemy():
+  q_g, q_r = _tables()
+  q_g[10, 3] = 1.0
+  q_r[:, 3] = -1.0  # Q^r would forbid action 3
+  policy = coordination.get_coordination("only_qg").build(q_g, q_r, None)
+  rng = np.random.default_rng(0)
+  assert all(policy.act(10, r, None, rng) == 3 for r in range(N_R))
+
+
+def test_sum_picks_the_best_summed_action_neither_behaviour_prefers():
+  q_g, q_r = _tables()
+  g, r = 5, 4
+  q_g[g, :3] = [1.0, 0.8, 0.0]  # Q^g prefers action 0
+  q_r[r, :] = -0.5
+  q_r[r, :3] = [-1.0, -0.1, 0.0]  # Q^r prefers action 2
+  # sums: a0 = 0.0, a1 = 0.7, a2 = 0.0, others -0.5
+  rng = np.random.default_rng(0)
+  assert q_learning.greedy_action(q_g[g], rng) == 0
+  assert q_learning.greedy_action(q_r[r], rng) == 2
+  policy = coordination.get_coordination("sum").build(q_g, q_r, None)
+  np.testing.assert_allclose(policy.action_values(g, r, None)[:3],
+                             [0.0, 0.7, 0.0])
+  assert policy.act(g, r, None, rng) == 1
+
+
+def test_summed_table_is_indexed_g_times_11_plus_r():
+  rng = np.random.default_rng(1)
+  q_g, q_r = rng.normal(size=(N_G, 9)), rng.normal(size=(N_R, 9))
+  table = coordination.summed_table(q_g, q_r)
+  assert table.shape == (3509, 9)
+  np.testing.assert_array_equal(table[7 * 11 + 3], q_g[7] + q_r[3])
+  np.testing.assert_array_equal(table[318 * 11 + 10], q_g[318] + q_r[10])
+  policy = coordination.SumPolicy(q_g, q_r)
+  np.testing.assert_array_equal(policy.action_values(200, 6, None),
+                                table[200 * 11 + 6])
+
+
+def _switch_tables():
+  q_g, q_r = _tables()
+  q_g[:, 0] = 1.0  # Q^g always says action 0
+  q_r[:, 8] = 1.0  # Q^r always says action 8
+  return q_g, q_r
+
+
+def test_switch_uses_qr_exactly_when_only_a_large_enemy_is_seen():
+  q_g, q_r = _switch_tables()
+  policy = coordination.get_coordination("switch").build(q_g, q_r, None)
+  rng = np.random.default_rng(0)
+  both_lost = 315  # ball lost left, goal lost left
+  ball_seen_goal_lost = 243  # ball left/small, goal lost left
+  goal_seen_ball_lost = 261  # ball lost left, goal left/small/left
+  large_center, medium_center = 5, 4  # enemy codes position * 3 + size
+  assert policy.act(both_lost, large_center, None, rng) == 8
+  assert policy.act(318, 2, None, rng) == 8  # both lost right, large left enemy
+  assert policy.act(both_lost, medium_center, None, rng) == 0
+  assert policy.act(both_lost, states.ENEMY_LOST_LEFT, None, rng) == 0
+  assert policy.act(ball_seen_goal_lost, large_center, None, rng) == 0
+  assert policy.act(goal_seen_ball_lost, large_center, None, rng) == 0
+
+
+@pytest.mark.parametrize("rule, switched_pairs", [
+    ("only_enemy_large", 4 * 3),  # 4 both-lost g states x 3 large enemies
+    ("only_enemy", 4 * 9),
+    ("enemy_large", 319 * 3),
+    ("enemy_seen", 319 * 9),
+])
+def test_switch_rules_count_of_switched_states(rule, switched_pairs):
+  switch_rule = coordination.get_switch_rule(rule)
+  count = sum(switch_rule.uses_reflexive(g, r)
+              for g in range(N_G) for r in range(N_R))
+  assert count == switched_pairs
+
+
+def test_switch_default_rule_is_the_papers():
+  assert coordination.DEFAULT_SWITCH_RULE == "only_enemy_large"
+  assert coordination.SwitchRule() == coordination.SwitchRule(
+      only_enemy_seen=True, min_enemy_size=states.LARGE)
+
+
+def test_switch_accepts_a_rule_object_and_rejects_unknown_names():
+  q_g, q_r = _switch_tables()
+  spec = coordination.get_coordination("switch")
+  policy = spec.build(q_g, q_r, coordination.SwitchRule(only_enemy_seen=False))
+  assert policy.act(0, 2, None, np.random.default_rng(0)) == 8
+  with pytest.raises(ValueError, match="choose one of: only_enemy_large"):
+    spec.build(q_g, q_r, "sometimes")
+
+
+def test_eq12_initial_values_by_hand():
+  q_g, q_r = _tables()
+  q_g[261, 0] = 1.0  # ball lost left, goal code 0
+  q_g[288, 0] = 2.0  # ball lost right, goal code 0
+  q_r[5, 0] = -0.5  # enemy center/large
+  q_r[2, 0] = -0.25  # enemy left/large
+  q_g[318, 1] = 0.5  # both lost right
+  q_r[6, 1] = -1.0  # enemy right/small
+  q_c = coordination.get_coordination("learn").initial_table(q_g, q_r)
+  assert q_c.shape == (N_C, 9)
+  # Product state 261 * 11 + 5: Q^g + Q^r = 1 - 0.5.
+  assert q_c[261 * 11 + 5, 0] == pytest.approx(0.5)
+  # Occluded, goal 0, enemy left/large: 3509 + 0 * 9 + 2; stood for (261, 2).
+  assert q_c[3511, 0] == pytest.approx(0.75)
+  # Occluded, goal 0, enemy center/large: 3509 + 5; stood for (261, 5) and
+  # (288, 5): mean(1 - 0.5, 2 - 0.5) = 1.0.
+  assert q_c[3514, 0] == pytest.approx(1.0)
+  # Occluded, goal lost right, enemy right/small: 3509 + 28 * 9 + 6 = 3767;
+  # stood for (318, 6): 0.5 - 1.0.
+  assert q_c[3767, 1] == pytest.approx(-0.5)
+  assert q_c[3767, 0] == 0.0
+
+
+def test_scratch_starts_from_zeros():
+  rng = np.random.default_rng(2)
+  q_g, q_r = rng.normal(size=(N_G, 9)), rng.normal(size=(N_R, 9))
+  q_c = coordination.get_coordination("scratch").initial_table(q_g, q_r)
+  np.testing.assert_array_equal(q_c, np.zeros((N_C, 9)))
+
+
+def test_learn_temperatures_are_high_only_at_substates():
+  config = coordination.LearnConfig(alpha=0.1)
+  temperatures = config.temperatures(0)
+  assert temperatures.shape == (N_C,)
+  np.testing.assert_allclose(temperatures[:3509],
+                             coordination.NORMAL_TEMPERATURE_START)
+  np.testing.assert_allclose(temperatures[3509:],
+                             coordination.SUBSTATE_TEMPERATURE_START)
+  assert (coordination.SUBSTATE_TEMPERATURE_START >
+          coordination.NORMAL_TEMPERATURE_START)
+  assert config.temperature(0, 3508) == coordination.NORMAL_TEMPERATURE_START
+  assert config.temperature(0, 3509) == coordination.SUBSTATE_TEMPERATURE_START
+  late = config.temperatures(10**9)
+  assert late[0] == pytest.approx(coordination.NORMAL_TEMPERATURE_END)
+  assert late[-1] == pytest.approx(coordination.SUBSTATE_TEMPERATURE_END)
+
+
+def test_scratch_has_one_temperature():
+  config = coordination.ScratchConfig(alpha=0.1)
+  temperatures = config.temperatures(123)
+  np.testing.assert_allclose(temperatures, temperatures[0])
+  assert config.temperature(123, 3600) == temperatures[0]
+
+
+def test_learned_policy_is_greedy_on_the_learned_table():
+  q_c = np.zeros((N_C, 9))
+  q_c[3600, 7] = 1.0
+  policy = coordination.get_coordination("learn").policy_from_table(q_c)
+  assert policy.state_space == "c"
+  assert policy.act(None, None, 3600, np.random.default_rng(0)) == 7
+  with pytest.raises(ValueError, match="state_c is None"):
+    policy.act(0, 0, None, np.random.default_rng(0))
+
+
+def test_policies_reject_bad_tables_and_states():
+  q_g, q_r = _tables()
+  with pytest.raises(ValueError, match=r"Q\^r has shape"):
+    coordination.SumPolicy(q_g, np.zeros((10, 9)))
+  q_bad = q_g.copy()
+  q_bad[0, 0] = np.nan
+  with pytest.raises(ValueError, match="NaN"):
+    coordination.OnlyQgPolicy(q_bad)
+  policy = coordination.SumPolicy(q_g, q_r)
+  with pytest.raises(ValueError, match="state_r=11 out of range"):
+    policy.action_values(0, 11, None)
+  with pytest.raises(ValueError, match="takes no configuration"):
+    coordination.get_coordination("sum").build(q_g, q_r, "only_enemy")
+
+
+def test_policies_copy_their_tables():
+  q_g, q_r = _tables()
+  policy = coordination.OnlyQgPolicy(q_g)
+  q_g[0, 4] = 9.0
+  assert policy.action_values(0, None, None)[4] == 0.0

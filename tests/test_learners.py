@@ -1,0 +1,322 @@
+"""Tests of eqs. 4-9, Boltzmann exploration, schedules and held actions."""
+
+import math
+
+import numpy as np
+import pytest
+
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
+
+
+def _table(n_states=3):
+  return np.zeros((n_states, q_learning.N_ACTIONS))
+
+
+# Eq. 4 -----------------------------------------------------------------------
+
+
+def test_goal_directed_update_matches_hand_computation():
+  q = _table()
+  q[1, :3] = [0.0, 1.0, 2.0]  # max Q(s'=1, .) = 2
+  q[0, 2] = 1.0
+  td = q_learning.goal_directed_update(q, 0, 2, 1.0, 1, False, alpha=0.5,
+                                       gamma=0.8)
+  # target = 1 + 0.8 * 2 = 2.6; Q = 0.5 * 1 + 0.5 * 2.6 = 1.8
+  assert q[0, 2] == pytest.approx(1.8, abs=1e-12)
+  assert td == pytest.approx(1.6, abs=1e-12)
+  expected = _table()
+  expected[1, :3] = [0.0, 1.0, 2.0]
+  expected[0, 2] = 1.8
+  np.testing.assert_allclose(q, expected, atol=1e-12)  # nothing else changed
+
+
+def test_goal_directed_terminal_transition_does_not_bootstrap():
+  q = _table()
+  q[1, :] = 2.0
+  q[0, 2] = 1.0
+  q_learning.goal_directed_update(q, 0, 2, 3.0, 1, True, alpha=0.5, gamma=0.8)
+  # target = 3 (no bootstrap); Q = 0.5 * 1 + 0.5 * 3 = 2
+  assert q[0, 2] == pytest.approx(2.0, abs=1e-12)
+
+
+# Eq. 7 -----------------------------------------------------------------------
+
+
+def test_reflexive_update_uses_min_backup():
+  q = _table()
+  q[1, :3] = [-1.0, -0.5, 0.0]  # min Q^r(s'=1, .) = -1
+  q_learning.reflexive_update(q, 0, 4, 0.0, 1, False, alpha=0.5, gamma=0.1)
+  # target = 0 + 0.1 * -1 = -0.1; Q = 0.5 * 0 + 0.5 * -0.1 = -0.05
+  assert q[0, 4] == pytest.approx(-0.05, abs=1e-12)
+  q[2, 3] = -0.2
+  q_learning.reflexive_update(q, 2, 3, -1.0, 1, False, alpha=0.5, gamma=0.1)
+  # target = -1 + 0.1 * -1 = -1.1; Q = 0.5 * -0.2 + 0.5 * -1.1 = -0.65
+  assert q[2, 3] == pytest.approx(-0.65, abs=1e-12)
+
+
+def test_reflexive_terminal_transition_does_not_bootstrap():
+  q = _table()
+  q[1, :] = -1.0
+  q_learning.reflexive_update(q, 0, 0, -1.0, 1, True, alpha=0.25, gamma=0.1)
+  assert q[0, 0] == pytest.approx(-0.25, abs=1e-12)  # 0.25 * -1
+
+
+# Held actions: decision vs semi-MDP discounting ------------------------------
+
+
+def test_three_step_hold_decision_versus_smdp():
+  rewards = (1.0, 0.0, 2.0)
+  assert holding.hold_return(rewards, 0.5, "decision") == pytest.approx(3.0)
+  assert holding.hold_return(rewards, 0.5, "smdp") == pytest.approx(1.5)
+  assert holding.bootstrap_factor(0.5, 3, "decision") == pytest.approx(0.5)
+  assert holding.bootstrap_factor(0.5, 3, "smdp") == pytest.approx(0.125)
+  for mode, expected in (("decision", 5.0), ("smdp", 2.0)):
+    q = _table()
+    q[1, 0] = 4.0
+    q_learning.goal_directed_update(q, 0, 0, rewards, 1, False, alpha=1.0,
+                                    gamma=0.5, discounting=mode)
+    # decision: 3 + 0.5 * 4 = 5; smdp: 1 + 0.5 * 0 + 0.25 * 2 + 0.125 * 4 = 2
+    assert q[0, 0] == pytest.approx(expected, abs=1e-12), mode
+
+
+def test_default_discounting_is_per_decision():
+  assert holding.DEFAULT_DISCOUNTING == "decision"
+
+
+def test_unknown_discounting_mode_is_refused():
+  with pytest.raises(ValueError, match="choose one of: decision, smdp"):
+    holding.hold_return((1.0,), 0.5, "per_step")
+
+
+@pytest.mark.parametrize("bad", [
+    dict(s=-1), dict(s=3), dict(s_next=-1), dict(a=9), dict(a=-1),
+    dict(alpha=0.0), dict(alpha=1.5), dict(gamma=1.0), dict(gamma=-0.1),
+    dict(reward=[])])
+def test_update_rejects_bad_arguments(bad):
+  args = dict(s=0, a=0, reward=0.0, s_next=1, terminal=False, alpha=0.5,
+              gamma=0.8)
+  args.update(bad)
+  q = _table()
+  with pytest.raises(ValueError):
+    q_learning.goal_directed_update(q, **args)
+  np.testing.assert_array_equal(q, _table())
+
+
+def test_update_rejects_non_float64_table():
+  with pytest.raises(ValueError, match="float64"):
+    q_learning.goal_directed_update(np.zeros((3, 9), np.float32), 0, 0, 0.0,
+                                    1, False, 0.5, 0.8)
+
+
+# Eqs. 5, 8-9: greedy choices with random ties --------------------------------
+
+
+def test_greedy_action_breaks_ties_at_random_and_reproducibly():
+  q_row = np.array([0.0, 5.0, 5.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+  picks = [q_learning.greedy_action(q_row, np.random.default_rng(seed))
+           for seed in range(200)]
+  assert set(picks) == {1, 2}
+  rng_a, rng_b = np.random.default_rng(7), np.random.default_rng(7)
+  seq_a = [q_learning.greedy_action(q_row, rng_a) for _ in range(50)]
+  seq_b = [q_learning.greedy_action(q_row, rng_b) for _ in range(50)]
+  assert seq_a == seq_b
+
+
+def test_greedy_action_unique_maximum():
+  q_row = np.zeros(9)
+  q_row[6] = 0.1
+  assert q_learning.greedy_action(q_row, np.random.default_rng(0)) == 6
+
+
+def test_reflexive_learning_action_is_argmin_with_random_ties():
+  q_row = np.array([-1.0, 0.0, -1.0, -0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+  rng = np.random.default_rng(3)
+  picks = {q_learning.reflexive_learning_action(q_row, rng) for _ in range(200)}
+  assert picks == {0, 2}
+
+
+def test_greedy_action_rejects_nan():
+  with pytest.raises(ValueError, match="finite"):
+    q_learning.greedy_action(np.full(9, np.nan), np.random.default_rng(0))
+
+
+# Eq. 6 -----------------------------------------------------------------------
+
+
+def test_boltzmann_probabilities_hand_example():
+  temperature = 0.5
+  q_row = np.zeros(9)
+  q_row[4] = temperature * math.log(2.0)  # weight 2, the others weight 1
+  p = exploration.boltzmann_probabilities(q_row, temperature)
+  expected = np.full(9, 0.1)
+  expected[4] = 0.2
+  np.testing.assert_allclose(p, expected, atol=1e-12)
+
+
+def test_boltzmann_low_temperature_is_greedy_over_ties():
+  q_row = np.array([0.0, 1.0, 1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0])
+  p = exploration.boltzmann_probabilities(q_row, 1e-6)
+  expected = np.zeros(9)
+  expected[[1, 2]] = 0.5
+  np.testing.assert_allclose(p, expected, atol=1e-12)
+
+
+def test_boltzmann_high_temperature_is_uniform():
+  q_row = np.linspace(0.0, 3.0, 9)
+  p = exploration.boltzmann_probabilities(q_row, 1e6)
+  np.testing.assert_allclose(p, np.full(9, 1 / 9), atol=1e-5)
+
+
+def test_boltzmann_is_stable_for_large_values():
+  q_row = np.array([1000.0, 999.0] + [0.0] * 7)
+  p = exploration.boltzmann_probabilities(q_row, 0.01)
+  assert np.isfinite(p).all()
+  assert p[0] == pytest.approx(1.0)
+  p = exploration.boltzmann_probabilities(np.full(9, 1e300), 1.0)
+  np.testing.assert_allclose(p, np.full(9, 1 / 9))
+
+
+@pytest.mark.parametrize("temperature", [0.0, -1.0, float("nan"),
+                                         float("inf")])
+def test_boltzmann_rejects_bad_temperature(temperature):
+  with pytest.raises(ValueError, match="temperature"):
+    exploration.boltzmann_probabilities(np.zeros(9), temperature)
+
+
+def test_boltzmann_action_samples_eq6_frequencies():
+  q_row = np.zeros(9)
+  q_row[4] = math.log(2.0)  # P(4) = 0.2 at T = 1
+  rng = np.random.default_rng(0)
+  picks = np.array([exploration.boltzmann_action(q_row, 1.0, rng)
+                    for _ in range(10_000)])
+  assert np.mean(picks == 4) == pytest.approx(0.2, abs=0.015)
+  assert np.mean(picks == 0) == pytest.approx(0.1, abs=0.015)
+
+
+def test_reflexive_boltzmann_prefers_low_values():
+  q_row = np.zeros(9)
+  q_row[3] = -1.0
+  rng = np.random.default_rng(1)
+  picks = {exploration.reflexive_boltzmann_action(q_row, 0.01, rng)
+           for _ in range(100)}
+  assert picks == {3}
+
+
+# Temperature schedules -------------------------------------------------------
+
+
+def test_exponential_schedule_values():
+  schedule = exploration.TemperatureSchedule(1.0, 0.01, 100)
+  assert schedule.value(0) == pytest.approx(1.0)
+  assert schedule.value(50) == pytest.approx(0.1)
+  assert schedule.value(100) == pytest.approx(0.01)
+  assert schedule.value(10_000) == pytest.approx(0.01)
+
+
+def test_linear_schedule_values():
+  schedule = exploration.TemperatureSchedule(1.0, 0.5, 10, kind="linear")
+  assert schedule.value(5) == pytest.approx(0.75)
+  assert schedule.value(20) == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("args", [(0.0, 0.1, 10), (1.0, -0.1, 10),
+                                  (1.0, 0.1, 0), (1.0, 0.1, 10, "cosine")])
+def test_schedule_rejects_bad_parameters(args):
+  with pytest.raises(ValueError, match="TemperatureSchedule|schedule kind"):
+    exploration.TemperatureSchedule(*args)
+
+
+def test_schedule_rejects_negative_step():
+  with pytest.raises(ValueError, match="negative"):
+    exploration.goal_directed_schedule().value(-1)
+
+
+# Configs ---------------------------------------------------------------------
+
+
+def test_configs_default_to_the_papers_values():
+  goal = q_learning.GoalDirectedConfig(alpha=0.25)
+  assert (goal.gamma, goal.reward_goal) == (0.8, 3.0)
+  reflexive = q_learning.ReflexiveConfig(alpha=0.25)
+  assert (reflexive.gamma, reflexive.reward_collision) == (0.1, -1.0)
+
+
+@pytest.mark.parametrize("factory, kwargs, message", [
+    (q_learning.GoalDirectedConfig, dict(alpha=0.0), "alpha"),
+    (q_learning.GoalDirectedConfig, dict(alpha=1.1), "alpha"),
+    (q_learning.GoalDirectedConfig, dict(alpha=0.5, gamma=1.0), "gamma"),
+    (q_learning.GoalDirectedConfig, dict(alpha=0.5, reward_goal=0.0),
+     "reward_goal"),
+    (q_learning.GoalDirectedConfig, dict(alpha=0.5, discounting="x"),
+     "discounting"),
+    (q_learning.ReflexiveConfig, dict(alpha=0.5, reward_collision=1.0),
+     "reward_collision"),
+    (q_learning.ReflexiveConfig, dict(alpha=0.5, gamma=-0.5), "gamma"),
+])
+def test_configs_are_validated(factory, kwargs, message):
+  with pytest.raises(ValueError, match=message):
+    factory(**kwargs)
+
+
+# ActionHold ------------------------------------------------------------------
+
+
+def test_action_hold_holds_until_the_state_changes():
+  hold = holding.ActionHold(max_hold_steps=30)
+  assert hold.needs_decision(5)
+  hold.start(5, 2)
+  assert not hold.needs_decision(5)  # started, not yet acted: keep it
+  hold.tick(0.0)
+  assert not hold.needs_decision(5)
+  assert hold.action == 2
+  hold.tick(1.0)
+  assert hold.needs_decision(6)
+  held = hold.finish()
+  assert held == holding.HeldAction(state=5, action=2, rewards=(0.0, 1.0))
+  assert held.steps == 2
+  assert not hold.active and hold.needs_decision(6)
+
+
+def test_action_hold_respects_the_cap():
+  hold = holding.ActionHold(max_hold_steps=3)
+  hold.start(7, 0)
+  hold.tick(0.0)
+  hold.tick(0.0)
+  assert not hold.needs_decision(7)
+  hold.tick(0.0)
+  assert hold.needs_decision(7)
+  assert hold.finish().steps == 3
+
+
+def test_action_hold_default_cap_is_one_second():
+  hold = holding.ActionHold()
+  assert hold.max_hold_steps == 30
+  assert hold.max_hold_steps * holding.CONTROL_PERIOD_S == pytest.approx(1.0)
+
+
+def test_action_hold_misuse_is_reported():
+  hold = holding.ActionHold()
+  with pytest.raises(RuntimeError, match="start"):
+    hold.tick(0.0)
+  hold.start(1, 1)
+  with pytest.raises(RuntimeError, match="before any tick"):
+    hold.finish()
+  with pytest.raises(RuntimeError, match="finish"):
+    hold.start(2, 2)
+  with pytest.raises(ValueError, match="max_hold_steps"):
+    holding.ActionHold(0)
+
+
+def test_held_transition_feeds_the_update():
+  hold = holding.ActionHold()
+  hold.start(0, 1)
+  for reward in (0.0, 0.0, 3.0):
+    hold.tick(reward)
+  held = hold.finish()
+  q = _table()
+  q_learning.goal_directed_update(q, held.state, held.action, held.rewards, 2,
+                                  True, alpha=1.0, gamma=0.8,
+                                  discounting="smdp")
+  assert q[0, 1] == pytest.approx(0.64 * 3.0)  # gamma^2 * 3

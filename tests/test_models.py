@@ -1,0 +1,112 @@
+"""The MJCF models: they compile, are fully named, have the paper's sizes and
+step cleanly for 10 s under random controls."""
+
+import math
+import pathlib
+import xml.etree.ElementTree as ET
+
+import mujoco
+import numpy as np
+import pytest
+
+from mjsoccer.tasks import model as names
+from mjsoccer.tasks import soccer
+from mjsoccer.tasks.physics import SoccerPhysics, vertical_fov_deg
+
+MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
+NAMED_TAGS = ("body", "joint", "geom", "camera", "site", "motor", "velocity",
+              "position", "material", "light", "texture", "mesh")
+
+
+@pytest.mark.parametrize("filename", ["field.xml", "robot.xml"])
+def test_every_element_in_the_source_is_named(filename):
+  root = ET.parse(MODELS / filename).getroot()
+  defaults = {id(element) for default in root.iter("default") for element in default.iter()}
+  unnamed = [element.tag for element in root.iter()
+             if element.tag in NAMED_TAGS and id(element) not in defaults
+             and not element.get("name")]
+  assert unnamed == []
+
+
+@pytest.mark.parametrize("task", list(soccer.TASK_KINDS))
+def test_every_compiled_element_is_named(task):
+  model = soccer.make_physics(soccer.TASK_KINDS[task]).model.ptr
+  kinds = {mujoco.mjtObj.mjOBJ_BODY: model.nbody, mujoco.mjtObj.mjOBJ_JOINT: model.njnt,
+           mujoco.mjtObj.mjOBJ_GEOM: model.ngeom, mujoco.mjtObj.mjOBJ_CAMERA: model.ncam,
+           mujoco.mjtObj.mjOBJ_ACTUATOR: model.nu, mujoco.mjtObj.mjOBJ_MATERIAL: model.nmat}
+  for kind, count in kinds.items():
+    start = 1 if kind == mujoco.mjtObj.mjOBJ_BODY else 0  # The world body.
+    for index in range(start, count):
+      assert mujoco.mj_id2name(model, kind, index), (kind, index)
+
+
+def test_root_bodies_have_the_documented_names():
+  model = soccer.make_physics(soccer.TASK_KINDS["shoot_avoid"]).model.ptr
+  for body in ("robot/", "enemy/", "ball"):
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, body) >= 0, body
+
+
+def _geom_size(model, name):
+  return model.geom_size[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)]
+
+
+def test_sizes_follow_the_paper():
+  model = soccer.make_physics(soccer.TASK_KINDS["shoot_avoid"]).model.ptr
+  assert _geom_size(model, "ball_geom")[0] * 2 == pytest.approx(0.06)
+  shell = _geom_size(model, "robot/shell")
+  assert (2 * shell[0], 2 * shell[1]) == pytest.approx((0.20, 0.16))
+  # Goal mouth: inner faces of the posts 0.50 apart, crossbar underside at 0.10.
+  left = model.geom_pos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "goal_post_left")]
+  post = _geom_size(model, "goal_post_left")
+  assert 2 * (abs(left[0]) - post[0]) == pytest.approx(0.50)
+  bar_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "goal_crossbar")
+  assert model.geom_pos[bar_id][2] - model.geom_size[bar_id][2] == pytest.approx(0.10)
+  # Field: inner faces of the side walls 2.0 m apart.
+  east = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "wall_east")
+  assert 2 * (model.geom_pos[east][0] - model.geom_size[east][0]) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("width,height", [(160, 120), (80, 60), (120, 120)])
+def test_robot_camera_spans_thirty_degrees_horizontally(width, height):
+  fovy = math.radians(vertical_fov_deg(width, height))
+  horizontal = 2 * math.degrees(math.atan(math.tan(fovy / 2) * width / height))
+  assert horizontal == pytest.approx(30.0)
+
+
+def test_enemy_is_painted_yellow_everywhere():
+  model = soccer.make_physics(soccer.TASK_KINDS["shoot_avoid"]).model.ptr
+  root = model.body_rootid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "enemy/")]
+  for geom in range(model.ngeom):
+    if model.body_rootid[model.geom_bodyid[geom]] == root:
+      rgba = model.mat_rgba[model.geom_matid[geom]]
+      assert tuple(rgba) == pytest.approx(names.ENEMY_RGBA)
+
+
+@pytest.mark.parametrize("task", list(soccer.TASK_KINDS))
+def test_scene_steps_ten_seconds_of_random_controls_without_warnings(task):
+  physics = soccer.make_physics(soccer.TASK_KINDS[task])
+  model, data = physics.model.ptr, physics.data.ptr
+  rng = np.random.default_rng(0)
+  steps = int(10.0 / model.opt.timestep)
+  for step in range(steps):
+    if step % 10 == 0:
+      data.ctrl[:] = rng.uniform(-1, 1, model.nu) * names.MOTOR_SPEED
+    mujoco.mj_step(model, data)
+  assert np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))
+  warnings = {mujoco.mjtWarning(i).name: data.warning[i].number
+              for i in range(len(data.warning)) if data.warning[i].number}
+  assert warnings == {}
+
+
+def test_robot_drives_forward_and_turns():
+  physics = soccer.make_physics(soccer.TASK_KINDS["shoot"])
+  physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
+  physics.set_pose("ball", 0.8, 0.8)
+  physics.set_motors("robot", 1, 1)
+  physics.step(300)  # 1 s
+  x, y, yaw = physics.pose("robot")
+  assert 0.2 < y + 0.5 < 0.35  # about 0.26 m/s
+  assert abs(x) < 0.02 and abs(yaw - math.pi / 2) < 0.05
+  physics.set_motors("robot", -1, 1)
+  physics.step(60)  # 0.2 s, turning left in place
+  assert physics.pose("robot")[2] > yaw + 0.4
