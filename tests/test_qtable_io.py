@@ -47,7 +47,7 @@ def test_round_trip_is_bit_for_bit_with_metadata(tmp_path):
       tmp_path / "q_g.npz", values, space="g",
       hyperparameters={"alpha": np.float64(0.25), "gamma": 0.8,
                        "temperature": q_learning.GoalDirectedConfig(
-                           alpha=0.25).temperature},
+                           alpha=0.25).temperature_schedule},
       seed=np.int64(3), extra={"episodes": 10})
   loaded = qtable_io.load_qtable(path, expected_space="g")
   assert loaded.values.dtype == np.float64

@@ -22,6 +22,8 @@ OVERHEAD_SHAPE = (120, 120)
 CONTROL_PERIOD_S = 0.1
 # Mean absolute error, per channel level, of an H.264 frame at our CRF.
 VIDEO_MAE_TOLERANCE = 8.0
+# x264 holds this many frames at most before the first bytes reach the file.
+MAX_BUFFERED_FRAMES = 100
 
 EXPECTED_ENTITIES = {
     "/meta", "/camera", "/camera/image", "/camera/segmentation",
@@ -114,20 +116,22 @@ def _leftovers(directory: pathlib.Path) -> list[str]:
 
 def test_overlay_tints_masked_pixels_only(records):
   record = records[0]
-  overlay = frames.segmentation_overlay(record.image, record.masks)
-  assert overlay.shape == record.image.shape
+  image = np.random.default_rng(1).integers(0, 256, VIEW_SHAPE + (3,),
+                                            dtype=np.uint8)
+  overlay = frames.segmentation_overlay(image, record.masks)
+  assert overlay.shape == image.shape
   assert overlay.dtype == np.uint8
   any_mask = np.logical_or.reduce(list(record.masks.values()))
-  np.testing.assert_array_equal(overlay[~any_mask], record.image[~any_mask])
-  goal = record.masks["goal"]
+  np.testing.assert_array_equal(overlay[~any_mask], image[~any_mask])
+  goal = record.masks["goal"]  # Rows 5-14, columns 20-59.
   interior = np.zeros_like(goal)
   interior[6:14, 21:59] = True
-  expected = np.round(0.5 * record.image[interior] +
-                      0.5 * np.array(frames.OBJECT_COLOURS["goal"]))
+  blue = np.array(frames.OBJECT_COLOURS["goal"])
+  expected = np.round((image[interior] + blue) / 2)  # Half tint.
   np.testing.assert_allclose(overlay[interior], expected, atol=1)
   outline = goal & ~interior
   np.testing.assert_array_equal(overlay[outline],
-                                np.broadcast_to((0, 0, 255), (outline.sum(), 3)))
+                                np.broadcast_to(blue, (outline.sum(), 3)))
 
 
 def test_overlay_rejects_unknown_and_misshapen_masks(records):
@@ -170,7 +174,7 @@ def test_caption_names_step_state_action_and_reward(records):
   lines = frames.caption_lines(records[-1])
   text = "\n".join(lines)
   assert f"step {NUM_STEPS - 1}" in text
-  assert records[-1].state_label in text
+  assert f"state S^c {records[-1].state}: {records[-1].state_label}" in text
   assert "L:forward R:stop" in text
   assert "reward +1.000" in text and "[goal]" in text
 
@@ -193,18 +197,29 @@ def test_episode_video_decodes_to_every_frame(tmp_path, records):
   assert _leftovers(tmp_path) == []
 
 
+def _write_until_on_disk(writer: video.VideoWriter, frame: np.ndarray,
+                         directory: pathlib.Path) -> None:
+  """Appends `frame` until the encoder has put a partial file on disk."""
+  for _ in range(MAX_BUFFERED_FRAMES):
+    writer.append(frame)
+    if _leftovers(directory):
+      return
+  raise AssertionError(f"no partial video after {MAX_BUFFERED_FRAMES} frames")
+
+
 def test_exception_in_video_writer_leaves_target_untouched(tmp_path, records):
   path = tmp_path / "episode.mp4"
   frame = frames.video_frame(records[0])
   with pytest.raises(RuntimeError, match="training crashed"):
     with video.VideoWriter(path) as writer:
-      writer.append(frame)
+      _write_until_on_disk(writer, frame, tmp_path)
       raise RuntimeError("training crashed")
   assert not path.exists()
+  assert _leftovers(tmp_path) == []
   path.write_bytes(b"previous video")
   with pytest.raises(RuntimeError, match="training crashed"):
     with video.VideoWriter(path) as writer:
-      writer.append(frame)
+      _write_until_on_disk(writer, frame, tmp_path)
       raise RuntimeError("training crashed")
   assert path.read_bytes() == b"previous video"
   assert _leftovers(tmp_path) == []
@@ -280,6 +295,15 @@ def test_failed_recording_leaves_target_untouched(tmp_path, records,
     rerun_episode.record_episode(path, [], recording_name="ep", metadata={})
   assert path.read_bytes() == b"previous recording"
   assert _leftovers(tmp_path) == []
+
+
+def test_record_episode_refuses_when_rerun_is_off(tmp_path, records,
+                                                  monkeypatch):
+  monkeypatch.setenv("RERUN", "off")
+  with pytest.raises(RuntimeError, match="unset RERUN"):
+    rerun_episode.record_episode(tmp_path / "episode.rrd", records[:2],
+                                 recording_name="ep", metadata={})
+  assert list(tmp_path.iterdir()) == []
 
 
 def test_read_rrd_summary_rejects_other_files(tmp_path):

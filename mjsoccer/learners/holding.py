@@ -1,11 +1,10 @@
 """Held actions and how a held action's rewards are discounted.
 
 Asada et al.'s shooting robot [8] does not decide at every camera frame: an
-*action* is one motor command held until the quantised state changes, so that
-each decision moves the robot to a new state (the paper's section 5 speaks of
-spaces in which "each action causes the state transition"). `ActionHold` keeps
-that bookkeeping, and caps the hold so a robot that sees nothing (both ball
-and goal lost) or that chose "stop" in a static scene still decides again.
+*action* is one motor command held until the quantised state changes (this
+paper only cites [8] for it). `ActionHold` keeps that bookkeeping, and caps
+the hold so a robot that sees nothing (both ball and goal lost) or that chose
+"stop" in a static scene still decides again.
 
 Discounting a held action
 -------------------------

@@ -106,8 +106,7 @@ def reflexive_update(q: np.ndarray, s: int, a: int,
                      reward: float | Sequence[float], s_next: int,
                      terminal: bool, alpha: float, gamma: float, *,
                      discounting: str = holding.DEFAULT_DISCOUNTING) -> float:
-  """Eq. 7, in place: Q^r(s,a) <- (1-alpha)Q^r(s,a)
-  + alpha(r + gamma^r min Q^r(s',.)).
+  """Eq. 7, in place: eq. 4 with the min backup, gamma^r min Q^r(s', .).
 
   The min backup values the collision-seeking policy of eqs. 8-9. Arguments
   and return value as in `goal_directed_update`.
@@ -147,13 +146,13 @@ class GoalDirectedConfig:
     gamma: discount gamma^g.
     reward_goal: reward when the ball enters the goal (0 otherwise).
     discounting: how a held action's rewards and bootstrap are discounted.
-    temperature: Boltzmann temperature schedule (eq. 6) over decisions.
+    temperature_schedule: Boltzmann temperature (eq. 6) over decisions.
   """
   alpha: float
   gamma: float = GOAL_DIRECTED_GAMMA
   reward_goal: float = REWARD_GOAL
   discounting: str = holding.DEFAULT_DISCOUNTING
-  temperature: exploration.TemperatureSchedule = dataclasses.field(
+  temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
       default_factory=exploration.goal_directed_schedule)
 
   def __post_init__(self):
@@ -174,13 +173,14 @@ class ReflexiveConfig:
     gamma: discount gamma^r, small so the behaviour is reactive.
     reward_collision: reward for a state-action pair causing a collision.
     discounting: how a held action's rewards and bootstrap are discounted.
-    temperature: Boltzmann schedule, applied to -Q^r while learning.
+    temperature_schedule: Boltzmann temperature, applied to -Q^r while
+      learning.
   """
   alpha: float
   gamma: float = REFLEXIVE_GAMMA
   reward_collision: float = REWARD_COLLISION
   discounting: str = holding.DEFAULT_DISCOUNTING
-  temperature: exploration.TemperatureSchedule = dataclasses.field(
+  temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
       default_factory=exploration.reflexive_schedule)
 
   def __post_init__(self):

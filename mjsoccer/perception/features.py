@@ -31,6 +31,7 @@ Box = tuple[int, int, int, int]
 NO_BOX: Box = (0, 0, 0, 0)
 PIXEL_CENTRE = 0.5  # Offset from a pixel's index to its centre.
 CONNECTIVITY = 8
+MAX_PIXELS_16BIT_LABELS = 4 * 65535
 EDGE_WINDOW_FRACTION = 0.02
 """Width of the goal-edge window as a fraction of the image width (0.6 degrees
 at a 30-degree field of view: 4 columns at 160 wide, 2 at 80 wide)."""
@@ -95,16 +96,24 @@ def _largest_blob(mask: np.ndarray, min_pixels: int):
   if w == 0:
     return None
   roi = mask_u8[y:y + h, x:x + w]
+  # 16-bit labels are twice as fast here; they fit while the count can't
+  # exceed 65535 (8-connected components are at most ~1 in 4 pixels).
+  label_type = cv2.CV_16U if w * h <= MAX_PIXELS_16BIT_LABELS else cv2.CV_32S
   count, labels, stats, centroids = cv2.connectedComponentsWithStats(
-      roi, connectivity=CONNECTIVITY)
-  label = 1 if count == 2 else 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-  left, top, width, height, area = (int(v) for v in stats[label])
+      roi, connectivity=CONNECTIVITY, ltype=label_type)
+  if count == 2:
+    label = 1
+  else:
+    areas = stats[1:, cv2.CC_STAT_AREA].tolist()
+    label = 1 + areas.index(max(areas))
+  left, top, width, height, area = stats[label].tolist()
   if area < min_pixels:
     return None
+  centroid_x, centroid_y = centroids[label].tolist()
   features = ObjectFeatures(
       visible=True,
-      centroid_x=x + float(centroids[label, 0]) + PIXEL_CENTRE,
-      centroid_y=y + float(centroids[label, 1]) + PIXEL_CENTRE,
+      centroid_x=x + centroid_x + PIXEL_CENTRE,
+      centroid_y=y + centroid_y + PIXEL_CENTRE,
       area=area,
       bbox=(x + left, y + top, x + left + width, y + top + height))
   return features, labels[top:top + height, left:left + width], label

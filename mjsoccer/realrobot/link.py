@@ -265,6 +265,8 @@ class MotorLink:
     self._error: LinkLostError | None = None
     self._lost = threading.Event()
     self._acked = threading.Event()
+    self._stop_seqs: set[int] = set()  # STOP frames sent by stop()/close().
+    self._stop_acked = threading.Event()
     self._stop_threads = threading.Event()
     self._threads: list[threading.Thread] = []
     self._is_open = False
@@ -367,10 +369,9 @@ class MotorLink:
     if self._is_open:
       with self._lock:
         self._command = None  # The heartbeat must not resume the motors.
-      self._acked.clear()
       self._send_stops()
       if self._config.expect_acks and self._error is None:
-        if not self._acked.wait(self._config.ack_timeout_s):
+        if not self._stop_acked.wait(self._config.ack_timeout_s):
           _log.warning("robot on '%s' did not acknowledge STOP on close",
                        self._config.port)
     self._shutdown()
@@ -440,10 +441,14 @@ class MotorLink:
     return self._send_stops()
 
   def _send_stops(self) -> bool:
+    with self._lock:
+      self._stop_seqs.clear()
+      self._stop_acked.clear()
     written = False
     for _ in range(self._config.stop_repeats):
       try:
-        self._transmit(force_stop=True)
+        with self._lock:
+          self._stop_seqs.add(self._transmit(force_stop=True))
         written = True
       except Exception:  # pylint: disable=broad-except
         break
@@ -452,8 +457,8 @@ class MotorLink:
   # --- Transmission ------------------------------------------------------------------
 
   def _transmit(self, config_frame: bool = False,
-                force_stop: bool = False) -> None:
-    """Writes one frame (CONFIG, or the current command); tracks its ACK."""
+                force_stop: bool = False) -> int:
+    """Writes one frame (CONFIG, or the current command); returns its SEQ."""
     with self._lock:
       seq = self._seq
       self._seq = protocol.next_seq(seq)
@@ -479,7 +484,7 @@ class MotorLink:
         self._frames_sent += 1
         if self._config.expect_acks:
           self._tracker.sent(seq, now)
-        return
+        return seq
     self._fail(error)
     raise error
 
@@ -542,6 +547,8 @@ class MotorLink:
           continue
         if not self._tracker.acked_seq(frame.seq, now):
           continue
+        if frame.seq in self._stop_seqs:
+          self._stop_acked.set()
         telemetry = frame.telemetry()
         if telemetry is not None:
           self._telemetry = telemetry

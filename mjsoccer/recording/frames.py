@@ -31,7 +31,7 @@ PAINT_ORDER = ("goal", "enemy", "ball")
 TINT_ALPHA = 0.5  # Weight of the object colour in a tinted pixel.
 OUTLINE_WIDTH_PX = 1  # Inner outline of each mask, drawn in full colour.
 
-PANEL_GAP_PX = 2  # Dark column between the overhead and the robot view.
+PANEL_GAP_PX = 2  # Column between the overhead and the robot view.
 CAPTION_FONT = cv2.FONT_HERSHEY_SIMPLEX
 CAPTION_FONT_SCALE = 0.4
 CAPTION_LINE_HEIGHT_PX = 16
@@ -43,7 +43,7 @@ ELLIPSIS = "..."
 NUM_ACTIONS = 9
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)  # Arrays have no plain ==.
 class StepRecord:
   """What one control step of an episode looked like, for the recorders."""
 
@@ -143,8 +143,10 @@ def pad_to_even(frame: np.ndarray) -> np.ndarray:
   H.264 in yuv420p needs even dimensions.
   """
   height, width = frame.shape[:2]
-  pad = ((0, height % 2), (0, width % 2)) + ((0, 0),) * (frame.ndim - 2)
-  return np.pad(frame, pad) if any(p[1] for p in pad[:2]) else frame
+  if not (height % 2 or width % 2):
+    return frame
+  return cv2.copyMakeBorder(frame, 0, height % 2, 0, width % 2,
+                            cv2.BORDER_CONSTANT, value=0)
 
 
 def _resize_to_height(image: np.ndarray, height: int,
@@ -177,24 +179,24 @@ def caption_lines(record: StepRecord) -> list[str]:
     first += "  [" + ", ".join(events) + "]"
   return [
       first,
-      f"state {record.state_space}{record.state}: {record.state_label}",
+      f"state S^{record.state_space} {record.state}: {record.state_label}",
       f"action {record.action}: {record.action_label}  "
       f"Q={float(np.asarray(record.q_values)[record.action]):+.3f}",
   ]
 
 
-def caption_strip(lines: list[str], width: int) -> np.ndarray:
-  """An (h, width, 3) uint8 strip with `lines` written on it."""
-  height = len(lines) * CAPTION_LINE_HEIGHT_PX + CAPTION_MARGIN_PX
-  strip = np.empty((height, width, 3), np.uint8)
-  strip[:] = CAPTION_BACKGROUND
-  text_width = width - 2 * CAPTION_MARGIN_PX
+def _caption_height(n_lines: int) -> int:
+  return n_lines * CAPTION_LINE_HEIGHT_PX + CAPTION_MARGIN_PX if n_lines else 0
+
+
+def _draw_caption(strip: np.ndarray, lines: list[str]) -> None:
+  """Writes `lines` onto `strip`, a C-contiguous (h, w, 3) uint8 region."""
+  text_width = strip.shape[1] - 2 * CAPTION_MARGIN_PX
   for i, line in enumerate(lines):
     baseline = (i + 1) * CAPTION_LINE_HEIGHT_PX - CAPTION_MARGIN_PX // 2
     cv2.putText(strip, _fit_text(line, text_width),
                 (CAPTION_MARGIN_PX, baseline), CAPTION_FONT,
                 CAPTION_FONT_SCALE, CAPTION_TEXT_COLOUR, 1, cv2.LINE_AA)
-  return strip
 
 
 def side_by_side(overhead: np.ndarray | None,
@@ -227,15 +229,21 @@ def side_by_side(overhead: np.ndarray | None,
   panels = []
   if overhead is not None:
     panels.append(_resize_to_height(overhead, height, cv2.INTER_AREA))
-    gap = np.empty((height, PANEL_GAP_PX, 3), np.uint8)
-    gap[:] = CAPTION_BACKGROUND
-    panels.append(gap)
   panels.append(_resize_to_height(robot_view, height, cv2.INTER_NEAREST))
-  frame = np.concatenate(panels, axis=1)
-  if caption:
-    frame = np.concatenate([frame, caption_strip(caption, frame.shape[1])],
-                           axis=0)
-  return pad_to_even(frame)
+  lines = list(caption or [])
+  width = sum(p.shape[1] for p in panels) + PANEL_GAP_PX * (len(panels) - 1)
+  total_height = height + _caption_height(len(lines))
+  # Round up to even sizes; the margins keep the background colour.
+  frame = np.empty((total_height + total_height % 2, width + width % 2, 3),
+                   np.uint8)
+  frame[:] = CAPTION_BACKGROUND
+  left = 0
+  for panel in panels:
+    frame[:height, left:left + panel.shape[1]] = panel
+    left += panel.shape[1] + PANEL_GAP_PX
+  if lines:
+    _draw_caption(frame[height:], lines)
+  return frame
 
 
 def video_frame(record: StepRecord, height: int | None = None) -> np.ndarray:

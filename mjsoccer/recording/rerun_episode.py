@@ -171,7 +171,8 @@ class _EpisodeLogger:
     self._trajectories: dict[str, list[tuple[float, float]]] = {}
     self._return = 0.0
 
-  def log_static(self, recording_name: str, metadata: Mapping[str, Any]) -> None:
+  def log_static(self, recording_name: str,
+                 metadata: Mapping[str, Any]) -> None:
     log = self._stream.log
     log("meta", rr.TextDocument(_metadata_markdown(recording_name, metadata),
                                 media_type=rr.MediaType.MARKDOWN), static=True)

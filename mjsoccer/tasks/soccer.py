@@ -156,7 +156,7 @@ class SoccerTask(base.Task):
     action = np.asarray(action)
     if action.shape != () or not np.issubdtype(action.dtype, np.integer) or not (
         0 <= int(action) < actions.NUM_ACTIONS):
-      raise ValueError(f"action {action!r} is invalid; use an integer in "
+      raise ValueError(f"action {action.tolist()!r} is invalid; use an integer in "
                        f"[0, {actions.NUM_ACTIONS}) (see mjsoccer.tasks.actions)")
     left, right = actions.MOTOR_SIGNS[int(action)]
     physics.set_motors(names.ROBOT, left, right)

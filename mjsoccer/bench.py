@@ -1,0 +1,142 @@
+"""Speed benchmark: ``python -m mjsoccer.bench`` prints JSON.
+
+For one task (default ``shoot_avoid``) at one robot-camera size it measures:
+
+* ``env_steps_per_s``: control steps per second of the dm_control env, with
+  physics, the enemy, rendering and perception (random actions);
+* ``bare_limit_steps_per_s``: the same model with no env machinery: the
+  physics substeps in one ``mj_step`` call plus one ``mujoco.Renderer``
+  render per step;
+* ``env_over_bare``: the ratio of the two per-step times (1.0 is the limit);
+* ``dm_control_render_steps_per_s``: dm_control's default pixel path,
+  ``physics.render`` at the same size, with the same substeps;
+* ``perception_ms_per_frame``: segmentation, features and quantisation alone.
+
+Targets on the 2-core CPU machine: ``env_over_bare <= 1.3`` and
+``env_steps_per_s >= 500``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+
+import mjsoccer
+from mjsoccer import tasks
+
+ENV_TARGET_STEPS_PER_S = 500
+RATIO_TARGET = 1.3
+
+
+def _time_env(task: str, steps: int, width: int, height: int, seed: int) -> float:
+  import numpy as np
+  env = tasks.load(task, seed=seed, image_width=width, image_height=height)
+  rng = np.random.default_rng(seed)
+  env.reset()
+  actions = rng.integers(0, tasks.NUM_ACTIONS, size=steps).astype(np.int32)
+  start = time.perf_counter()
+  for action in actions:
+    if env.step(action).last():
+      env.reset()
+  elapsed = time.perf_counter() - start
+  env.physics.close_renderers()
+  return elapsed / steps
+
+
+def _bare_model(task: str):
+  import mujoco
+  from mjsoccer.tasks import model as names
+  kind = tasks.TASK_KINDS[task]
+  xml = names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy)
+  model = mujoco.MjModel.from_xml_string(xml)
+  return model, mujoco.MjData(model)
+
+
+def _time_bare(task: str, steps: int, width: int, height: int) -> float:
+  import mujoco
+  from mjsoccer.tasks import model as names
+  from mjsoccer.tasks import soccer
+  from mjsoccer.tasks.physics import vertical_fov_deg
+  model, data = _bare_model(task)
+  camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA)
+  model.cam_fovy[camera] = vertical_fov_deg(width, height)
+  renderer = mujoco.Renderer(model, height, width)
+  for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+               mujoco.mjtRndFlag.mjRND_SKYBOX):
+    renderer.scene.flags[flag] = 0
+  mujoco.mj_forward(model, data)
+  start = time.perf_counter()
+  for _ in range(steps):
+    mujoco.mj_step(model, data, soccer.PHYSICS_SUBSTEPS)
+    renderer.update_scene(data, camera=camera)
+    renderer.render()
+  elapsed = time.perf_counter() - start
+  renderer.close()
+  return elapsed / steps
+
+
+def _time_dm_control_render(task: str, steps: int, width: int, height: int) -> float:
+  from mjsoccer.tasks import model as names
+  from mjsoccer.tasks import soccer
+  physics = soccer.make_physics(tasks.TASK_KINDS[task])
+  physics.configure_robot_camera(width, height)
+  start = time.perf_counter()
+  for _ in range(steps):
+    physics.step(soccer.PHYSICS_SUBSTEPS)
+    physics.render(height=height, width=width, camera_id=names.ROBOT_CAMERA)
+  return (time.perf_counter() - start) / steps
+
+
+def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
+        height: int | None = None,
+        seed: int = 0) -> dict:
+  """Runs every measurement and returns the report as a dict."""
+  from mjsoccer.perception import bench_perception
+  defaults = tasks.TaskOptions()
+  width = width or defaults.image_width
+  height = height or defaults.image_height
+  env_s = _time_env(task, steps, width, height, seed)
+  bare_s = _time_bare(task, steps, width, height)
+  dm_s = _time_dm_control_render(task, max(steps // 4, 50), width, height)
+  perception_s = bench_perception.time_perception(width=width, height=height,
+                                                  repeats=steps)
+  env_rate = 1 / env_s
+  ratio = env_s / bare_s
+  return {
+      "task": task, "image_size": [width, height], "steps": steps,
+      "env_steps_per_s": round(env_rate, 1),
+      "bare_limit_steps_per_s": round(1 / bare_s, 1),
+      "env_over_bare": round(ratio, 3),
+      "dm_control_render_steps_per_s": round(1 / dm_s, 1),
+      "perception_ms_per_frame": round(perception_s * 1e3, 4),
+      "targets": {"env_over_bare_max": RATIO_TARGET,
+                  "env_steps_per_s_min": ENV_TARGET_STEPS_PER_S,
+                  "ratio_met": ratio <= RATIO_TARGET,
+                  "rate_met": env_rate >= ENV_TARGET_STEPS_PER_S},
+      "machine": {"python": platform.python_version(), "processor": platform.machine(),
+                  "mujoco_gl": __import__("os").environ.get("MUJOCO_GL"),
+                  "mjsoccer": mjsoccer.__version__},
+  }
+
+
+def main(argv=None) -> int:
+  parser = argparse.ArgumentParser(prog="python -m mjsoccer.bench", description=__doc__,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser.add_argument("--task", default="shoot_avoid", choices=tasks.TASKS)
+  parser.add_argument("--steps", type=int, default=2000, help="control steps to time")
+  parser.add_argument("--width", type=int, default=None,
+                      help="robot camera width (px); default: the tasks' default")
+  parser.add_argument("--height", type=int, default=None,
+                      help="robot camera height (px); default: the tasks' default")
+  parser.add_argument("--seed", type=int, default=0)
+  args = parser.parse_args(argv)
+  if args.steps < 10:
+    parser.error(f"--steps {args.steps} is too few to time; use at least 10")
+  print(json.dumps(run(args.task, args.steps, args.width, args.height, args.seed), indent=2))
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())
