@@ -279,9 +279,10 @@ def test_heartbeat_keeps_the_robot_running_without_new_commands(robot):
 
 def test_sequence_numbers_wrap_without_losing_acks(robot):
   with MotorLink(LinkConfig(port=robot.port)) as link:
-    for i in range(300):
-      done = robot.firmware.commands_received + 1
-      link.send(i % 100, -(i % 100))
+    for batch in range(3):  # Batches of 100 keep < 256 frames in flight.
+      done = robot.firmware.commands_received + 100
+      for i in range(100):
+        link.send(i, -i)
       wait_for(lambda: robot.firmware.commands_received >= done)
     wait_for(lambda: link.stats.acks_received >= 300)
     stats = link.stats

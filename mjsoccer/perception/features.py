@@ -126,12 +126,11 @@ def _goal_features(mask: np.ndarray, min_pixels: int) -> GoalFeatures:
   blob, labels, label = found
   window = min(labels.shape[1],
                max(1, math.ceil(EDGE_WINDOW_FRACTION * mask.shape[1])))
-  left_heights = (labels[:, :window] == label).sum(axis=0)
-  right_heights = (labels[:, -window:] == label).sum(axis=0)
+  column_heights = np.count_nonzero(labels == label, axis=0).tolist()
   return GoalFeatures(blob.visible, blob.centroid_x, blob.centroid_y,
                       blob.area, blob.bbox,
-                      left_edge_height=int(left_heights.max()),
-                      right_edge_height=int(right_heights.max()))
+                      left_edge_height=max(column_heights[:window]),
+                      right_edge_height=max(column_heights[-window:]))
 
 
 def _object_features(mask: np.ndarray, min_pixels: int) -> ObjectFeatures:

@@ -503,7 +503,6 @@ class MotorLink:
       self._error = error
       self._command = None
     self._stop_threads.set()
-    self._lost.set()
     _log.error("%s", error)
     self._send_stops()
     if self._on_lost is not None:
@@ -511,9 +510,13 @@ class MotorLink:
         self._on_lost(error)
       except Exception:  # pylint: disable=broad-except
         _log.exception("on_lost callback failed")
+    self._lost.set()  # Last: wait_lost() returns after STOP and on_lost.
 
   def wait_lost(self, timeout_s: float | None = None) -> bool:
-    """Blocks until the link is lost or `timeout_s` passes; True if lost."""
+    """Blocks until the link is lost and handled, or `timeout_s` passes.
+
+    Returns True if lost; by then STOP was attempted and `on_lost` called.
+    """
     return self._lost.wait(timeout_s)
 
   # --- Threads -------------------------------------------------------------------------
