@@ -15,6 +15,8 @@
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
     <quality shadowsize="0"/>
     <global offwidth="640" offheight="640"/>
+    <!-- Near clip 0.002 x extent (about 8 mm): a ball touching the robot stays in view. -->
+    <map znear="0.002"/>
   </visual>
 
   <default>

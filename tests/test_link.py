@@ -1,7 +1,9 @@
-"""Tests of the host driver (link.py) against the Python firmware (fake_robot.py)."""
+"""Tests of the host driver (link.py) against the firmware (fake_robot.py)."""
 
 import dataclasses
 import struct
+import subprocess
+import sys
 import time
 
 import pytest
@@ -50,6 +52,11 @@ class Robot:
   def last_command_type(self):
     return self.commands[-1][0].msg_type
 
+  def stops_since_last_motor(self):
+    types = [frame.msg_type for frame, _ in self.commands]
+    motor = max(i for i, t in enumerate(types) if t == MessageType.MOTOR)
+    return types[motor + 1:].count(MessageType.STOP)
+
 
 @pytest.fixture
 def robot():
@@ -67,11 +74,12 @@ def acks_after(link, count):
   wait_for(lambda: link.stats.acks_received >= target)
 
 
-# --- Configuration and actions ---------------------------------------------------
+# --- Configuration and actions ------------------------------------------------
 
 
 def test_config_rejects_a_heartbeat_slower_than_the_watchdog_allows():
-  with pytest.raises(ValueError, match=r"heartbeat_hz >= 10 or raise watchdog_ms"):
+  with pytest.raises(ValueError,
+                     match=r"heartbeat_hz >= 10 or raise watchdog_ms"):
     LinkConfig(port="x", heartbeat_hz=5, watchdog_ms=200)
   LinkConfig(port="x", heartbeat_hz=5, watchdog_ms=400)  # 2 per period: fine.
 
@@ -102,7 +110,7 @@ def test_out_of_range_action_explains_the_encoding():
     action_to_motor_values(9, 60)
 
 
-# --- ACK tracking (pure) -------------------------------------------------------------
+# --- ACK tracking (pure) ------------------------------------------------------
 
 
 def test_tracker_counts_one_lost_ack_without_losing_the_link():
@@ -110,7 +118,9 @@ def test_tracker_counts_one_lost_ack_without_losing_the_link():
   tracker.sent(1, now=0.00)
   tracker.sent(2, now=0.05)
   assert tracker.acked_seq(2, now=0.06)  # ACK 1 never came.
-  assert (tracker.missed, tracker.consecutive_missed, tracker.acked) == (1, 0, 1)
+  assert tracker.missed == 1
+  assert tracker.consecutive_missed == 0
+  assert tracker.acked == 1
   assert tracker.last_rtt_s == pytest.approx(0.01)
   assert not tracker.acked_seq(1, now=0.07)  # Late: no longer pending.
   assert tracker.unexpected == 1
@@ -129,7 +139,7 @@ def test_tracker_counts_consecutive_expiries_until_an_ack_arrives():
   assert tracker.missed == 3
 
 
-# --- Firmware (pure, fake clock) ---------------------------------------------------
+# --- Firmware (pure, fake clock) ----------------------------------------------
 
 
 def decode_acks(data):
@@ -155,14 +165,16 @@ def test_firmware_applies_motor_and_acks_with_telemetry():
 
 def test_firmware_saturates_raw_wire_values_and_flags_it():
   firmware = RobotFirmware(clock=FakeClock())
-  frame = protocol.encode_frame(MessageType.MOTOR, 0, struct.pack(">bb", 127, -128))
+  frame = protocol.encode_frame(MessageType.MOTOR, 0,
+                                struct.pack(">bb", 127, -128))
   (ack,) = decode_acks(firmware.feed(frame))
   assert firmware.motor_values == (100, -100)
   assert ack.telemetry().value_clamped
 
 
 @pytest.mark.parametrize("config_ms, expected_ms", [(None, 200), (100, 100)])
-def test_firmware_watchdog_trips_exactly_after_its_period(config_ms, expected_ms):
+def test_firmware_watchdog_trips_exactly_after_its_period(config_ms,
+                                                          expected_ms):
   clock = FakeClock()
   firmware = RobotFirmware(clock=clock)
   if config_ms is not None:
@@ -200,7 +212,8 @@ def test_firmware_watchdog_is_not_fed_by_corrupt_frames_or_acks():
 
 def test_firmware_saturates_config_to_its_range():
   firmware = RobotFirmware(clock=FakeClock())
-  firmware.feed(protocol.encode_frame(MessageType.CONFIG, 0, struct.pack(">H", 5)))
+  firmware.feed(protocol.encode_frame(MessageType.CONFIG, 0,
+                                      struct.pack(">H", 5)))
   assert firmware.watchdog_ms == protocol.WATCHDOG_MS_MIN
 
 
@@ -217,7 +230,7 @@ def test_firmware_faults_drop_acks_and_silence():
     firmware.inject_partial_frame(14)
 
 
-# --- Opening ----------------------------------------------------------------------------
+# --- Opening ------------------------------------------------------------------
 
 
 def test_missing_port_error_names_it_and_how_to_list_ports():
@@ -248,7 +261,7 @@ def test_one_way_link_on_a_loop_url_opens_and_sends():
     assert link.error is None
 
 
-# --- Driving the robot over a pty ---------------------------------------------------------
+# --- Driving the robot over a pty ---------------------------------------------
 
 
 def test_send_clamps_drives_the_robot_and_exposes_telemetry(robot):
@@ -292,7 +305,7 @@ def test_sequence_numbers_wrap_without_losing_acks(robot):
   assert stats.missed_acks == 0 and stats.unexpected_acks == 0
 
 
-# --- Faults -----------------------------------------------------------------------------------
+# --- Faults -------------------------------------------------------------------
 
 
 def test_garbage_from_the_robot_is_skipped(robot):
@@ -410,7 +423,7 @@ def test_silent_host_trips_the_firmware_watchdog(robot):
   assert robot.firmware.watchdog_trips == 1
 
 
-# --- Stopping -----------------------------------------------------------------------------------
+# --- Stopping -----------------------------------------------------------------
 
 
 def test_stop_on_context_exit(robot):
@@ -420,6 +433,7 @@ def test_stop_on_context_exit(robot):
   # close() returns once the robot acknowledged a STOP: no waiting needed.
   assert robot.firmware.motor_values == (0, 0)
   assert robot.last_command_type() == MessageType.STOP
+  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
   assert robot.firmware.watchdog_trips == 0
 
 
@@ -432,6 +446,7 @@ def test_stop_on_exception_inside_the_block(robot, exception):
       raise exception("camera crashed")
   assert robot.firmware.motor_values == (0, 0)
   assert robot.last_command_type() == MessageType.STOP
+  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
   assert robot.firmware.watchdog_trips == 0
 
 
@@ -448,3 +463,30 @@ def test_stop_keeps_the_link_open_and_send_resumes(robot):
     assert link.command == (0, 0)
     link.send(20, 20)
     wait_for(lambda: robot.firmware.motor_values == (20, 20))
+
+
+FORGETFUL_SCRIPT = """
+import sys
+from mjsoccer.realrobot.link import LinkConfig, MotorLink
+link = MotorLink(LinkConfig(port=sys.argv[1])).open()
+link.send(40, 40)
+print("sent", flush=True)
+sys.stdin.readline()  # Exit, never calling close(), once the test says so.
+"""
+
+
+def test_stop_at_interpreter_exit_without_close(robot):
+  process = subprocess.Popen(
+      [sys.executable, "-c", FORGETFUL_SCRIPT, robot.port],
+      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+  try:
+    assert process.stdout.readline() == "sent\n"
+    wait_for(lambda: robot.firmware.motor_values == (40, 40))
+    process.communicate("\n", timeout=5)
+  finally:
+    process.kill()
+  assert process.returncode == 0
+  assert robot.firmware.motor_values == (0, 0)
+  assert robot.last_command_type() == MessageType.STOP
+  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
+  assert robot.firmware.watchdog_trips == 0

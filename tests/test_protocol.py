@@ -92,7 +92,8 @@ def test_false_start_in_garbage_does_not_hide_the_next_frame():
   # "AA 55 05" looks like a header with LEN 5 and swallows the real frame's
   # first bytes; the one-byte resync still finds it.
   decoder = FrameDecoder()
-  frames = decoder.feed(b"\xaa\x55\x05\x99\x00" + protocol.encode_motor(7, 1, 2))
+  false_start = b"\xaa\x55\x05\x99\x00"
+  frames = decoder.feed(false_start + protocol.encode_motor(7, 1, 2))
   assert [(f.seq, f.motor_values()) for f in frames] == [(7, (1, 2))]
   assert decoder.stats.bad_crc + decoder.stats.bad_length >= 1
 
@@ -189,7 +190,8 @@ def test_clamping_rejects_non_numbers():
 
 
 def test_config_range_is_checked():
-  with pytest.raises(ValueError, match="watchdog_ms=10 is out of range 50..2000"):
+  with pytest.raises(ValueError,
+                     match="watchdog_ms=10 is out of range 50..2000"):
     protocol.encode_config(0, 10)
 
 

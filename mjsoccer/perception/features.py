@@ -10,9 +10,10 @@ scene drawn at twice the resolution has exactly twice the coordinates.
 Each object is its mask's *largest 8-connected component*, not all its mask
 pixels: a stray speck or a colour fringe elsewhere in the image then neither
 drags the centroid nor stretches the box. Components are labelled only inside
-the bounding rectangle of the mask's pixels, which keeps the cost low (the
-whole perception is ~0.1 ms at 160x120; see `bench_perception`). The object is
-visible when that component has at least the minimum blob area.
+the bounding rectangle of the mask's pixels, with 16-bit labels: this costs
+~10-13 us an object at 160x120, 2-4 us more than moments of all mask pixels
+(the whole perception is ~0.145 ms a frame; see `bench_perception`). The
+object is visible when that component has at least the minimum blob area.
 """
 
 from __future__ import annotations
@@ -35,6 +36,9 @@ MAX_PIXELS_16BIT_LABELS = 4 * 65535
 EDGE_WINDOW_FRACTION = 0.02
 """Width of the goal-edge window as a fraction of the image width (0.6 degrees
 at a 30-degree field of view: 4 columns at 160 wide, 2 at 80 wide)."""
+EDGE_MIN_FRACTION = 0.5
+"""A column in the edge window shorter than this fraction of the window's
+tallest is a sliver (rasterised slanted edge, stray pixel), not the edge."""
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -64,9 +68,9 @@ class GoalFeatures(ObjectFeatures):
   """The goal's blob plus the heights of its left and right edges."""
 
   left_edge_height: int
-  """Pixels of the blob in its tallest column among the leftmost few
-  (`EDGE_WINDOW_FRACTION` of the image width), so a short one-pixel column
-  at the very edge does not decide it."""
+  """Blob pixels in its leftmost column, skipping sliver columns: the
+  outermost of the leftmost few (`EDGE_WINDOW_FRACTION` of the image width)
+  that is at least half as tall as the tallest of them."""
   right_edge_height: int
   """The same for the rightmost columns."""
 
@@ -119,6 +123,16 @@ def _largest_blob(mask: np.ndarray, min_pixels: int):
   return features, labels[top:top + height, left:left + width], label
 
 
+def _edge_height(outermost_first: list[int]) -> int:
+  """Height of the outermost column at least `EDGE_MIN_FRACTION` as tall as
+  the tallest in the window: a sliver column at the edge is skipped, and the
+  edge is not biased inwards (taking the window's maximum would be, on the
+  shorter side of a slanted goal)."""
+  tallest = max(outermost_first)
+  return next(height for height in outermost_first
+              if height >= EDGE_MIN_FRACTION * tallest)
+
+
 def _goal_features(mask: np.ndarray, min_pixels: int) -> GoalFeatures:
   found = _largest_blob(mask, min_pixels)
   if found is None:
@@ -126,11 +140,11 @@ def _goal_features(mask: np.ndarray, min_pixels: int) -> GoalFeatures:
   blob, labels, label = found
   window = min(labels.shape[1],
                max(1, math.ceil(EDGE_WINDOW_FRACTION * mask.shape[1])))
-  column_heights = np.count_nonzero(labels == label, axis=0).tolist()
+  heights = np.count_nonzero(labels == label, axis=0).tolist()
   return GoalFeatures(blob.visible, blob.centroid_x, blob.centroid_y,
                       blob.area, blob.bbox,
-                      left_edge_height=max(column_heights[:window]),
-                      right_edge_height=max(column_heights[-window:]))
+                      left_edge_height=_edge_height(heights[:window]),
+                      right_edge_height=_edge_height(heights[::-1][:window]))
 
 
 def _object_features(mask: np.ndarray, min_pixels: int) -> ObjectFeatures:
@@ -140,13 +154,14 @@ def _object_features(mask: np.ndarray, min_pixels: int) -> ObjectFeatures:
 
 def _check_masks(masks: Masks) -> tuple[int, int]:
   if not isinstance(masks, Masks):
-    raise ValueError(f"expected Masks (from segment); got {type(masks).__name__}")
+    raise ValueError("expected Masks (from segment); "
+                     f"got {type(masks).__name__}")
   shape = masks.ball.shape
   for name in ("ball", "goal", "enemy"):
     mask = getattr(masks, name)
     if mask.dtype != np.bool_ or mask.ndim != 2 or mask.shape != shape:
-      raise ValueError(f"mask {name} must be a 2-D bool array of shape {shape}; "
-                       f"got {mask.dtype} of shape {mask.shape}")
+      raise ValueError(f"mask {name} must be a 2-D bool array of shape "
+                       f"{shape}; got {mask.dtype} of shape {mask.shape}")
   return shape
 
 

@@ -26,7 +26,7 @@ from mjsoccer.perception.segmentation import segment
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
 from mjsoccer.perception.thresholds import ColourThresholds
 
-DEFAULT_HORIZONTAL_FOV_DEG = 30.0  # Section 7.1: "its visual angle is 30 degrees".
+DEFAULT_HORIZONTAL_FOV_DEG = 30.0  # Section 7.1: "its visual angle is 30".
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -31,7 +31,7 @@ class Masks:
 
 
 def check_image(image_rgb: object) -> np.ndarray:
-  """Returns ``image_rgb`` if it is a non-empty HxWx3 uint8 array, else raises."""
+  """``image_rgb`` if it is a non-empty HxWx3 uint8 array; else ValueError."""
   if not isinstance(image_rgb, np.ndarray):
     raise ValueError("expected an HxWx3 uint8 RGB numpy array; "
                      f"got {type(image_rgb).__name__}")
@@ -50,10 +50,11 @@ def check_image(image_rgb: object) -> np.ndarray:
 
 def _in_range(hsv: np.ndarray, colour: HSVRange) -> np.ndarray:
   bounds = colour.bounds()
-  mask = cv2.inRange(hsv, *bounds[0])
-  for lower, upper in bounds[1:]:
-    cv2.bitwise_or(mask, cv2.inRange(hsv, lower, upper), dst=mask)
-  return mask.astype(bool)
+  if len(bounds) == 1:
+    return cv2.inRange(hsv, *bounds[0]).astype(bool)
+  (lower_a, upper_a), (lower_b, upper_b) = bounds  # A wrapped hue range.
+  return np.logical_or(cv2.inRange(hsv, lower_a, upper_a),
+                       cv2.inRange(hsv, lower_b, upper_b))
 
 
 def segment(image_rgb: np.ndarray, thresholds: ColourThresholds) -> Masks:

@@ -10,9 +10,11 @@ rgba (0.9, 0.1, 0.1) at hue 0, the goal (0.1, 0.2, 0.9) at hue 116, the enemy
 (0.95, 0.8, 0.1) at hue 25, each at saturation ~227. Shading scales all three
 channels alike, so it changes V (from ~40 %, V ~92, to 100 %) but leaves H and
 S where they are. The floor (0.25, 0.5, 0.25) is hue 60, S 128; the walls and
-the robot's body are grey (S 0). Multisampling blends colours along edges; the
-bounds keep every blend of less than about half an object's colour out of
-that object's mask and out of the others':
+the robot's body are grey (S 0). Multisampling blends colours along edges. With
+these bounds no blend of an object with the floor, a wall, a dark body or
+another object, at any mix (checked in 1 % steps) and shade (40-100 %), falls
+in a *third* object's mask; an object's own mask keeps its edge pixels from
+~40-75 % coverage (15 % against a dark body):
 
 * ``v_min`` 50 (20 %) for all: below the darkest rendered shade (V 92) with
   room for dim real lighting; darker pixels have a hue dominated by sensor
@@ -40,6 +42,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import numbers
 import os
 import tempfile
 from importlib import resources
@@ -48,19 +51,22 @@ from typing import Any
 HUE_MAX = 179  # OpenCV's 8-bit hue is degrees / 2.
 CHANNEL_MAX = 255  # Saturation and value.
 
+HSV = tuple[int, int, int]
 _RANGE_FIELDS = ("h_min", "h_max", "s_min", "s_max", "v_min", "v_max")
 _THRESHOLD_OBJECTS = ("ball", "goal", "enemy")
 _THRESHOLD_KEYS = _THRESHOLD_OBJECTS + ("min_blob_fraction",)
 DEFAULT_THRESHOLDS_FILE = "default_thresholds.json"
 
 
-def _check_int(name: str, value: Any, upper: int) -> None:
-  if isinstance(value, bool) or not isinstance(value, int):
+def _check_int(name: str, value: Any, upper: int) -> int:
+  if isinstance(value, bool) or not isinstance(value, numbers.Integral):
     raise ValueError(f"{name} must be an integer in 0..{upper}; "
                      f"got {value!r} ({type(value).__name__})")
+  value = int(value)
   if not 0 <= value <= upper:
     raise ValueError(f"{name} = {value} is out of range; expected 0..{upper} "
                      "(OpenCV 8-bit HSV: hue 0-179, saturation/value 0-255)")
+  return value
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
@@ -76,10 +82,12 @@ class HSVRange:
 
   def __post_init__(self):
     for name in _RANGE_FIELDS:
-      _check_int(name, getattr(self, name),
-                 HUE_MAX if name.startswith("h") else CHANNEL_MAX)
+      value = _check_int(name, getattr(self, name),
+                         HUE_MAX if name.startswith("h") else CHANNEL_MAX)
+      object.__setattr__(self, name, value)  # numpy integers become int.
     for channel in ("s", "v"):
-      low, high = getattr(self, f"{channel}_min"), getattr(self, f"{channel}_max")
+      low = getattr(self, f"{channel}_min")
+      high = getattr(self, f"{channel}_max")
       if low > high:
         raise ValueError(f"{channel}_min = {low} exceeds {channel}_max = {high}; "
                          f"only hue may wrap, so {channel}_min <= {channel}_max")
@@ -89,7 +97,7 @@ class HSVRange:
     """Whether the hue range wraps through 0 (``h_min..179`` and ``0..h_max``)."""
     return self.h_min > self.h_max
 
-  def bounds(self) -> tuple[tuple[tuple[int, int, int], tuple[int, int, int]], ...]:
+  def bounds(self) -> tuple[tuple[HSV, HSV], ...]:
     """``(lower, upper)`` pairs for `cv2.inRange`: one, or two if it wraps."""
     if self.wraps:
       return (((self.h_min, self.s_min, self.v_min),
@@ -150,7 +158,8 @@ class ColourThresholds:
     """`ColourThresholds` from a dict shaped like `to_dict`'s result."""
     if not isinstance(data, dict):
       raise ValueError(f"{where} must be a JSON object with keys "
-                       f"{', '.join(_THRESHOLD_KEYS)}; got {type(data).__name__}")
+                       f"{', '.join(_THRESHOLD_KEYS)}; "
+                       f"got {type(data).__name__}")
     _check_keys(data, _THRESHOLD_KEYS, where)
     ranges = {name: HSVRange.from_dict(data[name], f"{where}: {name}")
               for name in _THRESHOLD_OBJECTS}
@@ -192,11 +201,13 @@ def load_thresholds(path: str | os.PathLike) -> ColourThresholds:
   try:
     data = json.loads(text)
   except json.JSONDecodeError as error:
-    raise ValueError(f"threshold file {path!r} is not valid JSON: {error}") from None
+    raise ValueError(
+        f"threshold file {path!r} is not valid JSON: {error}") from None
   return ColourThresholds.from_dict(data, where=f"threshold file {path!r}")
 
 
-def save_thresholds(thresholds: ColourThresholds, path: str | os.PathLike) -> None:
+def save_thresholds(thresholds: ColourThresholds,
+                    path: str | os.PathLike) -> None:
   """Writes ``thresholds`` as JSON atomically (temporary file, then rename)."""
   if not isinstance(thresholds, ColourThresholds):
     raise ValueError("save_thresholds needs ColourThresholds; "

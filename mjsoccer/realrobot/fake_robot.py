@@ -116,7 +116,7 @@ class RobotFirmware:
     left, right = self._motor_values
     return left * scale, right * scale
 
-  # --- Pure core ---------------------------------------------------------------
+  # --- Pure core --------------------------------------------------------------
 
   def feed(self, data: bytes) -> bytes:
     """Consumes received bytes; returns the bytes to transmit (ACKs, faults)."""
@@ -154,8 +154,9 @@ class RobotFirmware:
     elif frame.msg_type == protocol.MessageType.STOP:
       self._motor_values = (0, 0)
     elif frame.msg_type == protocol.MessageType.CONFIG:
-      self._watchdog_ms = min(protocol.WATCHDOG_MS_MAX,
-                              max(protocol.WATCHDOG_MS_MIN, frame.watchdog_ms()))
+      self._watchdog_ms = min(
+          protocol.WATCHDOG_MS_MAX,
+          max(protocol.WATCHDOG_MS_MIN, frame.watchdog_ms()))
     else:  # An ACK is not a command and does not feed the watchdog.
       self.ignored_frames += 1
       return
@@ -184,7 +185,7 @@ class RobotFirmware:
     self._outbox += protocol.encode_ack(seq, telemetry)
     self.acks_sent += 1
 
-  # --- Fault injection ---------------------------------------------------------
+  # --- Fault injection --------------------------------------------------------
 
   def inject_garbage(self, data: bytes = GARBAGE_DEFAULT) -> None:
     """Queues raw bytes that are no frame (line noise)."""
@@ -220,7 +221,7 @@ class RobotFirmware:
     if not self._port_closed.wait(timeout_s):
       raise RuntimeError(f"pty server did not close the port in {timeout_s} s")
 
-  # --- pty server --------------------------------------------------------------
+  # --- pty server -------------------------------------------------------------
 
   def serve_on_pty(self) -> str:
     """Starts serving on a new pty; returns the path for the host to open."""
@@ -253,7 +254,8 @@ class RobotFirmware:
   def _serve(self) -> None:
     try:
       while not self._stop_requested.is_set():
-        if self._close_port_requested.is_set() and not self._port_closed.is_set():
+        if (self._close_port_requested.is_set()
+            and not self._port_closed.is_set()):
           self._close_fds()
           self._port_closed.set()
         if self._port_closed.is_set():

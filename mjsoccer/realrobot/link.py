@@ -72,6 +72,7 @@ class LinkConfig:
   port: str
   """Serial port or pyserial URL: ``/dev/ttyUSB0``, ``COM3``, ``loop://``."""
   baudrate: int = 115200
+  """Line speed; must match the firmware (8N1, no flow control)."""
   read_timeout_s: float = 0.05
   """Serial read timeout; bounds how long the reader waits per read."""
   write_timeout_s: float = 0.1
@@ -103,7 +104,8 @@ class LinkConfig:
       if not getattr(self, name) > 0:
         raise ValueError(f"LinkConfig.{name} must be > 0, got "
                          f"{getattr(self, name)!r}")
-    if not protocol.WATCHDOG_MS_MIN <= self.watchdog_ms <= protocol.WATCHDOG_MS_MAX:
+    if not (protocol.WATCHDOG_MS_MIN <= self.watchdog_ms
+            <= protocol.WATCHDOG_MS_MAX):
       raise ValueError(
           f"LinkConfig.watchdog_ms={self.watchdog_ms} is out of range "
           f"{protocol.WATCHDOG_MS_MIN}..{protocol.WATCHDOG_MS_MAX}")
@@ -143,7 +145,9 @@ class AckTracker:
 
   def __init__(self, ack_timeout_s: float):
     self._ack_timeout_s = ack_timeout_s
-    self._pending: collections.OrderedDict[int, float] = collections.OrderedDict()
+    # SEQ -> time sent, oldest first.
+    self._pending: collections.OrderedDict[int, float] = (
+        collections.OrderedDict())
     self.reset()
 
   def reset(self) -> None:
@@ -272,7 +276,7 @@ class MotorLink:
     self._is_open = False
     self._closed = False
 
-  # --- Properties --------------------------------------------------------------
+  # --- Properties -------------------------------------------------------------
 
   @property
   def config(self) -> LinkConfig:
@@ -312,7 +316,7 @@ class MotorLink:
           watchdog_trips=self._watchdog_trips, last_rtt_s=tracker.last_rtt_s,
           decoder=dataclasses.replace(self._decoder.stats))
 
-  # --- Lifecycle -----------------------------------------------------------------
+  # --- Lifecycle --------------------------------------------------------------
 
   def open(self) -> MotorLink:
     """Opens the port, checks the robot answers, starts the threads."""
@@ -401,7 +405,7 @@ class MotorLink:
   def __exit__(self, *exc_info) -> None:
     self.close()
 
-  # --- Commands --------------------------------------------------------------------
+  # --- Commands ---------------------------------------------------------------
 
   def check(self) -> None:
     """Raises the `LinkLostError` if the link failed, or if it is not open."""
@@ -454,7 +458,7 @@ class MotorLink:
         break
     return written
 
-  # --- Transmission ------------------------------------------------------------------
+  # --- Transmission -----------------------------------------------------------
 
   def _transmit(self, config_frame: bool = False,
                 force_stop: bool = False) -> int:
@@ -519,7 +523,7 @@ class MotorLink:
     """
     return self._lost.wait(timeout_s)
 
-  # --- Threads -------------------------------------------------------------------------
+  # --- Threads ----------------------------------------------------------------
 
   def _start_thread(self, target: Callable[[], None], role: str) -> None:
     thread = threading.Thread(

@@ -47,8 +47,10 @@ INT16_MIN, INT16_MAX = -(1 << 15), (1 << 15) - 1
 UINT16_MAX = (1 << 16) - 1
 
 # ACK telemetry flags (bit masks).
-FLAG_WATCHDOG_TRIPPED = 0x01  # The watchdog stopped running motors since the last ACK.
-FLAG_VALUE_CLAMPED = 0x02  # The acknowledged MOTOR frame held a value beyond +-100.
+# The watchdog stopped running motors since the last ACK.
+FLAG_WATCHDOG_TRIPPED = 0x01
+# The acknowledged MOTOR frame held a value beyond +-100.
+FLAG_VALUE_CLAMPED = 0x02
 
 _TELEMETRY_FORMAT = ">BhhH"  # flags, left mrad/s, right mrad/s, battery mV.
 TELEMETRY_SIZE = struct.calcsize(_TELEMETRY_FORMAT)  # 7

@@ -275,7 +275,7 @@ def record_episode(path: str | os.PathLike[str],
   if not stream.is_enabled():
     raise RuntimeError("Rerun logging is disabled, probably by RERUN=off in "
                        "the environment; unset RERUN to record episodes")
-  stream.set_log_time_enabled(False)  # Keep files free of wall-clock time.
+  stream.set_log_time_enabled(False)  # Timelines: step and sim_time only.
   temp_path = temp_path_beside(path)
   step_count = 0
   try:

@@ -188,7 +188,7 @@ class SoccerPhysics(engine.Physics):
 
   def render_robot_camera(self) -> np.ndarray:
     """What the robot sees: a new (H, W, 3) uint8 RGB image."""
-    width, height = getattr(self, "_robot_camera_size", (160, 120))
+    width, height = getattr(self, "_robot_camera_size", (80, 60))
     renderer = self._renderer("robot", width, height)
     renderer.update_scene(self.data.ptr, camera=self._ids["robot_camera"])
     return renderer.render()

@@ -29,6 +29,8 @@ MISSION_MIN_BALL_DISTANCE = 0.15
 MISSION_ROBOT_BEHIND = (0.18, 0.35)
 MISSION_YAW_NOISE = math.radians(10)
 MISSION_SIDE_NOISE = math.radians(20)
+# Easy-mission balls lie within this angle of the goal's axis, in front of the mouth.
+MISSION_MAX_ANGLE = math.radians(60)
 MAX_TRIES = 10_000
 
 
@@ -51,7 +53,7 @@ def _mission_ball_and_robot(rng, distance: float):
   goal = (0.0, names.GOAL_LINE_Y)
   for _ in range(MAX_TRIES):
     radius = rng.uniform(MISSION_MIN_BALL_DISTANCE, max(distance, MISSION_MIN_BALL_DISTANCE))
-    angle = -math.pi / 2 + rng.uniform(-math.pi / 2, math.pi / 2)
+    angle = -math.pi / 2 + rng.uniform(-MISSION_MAX_ANGLE, MISSION_MAX_ANGLE)
     ball = (goal[0] + radius * math.cos(angle), goal[1] + radius * math.sin(angle))
     behind = rng.uniform(*MISSION_ROBOT_BEHIND)
     side = angle + rng.uniform(-MISSION_SIDE_NOISE, MISSION_SIDE_NOISE)

@@ -57,9 +57,9 @@ MAX_IMAGE_SIZE = 640  # field.xml's off-screen buffer.
 @dataclasses.dataclass(frozen=True)
 class TaskOptions:
   """Options of every task; pass them as keywords to `mjsoccer.tasks.load`."""
-  image_width: int = 160
+  image_width: int = 80
   """Robot camera image width in pixels (the 30 degree horizontal view spans it)."""
-  image_height: int = 120
+  image_height: int = 60
   """Robot camera image height in pixels."""
   time_limit_steps: int = DEFAULT_TIME_LIMIT_STEPS
   """A trial without a goal ends after this many control steps."""
@@ -114,6 +114,7 @@ class SoccerTask(base.Task):
         options.perception or perception.PerceptionConfig())
     self._enemy = enemy_lib.make_enemy(options.enemy_mode)
     self.mission_distance = options.mission_distance
+    self.next_placement: dict[str, tuple[float, float, float]] | None = None
     self._steps = 0
     self._goal = False
     self._collision = False
@@ -129,13 +130,20 @@ class SoccerTask(base.Task):
 
   @property
   def rng(self) -> np.random.Generator:
+    """The task's own generator: placements, the enemy, the initial lost side."""
     return self._rng
+
+  def reseed(self, seed) -> None:
+    """Restarts the task's generator, e.g. to replay one trial for every method."""
+    self._rng = np.random.default_rng(seed)
 
   def initialize_episode(self, physics: SoccerPhysics):
     physics.configure_robot_camera(self._options.image_width, self._options.image_height)
     poses = placement.random_placement(
         self._rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
         mission_distance=self.mission_distance if self._kind.with_ball else None)
+    if self.next_placement is not None:  # A scripted start, used once.
+      poses, self.next_placement = dict(self.next_placement), None
     for name, (x, y, yaw) in poses.items():
       physics.set_pose(name, x, y, yaw)
     for name in (names.ROBOT, names.ENEMY):

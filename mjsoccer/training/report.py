@@ -1,0 +1,682 @@
+"""results.json, results.md and learning-curve plots for Table 1.
+
+results.md puts our figures (mean [95% CI], from `stats.summarise`) beside
+the paper's Table 1 and discusses them from the numbers alone: whether the
+paper's ordering is reproduced, whether ``learn`` is best or tied (paired
+differences from `comparisons`), what ``learn`` gains over ``scratch`` and
+whether the paper's ``learn`` row is beaten. Every file is written
+atomically: a temporary file in the same directory, then `os.replace`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import itertools
+import json
+import os
+import pathlib
+import tempfile
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from mjsoccer.training import stats
+
+# Table 1: (shoot rate %, collisions / step, steps to shoot).
+PAPER_TABLE_1 = {"only_qg": (46.7, 0.0232, 286.9),
+                 "sum": (33.2, 0.0129, 231.2),
+                 "switch": (39.2, 0.0102, 414.4),
+                 "learn": (46.7, 0.0042, 128.3)}
+PAPER_LABELS = {"only_qg": "only Q^g", "sum": "simple sum",
+                "switch": "switching", "learn": "learning",
+                "scratch": "ablation: learning from zeros"}
+METHOD_ORDER = ("only_qg", "sum", "switch", "learn", "scratch")
+REFERENCE = "learn"
+ABLATION = "scratch"
+RESULTS_FORMAT = "mjsoccer-results"
+RESULTS_FORMAT_VERSION = 1
+METRIC_NAMES = {stats.SHOOT_RATE: "shoot rate (%)",
+                stats.COLLISIONS_PER_STEP: "collisions / step",
+                stats.STEPS_TO_SHOOT: "steps to shoot"}
+METRIC_DEFINITIONS = (
+    "Each figure is pooled over all evaluation trials of all training seeds: "
+    "shoot rate is the percentage of trials that ended with a goal, "
+    "collisions per step is the total number of control steps in which robot "
+    "and enemy touched divided by the total number of control steps (a ratio "
+    "estimator), and steps to shoot is the mean length, in control steps, of "
+    "the trials that ended with a goal.")
+METRIC_PLAIN = {stats.SHOOT_RATE: "shoot rate",
+                stats.COLLISIONS_PER_STEP: "collisions per step",
+                stats.STEPS_TO_SHOOT: "steps to shoot"}
+NO_VALUE = "—"
+SECONDS_PER_MINUTE = 60.0
+SMALL_RATIO = 1e-3  # below this, ratios are written in scientific notation
+
+# Learning-curve point keys (the x axis and the plotted values).
+STEP_KEY = "step"
+MISSION_DISTANCE = "mission_distance"
+CURVE_COLORS = {"learn": "tab:blue", "scratch": "tab:orange",
+                "qg": "tab:green", "qr": "tab:red"}
+BAND_ALPHA = 0.2
+FIGURE_DPI = 120
+PANEL_SIZE_INCHES = (5.5, 4.0)
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+# Learning curves: curve name -> training seed -> points, each a dict with
+# "step", "episodes" and the metrics ("shoot_rate" in %, None where absent).
+CurvePoints = Sequence[Mapping[str, Any]]
+Curves = Mapping[str, Mapping[int, CurvePoints]]
+
+
+# Files.
+
+def _write_atomic(path: str | os.PathLike, data: bytes) -> pathlib.Path:
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
+                                  suffix=".tmp")
+  try:
+    with os.fdopen(fd, "wb") as tmp:
+      tmp.write(data)
+      tmp.flush()
+      os.fsync(tmp.fileno())
+    os.replace(tmp_name, path)
+  except BaseException:
+    pathlib.Path(tmp_name).unlink(missing_ok=True)
+    raise
+  return path
+
+
+def _json_default(value: Any) -> Any:
+  if isinstance(value, np.generic):
+    return value.item()
+  if isinstance(value, np.ndarray):
+    return value.tolist()
+  if isinstance(value, os.PathLike):
+    return os.fspath(value)
+  if dataclasses.is_dataclass(value) and not isinstance(value, type):
+    return dataclasses.asdict(value)
+  raise TypeError(f"{type(value).__name__} {value!r} is not JSON; pass plain "
+                  "numbers, strings, lists or dicts")
+
+
+def _check_summary(summary: Mapping[str, Mapping[str, Any]]) -> None:
+  required = (*stats.METRICS, "n_trials", "n_seeds")
+  for method, entry in summary.items():
+    missing = [key for key in required if key not in entry]
+    if missing:
+      raise ValueError(f"summary of {method!r} lacks {', '.join(missing)}; "
+                       "build it with stats.summarise")
+
+
+def write_results_json(path: str | os.PathLike,
+                       summary: Mapping[str, Mapping[str, Any]], *,
+                       args: Mapping[str, Any], versions: Mapping[str, Any],
+                       extra: Mapping[str, Any]) -> pathlib.Path:
+  """results.json: every method's metrics (mean, ci95), counts and context."""
+  _check_summary(summary)
+  document = {
+      "format": RESULTS_FORMAT,
+      "format_version": RESULTS_FORMAT_VERSION,
+      "methods": dict(summary),
+      "metric_definitions": METRIC_DEFINITIONS,
+      "intervals": stats.INTERVALS_PARAGRAPH,
+      "paper_table_1": {method: dict(zip(stats.METRICS, row))
+                        for method, row in PAPER_TABLE_1.items()},
+      "args": dict(args),
+      "versions": dict(versions),
+      "extra": dict(extra),
+  }
+  text = json.dumps(document, indent=2, allow_nan=False, default=_json_default)
+  return _write_atomic(path, (text + "\n").encode())
+
+
+# Paired comparisons.
+
+def comparisons(trials_by_method: Mapping[str, stats.TrialsBySeed],
+                reference: str = REFERENCE,
+                others: Sequence[str] | None = None, *,
+                n_bootstrap: int = stats.DEFAULT_N_BOOTSTRAP,
+                seed: int = stats.DEFAULT_BOOTSTRAP_SEED) -> dict[str, Any]:
+  """Paired differences reference - other for every metric (JSON types).
+
+  Returns ``{"reference", "n_bootstrap", "seed", "versus": {other: {metric:
+  {"difference", "ci95", "outcome"}}}}``; `others` defaults to every other
+  method. "outcome" is the reference against the other: "better", "worse",
+  "tied" (the CI includes 0) or "undefined".
+  """
+  if reference not in trials_by_method:
+    raise ValueError(f"unknown reference method {reference!r}; choose one "
+                     f"of: {', '.join(trials_by_method)}")
+  if others is None:
+    others = [m for m in trials_by_method if m != reference]
+  unknown = [m for m in others if m not in trials_by_method]
+  if unknown:
+    raise ValueError(f"unknown methods {unknown}; choose from: "
+                     f"{', '.join(trials_by_method)}")
+  versus = {}
+  for other in others:
+    differences = stats.paired_differences(
+        trials_by_method[reference], trials_by_method[other],
+        n_bootstrap=n_bootstrap, seed=seed)
+    versus[other] = {m: d.as_dict() for m, d in differences.items()}
+  return {"reference": reference, "n_bootstrap": int(n_bootstrap),
+          "seed": int(seed), "versus": versus}
+
+
+# Formatting.
+
+def _format_value(metric: str, value: float | None) -> str:
+  if value is None:
+    return NO_VALUE
+  if metric == stats.COLLISIONS_PER_STEP:
+    return f"{value:.2e}" if 0 < abs(value) < SMALL_RATIO else f"{value:.4f}"
+  return f"{value:.1f}"
+
+
+def _format_difference(metric: str, value: float | None) -> str:
+  if value is None:
+    return NO_VALUE
+  if metric == stats.COLLISIONS_PER_STEP:
+    return (f"{value:+.2e}" if 0 < abs(value) < SMALL_RATIO
+            else f"{value:+.4f}")
+  unit = " points" if metric == stats.SHOOT_RATE else " steps"
+  return f"{value:+.1f}{unit}"
+
+
+def _format_interval(metric: str, ci95: Sequence[float | None],
+                     signed: bool = False) -> str:
+  low, high = ci95
+  if low is None or high is None:
+    return ""
+  if signed:
+    text = [_format_difference(metric, v).split(" ")[0] for v in (low, high)]
+  else:
+    text = [_format_value(metric, v) for v in (low, high)]
+  return f"[{text[0]}, {text[1]}]"
+
+
+def _with_unit(metric: str, text: str) -> str:
+  return f"{text}%" if metric == stats.SHOOT_RATE and text != NO_VALUE else text
+
+
+def _mean_and_ci(metric: str, entry: Mapping[str, Any]) -> str:
+  mean = entry[metric]["mean"]
+  if mean is None:
+    return f"{NO_VALUE} (no goal)"
+  interval = _format_interval(metric, entry[metric]["ci95"])
+  return f"{_format_value(metric, mean)} {interval}".strip()
+
+
+def _metric_title(metric: str) -> str:
+  return METRIC_PLAIN[metric].capitalize()
+
+
+def _format_duration(seconds: float) -> str:
+  if seconds < SECONDS_PER_MINUTE:
+    return f"{seconds:.1f} s"
+  return f"{seconds / SECONDS_PER_MINUTE:.1f} min"
+
+
+def _ordered_methods(names) -> list[str]:
+  known = [m for m in METHOD_ORDER if m in names]
+  return known + sorted(m for m in names if m not in METHOD_ORDER)
+
+
+def _score(metric: str, value: float) -> float:
+  """Larger is better."""
+  return value if stats.HIGHER_IS_BETTER[metric] else -value
+
+
+# Table.
+
+def _table(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
+  header = ["method"]
+  for metric in stats.METRICS:
+    header += [f"{METRIC_NAMES[metric]}, ours", "paper"]
+  lines = ["| " + " | ".join(header) + " |",
+           "|" + "---|" * len(header)]
+  for method in _ordered_methods(summary):
+    label = f"`{method}` ({PAPER_LABELS[method]})" if method in PAPER_LABELS \
+        else f"`{method}`"
+    row = [label]
+    paper = PAPER_TABLE_1.get(method)
+    for i, metric in enumerate(stats.METRICS):
+      row.append(_mean_and_ci(metric, summary[method]))
+      row.append(_format_value(metric, paper[i]) if paper else NO_VALUE)
+    lines.append("| " + " | ".join(row) + " |")
+  return lines
+
+
+def _per_seed_table(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
+  lines = ["| method | seed | " + " | ".join(METRIC_NAMES[m] for m in
+                                             stats.METRICS) + " |",
+           "|---|---|" + "---|" * len(stats.METRICS)]
+  for method in _ordered_methods(summary):
+    for seed, values in summary[method].get("per_seed", {}).items():
+      cells = [_format_value(m, values[m]) for m in stats.METRICS]
+      lines.append(f"| `{method}` | {seed} | " + " | ".join(cells) + " |")
+  return lines
+
+
+# Discussion (a): the paper's ordering.
+
+def _tiers(values: Mapping[str, float], metric: str) -> list[list[str]]:
+  """Methods best first, grouped where values are equal."""
+  ordered = sorted(values, key=lambda m: (-_score(metric, values[m]),
+                                         m != REFERENCE))
+  tiers: list[list[str]] = []
+  for method in ordered:
+    if tiers and values[tiers[-1][0]] == values[method]:
+      tiers[-1].append(method)
+    else:
+      tiers.append([method])
+  return tiers
+
+
+def _ordering_text(tiers: list[list[str]], metric: str,
+                   values: Mapping[str, float] | None = None) -> str:
+  relation = " > " if stats.HIGHER_IS_BETTER[metric] else " < "
+  def name(m):
+    if values is None:
+      return m
+    return f"{m} ({_with_unit(metric, _format_value(metric, values[m]))})"
+  return relation.join(" = ".join(name(m) for m in tier) for tier in tiers)
+
+
+def paper_ordering(metric: str,
+                   methods: Sequence[str] = tuple(PAPER_TABLE_1)) -> str:
+  """The paper's Table 1 ordering of `methods` on `metric`, best first."""
+  column = stats.METRICS.index(metric)
+  values = {m: PAPER_TABLE_1[m][column] for m in methods}
+  return _ordering_text(_tiers(values, metric), metric)
+
+
+def _sign(x: float) -> int:
+  return (x > 0) - (x < 0)
+
+
+def _paired(comparisons_: Mapping[str, Any] | None, a: str, b: str,
+            metric: str) -> dict[str, Any] | None:
+  """The paired comparison of a and b (either way round), as a - b."""
+  if not comparisons_:
+    return None
+  reference, versus = comparisons_["reference"], comparisons_["versus"]
+  if a == reference and b in versus:
+    return versus[b][metric]
+  if b == reference and a in versus:
+    entry = versus[a][metric]
+    flip = lambda v: None if v is None else -v
+    low, high = entry["ci95"]
+    return {"difference": flip(entry["difference"]),
+            "ci95": [flip(high), flip(low)]}
+  return None
+
+
+def _pair_verdict(metric: str, a: str, b: str, ours: Mapping[str, float],
+                  paper: Mapping[str, float],
+                  comparisons_) -> tuple[bool, str | None]:
+  """Whether our a-b ordering agrees with the paper's, and what to say."""
+  paper_sign = _sign(_score(metric, paper[a]) - _score(metric, paper[b]))
+  our_sign = _sign(_score(metric, ours[a]) - _score(metric, ours[b]))
+  if paper_sign == our_sign:
+    return True, None
+  if paper_sign == 0:  # the paper's tie holds if our paired CI includes 0
+    paired = _paired(comparisons_, a, b, metric)
+    if paired and _outcome(metric, paired) == "tied":
+      return True, (f"{a} and {b}, equal in the paper, differ by "
+                    f"{_difference_text(metric, paired)} in our paired "
+                    "comparison, a tie")
+  pair = lambda values: _ordering_text(
+      _tiers({a: values[a], b: values[b]}, metric), metric, values)
+  return False, f"the paper has {pair(paper)}, we measured {pair(ours)}"
+
+
+def _ordering_line(metric: str, summary, comparisons_) -> str:
+  column = stats.METRICS.index(metric)
+  common = [m for m in PAPER_TABLE_1 if m in summary]
+  ours = {m: summary[m][metric]["mean"] for m in common
+          if summary[m][metric]["mean"] is not None}
+  undefined = [m for m in common if m not in ours]
+  title = _metric_title(metric)
+  if len(ours) < 2:
+    return (f"- {title}: fewer than two of the paper's methods have a "
+            "value, so there is no ordering to compare.")
+  paper = {m: PAPER_TABLE_1[m][column] for m in ours}
+  verdicts = [_pair_verdict(metric, a, b, ours, paper, comparisons_)
+              for a, b in itertools.combinations(ours, 2)]
+  disagree = [note for agrees, note in verdicts if not agrees]
+  tie_notes = [note for agrees, note in verdicts if agrees and note]
+  text = (f"- {title}: we measured "
+          f"{_ordering_text(_tiers(ours, metric), metric, ours)}; the paper "
+          f"has {_ordering_text(_tiers(paper, metric), metric, paper)}. ")
+  if disagree:
+    text += (f"The paper's ordering is not reproduced: "
+             f"{len(verdicts) - len(disagree)} of {len(verdicts)} pairwise "
+             "orderings agree; " + "; ".join(disagree) + ".")
+  else:
+    text += "The paper's ordering is reproduced."
+  if tie_notes:
+    joined = "; ".join(tie_notes)
+    text += f" {joined[0].upper()}{joined[1:]}."
+  if undefined:
+    text += (f" Left out: {', '.join(undefined)} (no goal, so no steps to "
+             "shoot).")
+  return text
+
+
+def _ordering_section(summary, comparisons_) -> list[str]:
+  return ["### (a) Is the paper's ordering reproduced?", "",
+          *(_ordering_line(m, summary, comparisons_) for m in stats.METRICS),
+          "", "These orderings compare point estimates; (b) says which "
+          f"differences from `{REFERENCE}` the paired 95% intervals "
+          "resolve."]
+
+
+# Discussion (b) and (c): paired comparisons.
+
+def _difference_text(metric: str, entry: Mapping[str, Any]) -> str:
+  return (f"{_format_difference(metric, entry['difference'])} "
+          f"{_format_interval(metric, entry['ci95'], signed=True)}").strip()
+
+
+def _outcome(metric: str, entry: Mapping[str, Any]) -> str:
+  """"better", "worse", "tied" or "undefined", from the interval itself."""
+  return stats.PairedDifference(metric, entry["difference"],
+                                tuple(entry["ci95"])).outcome
+
+
+def _best_section(summary, comparisons_) -> list[str]:
+  lines = [f"### (b) Is `{REFERENCE}` best or tied?", ""]
+  versus = (comparisons_ or {}).get("versus", {})
+  if (comparisons_ or {}).get("reference") != REFERENCE or not versus:
+    return lines + [f"`{REFERENCE}` was not compared with other methods."]
+  lines.append(f"Paired differences `{REFERENCE}` minus each other method, "
+               "mean [95% CI]; tied means the interval includes 0.")
+  lines.append("")
+  for metric in stats.METRICS:
+    groups: dict[str, list[str]] = {"better": [], "tied": [], "worse": [],
+                                    "undefined": []}
+    for other, by_metric in versus.items():
+      entry = by_metric[metric]
+      groups[_outcome(metric, entry)].append(
+          f"{other} ({_difference_text(metric, entry)})")
+    if groups["worse"]:
+      verdict = f"`{REFERENCE}` is not best"
+    elif groups["tied"]:
+      verdict = f"`{REFERENCE}` is best or tied (no method is better)"
+    elif groups["better"]:
+      verdict = f"`{REFERENCE}` is best"
+    else:
+      verdict = f"`{REFERENCE}` cannot be ranked"
+    parts = [f"{label} {', '.join(groups[key])}" for key, label in
+             (("better", "better than"), ("tied", "tied with"),
+              ("worse", "worse than"), ("undefined", "undefined against"))
+             if groups[key]]
+    lines.append(f"- {_metric_title(metric)}: {verdict}: "
+                 + "; ".join(parts) + ".")
+  return lines
+
+
+def _scratch_section(summary, comparisons_) -> list[str]:
+  lines = [f"### (c) `{REFERENCE}` vs `{ABLATION}`: what the prior knowledge "
+           "buys", ""]
+  versus = (comparisons_ or {}).get("versus", {})
+  if ABLATION not in versus or REFERENCE not in summary:
+    return lines + [f"`{ABLATION}` was not compared with `{REFERENCE}`."]
+  lines.append(f"`{ABLATION}` learns on the same combined state space for the "
+               f"same number of steps as `{REFERENCE}`, but from zeros "
+               "instead of Q^g + Q^r (eq. 12).")
+  lines.append("")
+  gains, losses = [], []
+  for metric in stats.METRICS:
+    entry = versus[ABLATION][metric]
+    ours = summary[REFERENCE][metric]["mean"]
+    theirs = summary.get(ABLATION, {}).get(metric, {}).get("mean")
+    means = (f"{_with_unit(metric, _format_value(metric, ours))} vs "
+             f"{_with_unit(metric, _format_value(metric, theirs))}")
+    outcome = _outcome(metric, entry)
+    if outcome == "better":
+      verdict = "the prior knowledge helps"
+      gains.append(METRIC_PLAIN[metric])
+    elif outcome == "worse":
+      verdict = "the prior knowledge hurts"
+      losses.append(METRIC_PLAIN[metric])
+    elif outcome == "tied":
+      verdict = "no difference resolved"
+    else:
+      verdict = "cannot be compared"
+    lines.append(f"- {_metric_title(metric)}: we measured {means}, a paired "
+                 f"difference of {_difference_text(metric, entry)}: "
+                 f"{verdict}.")
+  lines.append("")
+  if gains or losses:
+    lines.append("In short, starting from Q^g + Q^r "
+                 + (f"bought an improvement in {' and '.join(gains)}" if gains
+                    else "bought no resolved improvement")
+                 + (f" and cost a worse {' and '.join(losses)}" if losses
+                    else "")
+                 + ".")
+  else:
+    lines.append("In short, we measured no resolved difference between "
+                 "learning from Q^g + Q^r and learning from zeros.")
+  return lines
+
+
+# Discussion (d): the paper's learn row.
+
+def _paper_learn_section(summary) -> list[str]:
+  lines = [f"### (d) Our `{REFERENCE}` vs the paper's learning row", ""]
+  if REFERENCE not in summary:
+    return lines + [f"`{REFERENCE}` was not evaluated."]
+  for column, metric in enumerate(stats.METRICS):
+    paper = PAPER_TABLE_1[REFERENCE][column]
+    entry = summary[REFERENCE][metric]
+    mean, (low, high) = entry["mean"], entry["ci95"]
+    paper_text = _with_unit(metric, _format_value(metric, paper))
+    title = _metric_title(metric)
+    if mean is None:
+      lines.append(f"- {title}: undefined in our runs (no goal), so the "
+                   f"paper's {paper_text} is not beaten.")
+      continue
+    ours = f"{_with_unit(metric, _format_value(metric, mean))}"
+    if low is not None:
+      ours += f" {_format_interval(metric, entry['ci95'])}"
+    better = _score(metric, mean) > _score(metric, paper)
+    if _score(metric, mean) == _score(metric, paper):
+      verdict = "matched"
+    elif better:
+      verdict = "beaten"
+    else:
+      verdict = "not beaten"
+    if low is None:
+      where = ""
+    elif low <= paper <= high:
+      where = ", and the paper's figure lies within our 95% interval"
+    else:
+      whole = "better" if (_score(metric, low) > _score(metric, paper)) else \
+          "worse"
+      where = f", and our whole 95% interval is {whole} than the paper's figure"
+    lines.append(f"- {title}: we measured {ours} against the paper's "
+                 f"{paper_text}: {verdict}{where}.")
+  return lines
+
+
+# results.md.
+
+def render_results_md(summary: Mapping[str, Mapping[str, Any]],
+                      comparisons_: Mapping[str, Any] | None, *,
+                      args: Mapping[str, Any], wall_time_s: float,
+                      notes: Sequence[str]) -> str:
+  """The text of results.md (see `write_results_md`)."""
+  _check_summary(summary)
+  counts = sorted({(e["n_trials"], e["n_seeds"]) for e in summary.values()})
+  count_text = "; ".join(f"{n} trials over {m} training seed"
+                         f"{'s' if m != 1 else ''}" for n, m in counts)
+  boot = sorted({(e.get("n_bootstrap"), e.get("bootstrap_seed"))
+                 for e in summary.values()}, key=str)
+  lines = ["# Results: coordinating shooting and avoiding (Table 1)", "",
+           f"Each method was evaluated on the same initial placements "
+           f"({count_text}); the run took {_format_duration(wall_time_s)}.",
+           "",
+           "## Table 1, ours beside the paper's", "",
+           "Ours: mean [95% CI]. Paper: Asada et al. 1994, Table 1.", "",
+           *_table(summary), "",
+           "## How the intervals were computed", "",
+           METRIC_DEFINITIONS, "", stats.INTERVALS_PARAGRAPH, ""]
+  for n_bootstrap, seed in boot:
+    if n_bootstrap is not None:
+      lines.append(f"We drew B = {n_bootstrap} resamples with bootstrap seed "
+                   f"{seed}.")
+  single = [m for m in _ordered_methods(summary)
+            if summary[m]["n_seeds"] == 1]
+  if single:
+    lines.append(f"{', '.join(single)} had a single training seed, so "
+                 "their intervals cover placements only, not the spread "
+                 "between training runs.")
+  lines += ["", "## Discussion", "",
+            *_ordering_section(summary, comparisons_), "",
+            *_best_section(summary, comparisons_), "",
+            *_scratch_section(summary, comparisons_), "",
+            *_paper_learn_section(summary), "",
+            "### (e) Notes: how this run differs from the paper", ""]
+  lines += [f"- {note}" for note in notes] or ["- None recorded."]
+  lines += ["", "## Per-seed figures", "", *_per_seed_table(summary), "",
+            "## Arguments", ""]
+  lines += [f"- `{key}`: `{value}`" for key, value in args.items()]
+  return "\n".join(lines) + "\n"
+
+
+def write_results_md(path: str | os.PathLike,
+                     summary: Mapping[str, Mapping[str, Any]],
+                     comparisons: Mapping[str, Any] | None, *,
+                     args: Mapping[str, Any], wall_time_s: float,
+                     notes: Sequence[str]) -> pathlib.Path:
+  """results.md: Table 1 ours vs the paper's, the intervals, a discussion."""
+  text = render_results_md(summary, comparisons, args=args,
+                           wall_time_s=wall_time_s, notes=notes)
+  return _write_atomic(path, text.encode())
+
+
+# Learning curves.
+
+@dataclasses.dataclass(frozen=True)
+class CurvePanel:
+  """One plot panel: a metric of some curves against training steps."""
+  title: str
+  metric: str  # a learning-curve point key
+  ylabel: str
+  names: tuple[str, ...]  # curve names, one line each
+  twin_metric: str | None = None  # drawn dashed on a right-hand axis
+  twin_ylabel: str = ""
+
+
+def _seed_series(points: CurvePoints,
+                 metric: str) -> tuple[np.ndarray, np.ndarray]:
+  kept = sorted((p[STEP_KEY], p[metric]) for p in points
+                if p.get(metric) is not None)
+  steps, values = zip(*kept) if kept else ((), ())
+  return np.asarray(steps, float), np.asarray(values, float)
+
+
+def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
+                metric: str, label: str, color: str, linestyle: str) -> bool:
+  """Mean over seeds on their common step range, min-max band; drew any?"""
+  series = [s for s in (_seed_series(p, metric) for p in by_seed.values())
+            if s[0].size]
+  if not series:
+    return False
+  start = max(steps[0] for steps, _ in series)
+  stop = min(steps[-1] for steps, _ in series)
+  if start > stop:  # no common range: draw the seeds one by one
+    for i, (steps, values) in enumerate(series):
+      axis.plot(steps, values, color=color, linestyle=linestyle,
+                label=label if i == 0 else None, alpha=0.7)
+    return True
+  grid = np.unique(np.concatenate([steps for steps, _ in series]))
+  grid = grid[(grid >= start) & (grid <= stop)]
+  values = np.stack([np.interp(grid, s, v) for s, v in series])
+  marker = "o" if grid.size == 1 else None
+  axis.plot(grid, values.mean(axis=0), color=color, linestyle=linestyle,
+            marker=marker, label=f"{label} (n={len(series)})")
+  if len(series) > 1:
+    axis.fill_between(grid, values.min(axis=0), values.max(axis=0),
+                      color=color, alpha=BAND_ALPHA, linewidth=0)
+  return True
+
+
+def _color(name: str, index: int) -> str:
+  return CURVE_COLORS.get(name, f"C{index % 10}")
+
+
+def plot_curves(path_png: str | os.PathLike,
+                curves: Curves,
+                panels: Sequence[CurvePanel]) -> pathlib.Path:
+  """A PNG with one panel per `CurvePanel`, side by side.
+
+  Each line is a curve's mean over seeds, interpolated onto the steps where
+  every seed has a value, with a shaded min-max band across seeds. Points
+  whose value is None are skipped; a panel without data says so.
+  """
+  if not panels:
+    raise ValueError("no panels to plot; pass at least one CurvePanel")
+  width, height = PANEL_SIZE_INCHES
+  figure = Figure(figsize=(width * len(panels), height), layout="constrained")
+  for axis, panel in zip(np.atleast_1d(figure.subplots(1, len(panels))),
+                         panels):
+    twin = axis.twinx() if panel.twin_metric else None
+    drawn = False
+    for i, name in enumerate(panel.names):
+      by_seed = curves.get(name, {})
+      drawn |= _draw_curve(axis, by_seed, panel.metric, name,
+                           _color(name, i), "-")
+      if twin is not None:
+        drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
+                             f"{name} {panel.twin_ylabel}", _color(name, i),
+                             "--")
+    axis.set(title=panel.title, xlabel="training control steps",
+             ylabel=panel.ylabel)
+    axis.grid(alpha=0.3)
+    if twin is not None:
+      twin.set_ylabel(panel.twin_ylabel)
+    if not drawn:
+      axis.text(0.5, 0.5, f"no data for {', '.join(panel.names)}",
+                ha="center", va="center", transform=axis.transAxes)
+      continue
+    handles, labels = axis.get_legend_handles_labels()
+    if twin is not None:
+      more_handles, more_labels = twin.get_legend_handles_labels()
+      handles, labels = handles + more_handles, labels + more_labels
+    axis.legend(handles, labels, loc="best", fontsize="small")
+  buffer = io.BytesIO()
+  figure.savefig(buffer, format="png", dpi=FIGURE_DPI)
+  return _write_atomic(path_png, buffer.getvalue())
+
+
+def plot_learning_curves(path_png: str | os.PathLike,
+                         curves: Curves, *,
+                         names: Sequence[str] = (REFERENCE, ABLATION)
+                         ) -> pathlib.Path:
+  """Shooting rate and collisions per step against training steps."""
+  names = tuple(names)
+  return plot_curves(path_png, curves, [
+      CurvePanel("Shooting rate", stats.SHOOT_RATE, "shooting rate (%)",
+                 names),
+      CurvePanel("Collisions with the enemy", stats.COLLISIONS_PER_STEP,
+                 "collisions / step", names)])
+
+
+def plot_behaviour_curves(path_png: str | os.PathLike,
+                          curves: Curves, *,
+                          shoot_name: str = "qg",
+                          avoid_name: str = "qr") -> pathlib.Path:
+  """Q^g: shooting rate and mission distance (twin axis); Q^r: collisions."""
+  return plot_curves(path_png, curves, [
+      CurvePanel("Shooting ($Q^g$)", stats.SHOOT_RATE, "shooting rate (%)",
+                 (shoot_name,), twin_metric=MISSION_DISTANCE,
+                 twin_ylabel="mission distance"),
+      CurvePanel("Avoiding ($Q^r$)", stats.COLLISIONS_PER_STEP,
+                 "collisions / step", (avoid_name,))])
