@@ -28,8 +28,9 @@ class TabularLearner:
     gamma: discount per decision (or per step with smdp discounting).
     backup: "max" (eq. 4, goal-directed) or "min" (eq. 7, reflexive).
     discounting: "decision" or "smdp" (see mjsoccer.learners.holding).
-    temperature: (decisions, state) -> Boltzmann temperature (eq. 6).
-    decisions: decisions taken so far; drives the temperature schedule.
+    temperature: (training steps, state) -> Boltzmann temperature (eq. 6).
+    steps: control steps of training so far, set by the trainer; drives the
+      temperature schedule.
   """
   q: np.ndarray
   alpha: float
@@ -37,12 +38,11 @@ class TabularLearner:
   backup: str
   discounting: str
   temperature: Callable[[int, int], float]
-  decisions: int = 0
+  steps: int = 0
 
   def choose(self, state: int, rng: np.random.Generator) -> int:
     """An exploring action (eq. 6); the reflexive learner seeks low Q (eq. 8-9)."""
-    temperature = self.temperature(self.decisions, state)
-    self.decisions += 1
+    temperature = self.temperature(self.steps, state)
     if self.backup == BACKUP_MIN:
       return exploration.reflexive_boltzmann_action(self.q[state], temperature, rng)
     return exploration.boltzmann_action(self.q[state], temperature, rng)
@@ -56,5 +56,5 @@ class TabularLearner:
 
 
 def schedule_temperature(schedule: exploration.TemperatureSchedule):
-  """A temperature that depends on the decision count only."""
-  return lambda decisions, state: schedule.value(decisions)
+  """A temperature that depends on the training step only."""
+  return lambda steps, state: schedule.value(steps)

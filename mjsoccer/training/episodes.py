@@ -70,7 +70,8 @@ class StepInfo:
 
 def run_trial(env, *, key: DecisionKey, choose: Callable[[dict, int], int],
               max_hold_steps: int, learner=None, reward=combined_reward,
-              on_step: Callable[[StepInfo], None] | None = None) -> TrialOutcome:
+              on_step: Callable[[StepInfo], None] | None = None,
+              step_budget: int | None = None) -> TrialOutcome:
   """Runs one trial from `env.reset()` to its end.
 
   Args:
@@ -82,6 +83,8 @@ def run_trial(env, *, key: DecisionKey, choose: Callable[[dict, int], int],
     learner: an object with `update(held, next_state, terminal)`, or None.
     reward: the learner's own reward from an observation's events.
     on_step: called after every control step (recording).
+    step_budget: end the trial after this many steps even before its time
+      limit (a truncation), so that a training phase takes an exact budget.
   """
   hold = holding.ActionHold(max_hold_steps)
   timestep = env.reset()
@@ -109,7 +112,7 @@ def run_trial(env, *, key: DecisionKey, choose: Callable[[dict, int], int],
     success = success or bool(observation.get("goal_scored", 0))
     if on_step is not None:
       on_step(StepInfo(steps, observation, decision_state, action, step_reward))
-    if timestep.last():
+    if timestep.last() or steps == step_budget:
       held = hold.finish()
       if learner is not None:
         # A goal ends the trial (no bootstrap); the time limit only truncates it.

@@ -508,7 +508,7 @@ def _paper_learn_section(summary) -> list[str]:
 # results.md.
 
 def render_results_md(summary: Mapping[str, Mapping[str, Any]],
-                      comparisons_: Mapping[str, Any] | None, *,
+                      comparisons: Mapping[str, Any] | None, *,
                       args: Mapping[str, Any], wall_time_s: float,
                       notes: Sequence[str]) -> str:
   """The text of results.md (see `write_results_md`)."""
@@ -534,13 +534,14 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
   single = [m for m in _ordered_methods(summary)
             if summary[m]["n_seeds"] == 1]
   if single:
+    own = "its" if len(single) == 1 else "their"
     lines.append(f"{', '.join(single)} had a single training seed, so "
-                 "their intervals cover placements only, not the spread "
+                 f"{own} intervals cover placements only, not the spread "
                  "between training runs.")
   lines += ["", "## Discussion", "",
-            *_ordering_section(summary, comparisons_), "",
-            *_best_section(summary, comparisons_), "",
-            *_scratch_section(summary, comparisons_), "",
+            *_ordering_section(summary, comparisons), "",
+            *_best_section(summary, comparisons), "",
+            *_scratch_section(summary, comparisons), "",
             *_paper_learn_section(summary), "",
             "### (e) Notes: how this run differs from the paper", ""]
   lines += [f"- {note}" for note in notes] or ["- None recorded."]

@@ -1,0 +1,170 @@
+"""The training run's arguments: one typed dataclass, presets, and its CLI.
+
+A run is a pure function of its `TrainArgs`: every random choice comes from
+generators seeded from them, and everything it writes goes under `out`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import typing
+
+from mjsoccer.learners import coordination, holding
+from mjsoccer.tasks import enemy as enemy_lib
+
+ALL_METHODS = tuple(coordination.COORDINATIONS)
+
+
+def _arg(default, help: str, **extra):
+  return dataclasses.field(default=default, metadata={"help": help, **extra})
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainArgs:
+  """Everything a training run depends on."""
+  preset: str = _arg("default", "starting values: 'default' (the reproduction) or 'quick'")
+  out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
+                               "folder to resume an interrupted run")
+  seeds: tuple[int, ...] = _arg((0, 1), "training seeds: a count N (seeds 0..N-1) or a "
+                                        "comma list, e.g. 0,1,2")
+  methods: tuple[str, ...] = _arg(ALL_METHODS, "coordination methods to evaluate, comma "
+                                               f"list of: {', '.join(ALL_METHODS)}")
+  workers: int = _arg(2, "worker processes (one per CPU core)")
+  image_width: int = _arg(80, "robot camera width (px)")
+  image_height: int = _arg(60, "robot camera height (px)")
+  time_limit_steps: int = _arg(1000, "control steps before a test trial without a goal ends")
+  train_time_limit_steps: int = _arg(400, "... and a training trial: failures end sooner, so "
+                                          "the budget buys more trials")
+  max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS,
+                             "cap on how long an action is held (control steps)")
+  discounting: str = _arg(holding.DEFAULT_DISCOUNTING,
+                          "discount per 'decision' or 'smdp' (gamma^k over a k-step hold)")
+  enemy_mode: str = _arg("paper", f"enemy: {', '.join(enemy_lib.ENEMY_MODES)}")
+  # Shooting, Q^g (eq. 4-6) with easy missions.
+  qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
+  qg_alpha: float = _arg(0.25, "learning rate of Q^g")
+  qg_gamma: float = _arg(0.8, "discount of Q^g (paper: 0.8)")
+  qg_temperature_start: float = _arg(0.1, "Boltzmann temperature of Q^g at the start")
+  qg_temperature_end: float = _arg(0.01, "... and at the end of its steps")
+  mission_start: float = _arg(0.35, "easy missions: first ball-to-goal distance (m)")
+  mission_step: float = _arg(0.25, "easy missions: distance added per promotion (m)")
+  mission_threshold: float = _arg(0.6, "easy missions: success rate that promotes")
+  mission_window: int = _arg(20, "easy missions: trials per promotion decision")
+  # Avoiding, Q^r (eq. 7-9).
+  qr_steps: int = _arg(40_000, "control steps to learn Q^r in the avoid task")
+  qr_alpha: float = _arg(0.25, "learning rate of Q^r")
+  qr_gamma: float = _arg(0.1, "discount of Q^r (paper: 0.1)")
+  qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
+  qr_temperature_end: float = _arg(0.05, "... and at the end")
+  # Coordination.
+  switch_rule: str = _arg("only_enemy_large",
+                          f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
+  coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
+  coord_alpha: float = _arg(0.25, "learning rate of Q^c")
+  learn_normal_temperature: tuple[float, float] = _arg(
+      (0.1, 0.02), "learn: temperature start,end at normal states (low)")
+  learn_substate_temperature: tuple[float, float] = _arg(
+      (1.0, 0.05), "learn: temperature start,end at the new occluded substates (high)")
+  scratch_temperature: tuple[float, float] = _arg((0.1, 0.01),
+                                                  "scratch: temperature start,end")
+  # Evaluation and outputs.
+  eval_trials: int = _arg(50, "test trials per method and seed (common placements)")
+  eval_seed: int = _arg(20260101, "seed of the common test placements")
+  n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
+  curve_interval: int = _arg(10_000, "training steps between learning-curve points")
+  checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
+  sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")
+
+  def __post_init__(self):
+    if self.preset not in PRESETS:
+      raise ValueError(f"unknown preset {self.preset!r}; choose one of: {', '.join(PRESETS)}")
+    unknown = [m for m in self.methods if m not in ALL_METHODS]
+    if unknown or not self.methods:
+      raise ValueError(f"unknown method(s) {unknown}; choose from: {', '.join(ALL_METHODS)}")
+    if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+      raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    for name in ("workers", "image_width", "image_height", "time_limit_steps", "max_hold_steps",
+                 "train_time_limit_steps",
+                 "qg_steps", "qr_steps", "coord_steps", "eval_trials", "mission_window",
+                 "n_bootstrap", "curve_interval", "checkpoint_interval"):
+      if getattr(self, name) < 1:
+        raise ValueError(f"{name}={getattr(self, name)!r} must be a positive integer")
+    if self.sample_trials < 0:
+      raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
+    if self.switch_rule not in coordination.SWITCH_RULES:
+      raise ValueError(f"unknown switch_rule {self.switch_rule!r}; choose one of: "
+                       f"{', '.join(coordination.SWITCH_RULES)}")
+    if self.enemy_mode not in enemy_lib.ENEMY_MODES:
+      raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
+                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+    holding.check_discounting(self.discounting)
+    if not 0 < self.mission_threshold <= 1:
+      raise ValueError(f"mission_threshold={self.mission_threshold} must be in (0, 1]")
+
+  @property
+  def learned_methods(self) -> tuple[str, ...]:
+    return tuple(m for m in self.methods if coordination.get_coordination(m).learns)
+
+  def run_name(self) -> str:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return f"table1-{self.preset}-seeds{len(self.seeds)}-{stamp}"
+
+  def to_json(self) -> dict:
+    return {f.name: (list(v) if isinstance(v, tuple) else v)
+            for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+
+
+QUICK_OVERRIDES = dict(
+    seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
+    time_limit_steps=300, train_time_limit_steps=200, eval_trials=4, n_bootstrap=500, curve_interval=1_000,
+    checkpoint_interval=2_000, mission_window=5)
+PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
+
+
+def _parse_value(kind, text: str, name: str):
+  origin = typing.get_origin(kind)
+  if kind in (int, float, str):
+    return kind(text)
+  if kind == str | None or kind == typing.Optional[str]:
+    return text
+  if origin is tuple:
+    item = typing.get_args(kind)[0]
+    parts = [p for p in text.split(",") if p.strip()]
+    if name == "seeds" and len(parts) == 1:
+      return tuple(range(int(parts[0])))
+    return tuple(item(p.strip()) for p in parts)
+  raise TypeError(f"no parser for {name}: {kind}")
+
+
+def parse_args(argv=None) -> TrainArgs:
+  """TrainArgs from the command line: a preset, then any field overridden."""
+  parser = argparse.ArgumentParser(
+      prog="python -m mjsoccer.train",
+      description="Learn Q^g and Q^r, coordinate them every way the paper does, and "
+                  "write Table 1 with learning curves, videos and Rerun replays.")
+  hints = typing.get_type_hints(TrainArgs)
+  for field in dataclasses.fields(TrainArgs):
+    flag = "--" + field.name.replace("_", "-")
+    aliases = [flag]
+    if field.name == "methods":
+      aliases.append("--method")
+    default = field.default
+    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS, metavar=
+                        field.name.upper(), help=f"{field.metadata['help']} (default: {shown})")
+  given = vars(parser.parse_args(argv))
+  preset = given.pop("preset", "default")
+  if preset not in PRESETS:
+    parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
+  values = dict(PRESETS[preset])
+  for name, text in given.items():
+    try:
+      values[name] = _parse_value(hints[name], text, name)
+    except ValueError as error:
+      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
+  try:
+    return TrainArgs(preset=preset, **values)
+  except ValueError as error:
+    parser.error(str(error))

@@ -1,0 +1,82 @@
+"""Atomic writes, the run folder's lock, and small JSON helpers.
+
+Every result file is written to a temporary file in its own folder and then
+renamed over the target, so a killed run leaves either the old file or the
+new one, never half of one.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import io
+import json
+import os
+import pathlib
+import tempfile
+
+import numpy as np
+
+
+def write_bytes_atomic(path, data: bytes) -> pathlib.Path:
+  path = pathlib.Path(path)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+  try:
+    with os.fdopen(handle, "wb") as file:
+      file.write(data)
+      file.flush()
+      os.fsync(file.fileno())
+    os.replace(temp, path)
+  except BaseException:
+    pathlib.Path(temp).unlink(missing_ok=True)
+    raise
+  return path
+
+
+def write_json_atomic(path, value) -> pathlib.Path:
+  return write_bytes_atomic(path, (json.dumps(value, indent=2, default=_plain) + "\n").encode())
+
+
+def read_json(path):
+  with open(path) as file:
+    return json.load(file)
+
+
+def write_npz_atomic(path, **arrays) -> pathlib.Path:
+  buffer = io.BytesIO()
+  np.savez(buffer, **arrays)
+  return write_bytes_atomic(path, buffer.getvalue())
+
+
+def _plain(value):
+  if isinstance(value, np.generic):
+    return value.item()
+  if isinstance(value, np.ndarray):
+    return value.tolist()
+  if isinstance(value, pathlib.Path):
+    return str(value)
+  raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+class RunLock:
+  """An exclusive lock on a run folder, released even if the process is killed."""
+
+  def __init__(self, folder):
+    self._path = pathlib.Path(folder) / ".lock"
+    self._file = None
+
+  def __enter__(self):
+    self._path.parent.mkdir(parents=True, exist_ok=True)
+    self._file = open(self._path, "a+")
+    try:
+      fcntl.flock(self._file, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+      self._file.close()
+      raise RuntimeError(
+          f"another training run is using {self._path.parent}; wait for it to finish "
+          "or choose another --out") from None
+    return self
+
+  def __exit__(self, *exc):
+    fcntl.flock(self._file, fcntl.LOCK_UN)
+    self._file.close()

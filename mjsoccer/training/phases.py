@@ -1,0 +1,293 @@
+"""The run's phases, each a resumable function of (args, seed) writing under `out`.
+
+* `train_table`: learns one Q-table: Q^g in shoot (with easy missions), Q^r in
+  avoid, or Q^c for `learn` / `scratch` in shoot_avoid. It checkpoints every
+  `checkpoint_interval` steps at a trial boundary; a rerun resumes from the
+  last checkpoint and, because every generator's state is saved with it,
+  reaches the same table bit for bit.
+* `evaluate`: tests one coordination method with one seed's tables on the
+  common placements (trial i always starts from the same placement and
+  enemy stream for every method).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+from collections.abc import Callable
+
+import numpy as np
+
+from mjsoccer import tasks
+from mjsoccer.learners import coordination, exploration, qtable_io
+from mjsoccer.perception import states
+from mjsoccer.training import agents, episodes, files
+from mjsoccer.training.config import TrainArgs
+
+Progress = Callable[[int, dict], None]  # (steps done, live figures)
+
+
+@dataclasses.dataclass(frozen=True)
+class TableJob:
+  """How one Q-table is learned."""
+  name: str  # qg, qr, learn, scratch
+  task: str
+  space: str
+  key: Callable[[dict], int]
+  reward: Callable[[dict], float]
+  backup: str
+
+
+TABLE_JOBS = {
+    "qg": TableJob("qg", "shoot", "g", episodes.key_g, episodes.shooting_reward,
+                   agents.BACKUP_MAX),
+    "qr": TableJob("qr", "avoid", "r", episodes.key_r, episodes.avoiding_reward,
+                   agents.BACKUP_MIN),
+    "learn": TableJob("learn", "shoot_avoid", "c", episodes.key_c, episodes.combined_reward,
+                      agents.BACKUP_MAX),
+    "scratch": TableJob("scratch", "shoot_avoid", "c", episodes.key_c,
+                        episodes.combined_reward, agents.BACKUP_MAX),
+}
+
+
+def make_env(args: TrainArgs, task: str, seed, *, training: bool):
+  limit = args.train_time_limit_steps if training else args.time_limit_steps
+  return tasks.load(task, seed=seed, image_width=args.image_width,
+                    image_height=args.image_height, time_limit_steps=limit,
+                    enemy_mode=args.enemy_mode)
+
+
+def qtable_path(out, name: str, seed: int) -> pathlib.Path:
+  return pathlib.Path(out) / "qtables" / f"{name}_seed{seed}.npz"
+
+
+def _phase_dir(out, name: str, seed: int) -> pathlib.Path:
+  return pathlib.Path(out) / "phases" / name / f"seed{seed}"
+
+
+def _budget(args: TrainArgs, name: str) -> int:
+  return {"qg": args.qg_steps, "qr": args.qr_steps}.get(name, args.coord_steps)
+
+
+def _hyperparameters(args: TrainArgs, name: str) -> dict:
+  common = dict(max_hold_steps=args.max_hold_steps, discounting=args.discounting,
+                image_size=[args.image_width, args.image_height],
+                time_limit_steps=args.train_time_limit_steps, steps=_budget(args, name))
+  if name == "qg":
+    return common | dict(alpha=args.qg_alpha, gamma=args.qg_gamma, temperature=[
+        args.qg_temperature_start, args.qg_temperature_end], mission_start=args.mission_start,
+        mission_step=args.mission_step, mission_threshold=args.mission_threshold,
+        mission_window=args.mission_window)
+  if name == "qr":
+    return common | dict(alpha=args.qr_alpha, gamma=args.qr_gamma, temperature=[
+        args.qr_temperature_start, args.qr_temperature_end])
+  temperature = (dict(normal_temperature=list(args.learn_normal_temperature),
+                      substate_temperature=list(args.learn_substate_temperature))
+                 if name == "learn" else dict(temperature=list(args.scratch_temperature)))
+  return common | dict(alpha=args.coord_alpha, gamma=args.qg_gamma,
+                       enemy_mode=args.enemy_mode) | temperature
+
+
+def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
+  start, end = start_end
+  return exploration.TemperatureSchedule(start, end, steps)
+
+
+def _learner(args: TrainArgs, name: str, q: np.ndarray) -> agents.TabularLearner:
+  steps = _budget(args, name)
+  if name == "qg":
+    temperature = agents.schedule_temperature(
+        _schedule((args.qg_temperature_start, args.qg_temperature_end), steps))
+    return agents.TabularLearner(q, args.qg_alpha, args.qg_gamma, agents.BACKUP_MAX,
+                                 args.discounting, temperature)
+  if name == "qr":
+    temperature = agents.schedule_temperature(
+        _schedule((args.qr_temperature_start, args.qr_temperature_end), steps))
+    return agents.TabularLearner(q, args.qr_alpha, args.qr_gamma, agents.BACKUP_MIN,
+                                 args.discounting, temperature)
+  if name == "learn":
+    config = coordination.LearnConfig(
+        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.discounting,
+        normal_temperature=_schedule(args.learn_normal_temperature, steps),
+        substate_temperature=_schedule(args.learn_substate_temperature, steps))
+  else:
+    config = coordination.ScratchConfig(
+        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.discounting,
+        temperature_schedule=_schedule(args.scratch_temperature, steps))
+  return agents.TabularLearner(q, config.alpha, config.gamma, agents.BACKUP_MAX,
+                               config.discounting, config.temperature)
+
+
+def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
+  if name in ("qg", "qr"):
+    return np.zeros((states.STATE_SPACE_SIZES[TABLE_JOBS[name].space], tasks.NUM_ACTIONS))
+  q_g = load_table(args, "qg", seed)
+  q_r = load_table(args, "qr", seed)
+  return np.array(coordination.get_coordination(name).initial_table(q_g, q_r), dtype=np.float64)
+
+
+def load_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
+  space = TABLE_JOBS[name].space
+  return qtable_io.load_qtable(qtable_path(args.out, name, seed), expected_space=space).values
+
+
+@dataclasses.dataclass
+class _Curriculum:
+  """Learning from easy missions [8]: the start moves out as the robot succeeds."""
+  distance: float | None
+  window: list
+
+  def record(self, success: bool, args: TrainArgs) -> None:
+    if self.distance is None:
+      return
+    self.window.append(bool(success))
+    if len(self.window) < args.mission_window:
+      return
+    rate = float(np.mean(self.window))
+    self.window = []
+    if rate >= args.mission_threshold:
+      self.distance += args.mission_step
+      if self.distance > MISSION_FULL_FIELD:
+        self.distance = None  # Graduated: placements anywhere on the field.
+
+
+# Beyond this ball-to-goal distance (m) an easy mission is no easier than a
+# random start, so the curriculum hands over to random placements.
+MISSION_FULL_FIELD = 2.0
+
+
+def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
+  """Learns table `name` for `seed`, resuming from its last checkpoint."""
+  job = TABLE_JOBS[name]
+  phase = _phase_dir(args.out, name, seed)
+  if (phase / "done.json").exists():
+    return
+  budget = _budget(args, name)
+  env = make_env(args, job.task, seed=[seed, _JOB_SALT[name]], training=True)
+  rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
+  checkpoint = phase / "checkpoint.npz"
+  if checkpoint.exists():
+    saved = np.load(checkpoint, allow_pickle=False)
+    meta = files.read_json(phase / "checkpoint.json")
+    q = np.array(saved["q"])
+    env.task.rng.bit_generator.state = meta["env_rng"]
+    rng.bit_generator.state = meta["agent_rng"]
+    steps, trials, curves = meta["steps"], meta["trials"], meta["curves"]
+    window = meta["curve_window"]
+    curriculum = _Curriculum(meta["mission_distance"], meta["mission_window"])
+  else:
+    q = _initial_table(args, name, seed)
+    steps = trials = 0
+    curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
+    curriculum = _Curriculum(args.mission_start if name == "qg" else None, [])
+  learner = _learner(args, name, q)
+  next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
+  next_curve = (steps // args.curve_interval + 1) * args.curve_interval
+  while steps < budget:
+    env.task.mission_distance = curriculum.distance
+    learner.steps = steps
+    outcome = episodes.run_trial(
+        env, key=job.key, choose=lambda obs, state: learner.choose(state, rng),
+        max_hold_steps=args.max_hold_steps, learner=learner, reward=job.reward,
+        step_budget=budget - steps)
+    steps += outcome.steps
+    trials += 1
+    curriculum.record(outcome.success, args)
+    window = [window[0] + 1, window[1] + outcome.success, window[2] + outcome.steps,
+              window[3] + outcome.collisions]
+    if steps >= next_curve or steps >= budget:
+      curves.append(dict(step=steps, episodes=trials,
+                         shoot_rate=100.0 * window[1] / window[0] if job.task != "avoid" else None,
+                         collisions_per_step=window[3] / window[2] if job.task != "shoot" else None,
+                         mission_distance=curriculum.distance))
+      window = [0, 0, 0, 0]
+      next_curve = (steps // args.curve_interval + 1) * args.curve_interval
+    if progress is not None:
+      progress(steps, _live_figures(curves, curriculum))
+    if steps >= next_checkpoint and steps < budget:
+      files.write_npz_atomic(checkpoint, q=learner.q)
+      files.write_json_atomic(phase / "checkpoint.json", dict(
+          steps=steps, trials=trials, curves=curves, curve_window=window,
+          mission_distance=curriculum.distance, mission_window=curriculum.window,
+          env_rng=env.task.rng.bit_generator.state, agent_rng=rng.bit_generator.state))
+      next_checkpoint += args.checkpoint_interval
+  qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
+  qtable_io.save_qtable(qtable_path(args.out, name, seed), learner.q, space=job.space,
+                        hyperparameters=_hyperparameters(args, name), seed=seed,
+                        extra=dict(trials=trials, steps=steps,
+                                   final_mission_distance=curriculum.distance))
+  files.write_json_atomic(phase / "curve.json", curves)
+  files.write_json_atomic(phase / "done.json", dict(steps=steps, trials=trials))
+  env.physics.close_renderers()
+
+
+_JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14}
+
+
+def _live_figures(curves, curriculum) -> dict:
+  figures = {}
+  if curves:
+    last = curves[-1]
+    if last["shoot_rate"] is not None:
+      figures["shoot%"] = round(last["shoot_rate"], 1)
+    if last["collisions_per_step"] is not None:
+      figures["coll/step"] = round(last["collisions_per_step"], 4)
+  if curriculum.distance is not None:
+    figures["mission_m"] = round(curriculum.distance, 2)
+  return figures
+
+
+# --- Evaluation -------------------------------------------------------------
+
+DECISION_KEYS = {"only_qg": episodes.key_g, "sum": episodes.key_g_and_r,
+                 "switch": episodes.key_g_and_r, "learn": episodes.key_c,
+                 "scratch": episodes.key_c}
+
+
+def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.CoordinatedPolicy:
+  spec = coordination.get_coordination(method)
+  if spec.learns:
+    return spec.policy_from_table(load_table(args, method, seed))
+  config = coordination.get_switch_rule(args.switch_rule) if method == "switch" else None
+  return spec.build(load_table(args, "qg", seed), load_table(args, "qr", seed), config)
+
+
+def trial_seed(args: TrainArgs, trial: int) -> list[int]:
+  """The task seed of test trial `trial`: the same for every method and seed."""
+  return [args.eval_seed, trial]
+
+
+def decide(policy, rng):
+  def choose(obs, state):
+    return policy.act(obs.get("state_g"), obs.get("state_r"), obs.get("state_c"), rng)
+  return choose
+
+
+def eval_path(out, method: str, seed: int) -> pathlib.Path:
+  return pathlib.Path(out) / "phases" / "eval" / method / f"seed{seed}.json"
+
+
+def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None = None) -> None:
+  """Tests `method` with seed `seed`'s tables on the common placements."""
+  path = eval_path(args.out, method, seed)
+  partial = path.with_suffix(".partial.json")
+  if path.exists():
+    return
+  trials = files.read_json(partial) if partial.exists() else []
+  policy = build_policy(args, method, seed)
+  env = make_env(args, "shoot_avoid", seed=0, training=False)
+  steps = sum(t["steps"] for t in trials)
+  for index in range(len(trials), args.eval_trials):
+    env.task.reseed(trial_seed(args, index))
+    rng = np.random.default_rng([args.eval_seed, index, seed, 7])
+    outcome = episodes.run_trial(env, key=DECISION_KEYS[method], choose=decide(policy, rng),
+                                 max_hold_steps=args.max_hold_steps)
+    trials.append(dataclasses.asdict(outcome))
+    steps += outcome.steps
+    files.write_json_atomic(partial, trials)
+    if progress is not None:
+      rate = 100.0 * np.mean([t["success"] for t in trials])
+      progress(steps, {"shoot%": round(rate, 1), "trials": len(trials)})
+  files.write_json_atomic(path, trials)
+  partial.unlink(missing_ok=True)
+  env.physics.close_renderers()

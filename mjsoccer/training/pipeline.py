@@ -1,0 +1,234 @@
+"""The whole reproduction: learn, coordinate, evaluate, report.
+
+Jobs run in worker processes as soon as what they need exists:
+
+  qg/seed, qr/seed -> learn/seed, scratch/seed -> eval/method/seed -> report
+
+Every job is a resumable function of (args, seed) that writes only under
+`args.out`; a finished job leaves a marker and is skipped on a rerun.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import ctypes
+import dataclasses
+import multiprocessing
+import pathlib
+import queue
+import signal
+import sys
+import time
+
+from tqdm import tqdm
+
+from mjsoccer.training import files, phases, report, samples, stats, versions
+from mjsoccer.training.config import TrainArgs
+
+# Arguments that may differ between a run and its resumption.
+_RESUMABLE_DIFFERENCES = {"out", "workers"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+  kind: str  # "table" or "eval"
+  name: str  # qg, qr, learn, scratch, or a method
+  seed: int
+  steps: int
+  needs: tuple[tuple[str, int], ...] = ()
+
+  @property
+  def id(self) -> str:
+    return f"{'eval/' if self.kind == 'eval' else ''}{self.name}/seed{self.seed}"
+
+
+def plan(args: TrainArgs) -> list[Job]:
+  """Every job of the run, in an order that respects their needs."""
+  jobs = []
+  for seed in args.seeds:
+    jobs.append(Job("table", "qg", seed, args.qg_steps))
+    jobs.append(Job("table", "qr", seed, args.qr_steps))
+  for seed in args.seeds:
+    for method in args.learned_methods:
+      jobs.append(Job("table", method, seed, args.coord_steps, needs=(("qg", seed), ("qr", seed))))
+  eval_steps = args.eval_trials * args.time_limit_steps // 2
+  for seed in args.seeds:
+    for method in args.methods:
+      needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+      jobs.append(Job("eval", method, seed, eval_steps, needs=needs))
+  return jobs
+
+
+def _die_with_parent() -> None:
+  """Worker initialiser: a worker must not outlive a killed parent (Linux)."""
+  try:
+    ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+  except OSError:
+    pass
+  signal.signal(signal.SIGINT, signal.SIG_IGN)  # The parent handles Ctrl-C.
+
+
+def _run_job(args: TrainArgs, job: Job, updates) -> str:
+  def progress(steps, figures):
+    updates.put((job.id, steps, figures))
+  if job.kind == "table":
+    phases.train_table(args, job.name, job.seed, progress)
+  else:
+    phases.evaluate(args, job.name, job.seed, progress)
+  return job.id
+
+
+def _done(args: TrainArgs, job: Job) -> bool:
+  if job.kind == "table":
+    return phases.qtable_path(args.out, job.name, job.seed).exists() and (
+        pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
+  return phases.eval_path(args.out, job.name, job.seed).exists()
+
+
+def _check_resumable(args: TrainArgs) -> None:
+  path = pathlib.Path(args.out) / "args.json"
+  current = args.to_json()
+  if path.exists():
+    saved = files.read_json(path)
+    differing = sorted(k for k in set(saved) | set(current)
+                       if k not in _RESUMABLE_DIFFERENCES and saved.get(k) != current.get(k))
+    if differing:
+      details = ", ".join(f"{k}: {saved.get(k)!r} -> {current.get(k)!r}" for k in differing)
+      raise ValueError(f"{args.out} holds a run with other arguments ({details}); rerun with "
+                       "the same arguments to resume it, or choose another --out")
+  else:
+    files.write_json_atomic(path, current)
+
+
+def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
+  pending = [job for job in jobs if not _done(args, job)]
+  finished = {(job.name, job.seed) for job in jobs if job.kind == "table" and _done(args, job)}
+  if not pending:
+    return
+  context = multiprocessing.get_context("spawn")
+  manager = context.Manager()
+  updates = manager.Queue()
+  total = sum(job.steps for job in pending)
+  bar = tqdm(total=total, desc="training and testing", unit="step", dynamic_ncols=True,
+             file=echo, mininterval=1.0, smoothing=0.05)
+  progress: dict[str, int] = {}
+  figures: dict[str, dict] = {}
+  running: dict[concurrent.futures.Future, Job] = {}
+  pool = concurrent.futures.ProcessPoolExecutor(
+      max_workers=args.workers, mp_context=context, initializer=_die_with_parent)
+  try:
+    while pending or running:
+      for job in list(pending):
+        if len(running) >= args.workers:
+          break
+        if all(need in finished for need in job.needs):
+          pending.remove(job)
+          running[pool.submit(_run_job, args, job, updates)] = job
+      if not running:
+        raise RuntimeError(f"jobs {[j.id for j in pending]} wait on jobs that cannot run")
+      done, _ = concurrent.futures.wait(running, timeout=0.5,
+                                        return_when=concurrent.futures.FIRST_COMPLETED)
+      _drain(updates, progress, figures, bar)
+      for future in done:
+        job = running.pop(future)
+        future.result()  # Re-raises a worker's error here.
+        bar.update(max(job.steps - progress.get(job.id, 0), 0))
+        progress[job.id] = job.steps
+        if job.kind == "table":
+          finished.add((job.name, job.seed))
+        bar.write(f"done: {job.id} {figures.get(job.id, '')}")
+      live = {job.id: figures.get(job.id, {}) for job in running.values()}
+      bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
+  except BaseException:
+    # Stop the other workers now; their last checkpoints stay for a resume.
+    for process in list(getattr(pool, "_processes", {}).values()):
+      process.terminate()
+    raise
+  finally:
+    pool.shutdown(wait=True, cancel_futures=True)
+    bar.close()
+    manager.shutdown()
+
+
+def _drain(updates, progress, figures, bar) -> None:
+  while True:
+    try:
+      job_id, steps, live = updates.get_nowait()
+    except queue.Empty:
+      return
+    bar.update(max(steps - progress.get(job_id, 0), 0))
+    progress[job_id] = max(steps, progress.get(job_id, 0))
+    figures[job_id] = live
+
+
+def _trials(args: TrainArgs) -> dict:
+  trials = {}
+  for method in args.methods:
+    trials[method] = {
+        seed: [stats.TrialResult(t["success"], t["steps"], t["collisions"])
+               for t in files.read_json(phases.eval_path(args.out, method, seed))]
+        for seed in args.seeds}
+  return trials
+
+
+def _curves(args: TrainArgs) -> dict:
+  curves = {}
+  for name in ("qg", "qr", *args.learned_methods):
+    curves[name] = {seed: files.read_json(pathlib.Path(args.out) / "phases" / name /
+                                          f"seed{seed}" / "curve.json") for seed in args.seeds}
+  return curves
+
+
+NOTES = (
+    "A 'step' is one control step of 1/30 s, the paper's video rate; the paper does not say "
+    "what its steps were, so steps-to-shoot compares only in order of magnitude.",
+    "Our simulator is MuJoCo with a rendered 30-degree camera and HSV segmentation; the paper's "
+    "was a 2-D simulation of its own, and its initial placements and enemy speed are unknown: "
+    "ours are random, non-overlapping placements anywhere on the field and an enemy as fast "
+    "as the robot.",
+)
+
+
+def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
+  out = pathlib.Path(args.out)
+  trials = _trials(args)
+  summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
+  learned = "learn" in args.methods
+  comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
+                                    seed=args.eval_seed) if learned and len(args.methods) > 1
+                 else None)
+  curves = _curves(args)
+  plots = []
+  if args.learned_methods:
+    report.plot_learning_curves(out / "learning_curves.png", curves,
+                                names=args.learned_methods)
+    plots.append("learning_curves.png")
+  report.plot_behaviour_curves(out / "behaviour_curves.png", curves)
+  plots.append("behaviour_curves.png")
+  recorded = []
+  for method in args.methods:
+    recorded += samples.record_samples(args, method, args.seeds[0])
+  extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=comparisons, plots=plots,
+               recordings=recorded, curves=curves,
+               qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
+  report.write_results_json(out / "results.json", summary, args=args.to_json(),
+                            versions=versions.versions(), extra=extra)
+  report.write_results_md(out / "results.md", summary, comparisons, args=args.to_json(),
+                          wall_time_s=wall_time_s, notes=list(NOTES))
+  return summary
+
+
+def run(args: TrainArgs, echo=sys.stderr) -> dict:
+  """Runs (or resumes) the whole reproduction; returns the summary."""
+  if args.out is None:
+    args = dataclasses.replace(args, out=str(pathlib.Path("runs") / args.run_name()))
+  out = pathlib.Path(args.out)
+  start = time.monotonic()
+  with files.RunLock(out):
+    _check_resumable(args)
+    print(f"mjsoccer: writing to {out}", file=echo)
+    _run_jobs(args, plan(args), echo)
+    summary = write_report(args, time.monotonic() - start, echo)
+  print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s)",
+        file=echo)
+  return summary

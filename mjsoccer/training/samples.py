@@ -1,0 +1,73 @@
+"""Recorded sample trials: an MP4 and a Rerun .rrd per method."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from mjsoccer.perception import states
+from mjsoccer.recording import StepRecord, record_episode, write_episode_video
+from mjsoccer.tasks import CONTROL_TIMESTEP, action_label
+from mjsoccer.training import episodes, phases
+from mjsoccer.training.config import TrainArgs
+
+OVERHEAD_SIZE = 320
+_SPACE_OF_KEY = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c", "scratch": "c"}
+
+
+def _records(args: TrainArgs, method: str, seed: int, trial: int):
+  policy = phases.build_policy(args, method, seed)
+  env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
+  env.task.reseed(phases.trial_seed(args, trial))
+  rng = np.random.default_rng([args.eval_seed, trial, seed, 7])
+  space = _SPACE_OF_KEY[method]
+  records = []
+
+  def on_step(info: episodes.StepInfo):
+    obs = info.observation
+    percept = env.task.last_percept
+    physics = env.physics
+    state = int(obs["state_c"]) if space == "c" else int(obs["state_g"])
+    q_values = np.asarray(policy.action_values(obs["state_g"], obs["state_r"], obs["state_c"]),
+                          dtype=float)
+    records.append(StepRecord(
+        step=info.step, sim_time=info.step * CONTROL_TIMESTEP, image=obs["pixels"],
+        masks={"ball": percept.masks.ball, "goal": percept.masks.goal,
+               "enemy": percept.masks.enemy},
+        overhead=physics.render_overhead(OVERHEAD_SIZE, OVERHEAD_SIZE),
+        state_space=space, state=state, state_label=states.state_label(space, state),
+        action=info.action, action_label=action_label(info.action), q_values=q_values,
+        reward=float(info.reward), events={"goal": bool(obs["goal_scored"]),
+                                           "collision": bool(obs["collision"])},
+        poses={name: physics.pose(name) for name in physics.objects}))
+
+  outcome = episodes.run_trial(env, key=phases.DECISION_KEYS[method],
+                               choose=phases.decide(policy, rng),
+                               max_hold_steps=args.max_hold_steps, on_step=on_step)
+  env.physics.close_renderers()
+  return records, outcome
+
+
+def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
+  """Writes videos/<method>.mp4 and episodes/<method>_trial<k>.rrd; returns their paths."""
+  out = pathlib.Path(args.out)
+  (out / "videos").mkdir(parents=True, exist_ok=True)
+  (out / "episodes").mkdir(parents=True, exist_ok=True)
+  written, all_records = [], []
+  for trial in range(args.sample_trials):
+    rrd = out / "episodes" / f"{method}_trial{trial}.rrd"
+    records, outcome = _records(args, method, seed, trial)
+    if not rrd.exists():
+      record_episode(rrd, records, recording_name=f"mjsoccer {method} trial {trial}",
+                     metadata=dict(method=method, seed=seed, trial=trial,
+                                   success=outcome.success, steps=outcome.steps,
+                                   collisions=outcome.collisions))
+    written.append(str(rrd.relative_to(out)))
+    all_records.extend(records)
+  video = out / "videos" / f"{method}.mp4"
+  if all_records and not video.exists():
+    write_episode_video(video, all_records, fps=round(1 / CONTROL_TIMESTEP))
+  if all_records:
+    written.append(str(video.relative_to(out)))
+  return written
