@@ -1,0 +1,161 @@
+"""The training command end to end: a tiny real run, its outputs, resume after kill -9."""
+
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import av
+import numpy as np
+import pytest
+
+from mjsoccer.learners import qtable_io
+from mjsoccer.recording import read_rrd_summary
+from mjsoccer.training import config, phases
+
+TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
+        "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
+        "--curve-interval", "400", "--checkpoint-interval", "400", "--n-bootstrap", "200"]
+METRICS = ("shoot_rate", "collisions_per_step", "steps_to_shoot")
+
+
+def _train(out, *extra, timeout=300):
+  env = dict(os.environ, MUJOCO_GL="egl")
+  return subprocess.run([sys.executable, "-m", "mjsoccer.train", *TINY, "--out", str(out),
+                         *extra], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+  out = tmp_path_factory.mktemp("run")
+  result = _train(out)
+  assert result.returncode == 0, result.stderr[-3000:]
+  return out
+
+
+def test_results_json_has_every_method_with_intervals(tiny_run):
+  results = json.loads((tiny_run / "results.json").read_text())
+  assert set(results["methods"]) == set(config.ALL_METHODS)
+  for method, entry in results["methods"].items():
+    assert entry["n_trials"] == 2 and entry["n_seeds"] == 1
+    for metric in METRICS:
+      mean, (low, high) = entry[metric]["mean"], entry[metric]["ci95"]
+      if mean is not None:
+        assert low <= mean <= high, (method, metric)
+    assert 0.0 <= entry["shoot_rate"]["mean"] <= 100.0
+  assert results["args"]["qg_steps"] == 1200
+  assert results["versions"]["mujoco"]
+
+
+def test_outputs_are_readable(tiny_run):
+  for name in ("qg", "qr", "learn", "scratch"):
+    table = qtable_io.load_qtable(tiny_run / "qtables" / f"{name}_seed0.npz")
+    assert np.all(np.isfinite(table.values))
+  assert (tiny_run / "results.md").read_text().count("46.7") >= 2
+  for png in ("learning_curves.png", "behaviour_curves.png"):
+    assert (tiny_run / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+  summary = read_rrd_summary(tiny_run / "episodes" / "learn_trial0.rrd")
+  assert "/camera/image" in summary["entity_paths"]
+  with av.open(str(tiny_run / "videos" / "learn.mp4")) as video:
+    frames = sum(1 for _ in video.decode(video=0))
+  assert frames > 0
+  assert not list(tiny_run.rglob("*.tmp"))
+
+
+def test_a_rerun_of_a_finished_run_redoes_nothing(tiny_run):
+  before = (tiny_run / "qtables" / "qg_seed0.npz").stat().st_mtime_ns
+  result = _train(tiny_run)
+  assert result.returncode == 0, result.stderr[-2000:]
+  assert (tiny_run / "qtables" / "qg_seed0.npz").stat().st_mtime_ns == before
+
+
+def test_changed_arguments_are_refused_for_an_existing_run(tiny_run):
+  result = _train(tiny_run, "--qg-alpha", "0.5")
+  assert result.returncode == 2
+  assert "holds a run with other arguments" in result.stderr and "qg_alpha" in result.stderr
+
+
+@pytest.mark.parametrize("flag,value,message", [
+    ("--method", "magic", "unknown method"),
+    ("--seeds", "x", "--seeds 'x'"),
+    ("--preset", "slow", "unknown preset 'slow'"),
+])
+def test_bad_options_exit_with_a_clear_message(tmp_path, flag, value, message):
+  result = subprocess.run([sys.executable, "-m", "mjsoccer.train", "--out", str(tmp_path / "r"),
+                           flag, value], capture_output=True, text=True, timeout=60)
+  assert result.returncode == 2 and message in result.stderr
+  assert not (tmp_path / "r").exists()
+
+
+def _args(out, **overrides):
+  values = dict(config.QUICK_OVERRIDES, qg_steps=3000, train_time_limit_steps=150,
+                checkpoint_interval=500, curve_interval=500, out=str(out))
+  values.update(overrides)
+  return config.TrainArgs(preset="quick", **values)
+
+
+def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path):
+  tables = []
+  for name in ("a", "b"):
+    args = _args(tmp_path / name, qg_steps=1500)
+    phases.train_table(args, "qg", 0)
+    tables.append(qtable_io.load_qtable(phases.qtable_path(args.out, "qg", 0)).values)
+  np.testing.assert_array_equal(tables[0], tables[1])
+  other = _args(tmp_path / "c", qg_steps=1500)
+  phases.train_table(other, "qg", 1)
+  assert not np.array_equal(tables[0], qtable_io.load_qtable(
+      phases.qtable_path(other.out, "qg", 1)).values)
+
+
+KILLABLE = """
+import sys
+from mjsoccer.training import config, phases
+values = dict(config.QUICK_OVERRIDES, qg_steps=3000, train_time_limit_steps=150,
+              checkpoint_interval=500, curve_interval=500, out=sys.argv[1])
+phases.train_table(config.TrainArgs(preset="quick", **values), "qg", 0)
+"""
+
+
+def test_resume_after_kill_9_reaches_the_same_table(tmp_path):
+  reference = _args(tmp_path / "reference")
+  phases.train_table(reference, "qg", 0)
+  expected = qtable_io.load_qtable(phases.qtable_path(reference.out, "qg", 0)).values
+
+  killed = _args(tmp_path / "killed")
+  checkpoint = pathlib.Path(killed.out) / "phases" / "qg" / "seed0" / "checkpoint.json"
+  process = subprocess.Popen([sys.executable, "-c", KILLABLE, killed.out],
+                             env=dict(os.environ, MUJOCO_GL="egl"))
+  deadline = time.monotonic() + 120
+  while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
+    time.sleep(0.05)
+  assert process.poll() is None, "finished before a checkpoint could be interrupted"
+  time.sleep(0.3)
+  process.send_signal(signal.SIGKILL)
+  process.wait()
+  assert not phases.qtable_path(killed.out, "qg", 0).exists()
+  steps_at_kill = json.loads(checkpoint.read_text())["steps"]
+  assert 0 < steps_at_kill < 3000
+  phases.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
+  resumed = qtable_io.load_qtable(phases.qtable_path(killed.out, "qg", 0)).values
+  np.testing.assert_array_equal(resumed, expected)
+
+
+def test_killed_command_resumes_to_completion(tmp_path):
+  out = tmp_path / "run"
+  env = dict(os.environ, MUJOCO_GL="egl")
+  process = subprocess.Popen([sys.executable, "-m", "mjsoccer.train", *TINY, "--out", str(out),
+                              "--qg-steps", "4000"], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL, start_new_session=True)
+  checkpoint = out / "phases" / "qg" / "seed0" / "checkpoint.json"
+  deadline = time.monotonic() + 120
+  while not checkpoint.exists() and time.monotonic() < deadline:
+    time.sleep(0.1)
+  os.killpg(process.pid, signal.SIGKILL)
+  process.wait()
+  assert not (out / "results.json").exists()
+  result = _train(out, "--qg-steps", "4000")
+  assert result.returncode == 0, result.stderr[-3000:]
+  assert json.loads((out / "results.json").read_text())["args"]["qg_steps"] == 4000
