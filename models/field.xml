@@ -25,7 +25,7 @@
         <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"/>
       </default>
       <default class="goal">
-        <geom type="box" material="goal_paint" condim="3" friction="0.3 0.005 0.0001"/>
+        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"/>
       </default>
     </default>
   </default>
@@ -54,14 +54,17 @@
     <geom name="wall_north_west" class="wall" size="0.385 0.01 0.04" pos="-0.635 1.01 0.04"/>
     <geom name="wall_north_east" class="wall" size="0.385 0.01 0.04" pos="0.635 1.01 0.04"/>
 
-    <!-- The goal: posts, crossbar, side panels and back panel, all blue, 0.15 m deep. -->
+    <!-- The goal, 0.15 m deep: white posts, crossbar and side panels, and a blue back
+         panel. The robot sees the goal as that flat blue panel, so perspective makes
+         its nearer edge the taller one: the orientation cue of section 5.1. -->
     <body name="goal" pos="0 1 0">
       <geom name="goal_post_left" class="goal" size="0.01 0.01 0.05" pos="-0.26 0.0 0.05"/>
       <geom name="goal_post_right" class="goal" size="0.01 0.01 0.05" pos="0.26 0.0 0.05"/>
       <geom name="goal_crossbar" class="goal" size="0.27 0.01 0.01" pos="0 0.0 0.11"/>
       <geom name="goal_side_left" class="goal" size="0.01 0.075 0.05" pos="-0.26 0.075 0.05"/>
       <geom name="goal_side_right" class="goal" size="0.01 0.075 0.05" pos="0.26 0.075 0.05"/>
-      <geom name="goal_back" class="goal" size="0.27 0.01 0.05" pos="0 0.16 0.05"/>
+      <geom name="goal_back" class="goal" size="0.27 0.01 0.05" pos="0 0.16 0.05"
+            material="goal_paint"/>
     </body>
 
     <body name="ball" pos="0 0 0.03">

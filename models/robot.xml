@@ -3,8 +3,10 @@
 
   Body 0.16 m wide (y) and 0.20 m long (x), forward is +x. Two driven wheels
   sit in wheel wells inside the body's width; two frictionless ball casters,
-  front and back, are the passive support. A horizontal camera (no tilt) at the
-  front looks along +x.
+  front and back, are the passive support. A horizontal camera (no tilt) on a
+  short mast above the centre looks along +x at 0.08 m: over the low chassis
+  (top 0.055 m, out of its view) and over a ball it pushes (top 0.06 m), whose
+  upper part stays in view even when it touches the bumper.
 
   The scene attaches this model twice: once as the learner ("robot/"), once as
   the enemy ("enemy/", repainted yellow by mjsoccer.tasks.model).
@@ -42,8 +44,10 @@
 
   <worldbody>
     <body name="chassis" childclass="robot">
-      <inertial pos="0.025 0 0.04" mass="0.9" diaginertia="0.002 0.003 0.004"/>
-      <geom name="shell" class="collision" type="box" size="0.1 0.08 0.04" pos="0 0 0.055"
+      <inertial pos="0.025 0 0.035" mass="0.9" diaginertia="0.002 0.003 0.004"/>
+      <geom name="shell" class="collision" type="box" size="0.1 0.08 0.02" pos="0 0 0.035"
+            material="body_paint" mass="0"/>
+      <geom name="mast" class="collision" type="box" size="0.008 0.008 0.015" pos="-0.01 0 0.07"
             material="body_paint" mass="0"/>
       <!-- Three-point support: the wheels and the front caster; the centre of mass
            sits ahead of the axle. The rear caster rides 3 mm above the floor and
@@ -53,7 +57,7 @@
       <!-- Horizontal camera, 30 degree horizontal visual angle. MuJoCo's fovy is the
            vertical angle: fovy = 2 atan(tan(30/2) * H / W) = 22.727 degrees for a
            4:3 image. mjsoccer.tasks recomputes it for other aspect ratios. -->
-      <camera name="eye" pos="0.101 0 0.05" xyaxes="0 -1 0 0 0 1" fovy="22.727"/>
+      <camera name="eye" pos="0 0 0.08" xyaxes="0 -1 0 0 0 1" fovy="22.727"/>
       <body name="left_wheel" pos="0 0.07 0.03">
         <joint name="left_wheel_hinge" class="wheel_joint"/>
         <geom name="left_tyre" class="wheel" euler="1.5707963 0 0" mass="0.05"/>

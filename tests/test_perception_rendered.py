@@ -36,7 +36,7 @@ def test_ball_straight_ahead_grows_from_small_to_large_as_it_nears(size):
   env.physics.set_pose("robot", 0.0, -0.9, math.pi / 2)
   labels = []
   for distance in (1.6, 0.6, 0.25):  # Camera to ball centre.
-    env.physics.set_pose("ball", 0.0, -0.9 + 0.1 + distance)
+    env.physics.set_pose("ball", 0.0, -0.9 + distance)  # The camera is above the centre.
     ball, _, _ = _look(env)
     labels.append(states.ball_label(ball))
   assert labels == ["ball:center/small", "ball:center/medium", "ball:center/large"]
@@ -47,12 +47,12 @@ def test_ball_left_and_right_of_centre_and_outside_the_view():
   env.physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
   # 0.6 m ahead of the camera, 10 degrees left: inside the 30 degree view, left third.
   ahead = 0.6
-  env.physics.set_pose("ball", -ahead * math.tan(math.radians(10)), -0.4 + ahead)
+  env.physics.set_pose("ball", -ahead * math.tan(math.radians(10)), -0.5 + ahead)
   assert states.ball_label(_look(env)[0]).startswith("ball:left/")
-  env.physics.set_pose("ball", ahead * math.tan(math.radians(10)), -0.4 + ahead)
+  env.physics.set_pose("ball", ahead * math.tan(math.radians(10)), -0.5 + ahead)
   assert states.ball_label(_look(env)[0]).startswith("ball:right/")
   # 25 degrees right: outside the 15 degree half-angle, not visible, lost to the right.
-  env.physics.set_pose("ball", ahead * math.tan(math.radians(25)), -0.4 + ahead)
+  env.physics.set_pose("ball", ahead * math.tan(math.radians(25)), -0.5 + ahead)
   assert states.ball_label(_look(env)[0]) == "ball:lost-right"
 
 
@@ -76,11 +76,11 @@ def test_goal_position_size_and_orientation_from_where_the_robot_stands():
   # Close in front: large.
   env.physics.set_pose("robot", 0.0, 0.5, math.pi / 2)
   assert states.goal_label(_look(env)[1]).startswith("goal:center/large")
-  # Standing well to the left of the goal's axis, facing the goal's centre.
-  x, y = -0.7, 0.3
-  env.physics.set_pose("robot", x, y, math.atan2(1.0 - y, 0.0 - x))
+  # Standing well to the left of the goal's axis (about 40 degrees), facing the goal.
+  x, y = -0.6, 0.6
+  env.physics.set_pose("robot", x, y, math.atan2(1.16 - y, 0.0 - x))
   assert states.goal_label(_look(env)[1]).endswith("/left")
-  env.physics.set_pose("robot", -x, y, math.atan2(1.0 - y, 0.0 + x))
+  env.physics.set_pose("robot", -x, y, math.atan2(1.16 - y, 0.0 + x))
   assert states.goal_label(_look(env)[1]).endswith("/right")
 
 
@@ -95,8 +95,8 @@ def test_enemy_is_seen_yellow_and_sized_by_distance():
   env = _scene("avoid")
   env.physics.set_pose("robot", 0.0, -0.8, math.pi / 2)
   labels = []
-  for gap in (1.2, 0.6, 0.2):  # Camera to the enemy's near face.
-    env.physics.set_pose("enemy", 0.0, -0.7 + gap + 0.08, 0.0)
+  for gap in (1.2, 0.6, 0.3):  # Camera to the enemy's near face.
+    env.physics.set_pose("enemy", 0.0, -0.8 + gap + 0.1, math.pi / 2)
     labels.append(states.enemy_label(_look(env)[2]))
   assert labels == ["enemy:center/small", "enemy:center/medium", "enemy:center/large"]
 

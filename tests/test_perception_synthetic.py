@@ -36,6 +36,7 @@ from mjsoccer.perception.bench_perception import GOAL_RGB
 from mjsoccer.perception.bench_perception import WALL_RGB
 from mjsoccer.perception.bench_perception import representative_frame
 from mjsoccer.perception.bench_perception import time_perception
+from mjsoccer.perception.quantise import ENEMY_HEIGHT_M
 from mjsoccer.perception.quantise import post_height_ratio
 from mjsoccer.perception.quantise import sphere_angle_deg
 from mjsoccer.perception.quantise import upright_angle_deg
@@ -258,10 +259,10 @@ def test_ball_cut_by_the_image_border_keeps_its_size():
   assert states.ball_label(_percept(canvas).ball_code) == "ball:left/large"
 
 
-@pytest.mark.parametrize("distance_m, size", [(0.25, "large"), (0.5, "medium"),
-                                              (1.0, "small")])
+@pytest.mark.parametrize("distance_m, size", [(0.35, "large"), (0.6, "medium"),
+                                              (1.2, "small")])
 def test_enemy_size_follows_its_apparent_height(distance_m, size):
-  height = degrees_to_reference_pixels(upright_angle_deg(0.10, distance_m))
+  height = degrees_to_reference_pixels(upright_angle_deg(ENEMY_HEIGHT_M, distance_m))
   width = degrees_to_reference_pixels(
       math.degrees(2 * math.atan(0.08 / distance_m)))  # 0.16 m wide.
   canvas = Canvas()
@@ -296,10 +297,8 @@ def test_goal_orientation_from_its_edge_heights(off_axis_deg, orientation):
   assert goal == f"goal:center/medium/{orientation}"
 
 
-def test_orientation_tolerance_is_the_ratio_30_degrees_off_axis_at_1m():
+def test_flat_goal_face_ratio_30_degrees_off_axis_at_1m():
   assert post_height_ratio(30.0, 1.0) == pytest.approx(1.125 / 0.875)
-  assert QuantiserConfig().goal_orientation_tolerance == pytest.approx(
-      1.125 / 0.875 - 1)
 
 
 SCENES = {

@@ -137,7 +137,7 @@ def test_set_pose_round_trips_and_the_next_observation_shows_it():
   assert physics.pose("robot") == pytest.approx((0.1, -0.2, 0.5))
   # Put the ball straight ahead, close: the next observation sees it large, centred.
   physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
-  physics.set_pose("ball", 0.0, -0.15)
+  physics.set_pose("ball", 0.0, -0.25)  # 0.25 m ahead of the camera.
   physics.set_pose("enemy", 0.8, -0.8, 0.0)
   ts = env.step(np.int32(actions.STOP_ACTION))
   ball, _ = states.decode_g(ts.observation["state_g"])

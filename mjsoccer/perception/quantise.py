@@ -27,21 +27,23 @@ from mjsoccer.perception.features import GoalFeatures
 from mjsoccer.perception.features import ObjectFeatures
 from mjsoccer.perception.features import SceneFeatures
 
-CAMERA_HEIGHT_M = 0.05
+CAMERA_HEIGHT_M = 0.08  # On a mast above the robot's centre.
 BALL_DIAMETER_M = 0.06
 GOAL_WIDTH_M = 0.50
 GOAL_HEIGHT_M = 0.10
-ENEMY_HEIGHT_M = 0.10
+ENEMY_HEIGHT_M = 0.085  # Top of its camera mast; the chassis is 0.055.
 FIELD_LENGTH_M = 2.0
 
 BALL_PUSH_DISTANCE_M = 0.35  # Camera to ball centre: close enough to push.
 BALL_FAR_DISTANCE_M = 0.80
 GOAL_NEAR_DISTANCE_M = FIELD_LENGTH_M / 3  # Near third of the field.
 GOAL_FAR_DISTANCE_M = 2 * FIELD_LENGTH_M / 3  # Far third.
-ENEMY_COLLISION_DISTANCE_M = 0.35  # Camera to the enemy's near face.
+# Camera (at the robot's centre) to the enemy's near face: 0.35 m from the
+# robot's bumper. Nearer, the enemy's base leaves the 22.7 degree vertical view
+# (0.08 m below the camera: at 0.4 m) and its apparent height saturates.
+ENEMY_COLLISION_DISTANCE_M = 0.45
 ENEMY_FAR_DISTANCE_M = 0.80
-ORIENTATION_OFF_AXIS_DEG = 30.0  # Front/side boundary: 30 degrees off the
-ORIENTATION_DISTANCE_M = 1.0  # goal's axis at 1 m (mid-field).
+GOAL_ORIENTATION_TOLERANCE = 0.15  # See QuantiserConfig.goal_orientation_tolerance.
 
 
 def sphere_angle_deg(diameter_m: float, distance_m: float) -> float:
@@ -89,27 +91,27 @@ class QuantiserConfig:
       GOAL_HEIGHT_M, GOAL_NEAR_DISTANCE_M)  # 2 atan(0.05 / 0.667) = 8.58
   """Goal apparent height from which it is "large": in the near third of the
   field, within 0.67 m."""
-  goal_orientation_tolerance: float = post_height_ratio(
-      ORIENTATION_OFF_AXIS_DEG, ORIENTATION_DISTANCE_M) - 1
-  # (1 + 0.25 sin 30) / (1 - 0.25 sin 30) = 1.125 / 0.875 = 1.286 -> 0.286
+  goal_orientation_tolerance: float = GOAL_ORIENTATION_TOLERANCE
   """left/right edge-height ratio above ``1 + tolerance`` reads "left" (the
-  left post is nearer: the robot stands left of the goal's axis), below
-  ``1 / (1 + tolerance)`` "right", else "front". 0.286 is the ratio a robot
-  30 degrees off the axis at 1 m sees, so "front" is the middle third of the
-  directions the goal face is seen from, at mid-field; the boundary angle
-  shrinks nearer the goal (~15 degrees at 0.5 m) and grows farther away. It
-  is larger than a one-pixel error on a far goal at 80x60 (7.6 pixels tall at
-  2 m: 13 %)."""
+  left edge is nearer: the robot stands left of the goal's axis), below
+  ``1 / (1 + tolerance)`` "right", else "front". A flat goal face 30 degrees
+  off axis at 1 m shows a ratio of 1.125 / 0.875 = 1.29 (`post_height_ratio`),
+  but in the simulated goal the near side panel hides the near end of the blue
+  back panel from oblique views, and the rendered ratio there is only about
+  1.15-1.25 (measured at 80x60 and 160x120). 0.15 splits "front" from the
+  sides at about 25-30 degrees off axis at mid-field. It is near a one-pixel
+  error on a far goal at 80x60 (7 pixels tall at 2 m: 14 %), so a far goal's
+  orientation is noisy there."""
   enemy_small_below_deg: float = upright_angle_deg(
-      ENEMY_HEIGHT_M, ENEMY_FAR_DISTANCE_M)  # 2 atan(0.05 / 0.80) = 7.15
+      ENEMY_HEIGHT_M, ENEMY_FAR_DISTANCE_M)  # atan(0.08/0.8) + atan(0.005/0.8) = 6.07
   """Enemy apparent height (bbox height) below which it is "small": its near
   face beyond 0.8 m, no threat for several steps."""
   enemy_large_from_deg: float = upright_angle_deg(
-      ENEMY_HEIGHT_M, ENEMY_COLLISION_DISTANCE_M)  # 2 atan(0.05 / 0.35) = 16.26
+      ENEMY_HEIGHT_M, ENEMY_COLLISION_DISTANCE_M)  # atan(.08/.45) + atan(.005/.45) = 10.72
   """Enemy apparent height from which it is "large", about to collide: its
-  near face within 0.35 m of the camera (at the robot's front). Must stay
-  below the camera's vertical field of view (22.5 degrees at 4:3, 17.1 at
-  16:9), where a nearer enemy's height saturates."""
+  near face within 0.45 m of the camera, 0.35 m from the robot's bumper. Must
+  stay below what the view can show of it (11.4 degrees below the horizon at
+  4:3, plus the mast above), where a nearer enemy's height saturates."""
   occlusion_margin_deg: float = 2.0
   """How far (degrees, ~11 pixels at 160 wide) the enemy's box is grown before
   testing overlap with the ball's last box: the two move relative to each

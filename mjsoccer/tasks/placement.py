@@ -2,9 +2,11 @@
 
 `random_placement` draws non-overlapping poses anywhere on the field.
 With `mission_distance` set, it draws an "easy mission" ([8]): the ball within
-that distance of the goal's centre and the robot just behind the ball, facing
-it, so the shot is short; a curriculum raises the distance as the robot
-succeeds, up to the whole field.
+that distance of the goal's centre and the robot behind the ball, facing it,
+so the shot is short. The same distance also loosens the robot's start: the
+farther the mission, the farther from the ball-goal line and the less
+squarely it faces the ball, so that at about 2 m a mission is nearly a random
+start. A curriculum raises the distance as the robot succeeds.
 """
 
 from __future__ import annotations
@@ -24,11 +26,15 @@ BALL_MARGIN = 0.08
 ROBOT_BALL_CLEARANCE = names.ROBOT_RADIUS + names.BALL_RADIUS + 0.05
 ROBOT_ENEMY_CLEARANCE = 2 * names.ROBOT_RADIUS + 0.15
 BALL_ENEMY_CLEARANCE = names.ROBOT_RADIUS + names.BALL_RADIUS + 0.05
-# Easy missions: the robot stands this far behind the ball, facing it.
+# Easy missions: the robot stands behind the ball, facing it. Each of these
+# grows linearly with the mission distance d (metres): value + slope * d.
 MISSION_MIN_BALL_DISTANCE = 0.15
-MISSION_ROBOT_BEHIND = (0.18, 0.35)
-MISSION_YAW_NOISE = math.radians(10)
-MISSION_SIDE_NOISE = math.radians(20)
+MISSION_ROBOT_BEHIND_MIN = 0.18
+MISSION_ROBOT_BEHIND_SLOPE = 0.3  # Farthest robot-ball distance: 0.18 + 0.3 d.
+MISSION_SIDE_NOISE = math.radians(20)  # Off the ball-goal line ...
+MISSION_SIDE_NOISE_SLOPE = math.radians(70)  # ... up to 160 degrees at d = 2.
+MISSION_YAW_NOISE = math.radians(10)  # Heading error from facing the ball ...
+MISSION_YAW_NOISE_SLOPE = math.radians(40)  # ... up to 90 degrees at d = 2.
 # Easy-mission balls lie within this angle of the goal's axis, in front of the mouth.
 MISSION_MAX_ANGLE = math.radians(60)
 MAX_TRIES = 10_000
@@ -55,13 +61,16 @@ def _mission_ball_and_robot(rng, distance: float):
     radius = rng.uniform(MISSION_MIN_BALL_DISTANCE, max(distance, MISSION_MIN_BALL_DISTANCE))
     angle = -math.pi / 2 + rng.uniform(-MISSION_MAX_ANGLE, MISSION_MAX_ANGLE)
     ball = (goal[0] + radius * math.cos(angle), goal[1] + radius * math.sin(angle))
-    behind = rng.uniform(*MISSION_ROBOT_BEHIND)
-    side = angle + rng.uniform(-MISSION_SIDE_NOISE, MISSION_SIDE_NOISE)
+    behind = rng.uniform(MISSION_ROBOT_BEHIND_MIN,
+                         MISSION_ROBOT_BEHIND_MIN + MISSION_ROBOT_BEHIND_SLOPE * distance)
+    side_noise = min(MISSION_SIDE_NOISE + MISSION_SIDE_NOISE_SLOPE * distance, math.pi)
+    yaw_noise = min(MISSION_YAW_NOISE + MISSION_YAW_NOISE_SLOPE * distance, math.pi)
+    side = angle + rng.uniform(-side_noise, side_noise)
     robot_xy = (ball[0] + behind * math.cos(side), ball[1] + behind * math.sin(side))
     if not (_inside(ball, BALL_MARGIN) and _inside(robot_xy, ROBOT_MARGIN)):
       continue
     yaw = math.atan2(ball[1] - robot_xy[1], ball[0] - robot_xy[0])
-    yaw += rng.uniform(-MISSION_YAW_NOISE, MISSION_YAW_NOISE)
+    yaw += rng.uniform(-yaw_noise, yaw_noise)
     return (ball[0], ball[1], 0.0), (robot_xy[0], robot_xy[1], yaw)
   raise RuntimeError(f"no easy mission found at distance {distance}")
 

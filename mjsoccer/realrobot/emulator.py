@@ -1,0 +1,569 @@
+"""A simulated robot behind the real robot's interfaces: serial port and camera.
+
+  python -m mjsoccer.realrobot.emulator [--task shoot|shoot_avoid] [--seed N]
+
+`RobotEmulator` runs the firmware (`fake_robot.RobotFirmware`) on a
+pseudo-terminal and a MuJoCo soccer task behind it. The motor values the
+firmware applies drive the simulated robot's wheels (value / `motor_full_scale`
+-> `set_motors`, so ``--action-speed 100`` gives the simulator's own speed);
+when the firmware's watchdog zeroes them, the simulated robot stops. The
+robot's camera is served as a `video.FrameSource` (`camera`, in-process) and,
+from the command line, as an MJPEG stream over HTTP that
+``run --camera http://...`` reads like an IP camera (JPEG: not bit-exact).
+
+Time runs one of two ways:
+
+* real time (default): a thread steps the physics every 1/30 s of wall time
+  with the motor values in force, and the camera returns the newest frame;
+* lock-step (``lockstep=True``, for tests and `bench_hil`): the physics makes
+  one control step per camera frame read, after the firmware has handled
+  every byte the host wrote before the read. The host reads frame k, sends
+  its command, reads frame k+1: the step between them uses that command, as
+  `episodes.run_trial` does in simulation, whatever the host's speed. All
+  simulation then runs in the thread that reads the camera.
+
+Trials. `reset_trial(seed)` places the objects as the simulator's evaluation
+does for that seed (``env.task.reseed``, `phases.trial_seed`); a trial ends
+with a goal or at the time limit, and its `TrialReport` (goal, steps,
+collision steps) goes to ``on_trial_end``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import http.server
+import queue
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import cv2
+import numpy as np
+from dm_control.rl import control
+
+from mjsoccer.perception import states
+from mjsoccer.realrobot import protocol
+from mjsoccer.realrobot.fake_robot import FirmwareConfig
+from mjsoccer.realrobot.fake_robot import RobotFirmware
+from mjsoccer.tasks import actions
+from mjsoccer.tasks import model as names
+from mjsoccer.tasks import soccer
+from mjsoccer.training import phases
+from mjsoccer.training.config import TrainArgs
+
+DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
+DRAIN_FEEDS = 2  # Firmware polls that must finish after a lock-step read.
+DRAIN_TIMEOUT_S = 0.25
+FRAME_TIMEOUT_S = 0.5  # Real time: a read waits this long for a new frame.
+MAX_LAG_STEPS = 3  # Real time: further behind than this, skip ahead.
+STREAM_PATH = "/camera.mjpg"
+JPEG_QUALITY = 95
+BOUNDARY = "mjsoccerframe"
+SIM_CALL_TIMEOUT_S = 10.0
+STOP = np.int32(actions.STOP_ACTION)
+
+
+@dataclasses.dataclass(frozen=True)
+class EmulatorConfig:
+  """What is simulated and how time runs."""
+
+  task: str = "shoot_avoid"
+  """Soccer task: shoot, shoot_avoid (or avoid, without a ball)."""
+  image_width: int = 80
+  """Robot camera width; the perception's width."""
+  image_height: int = 60
+  time_limit_steps: int = soccer.DEFAULT_TIME_LIMIT_STEPS
+  """A trial without a goal ends after this many control steps."""
+  enemy_mode: str = "paper"
+  mission_distance: float | None = None
+  """Easy missions: the ball within this distance (m) of the goal, the robot
+  behind it (`TaskOptions.mission_distance`); None: anywhere."""
+  lockstep: bool = False
+  """One control step per camera frame read (see the module doc)."""
+  motor_full_scale: int = protocol.MOTOR_VALUE_MAX
+  """Motor value that means the simulator's full wheel speed."""
+  firmware: FirmwareConfig = FirmwareConfig()
+
+  def __post_init__(self):
+    if self.task not in soccer.TASK_KINDS:
+      raise ValueError(f"unknown task {self.task!r}; choose one of: "
+                       f"{', '.join(soccer.TASK_KINDS)}")
+    if not 0 < self.motor_full_scale <= protocol.MOTOR_VALUE_MAX:
+      raise ValueError(f"motor_full_scale={self.motor_full_scale} must be in "
+                       f"1..{protocol.MOTOR_VALUE_MAX}")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialReport:
+  """How one emulated trial ended (the fields of `episodes.TrialOutcome`)."""
+
+  trial: int
+  seed: Any
+  success: bool
+  """The ball entered the goal."""
+  steps: int
+  collisions: int
+  """Control steps with robot-enemy contact."""
+
+  def text(self) -> str:
+    end = "GOAL" if self.success else "time limit"
+    return (f"trial {self.trial} (seed {self.seed}): {end} after {self.steps} "
+            f"steps ({self.steps * soccer.CONTROL_TIMESTEP:.1f} s), "
+            f"{self.collisions} collision steps")
+
+
+class _MotorDrivenTask(soccer.SoccerTask):
+  """The soccer task with the robot's wheels set by `wheel_command`."""
+
+  wheel_command: tuple[float, float] = (0.0, 0.0)
+
+  def before_step(self, action, physics):
+    # The enemy moves (and draws from the task's generator) as in simulation.
+    super().before_step(STOP, physics)
+    physics.set_motors(names.ROBOT, *self.wheel_command)
+
+
+def make_env(config: EmulatorConfig) -> control.Environment:
+  """The task as `mjsoccer.tasks.load` builds it, with motor-driven wheels."""
+  kind = soccer.TASK_KINDS[config.task]
+  options = soccer.TaskOptions(
+      image_width=config.image_width, image_height=config.image_height,
+      time_limit_steps=config.time_limit_steps, enemy_mode=config.enemy_mode,
+      mission_distance=config.mission_distance)
+  task = _MotorDrivenTask(kind, options, seed=0)
+  return control.Environment(soccer.make_physics(kind), task,
+                             n_sub_steps=soccer.PHYSICS_SUBSTEPS,
+                             legacy_step=False)
+
+
+class _CountingFirmware(RobotFirmware):
+  """The firmware, counting finished polls so a reader can wait for them."""
+
+  def __init__(self, *args, **kwargs):
+    super().__init__(*args, **kwargs)
+    self.polls = 0
+    self.poll_done = threading.Condition()
+
+  def feed(self, data: bytes) -> bytes:
+    out = super().feed(data)
+    with self.poll_done:
+      self.polls += 1
+      self.poll_done.notify_all()
+    return out
+
+
+def initial_side(percept) -> int:
+  """The side the perception's memory started on, read from a first percept.
+
+  An object not seen in the first frame is lost to that side; if all three
+  are seen the side is irrelevant (every memory is overwritten) and
+  `states.SIDE_LEFT` is returned.
+  """
+  lost = ((percept.ball_code, states.BALL_LOST_LEFT, states.BALL_LOST_RIGHT),
+          (percept.goal_code, states.GOAL_LOST_LEFT, states.GOAL_LOST_RIGHT),
+          (percept.enemy_code, states.ENEMY_LOST_LEFT, states.ENEMY_LOST_RIGHT))
+  for code, left, right in lost:
+    if code in (left, right):
+      return states.SIDE_LEFT if code == left else states.SIDE_RIGHT
+  return states.SIDE_LEFT
+
+
+class RobotEmulator:
+  """The simulated robot behind a pty and a camera (module doc).
+
+  Args:
+    config: task, image size and time mode.
+    on_trial_end: called with each finished trial's `TrialReport` (from the
+      simulation thread in real time).
+  """
+
+  def __init__(self, config: EmulatorConfig = EmulatorConfig(), *,
+               on_trial_end: Callable[[TrialReport], None] | None = None):
+    self.config = config
+    self._on_trial_end = on_trial_end
+    self.firmware = _CountingFirmware(config.firmware)
+    self.port: str | None = None
+    self._env: control.Environment | None = None
+    self._lock = threading.RLock()
+    self._frame_ready = threading.Condition(self._lock)
+    self._frame: np.ndarray | None = None
+    self._frame_seq = 0
+    self._serve_first_frame = False
+    self._trial = -1
+    self._trial_seed: Any = None
+    self._steps = self._collisions = 0
+    self._success = False
+    self._over = True
+    self._first_percept = None
+    self.reports: list[TrialReport] = []
+    self._port_closed = False
+    self._calls: queue.Queue = queue.Queue()
+    self._stop = threading.Event()
+    self._thread: threading.Thread | None = None
+    self.camera = EmulatorCamera(self)
+
+  # --- Lifecycle --------------------------------------------------------------
+
+  def start(self) -> str:
+    """Opens the pty (and, in real time, starts the physics); returns its path."""
+    if self.port is not None:
+      raise RuntimeError("the emulator is already started")
+    self.port = self.firmware.serve_on_pty()
+    if not self.config.lockstep:
+      self._thread = threading.Thread(target=self._realtime_loop,
+                                      name="RobotEmulator-physics", daemon=True)
+      self._thread.start()
+    return self.port
+
+  def close(self) -> None:
+    """Stops the physics, closes the pty and the renderers."""
+    self._stop.set()
+    if self._thread is not None:
+      self._thread.join()  # The thread closes the renderers it made.
+      self._thread = None
+    self.firmware.close()
+    self._close_renderers()
+
+  def _close_renderers(self) -> None:
+    if self._env is not None:
+      self._env.physics.close_renderers()
+      self._env = None
+
+  def __enter__(self) -> RobotEmulator:
+    if self.port is None:
+      self.start()
+    return self
+
+  def __exit__(self, *exc_info) -> None:
+    self.close()
+
+  def close_port(self) -> None:
+    """Closes the pty as if the cable were pulled; the watchdog still runs."""
+    self._port_closed = True
+    self.firmware.close_port()
+
+  # --- State ------------------------------------------------------------------
+
+  @property
+  def motor_values(self) -> tuple[int, int]:
+    """(left, right) motor values the firmware applies now."""
+    return self.firmware.motor_values
+
+  @property
+  def wheel_command(self) -> tuple[float, float]:
+    """(left, right) wheel commands in [-1, 1] the physics last used."""
+    env = self._env
+    return (0.0, 0.0) if env is None else env.task.wheel_command
+
+  @property
+  def trial_over(self) -> bool:
+    return self._over
+
+  @property
+  def steps(self) -> int:
+    """Control steps of the current trial."""
+    return self._steps
+
+  @property
+  def first_percept(self):
+    """The simulator's percept of the trial's first frame."""
+    return self._first_percept
+
+  def poses(self) -> dict[str, tuple[float, float, float]]:
+    """Ground-truth (x, y, yaw) of the objects (not known to the host)."""
+    return self._in_sim(lambda: {name: self._env.physics.pose(name)
+                                 for name in self._env.physics.objects})
+
+  # --- Trials -----------------------------------------------------------------
+
+  def reset_trial(self, seed: Any, trial: int | None = None) -> int:
+    """Starts a trial from the placement of task seed ``seed``.
+
+    Returns the side the perception's memory starts on (`initial_side`), to
+    pass to the host's `Perception.reset` so that it remembers like the
+    simulator's. The first frame read is the start position.
+    """
+    def reset():
+      env = self._ensure_env()
+      env.task.reseed(seed)
+      timestep = env.reset()
+      with self._lock:
+        self._trial = self._trial + 1 if trial is None else trial
+        self._trial_seed = seed
+        self._steps = self._collisions = 0
+        self._success = False
+        self._over = False
+        self._first_percept = env.task.last_percept
+        self._publish(timestep.observation["pixels"])
+        self._serve_first_frame = True
+      return initial_side(self._first_percept)
+    return self._in_sim(reset)
+
+  def _ensure_env(self) -> control.Environment:
+    if self._env is None:
+      self._env = make_env(self.config)
+    return self._env
+
+  def _step(self) -> None:
+    """One control step with the firmware's motor values."""
+    env = self._env
+    left, right = self.firmware.motor_values
+    scale = self.config.motor_full_scale
+    env.task.wheel_command = (left / scale, right / scale)
+    timestep = env.step(STOP)
+    observation = timestep.observation
+    with self._lock:
+      self._steps += 1
+      self._collisions += int(observation.get("collision", 0))
+      self._success = self._success or bool(observation.get("goal_scored", 0))
+      self._publish(observation["pixels"])
+      if not timestep.last():
+        return
+      self._over = True
+      report = TrialReport(self._trial, self._trial_seed, self._success,
+                           self._steps, self._collisions)
+      self.reports.append(report)
+    if self._on_trial_end is not None:
+      self._on_trial_end(report)
+
+  def _publish(self, pixels: np.ndarray) -> None:
+    with self._frame_ready:
+      self._frame = pixels
+      self._frame_seq += 1
+      self._frame_ready.notify_all()
+
+  # --- Time -------------------------------------------------------------------
+
+  def _in_sim(self, call: Callable[[], Any]) -> Any:
+    """Runs ``call`` where the simulation runs (its renderer's thread)."""
+    if self.config.lockstep or self._thread is None:
+      with self._lock:
+        return call()
+    done: queue.Queue = queue.Queue()
+    self._calls.put((call, done))
+    ok, value = done.get(timeout=SIM_CALL_TIMEOUT_S)
+    if not ok:
+      raise value
+    return value
+
+  def _realtime_loop(self) -> None:
+    try:
+      self._run_in_real_time()
+    finally:
+      with self._lock:
+        self._close_renderers()  # In the thread whose GL context they use.
+
+  def _run_in_real_time(self) -> None:
+    period = soccer.CONTROL_TIMESTEP
+    next_step = time.monotonic()
+    while not self._stop.is_set():
+      while not self._calls.empty():
+        call, done = self._calls.get()
+        try:
+          done.put((True, call()))
+        except Exception as error:  # pylint: disable=broad-except
+          done.put((False, error))
+      now = time.monotonic()
+      if now < next_step:
+        self._stop.wait(min(next_step - now, period))
+        continue
+      next_step = max(next_step + period, now - MAX_LAG_STEPS * period)
+      with self._lock:
+        running = self._env is not None and not self._over
+      if running:
+        self._step()
+
+  def lockstep_frame(self) -> np.ndarray | None:
+    """Lock-step: the next frame, stepping the physics after the host's
+    command has been handled; None when no trial runs."""
+    with self._lock:
+      if self._over and not self._serve_first_frame:
+        return None
+      if self._serve_first_frame:
+        self._serve_first_frame = False
+        return self._frame
+    self._drain_port()
+    with self._lock:
+      self._step()
+      return self._frame
+
+  def _drain_port(self) -> None:
+    """Waits until the firmware has handled every byte written so far."""
+    firmware = self.firmware
+    deadline = time.monotonic() + DRAIN_TIMEOUT_S
+    with firmware.poll_done:
+      target = firmware.polls + DRAIN_FEEDS
+      while (firmware.polls < target and not self._port_closed
+             and time.monotonic() < deadline):
+        firmware.poll_done.wait(deadline - time.monotonic())
+
+  def newest_frame(self, after_seq: int, timeout_s: float):
+    """Real time: (frame, seq) newer than ``after_seq``, or (None, seq)."""
+    with self._frame_ready:
+      self._frame_ready.wait_for(lambda: self._frame_seq > after_seq,
+                                 timeout_s)
+      if self._frame_seq > after_seq:
+        return self._frame, self._frame_seq
+      return None, after_seq
+
+
+class EmulatorCamera:
+  """The simulated robot camera as a `video.FrameSource` (RGB, paced)."""
+
+  def __init__(self, emulator: RobotEmulator):
+    self._emulator = emulator
+    self._seq = 0
+    config = emulator.config
+    self.description = (f"emulated camera ({config.image_width}x"
+                        f"{config.image_height}, "
+                        f"{'lock-step' if config.lockstep else 'real time'})")
+    self.fps = 1.0 / soccer.CONTROL_TIMESTEP
+    self.paced = True
+
+  @property
+  def ended(self) -> bool:
+    return False
+
+  def read(self) -> np.ndarray | None:
+    if self._emulator.config.lockstep:
+      return self._emulator.lockstep_frame()
+    frame, self._seq = self._emulator.newest_frame(self._seq, FRAME_TIMEOUT_S)
+    return frame
+
+  def reopen(self) -> bool:
+    return True
+
+  def close(self) -> None:
+    pass
+
+
+# --- Camera stream for another process -----------------------------------------
+
+
+class CameraStream:
+  """Serves the emulator's camera as MJPEG over HTTP (real time only)."""
+
+  def __init__(self, emulator: RobotEmulator, port: int = 0,
+               host: str = "127.0.0.1"):
+    emulator_ref = emulator
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+
+      def do_GET(self):  # pylint: disable=invalid-name
+        if self.path != STREAM_PATH:
+          self.send_error(404, f"the camera is at {STREAM_PATH}")
+          return
+        self.send_response(200)
+        self.send_header("Content-Type",
+                         f"multipart/x-mixed-replace; boundary={BOUNDARY}")
+        self.end_headers()
+        seq = 0
+        try:
+          while not emulator_ref._stop.is_set():  # pylint: disable=protected-access
+            frame, seq = emulator_ref.newest_frame(seq, FRAME_TIMEOUT_S)
+            if frame is None:
+              continue
+            ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR),
+                                    [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+            if not ok:
+              continue
+            self.wfile.write(
+                f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
+                f"Content-Length: {len(jpeg)}\r\n\r\n".encode() + jpeg.tobytes()
+                + b"\r\n")
+        except (BrokenPipeError, ConnectionResetError):
+          pass
+
+      def log_message(self, *args):  # Quiet.
+        pass
+
+    self._server = http.server.ThreadingHTTPServer((host, port), Handler)
+    self._server.daemon_threads = True
+    self.url = (f"http://{host}:{self._server.server_address[1]}"
+                f"{STREAM_PATH}")
+    self._thread = threading.Thread(target=self._server.serve_forever,
+                                    name="CameraStream", daemon=True)
+    self._thread.start()
+
+  def close(self) -> None:
+    self._server.shutdown()
+    self._server.server_close()
+    self._thread.join()
+
+
+# --- Command line --------------------------------------------------------------
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+  parser = argparse.ArgumentParser(
+      prog="python -m mjsoccer.realrobot.emulator",
+      description="A simulated robot on a pseudo-terminal, with its camera as "
+                  "an MJPEG stream: drive it with mjsoccer.realrobot.run.")
+  parser.add_argument("--task", default="shoot_avoid",
+                      choices=sorted(soccer.TASK_KINDS), help="soccer task")
+  parser.add_argument("--seed", type=int, default=DEFAULT_EVAL_SEED,
+                      help="placement seed: trial i starts like the "
+                           "simulator's test trial [seed, i] (default: the "
+                           "evaluation's, %(default)s)")
+  parser.add_argument("--trials", type=int, default=None,
+                      help="stop after this many trials (default: run on)")
+  parser.add_argument("--enemy-mode", default="paper",
+                      help="paper, static or goalkeeper")
+  parser.add_argument("--time-limit-steps", type=int,
+                      default=soccer.DEFAULT_TIME_LIMIT_STEPS,
+                      help="steps before a trial without a goal ends")
+  parser.add_argument("--mission-distance", type=float, default=None,
+                      help="easy missions: ball within this distance (m) of "
+                           "the goal, robot behind it (default: anywhere)")
+  parser.add_argument("--width", type=int, default=80, help="camera width")
+  parser.add_argument("--height", type=int, default=60, help="camera height")
+  parser.add_argument("--camera-port", type=int, default=0,
+                      help="HTTP port of the camera stream (0: any free one)")
+  parser.add_argument("--pause", type=float, default=1.0,
+                      help="seconds between trials")
+  return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+  args = parse_args(argv)
+  config = EmulatorConfig(task=args.task, image_width=args.width,
+                          image_height=args.height, enemy_mode=args.enemy_mode,
+                          time_limit_steps=args.time_limit_steps,
+                          mission_distance=args.mission_distance)
+  ended = threading.Event()
+  emulator = RobotEmulator(config, on_trial_end=lambda report: (
+      print(report.text(), flush=True), ended.set()))
+  port = emulator.start()
+  stream = CameraStream(emulator, args.camera_port)
+  print(f"serial port: {port}")
+  print(f"camera: {stream.url}")
+  print(f"drive it with: python -m mjsoccer.realrobot.run --camera {stream.url} "
+        f"--port {port} --action-speed {config.motor_full_scale} --policy Q.npz",
+        flush=True)
+  trial = 0
+  try:
+    while args.trials is None or trial < args.trials:
+      seed = phases.trial_seed(TrainArgs(eval_seed=args.seed), trial)
+      emulator.reset_trial(seed, trial)
+      ended.clear()
+      while not ended.wait(0.1):
+        pass
+      trial += 1
+      time.sleep(args.pause)
+  except KeyboardInterrupt:
+    print("emulator stopped")
+  finally:
+    stream.close()
+    emulator.close()
+  done = emulator.reports
+  if done:
+    goals = sum(report.success for report in done)
+    print(f"{goals}/{len(done)} trials scored")
+  return 0
+
+
+if __name__ == "__main__":
+  sys.exit(main())

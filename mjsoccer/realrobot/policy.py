@@ -1,0 +1,289 @@
+"""Trained Q-tables as a policy for the real robot: `Percept` in, action out.
+
+Which tables a method needs, given as files or found in a training run's
+folder (``python -m mjsoccer.train`` writes ``<run>/qtables/<name>_seed<k>.npz``):
+
+===========  ======================  ==================  ===================
+method       ``policy`` (space)      ``reflexive``       from ``run_dir``
+===========  ======================  ==================  ===================
+``only_qg``  Q^g (``"g"``)           none                ``qg_seed<k>``
+``sum``      Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``switch``   Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``learn``    Q^c (``"c"``)           none                ``learn_seed<k>``
+``scratch``  Q^c (``"c"``)           none                ``scratch_seed<k>``
+===========  ======================  ==================  ===================
+
+Without a method it is inferred from the policy table: a Q^c table is
+``learn``, a Q^g table ``sum`` with a reflexive table and ``only_qg``
+without. The switch rule comes from ``switch_rule``, else from the run's
+``args.json``, else `coordination.DEFAULT_SWITCH_RULE`.
+
+`HeldPolicy` acts as in simulation (`mjsoccer.training.episodes.run_trial`):
+greedy (eq. 5, ties broken by its own generator), an action held until the
+method's decision key (`phases.DECISION_KEYS`) changes or for
+``max_hold_steps`` frames, both as the tables were trained. A table is
+refused (`PolicyMismatchError`) if its space does not fit the method, or if
+it was trained at another image size than the perception's.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from mjsoccer.learners import coordination
+from mjsoccer.learners import holding
+from mjsoccer.learners import qtable_io
+from mjsoccer.perception import states
+from mjsoccer.perception.pipeline import Percept
+from mjsoccer.training import phases
+
+PathLike = str | os.PathLike
+RUN_ARGS_FILE = "args.json"
+IMAGE_SIZE_KEY = "image_size"
+MAX_HOLD_KEY = "max_hold_steps"
+# The state recorded and shown per method (as mjsoccer.training.samples).
+RECORD_SPACES = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c",
+                 "scratch": "c"}
+PLAIN_METHODS = ("only_qg", "sum", "switch")
+# What to do with a table of each space, for error messages.
+SPACE_HINTS = {
+    "g": "a Q^g (shooting) table: use --method only_qg, or --method sum or "
+         "switch with a Q^r table as --reflexive",
+    "r": "a Q^r (avoiding) table: it cannot shoot alone; give it as "
+         "--reflexive next to a Q^g --policy (--method sum or switch)",
+    "c": "a Q^c (coordinated) table: use --method learn (or scratch)",
+}
+
+
+class PolicyMismatchError(ValueError):
+  """The tables do not fit the method or the perception configuration."""
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadedPolicy:
+  """A coordination method with its tables, ready to act."""
+
+  method: str
+  policy: coordination.CoordinatedPolicy
+  decision_key: Callable[[Mapping[str, int]], int]
+  """Maps {"state_g", "state_r", "state_c"} to the state a hold lasts for."""
+  record_space: str
+  """State space recorded and shown: "g" or "c"."""
+  max_hold_steps: int
+  image_size: tuple[int, int] | None
+  """(width, height) the tables were trained at; None if unrecorded."""
+  tables: tuple[str, ...]
+  """Paths of the tables read."""
+  switch_rule: str | None = None
+
+  def describe(self) -> str:
+    size = "unknown" if self.image_size is None else "x".join(
+        map(str, self.image_size))
+    rule = f", switch rule {self.switch_rule}" if self.switch_rule else ""
+    return (f"method {self.method} ({', '.join(self.tables)}; trained at "
+            f"{size}; actions held <= {self.max_hold_steps} frames{rule})")
+
+  def check_image_size(self, width: int, height: int) -> None:
+    """Refuses a perception size other than the one the tables learned at."""
+    if self.image_size is not None and self.image_size != (width, height):
+      w, h = self.image_size
+      raise PolicyMismatchError(
+          f"{self.tables[0]} was trained on {w}x{h} images but perception "
+          f"runs at {width}x{height}: its states would mean other sizes and "
+          f"distances; run perception at {w}x{h} (--width {w} --height {h}; "
+          "camera frames are resized to it) or use a table trained at "
+          f"{width}x{height}")
+
+
+def _table_paths(method: str | None, policy: PathLike | None,
+                 reflexive: PathLike | None, run_dir: PathLike | None,
+                 seed: int) -> tuple[str, pathlib.Path, pathlib.Path | None]:
+  """(method, policy path, reflexive path or None); method may be inferred."""
+  if run_dir is not None:
+    if policy is not None or reflexive is not None:
+      raise PolicyMismatchError(
+          "give either a run folder (--run) or table files (--policy/"
+          "--reflexive), not both")
+    if method is None:
+      raise PolicyMismatchError(
+          "--run needs --method: one of " + ", ".join(coordination.COORDINATIONS))
+    coordination.get_coordination(method)
+    if method in PLAIN_METHODS:
+      primary = phases.qtable_path(run_dir, "qg", seed)
+      second = phases.qtable_path(run_dir, "qr", seed) if method != "only_qg" else None
+    else:
+      primary, second = phases.qtable_path(run_dir, method, seed), None
+    for path in (primary, second):
+      if path is not None and not path.is_file():
+        raise PolicyMismatchError(
+            f"run folder {str(run_dir)!r} has no {path.name} (looked for "
+            f"{str(path)!r}); check the folder and --seed, or train it with "
+            "`python -m mjsoccer.train`")
+    return method, primary, second
+  if policy is None:
+    raise PolicyMismatchError(
+        "no policy given: pass --policy TABLE.npz (and --reflexive QR.npz for "
+        "sum/switch), or --run RUN_DIR --method NAME [--seed K]")
+  if method is not None:
+    coordination.get_coordination(method)
+  return method, pathlib.Path(policy), (
+      None if reflexive is None else pathlib.Path(reflexive))
+
+
+def _load(path: pathlib.Path, role: str, expected: str, method: str | None):
+  table = qtable_io.load_qtable(path)  # Checks the layout and n_states.
+  if table.space != expected:
+    wanted = f"--method {method}" if method else "this policy"
+    raise PolicyMismatchError(
+        f"{wanted} needs a Q^{expected} table (state space {expected!r}) as "
+        f"{role}, but {str(path)!r} holds space {table.space!r}, "
+        f"{SPACE_HINTS[table.space]}")
+  return table
+
+
+def _infer_method(space: str, has_reflexive: bool, path: pathlib.Path) -> str:
+  if space == "c":
+    return "learn"
+  if space == "g":
+    return "sum" if has_reflexive else "only_qg"
+  raise PolicyMismatchError(f"{str(path)!r} is {SPACE_HINTS[space]}")
+
+
+def _shared_hyperparameter(tables, key: str, paths) -> Any:
+  values = {json.dumps(t.hyperparameters.get(key)) for t in tables}
+  if len(values) > 1:
+    found = ", ".join(f"{p}: {t.hyperparameters.get(key)}"
+                      for p, t in zip(paths, tables))
+    raise PolicyMismatchError(
+        f"the tables disagree on {key} ({found}); they come from different "
+        "training runs: use tables of one run")
+  return tables[0].hyperparameters.get(key)
+
+
+def _run_switch_rule(run_dir: PathLike | None) -> str | None:
+  if run_dir is None:
+    return None
+  path = pathlib.Path(run_dir) / RUN_ARGS_FILE
+  if not path.is_file():
+    return None
+  return json.loads(path.read_text(encoding="utf-8")).get("switch_rule")
+
+
+def load_policy(*, method: str | None = None, policy: PathLike | None = None,
+                reflexive: PathLike | None = None,
+                run_dir: PathLike | None = None, seed: int = 0,
+                switch_rule: str | None = None,
+                max_hold_steps: int | None = None) -> LoadedPolicy:
+  """Loads and checks the tables of a coordination method (module doc).
+
+  ``max_hold_steps`` overrides the tables' own hold cap (default: the one
+  they were trained with, else `holding.DEFAULT_MAX_HOLD_STEPS`).
+  """
+  method, primary_path, reflexive_path = _table_paths(
+      method, policy, reflexive, run_dir, seed)
+  if method is None:
+    method = _infer_method(qtable_io.load_qtable(primary_path).space,
+                           reflexive_path is not None, primary_path)
+  spec = coordination.get_coordination(method)
+  wants_reflexive = method in ("sum", "switch")
+  if wants_reflexive and reflexive_path is None:
+    raise PolicyMismatchError(
+        f"--method {method} combines Q^g with Q^r: give the Q^r table as "
+        "--reflexive QR.npz (or use --run RUN_DIR)")
+  if not wants_reflexive and reflexive_path is not None:
+    raise PolicyMismatchError(
+        f"--method {method} takes no --reflexive table; drop it, or use "
+        "--method sum or switch to combine Q^g with Q^r")
+  primary_space = "c" if spec.learns else "g"
+  tables = [_load(primary_path, "--policy", primary_space, method)]
+  paths = [str(primary_path)]
+  if reflexive_path is not None:
+    tables.append(_load(reflexive_path, "--reflexive", "r", method))
+    paths.append(str(reflexive_path))
+  image_size = _shared_hyperparameter(tables, IMAGE_SIZE_KEY, paths)
+  trained_hold = _shared_hyperparameter(tables, MAX_HOLD_KEY, paths)
+  hold = max_hold_steps if max_hold_steps is not None else (
+      trained_hold or holding.DEFAULT_MAX_HOLD_STEPS)
+  holding.ActionHold(hold)  # Validates it.
+  rule = None
+  if spec.learns:
+    built = spec.policy_from_table(tables[0].values)
+  elif method == "switch":
+    rule = (switch_rule or _run_switch_rule(run_dir)
+            or coordination.DEFAULT_SWITCH_RULE)
+    built = spec.build(tables[0].values, tables[1].values,
+                       coordination.get_switch_rule(rule))
+  else:
+    built = spec.build(tables[0].values,
+                       tables[1].values if len(tables) > 1 else None, None)
+  return LoadedPolicy(
+      method=method, policy=built, decision_key=phases.DECISION_KEYS[method],
+      record_space=RECORD_SPACES[method], max_hold_steps=int(hold),
+      image_size=None if image_size is None else tuple(int(v) for v in image_size),
+      tables=tuple(paths), switch_rule=rule)
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+  """What the policy does at one frame."""
+
+  action: int
+  decided: bool
+  """True if a new action was chosen at this frame (else it is held)."""
+  record_state: int
+  """The state in `LoadedPolicy.record_space`, for status and recording."""
+  q_values: np.ndarray
+  """The 9 action values the policy maximises at this frame."""
+
+
+def percept_states(percept: Percept) -> dict[str, int]:
+  """A percept's states keyed as in the simulator's observations."""
+  return {"state_g": percept.state_g, "state_r": percept.state_r,
+          "state_c": percept.state_c}
+
+
+class HeldPolicy:
+  """Maps each frame's `Percept` to an action, holding it as in simulation.
+
+  Call `reset` at the start of each trial (with `Perception.reset`).
+  """
+
+  def __init__(self, loaded: LoadedPolicy, rng: np.random.Generator):
+    self.loaded = loaded
+    self._rng = rng
+    self._hold = holding.ActionHold(loaded.max_hold_steps)
+    self.decisions = 0
+
+  def reset(self) -> None:
+    self._hold.reset()
+
+  def __call__(self, percept: Percept) -> Decision:
+    observed = percept_states(percept)
+    state = self.loaded.decision_key(observed)
+    hold = self._hold
+    decided = hold.needs_decision(state)
+    if decided:
+      if hold.active:
+        hold.finish()
+      hold.start(state, self.loaded.policy.act(
+          percept.state_g, percept.state_r, percept.state_c, self._rng))
+      self.decisions += 1
+    action = hold.action
+    hold.tick(0.0)  # One frame of the held action.
+    space = self.loaded.record_space
+    return Decision(
+        action=action, decided=decided,
+        record_state=percept.state_c if space == "c" else percept.state_g,
+        q_values=np.asarray(self.loaded.policy.action_values(
+            percept.state_g, percept.state_r, percept.state_c), np.float64))
+
+
+def state_label(decision: Decision, loaded: LoadedPolicy) -> str:
+  return states.state_label(loaded.record_space, decision.record_state)
