@@ -29,8 +29,10 @@ watchdog: the host can no longer send STOP).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
+import logging
 import math
 import pathlib
 import sys
@@ -63,6 +65,13 @@ POLL_S = 0.001
 RUNNING_TIMEOUT_S = 5.0  # Stop test: wait this long for the motors to run.
 ZERO_TIMEOUT_S = 3.0  # Stop test: give up waiting for zero motors after this.
 FRAMES_BEFORE_PULL = 10  # Stop test: frames run before the port vanishes.
+# The emulated robot shares the host's CPU: on a loaded machine its ACKs come
+# late, so the HIL trials tolerate slower answers than a real robot needs.
+# The stop test keeps the default 200 ms watchdog: the port's loss is seen as
+# a read error, whatever the ACK timeout.
+HIL_ACK_TIMEOUT_S = 0.5
+HIL_MAX_MISSED_ACKS = 10
+HIL_WATCHDOG_MS = 1000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,8 +190,10 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
   reasons = []
   with emulator_lib.RobotEmulator(config) as emulator:
     lost = threading.Event()
-    link_config = link_lib.LinkConfig(port=emulator.port,
-                                      action_speed=config.motor_full_scale)
+    link_config = link_lib.LinkConfig(
+        port=emulator.port, action_speed=config.motor_full_scale,
+        ack_timeout_s=HIL_ACK_TIMEOUT_S, max_missed_acks=HIL_MAX_MISSED_ACKS,
+        watchdog_ms=HIL_WATCHDOG_MS)
     with link_lib.MotorLink(link_config, on_lost=lambda e: lost.set()) as motors:
       camera = video.Camera(emulator.camera,
                             video.CameraConfig(width=width, height=height),
@@ -198,7 +209,8 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
         reasons.append(report.stop_reason)
         if report.stop_reason != "stopped":
           raise RuntimeError(f"HIL trial {trial} ended early: {report.message}")
-    _wait_until(lambda: emulator.motor_values == (0, 0), ZERO_TIMEOUT_S)
+    _wait_until(lambda: emulator.motor_values == (0, 0),
+                HIL_WATCHDOG_MS / 1000 + ZERO_TIMEOUT_S)
     motors_after = emulator.motor_values
     reports = list(emulator.reports)
   return HilResult(reports, latencies, perceiving, reasons, motors_after)
@@ -235,9 +247,26 @@ class StopTimes:
   stop_reason: str
 
 
+@contextlib.contextmanager
+def _quiet_link_errors():
+  """The pulled port is expected: keep the link's error log off the output."""
+  logger = logging.getLogger(link_lib.__name__)
+  level = logger.level
+  logger.setLevel(logging.CRITICAL)
+  try:
+    yield
+  finally:
+    logger.setLevel(level)
+
+
 def measure_stop(width: int = 80, height: int = 60,
                  task: str = "shoot") -> StopTimes:
   """Drives forward in real time, pulls the port, times the stop."""
+  with _quiet_link_errors():
+    return _measure_stop(width, height, task)
+
+
+def _measure_stop(width: int, height: int, task: str) -> StopTimes:
   config = emulator_lib.EmulatorConfig(task=task, image_width=width,
                                        image_height=height)
   loaded = forward_policy(width, height)
@@ -246,7 +275,9 @@ def measure_stop(width: int = 80, height: int = 60,
     lost = threading.Event()
     motors = link_lib.MotorLink(
         link_lib.LinkConfig(port=emulator.port,
-                            action_speed=config.motor_full_scale),
+                            action_speed=config.motor_full_scale,
+                            ack_timeout_s=HIL_ACK_TIMEOUT_S,
+                            max_missed_acks=HIL_MAX_MISSED_ACKS),
         on_lost=lambda error: lost.set()).open()
     camera = video.Camera(emulator.camera,
                           video.CameraConfig(width=width, height=height),

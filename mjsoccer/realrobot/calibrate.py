@@ -10,7 +10,10 @@ or camera gives ``--frames`` frames. Each object's `HSVRange` comes from
   around it) on frame ``--sample-frame`` of the inputs, in its own pixels;
 * otherwise a click-free search: the hue histogram of the saturated, lit
   pixels of all frames is searched near the object's nominal hue (red 0,
-  blue 115, yellow 27) for its peak;
+  blue 115, yellow 27) for its peak, and the blobs of that colour (at least
+  3 pixels thick: not the colour fringe along another object's edge) give
+  the object's pixels; calibrate on frames where each object is a few pixels
+  across at least;
 * otherwise (no such pixels) the starting thresholds (``--base``, default
   the simulator's) are kept, with a warning.
 
@@ -69,10 +72,12 @@ V_MIN_FACTOR = 0.45
 S_FLOOR = 60  # Never accept greyer pixels than this ...
 V_FLOOR = 40  # ... or darker ones.
 MIN_OBJECT_FRACTION = 0.0003  # Of all pixels: fewer and the object is absent.
+OPENING_SIZE = 3  # A blob is at least this thick somewhere; a fringe is not.
 MIN_OBJECT_PIXELS = 12
 POINT_SAMPLE_HALF_SIZE = 2  # A point sample is a 5x5 square.
 OVERLAP_WARN_FRACTION = 0.001  # Of the smaller mask's pixels.
 DEFAULT_FRAMES = 10
+MAX_READ_FAILURES = 30  # Failed reads in a row that end the input.
 PREVIEW_MIN_WIDTH = 320
 PREVIEW_MAX_FRAMES = 6
 PREVIEW_GAP = 4
@@ -133,22 +138,47 @@ def _hsv(frames: Sequence[np.ndarray]) -> list[np.ndarray]:
           for f in frames]
 
 
+def _blob_pixels(frame_hsv: np.ndarray, peak: int, nominal: int,
+                 half: int) -> np.ndarray:
+  """HSV pixels of the blobs of ``peak``'s colour in one frame.
+
+  Candidates are saturated, lit pixels in the search window and near the
+  peak. Only the connected parts that survive an opening (are at least
+  `OPENING_SIZE` pixels thick somewhere) are kept: a colour fringe along
+  another object's edge is a thin line, a painted object is a blob.
+  """
+  hue, sat, val = frame_hsv[..., 0], frame_hsv[..., 1], frame_hsv[..., 2]
+  candidates = ((sat >= SATURATED_MIN_S) & (val >= LIT_MIN_V)
+                & (np.abs(hue_offset(hue, nominal)) <= half)
+                & (np.abs(hue_offset(hue, peak)) <= CLUSTER_HALF_WIDTH))
+  mask = candidates.astype(np.uint8)
+  kernel = np.ones((OPENING_SIZE, OPENING_SIZE), np.uint8)
+  core = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+  if not core.any():
+    return frame_hsv[:0].reshape(0, 3)
+  _, labels = cv2.connectedComponents(mask, connectivity=8)
+  kept = np.unique(labels[core > 0])
+  return frame_hsv[np.isin(labels, kept[kept > 0])]
+
+
 def search_object(frames_hsv: Sequence[np.ndarray],
                   name: str) -> HSVRange | None:
   """The automatic search for ``name``'s colour (module doc), or None."""
-  pixels = np.concatenate([f.reshape(-1, 3) for f in frames_hsv])
-  total = len(pixels)
-  saturated = _saturated(pixels)
   nominal, half = NOMINAL_HUES[name], SEARCH_HALF_WIDTHS[name]
-  in_window = np.abs(hue_offset(saturated[:, 0], nominal)) <= half
-  candidates = saturated[in_window]
+  total = sum(f.shape[0] * f.shape[1] for f in frames_hsv)
   needed = max(MIN_OBJECT_PIXELS, math.ceil(MIN_OBJECT_FRACTION * total))
-  if len(candidates) < needed:
+  saturated = _saturated(np.concatenate([f.reshape(-1, 3) for f in frames_hsv]))
+  in_window = saturated[np.abs(hue_offset(saturated[:, 0], nominal)) <= half]
+  if len(in_window) < needed:
     return None
-  histogram = _smoothed_histogram(candidates[:, 0])
+  histogram = _smoothed_histogram(in_window[:, 0])
   window = (nominal + np.arange(-half, half + 1)) % HUES
   peak = int(window[np.argmax(histogram[window])])
-  return fit_range(candidates, centre=peak)
+  blobs = np.concatenate([_blob_pixels(f, peak, nominal, half)
+                          for f in frames_hsv])
+  if len(blobs) < needed:
+    return None
+  return fit_range(blobs, centre=peak)
 
 
 def sample_pixels(frame_hsv: np.ndarray, samples: Iterable[Rect]) -> np.ndarray:
@@ -311,24 +341,25 @@ def read_frames(spec: str, n_frames: int = DEFAULT_FRAMES) -> list[np.ndarray]:
     return [video.to_rgb(image)]
   source = video.OpenCVSource(spec)
   try:
-    step = 1
-    if source.frame_count:
-      step = max(1, source.frame_count // n_frames)
-    frames = []
-    index = 0
-    while len(frames) < n_frames:
+    step = max(1, source.frame_count // n_frames) if source.frame_count else 1
+    frames, index, failures = [], 0, 0
+    while len(frames) < n_frames and failures < MAX_READ_FAILURES:
       frame = source.read()
       if frame is None:
-        if source.ended or source.is_file:
+        if source.ended:
           break
+        failures += 1
         continue
+      failures = 0
       if index % step == 0:
         frames.append(frame)
       index += 1
   finally:
     source.close()
   if not frames:
-    raise video.CameraLostError(f"{source.description} gave no frames")
+    raise video.CameraLostError(
+        f"{source.description} gave no frames ({failures} failed reads); "
+        "check that it shows a picture (e.g. with ffplay)")
   return frames
 
 

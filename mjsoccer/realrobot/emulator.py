@@ -56,7 +56,7 @@ from mjsoccer.training.config import TrainArgs
 
 DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
 DRAIN_FEEDS = 2  # Firmware polls that must finish after a lock-step read.
-DRAIN_TIMEOUT_S = 0.25
+DRAIN_TIMEOUT_S = 2.0  # Only a starved firmware thread takes this long.
 FRAME_TIMEOUT_S = 0.5  # Real time: a read waits this long for a new frame.
 MAX_LAG_STEPS = 3  # Real time: further behind than this, skip ahead.
 STREAM_PATH = "/camera.mjpg"

@@ -39,15 +39,18 @@ class TrainArgs:
                                           "the budget buys more trials")
   max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS,
                              "cap on how long an action is held (control steps)")
-  discounting: str = _arg(holding.DEFAULT_DISCOUNTING,
-                          "discount per 'decision' or 'smdp' (gamma^k over a k-step hold)")
+  replay_updates: int = _arg(16, "replayed updates per real one (experience replay, Lin "
+                                 "1992); 0 is the paper's plain online Q-learning")
+  replay_capacity: int = _arg(50_000, "held-action transitions kept for replay")
   enemy_mode: str = _arg("paper", f"enemy: {', '.join(enemy_lib.ENEMY_MODES)}")
   # Shooting, Q^g (eq. 4-6) with easy missions.
   qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
   qg_alpha: float = _arg(0.25, "learning rate of Q^g")
   qg_gamma: float = _arg(0.8, "discount of Q^g (paper: 0.8)")
+  qg_discounting: str = _arg("smdp", "Q^g (and learn, scratch) discount a k-step hold by "
+                                     "gamma^k ('smdp') or by gamma once ('decision')")
   qg_temperature_start: float = _arg(0.1, "Boltzmann temperature of Q^g at the start")
-  qg_temperature_end: float = _arg(0.01, "... and at the end of its steps")
+  qg_temperature_end: float = _arg(0.02, "... and at the end of its steps")
   mission_start: float = _arg(0.35, "easy missions: first ball-to-goal distance (m)")
   mission_step: float = _arg(0.25, "easy missions: distance added per promotion (m)")
   mission_threshold: float = _arg(0.6, "easy missions: success rate that promotes")
@@ -56,6 +59,7 @@ class TrainArgs:
   qr_steps: int = _arg(40_000, "control steps to learn Q^r in the avoid task")
   qr_alpha: float = _arg(0.25, "learning rate of Q^r")
   qr_gamma: float = _arg(0.1, "discount of Q^r (paper: 0.1)")
+  qr_discounting: str = _arg("decision", "Q^r's discounting over a hold: 'decision' or 'smdp'")
   qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
   qr_temperature_end: float = _arg(0.05, "... and at the end")
   # Coordination.
@@ -64,10 +68,10 @@ class TrainArgs:
   coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
   coord_alpha: float = _arg(0.25, "learning rate of Q^c")
   learn_normal_temperature: tuple[float, float] = _arg(
-      (0.1, 0.02), "learn: temperature start,end at normal states (low)")
+      (0.05, 0.01), "learn: temperature start,end at normal states (low)")
   learn_substate_temperature: tuple[float, float] = _arg(
       (1.0, 0.05), "learn: temperature start,end at the new occluded substates (high)")
-  scratch_temperature: tuple[float, float] = _arg((0.1, 0.01),
+  scratch_temperature: tuple[float, float] = _arg((0.1, 0.02),
                                                   "scratch: temperature start,end")
   # Evaluation and outputs.
   eval_trials: int = _arg(50, "test trials per method and seed (common placements)")
@@ -99,7 +103,11 @@ class TrainArgs:
     if self.enemy_mode not in enemy_lib.ENEMY_MODES:
       raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
                        f"{', '.join(enemy_lib.ENEMY_MODES)}")
-    holding.check_discounting(self.discounting)
+    holding.check_discounting(self.qg_discounting)
+    holding.check_discounting(self.qr_discounting)
+    if self.replay_updates < 0 or self.replay_capacity < 1:
+      raise ValueError(f"replay_updates={self.replay_updates} must be >= 0 and "
+                       f"replay_capacity={self.replay_capacity} >= 1")
     if not 0 < self.mission_threshold <= 1:
       raise ValueError(f"mission_threshold={self.mission_threshold} must be in (0, 1]")
 

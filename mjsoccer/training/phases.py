@@ -70,7 +70,9 @@ def _budget(args: TrainArgs, name: str) -> int:
 
 
 def _hyperparameters(args: TrainArgs, name: str) -> dict:
-  common = dict(max_hold_steps=args.max_hold_steps, discounting=args.discounting,
+  discounting = args.qr_discounting if name == "qr" else args.qg_discounting
+  common = dict(max_hold_steps=args.max_hold_steps, discounting=discounting,
+                replay_updates=args.replay_updates, replay_capacity=args.replay_capacity,
                 image_size=[args.image_width, args.image_height],
                 time_limit_steps=args.train_time_limit_steps, steps=_budget(args, name))
   if name == "qg":
@@ -93,29 +95,32 @@ def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
   return exploration.TemperatureSchedule(start, end, steps)
 
 
-def _learner(args: TrainArgs, name: str, q: np.ndarray) -> agents.TabularLearner:
+def _learner(args: TrainArgs, name: str, q: np.ndarray,
+             replay_rng: np.random.Generator) -> agents.TabularLearner:
   steps = _budget(args, name)
+  replay = dict(replay=agents.ReplayBuffer(args.replay_capacity) if args.replay_updates else None,
+                replay_updates=args.replay_updates, replay_rng=replay_rng)
   if name == "qg":
     temperature = agents.schedule_temperature(
         _schedule((args.qg_temperature_start, args.qg_temperature_end), steps))
     return agents.TabularLearner(q, args.qg_alpha, args.qg_gamma, agents.BACKUP_MAX,
-                                 args.discounting, temperature)
+                                 args.qg_discounting, temperature, **replay)
   if name == "qr":
     temperature = agents.schedule_temperature(
         _schedule((args.qr_temperature_start, args.qr_temperature_end), steps))
     return agents.TabularLearner(q, args.qr_alpha, args.qr_gamma, agents.BACKUP_MIN,
-                                 args.discounting, temperature)
+                                 args.qr_discounting, temperature, **replay)
   if name == "learn":
     config = coordination.LearnConfig(
-        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.discounting,
+        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.qg_discounting,
         normal_temperature=_schedule(args.learn_normal_temperature, steps),
         substate_temperature=_schedule(args.learn_substate_temperature, steps))
   else:
     config = coordination.ScratchConfig(
-        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.discounting,
+        alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.qg_discounting,
         temperature_schedule=_schedule(args.scratch_temperature, steps))
   return agents.TabularLearner(q, config.alpha, config.gamma, agents.BACKUP_MAX,
-                               config.discounting, config.temperature)
+                               config.discounting, config.temperature, **replay)
 
 
 def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
@@ -165,13 +170,16 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   budget = _budget(args, name)
   env = make_env(args, job.task, seed=[seed, _JOB_SALT[name]], training=True)
   rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
+  replay_rng = np.random.default_rng([seed, _JOB_SALT[name], 2])
   checkpoint = phase / "checkpoint.npz"
+  saved = None
   if checkpoint.exists():
     saved = np.load(checkpoint, allow_pickle=False)
     meta = files.read_json(phase / "checkpoint.json")
     q = np.array(saved["q"])
     env.task.rng.bit_generator.state = meta["env_rng"]
     rng.bit_generator.state = meta["agent_rng"]
+    replay_rng.bit_generator.state = meta["replay_rng"]
     steps, trials, curves = meta["steps"], meta["trials"], meta["curves"]
     window = meta["curve_window"]
     curriculum = _Curriculum(meta["mission_distance"], meta["mission_window"])
@@ -180,7 +188,9 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     steps = trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
     curriculum = _Curriculum(args.mission_start if name == "qg" else None, [])
-  learner = _learner(args, name, q)
+  learner = _learner(args, name, q, replay_rng)
+  if saved is not None and learner.replay is not None:
+    learner.replay.restore(saved)
   next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (steps // args.curve_interval + 1) * args.curve_interval
   while steps < budget:
@@ -205,11 +215,13 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     if progress is not None:
       progress(steps, _live_figures(curves, curriculum))
     if steps >= next_checkpoint and steps < budget:
-      files.write_npz_atomic(checkpoint, q=learner.q)
+      replay = learner.replay.arrays() if learner.replay is not None else {}
+      files.write_npz_atomic(checkpoint, q=learner.q, **replay)
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, curves=curves, curve_window=window,
           mission_distance=curriculum.distance, mission_window=curriculum.window,
-          env_rng=env.task.rng.bit_generator.state, agent_rng=rng.bit_generator.state))
+          env_rng=env.task.rng.bit_generator.state, agent_rng=rng.bit_generator.state,
+          replay_rng=replay_rng.bit_generator.state))
       next_checkpoint += args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
   qtable_io.save_qtable(qtable_path(args.out, name, seed), learner.q, space=job.space,
