@@ -146,6 +146,20 @@ def test_the_command_writes_loadable_thresholds_and_a_preview(rendered, tmp_path
   assert "ball  (search)" in printed and "warning" not in printed
 
 
+def test_the_command_reads_a_video_file(rendered, tmp_path):
+  path = tmp_path / "calibration.avi"
+  writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 30,
+                           RENDER_SIZE)
+  for frame in rendered["fit"]:
+    for _ in range(2):
+      writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+  writer.release()
+  out = tmp_path / "from_video.json"
+  assert calibrate.main([str(path), "--frames", "3", "--out", str(out)]) == 0
+  iou = _pooled_iou(rendered["held_out"], load_thresholds(out))
+  assert min(iou.values()) >= MIN_IOU, iou
+
+
 def test_the_command_reports_an_unreadable_input(tmp_path, capsys):
   code = calibrate.main([str(tmp_path / "missing.png"), "--out",
                          str(tmp_path / "t.json")])

@@ -33,6 +33,9 @@ WATCHDOG_S = 0.2  # LinkConfig's default watchdog, which the host configures.
 WATCHDOG_SLACK_S = 0.15  # Firmware tick, pty latency and test polling.
 LIVE_FPS = 30.0
 STOP_DEADLINE_S = 0.5  # STOP reaches the firmware (its watchdog is 2 s).
+# The fake robot shares the test's CPU; on a loaded machine its answers (and
+# pyserial's write timeout check) lag, which is not what these tests test.
+TOLERANT = dict(ack_timeout_s=0.5, max_missed_acks=10, write_timeout_s=1.0)
 
 
 def _save(path, space, seed=0, hyper=HYPER, fill=None):
@@ -299,7 +302,7 @@ def robot():
 def test_a_lost_camera_stops_the_robot_at_once(tables, robot):
   firmware, port, commands = robot
   # A long watchdog: zero motors must come from the STOP, not the watchdog.
-  config = LinkConfig(port=port, watchdog_ms=2000)
+  config = LinkConfig(port=port, watchdog_ms=2000, **TOLERANT)
   with MotorLink(config) as link:
     report = run_lib.run_loop(video.Camera(_synthetic(n_frames=10)), Perception(),
                               _held(tables, "forward"), link, status=None)
@@ -322,7 +325,8 @@ def test_a_vanished_port_stops_the_run_within_half_a_second(tables, robot):
     return frame
 
   lost = threading.Event()
-  link = MotorLink(LinkConfig(port=port), on_lost=lambda e: lost.set()).open()
+  link = MotorLink(LinkConfig(port=port, **TOLERANT),
+                   on_lost=lambda e: lost.set()).open()
   camera = video.Camera(video.SyntheticSource(live), cancel=lost.is_set)
   result = {}
 

@@ -18,16 +18,17 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.metadata
+import io
 import json
 import os
 import pathlib
-import tempfile
 import zipfile
 import zlib
 from typing import Any
 
 import numpy as np
 
+from mjsoccer import atomic
 from mjsoccer.learners.q_learning import N_ACTIONS
 from mjsoccer.perception import states
 
@@ -177,19 +178,9 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
     raise QTableMetadataError(
         f"{where}: metadata is not JSON: {error}") from None
 
-  fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
-                                  suffix=".tmp")
-  try:
-    with os.fdopen(fd, "wb") as tmp:
-      np.savez(tmp, **{VALUES_KEY: values,
-                       METADATA_KEY: np.array(metadata_json)})
-      tmp.flush()
-      os.fsync(tmp.fileno())
-    os.replace(tmp_name, path)
-  except BaseException:
-    pathlib.Path(tmp_name).unlink(missing_ok=True)
-    raise
-  return path
+  buffer = io.BytesIO()
+  np.savez(buffer, **{VALUES_KEY: values, METADATA_KEY: np.array(metadata_json)})
+  return atomic.write_bytes(path, buffer.getvalue(), make_parents=False)
 
 
 def _read_arrays(path: pathlib.Path, where: str) -> tuple[np.ndarray, str]:

@@ -44,9 +44,10 @@ import json
 import math
 import numbers
 import os
-import tempfile
 from importlib import resources
 from typing import Any
+
+from mjsoccer import atomic
 
 HUE_MAX = 179  # OpenCV's 8-bit hue is degrees / 2.
 CHANNEL_MAX = 255  # Saturation and value.
@@ -212,21 +213,8 @@ def save_thresholds(thresholds: ColourThresholds,
   if not isinstance(thresholds, ColourThresholds):
     raise ValueError("save_thresholds needs ColourThresholds; "
                      f"got {type(thresholds).__name__}")
-  path = os.fspath(path)
-  directory = os.path.dirname(os.path.abspath(path))
   text = json.dumps(thresholds.to_dict(), indent=2) + "\n"
-  descriptor, temporary = tempfile.mkstemp(
-      dir=directory, prefix=".thresholds-", suffix=".json.tmp")
-  try:
-    with os.fdopen(descriptor, "w", encoding="utf-8") as file:
-      file.write(text)
-      file.flush()
-      os.fsync(file.fileno())
-    os.replace(temporary, path)
-  except BaseException:
-    if os.path.exists(temporary):
-      os.remove(temporary)
-    raise
+  atomic.write_bytes(path, text.encode("utf-8"), make_parents=False)
 
 
 def _load_default_thresholds() -> ColourThresholds:

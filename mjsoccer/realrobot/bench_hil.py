@@ -66,11 +66,12 @@ RUNNING_TIMEOUT_S = 5.0  # Stop test: wait this long for the motors to run.
 ZERO_TIMEOUT_S = 3.0  # Stop test: give up waiting for zero motors after this.
 FRAMES_BEFORE_PULL = 10  # Stop test: frames run before the port vanishes.
 # The emulated robot shares the host's CPU: on a loaded machine its ACKs come
-# late, so the HIL trials tolerate slower answers than a real robot needs.
-# The stop test keeps the default 200 ms watchdog: the port's loss is seen as
-# a read error, whatever the ACK timeout.
-HIL_ACK_TIMEOUT_S = 0.5
-HIL_MAX_MISSED_ACKS = 10
+# late, and pyserial reports a write that merely waited for the CPU as timed
+# out, so the HIL links tolerate slower answers than a real robot needs. The
+# stop test keeps the default 200 ms watchdog: a vanished port is seen as a
+# read error, whatever these timeouts.
+HIL_LINK_TOLERANCE = dict(ack_timeout_s=0.5, max_missed_acks=10,
+                          write_timeout_s=1.0)
 HIL_WATCHDOG_MS = 1000
 
 
@@ -192,8 +193,7 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
     lost = threading.Event()
     link_config = link_lib.LinkConfig(
         port=emulator.port, action_speed=config.motor_full_scale,
-        ack_timeout_s=HIL_ACK_TIMEOUT_S, max_missed_acks=HIL_MAX_MISSED_ACKS,
-        watchdog_ms=HIL_WATCHDOG_MS)
+        watchdog_ms=HIL_WATCHDOG_MS, **HIL_LINK_TOLERANCE)
     with link_lib.MotorLink(link_config, on_lost=lambda e: lost.set()) as motors:
       camera = video.Camera(emulator.camera,
                             video.CameraConfig(width=width, height=height),
@@ -276,8 +276,7 @@ def _measure_stop(width: int, height: int, task: str) -> StopTimes:
     motors = link_lib.MotorLink(
         link_lib.LinkConfig(port=emulator.port,
                             action_speed=config.motor_full_scale,
-                            ack_timeout_s=HIL_ACK_TIMEOUT_S,
-                            max_missed_acks=HIL_MAX_MISSED_ACKS),
+                            **HIL_LINK_TOLERANCE),
         on_lost=lambda error: lost.set()).open()
     camera = video.Camera(emulator.camera,
                           video.CameraConfig(width=width, height=height),

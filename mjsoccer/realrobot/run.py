@@ -32,6 +32,7 @@ import signal
 import sys
 import threading
 import time
+import typing
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -401,6 +402,11 @@ class RunArgs:
                            "motor value of 'forward' (percent; 100 matches "
                            "the emulator's full simulated speed)")
   baudrate: int = _arg(link_lib.LinkConfig.baudrate, "serial line speed")
+  ack_timeout: float = _arg(link_lib.LinkConfig.ack_timeout_s,
+                            "seconds an ACK may take; raise it for a slow "
+                            "radio link or a loaded host")
+  write_timeout: float = _arg(link_lib.LinkConfig.write_timeout_s,
+                              "seconds a serial write may take")
   max_frames: int | None = _arg(None, "stop after this many frames")
   duration: float | None = _arg(None, "stop after this many seconds")
   no_pace: bool = _arg(False, "read a video file as fast as possible instead "
@@ -415,16 +421,15 @@ def parse_args(argv: Sequence[str] | None = None) -> RunArgs:
       prog="python -m mjsoccer.realrobot.run",
       description="Drive the robot with a trained policy: camera -> "
                   "perception -> policy -> motors (docs/realrobot.md).")
+  hints = typing.get_type_hints(RunArgs)
   for field in dataclasses.fields(RunArgs):
     flag = "--" + field.name.replace("_", "-")
     help_text = field.metadata["help"]
     if field.default is False:
       parser.add_argument(flag, action="store_true", help=help_text)
       continue
-    kind = {"seed": int, "max_hold_steps": int, "width": int, "height": int,
-            "action_speed": int, "baudrate": int, "max_frames": int,
-            "rng_seed": int, "fov_deg": float, "duration": float,
-            "status_hz": float}.get(field.name, str)
+    kind = hints[field.name]
+    kind = next((t for t in typing.get_args(kind) if t is not type(None)), kind)
     parser.add_argument(flag, type=kind, default=field.default,
                         required=field.name == "camera",
                         help=f"{help_text} (default: {field.default})")
@@ -479,7 +484,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
       motors = link_lib.MotorLink(
           link_lib.LinkConfig(port=args.port, baudrate=args.baudrate,
-                              action_speed=args.action_speed),
+                              action_speed=args.action_speed,
+                              ack_timeout_s=args.ack_timeout,
+                              write_timeout_s=args.write_timeout),
           on_lost=lambda error: lost.set()).open()
     except (link_lib.LinkError, ValueError) as error:
       source.close()

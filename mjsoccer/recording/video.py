@@ -15,11 +15,11 @@ from collections.abc import Iterable
 import os
 import pathlib
 import types
-import uuid
 
 import av
 import numpy as np
 
+from mjsoccer import atomic
 from mjsoccer.recording import frames as frames_lib
 
 CODEC = "libx264"
@@ -31,13 +31,7 @@ DEFAULT_FPS = 30
 DEFAULT_CRF = 20
 
 
-def temp_path_beside(path: pathlib.Path) -> pathlib.Path:
-  """A fresh hidden file name in `path`'s directory, for an atomic write.
-
-  Being on the same file system, it can `os.replace` `path`; it is left for
-  the writer to create, so the file gets the usual permissions.
-  """
-  return path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+temp_path_beside = atomic.temp_path_beside
 
 
 def _check_codec(codec: str) -> None:

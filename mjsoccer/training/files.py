@@ -10,27 +10,14 @@ from __future__ import annotations
 import fcntl
 import io
 import json
-import os
 import pathlib
-import tempfile
 
 import numpy as np
 
+from mjsoccer import atomic
 
-def write_bytes_atomic(path, data: bytes) -> pathlib.Path:
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-  try:
-    with os.fdopen(handle, "wb") as file:
-      file.write(data)
-      file.flush()
-      os.fsync(file.fileno())
-    os.replace(temp, path)
-  except BaseException:
-    pathlib.Path(temp).unlink(missing_ok=True)
-    raise
-  return path
+
+write_bytes_atomic = atomic.write_bytes
 
 
 def write_json_atomic(path, value) -> pathlib.Path:

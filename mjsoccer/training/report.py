@@ -16,13 +16,13 @@ import itertools
 import json
 import os
 import pathlib
-import tempfile
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from mjsoccer import atomic
 from mjsoccer.training import stats
 
 # Table 1: (shoot rate %, collisions / step, steps to shoot).
@@ -73,21 +73,7 @@ Curves = Mapping[str, Mapping[int, CurvePoints]]
 
 # Files.
 
-def _write_atomic(path: str | os.PathLike, data: bytes) -> pathlib.Path:
-  path = pathlib.Path(path)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.",
-                                  suffix=".tmp")
-  try:
-    with os.fdopen(fd, "wb") as tmp:
-      tmp.write(data)
-      tmp.flush()
-      os.fsync(tmp.fileno())
-    os.replace(tmp_name, path)
-  except BaseException:
-    pathlib.Path(tmp_name).unlink(missing_ok=True)
-    raise
-  return path
+_write_atomic = atomic.write_bytes
 
 
 def _json_default(value: Any) -> Any:
