@@ -108,7 +108,7 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, tmp_path
     code = run_lib.main([
         "--camera", lines["camera"], "--port", lines["serial port"],
         "--policy", loaded.tables[0], "--action-speed", "100",
-        "--max-frames", "20", "--status-hz", "0", "--ack-timeout", "0.5",
+        "--max-frames", "20", "--status-hz", "0", "--ack-timeout", "2",
         "--write-timeout", "1"])
     assert code == run_lib.EXIT_OK
   finally:

@@ -73,6 +73,9 @@ FRAMES_BEFORE_PULL = 10  # Stop test: frames run before the port vanishes.
 HIL_LINK_TOLERANCE = dict(ack_timeout_s=0.5, max_missed_acks=10,
                           write_timeout_s=1.0)
 HIL_WATCHDOG_MS = 1000
+# A real-time emulator that shares a loaded CPU can stall for a second; its
+# camera is lost only after this long without a frame.
+HIL_CAMERA_TIMEOUT_S = 5.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -175,6 +178,8 @@ class HilResult:
   """Per frame: frame handed over -> command written, minus perception."""
   perception_s: list[float]
   stop_reasons: list[str]
+  """Per trial: "stopped" (the trial ended), or why the host loop ended it
+  early (real time only: e.g. a stalled emulator lost the camera)."""
   motors_after_run: tuple[int, int]
 
 
@@ -195,8 +200,8 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
         port=emulator.port, action_speed=config.motor_full_scale,
         watchdog_ms=HIL_WATCHDOG_MS, **HIL_LINK_TOLERANCE)
     with link_lib.MotorLink(link_config, on_lost=lambda e: lost.set()) as motors:
-      camera = video.Camera(emulator.camera,
-                            video.CameraConfig(width=width, height=height),
+      camera = video.Camera(emulator.camera, video.CameraConfig(
+          width=width, height=height, lost_timeout_s=HIL_CAMERA_TIMEOUT_S),
                             cancel=lost.is_set)
       perception = Perception()
       for trial in range(setup.trials):
@@ -208,7 +213,9 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
             perception_log=perceiving)
         reasons.append(report.stop_reason)
         if report.stop_reason != "stopped":
-          raise RuntimeError(f"HIL trial {trial} ended early: {report.message}")
+          if not realtime:  # Lock-step cannot lose frames: a real fault.
+            raise RuntimeError(f"HIL trial {trial} ended early: {report.message}")
+          emulator.end_trial()  # Counted as a failure, and reported.
     _wait_until(lambda: emulator.motor_values == (0, 0),
                 HIL_WATCHDOG_MS / 1000 + ZERO_TIMEOUT_S)
     motors_after = emulator.motor_values
@@ -278,8 +285,8 @@ def _measure_stop(width: int, height: int, task: str) -> StopTimes:
                             action_speed=config.motor_full_scale,
                             **HIL_LINK_TOLERANCE),
         on_lost=lambda error: lost.set()).open()
-    camera = video.Camera(emulator.camera,
-                          video.CameraConfig(width=width, height=height),
+    camera = video.Camera(emulator.camera, video.CameraConfig(
+        width=width, height=height, lost_timeout_s=HIL_CAMERA_TIMEOUT_S),
                           cancel=lost.is_set)
     outcome: dict[str, Any] = {}
 
@@ -340,6 +347,7 @@ def compare(sim: Sequence[episodes.TrialOutcome],
       two_proportion_p=two_proportion_p(sum(sim_ok), n, sum(hil_ok), n),
       indistinguishable=p_paired >= ALPHA,
       identical_trials=identical,
+      aborted_hil_trials=sum(r.aborted for r in hil),
       test="McNemar's exact test on paired trials (two-sided, alpha 0.05)")
 
 
@@ -358,12 +366,14 @@ def bench(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
       mode="real time" if realtime else "lock-step",
       comparison=compare(sim, hil.reports),
       trials=[dict(trial=i, sim_success=o.success, sim_steps=o.steps,
-                   hil_success=r.success, hil_steps=r.steps)
+                   hil_success=r.success, hil_steps=r.steps,
+                   hil_aborted=r.aborted)
               for i, (o, r) in enumerate(zip(sim, hil.reports))],
       added_latency=_summary_ms(hil.added_latency_s),
       perception=_summary_ms(hil.perception_s),
       motors_after_run=list(hil.motors_after_run),
       stop_times=[dataclasses.asdict(s) for s in stops],
+      hil_stop_reasons=hil.stop_reasons,
       seconds=dict(simulator=sim_s, hil=hil_s))
 
 
@@ -399,7 +409,9 @@ def text(result: dict[str, Any]) -> str:
       f"  {verdict}: McNemar exact p = {comparison['mcnemar_exact_p']:.3g} "
       f"(discordant {comparison['discordant']}), unpaired two-proportion "
       f"p = {comparison['two_proportion_p']:.3g}; identical trials "
-      f"{comparison['identical_trials']}/{sim.trials}",
+      f"{comparison['identical_trials']}/{sim.trials}"
+      + (f"; {comparison['aborted_hil_trials']} HIL trials aborted (counted "
+         "as failures)" if comparison["aborted_hil_trials"] else ""),
       f"host latency beyond perception: median {latency['median_ms']:.3f} ms, "
       f"p95 {latency['p95_ms']:.3f} ms over {latency['count']} frames "
       f"(perception median {perceive['median_ms']:.3f} ms)",

@@ -107,9 +107,11 @@ class TrialReport:
   steps: int
   collisions: int
   """Control steps with robot-enemy contact."""
+  aborted: bool = False
+  """Ended by `RobotEmulator.end_trial`, not by a goal or the time limit."""
 
   def text(self) -> str:
-    end = "GOAL" if self.success else "time limit"
+    end = "GOAL" if self.success else "aborted" if self.aborted else "time limit"
     return (f"trial {self.trial} (seed {self.seed}): {end} after {self.steps} "
             f"steps ({self.steps * soccer.CONTROL_TIMESTEP:.1f} s), "
             f"{self.collisions} collision steps")
@@ -320,14 +322,25 @@ class RobotEmulator:
       self._collisions += int(observation.get("collision", 0))
       self._success = self._success or bool(observation.get("goal_scored", 0))
       self._publish(observation["pixels"])
-      if not timestep.last():
-        return
+      if timestep.last():
+        self._finish(aborted=False)
+
+  def end_trial(self) -> TrialReport | None:
+    """Ends the running trial now (marked aborted); None if none runs."""
+    with self._lock:
+      if self._over:
+        return None
+      return self._finish(aborted=True)
+
+  def _finish(self, aborted: bool) -> TrialReport:
+    with self._lock:
       self._over = True
       report = TrialReport(self._trial, self._trial_seed, self._success,
-                           self._steps, self._collisions)
+                           self._steps, self._collisions, aborted)
       self.reports.append(report)
     if self._on_trial_end is not None:
       self._on_trial_end(report)
+    return report
 
   def _publish(self, pixels: np.ndarray) -> None:
     with self._frame_ready:

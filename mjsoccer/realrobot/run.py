@@ -242,14 +242,30 @@ class RunReport:
     ])
 
 
-def _status_line(frame: video.Frame, fps: float, decision, loaded,
-                 values: tuple[int, int], added_s: float,
-                 perception_s: float) -> str:
-  return (f"frame {frame.index:6d} {fps:5.1f} fps | "
-          f"S^{loaded.record_space} {policy_lib.state_label(decision, loaded)} | "
-          f"a{decision.action} {action_label(decision.action)} -> "
-          f"L{values[0]:+d} R{values[1]:+d} | +{added_s * MS_PER_S:.2f} ms "
-          f"beyond perception ({perception_s * MS_PER_S:.2f} ms)")
+class _StatusLine:
+  """Prints a status line at most every ``interval_s``, with the frame rate."""
+
+  def __init__(self, printer: Callable[[str], None] | None,
+               interval_s: float | None, now: float):
+    self._print = printer if interval_s is not None else None
+    self._interval_s = interval_s
+    self._next = self._since = now
+    self._frames = 0
+
+  def frame(self, now: float, frame: video.Frame, decision, loaded,
+            values: tuple[int, int], added_s: float, perception_s: float):
+    self._frames += 1
+    if self._print is None or now < self._next:
+      return
+    fps = self._frames / max(now - self._since, 1e-9)
+    self._print(
+        f"frame {frame.index:6d} {fps:5.1f} fps | "
+        f"S^{loaded.record_space} {policy_lib.state_label(decision, loaded)} | "
+        f"a{decision.action} {action_label(decision.action)} -> "
+        f"L{values[0]:+d} R{values[1]:+d} | +{added_s * MS_PER_S:.2f} ms "
+        f"beyond perception ({perception_s * MS_PER_S:.2f} ms)")
+    self._next = now + self._interval_s
+    self._frames, self._since = 0, now
 
 
 def run_loop(camera: video.Camera, perception: Perception,
@@ -276,9 +292,7 @@ def run_loop(camera: video.Camera, perception: Perception,
   pace_hz = source.fps if (config.pace and not source.paced) else None
   start = clock()
   next_due = start
-  next_status = start
-  status_frames = 0
-  status_start = start
+  status_line = _StatusLine(status, config.status_interval_s, start)
   added = [] if latency_log is None else latency_log
   perceiving = [] if perception_log is None else perception_log
   first_added, first_perceiving = len(added), len(perceiving)
@@ -315,17 +329,11 @@ def run_loop(camera: video.Camera, perception: Perception,
       perceiving.append(perception_s)
       frames += 1
       decisions += decision.decided
-      status_frames += 1
       if recorder is not None:
         recorder.add(_record(frame, percept, decision, policy.loaded,
                              frame.received_s - start))
-      if status is not None and config.status_interval_s is not None and (
-          sent >= next_status):
-        fps = status_frames / max(sent - status_start, 1e-9)
-        status(_status_line(frame, fps, decision, policy.loaded, values,
-                            added[-1], perception_s))
-        next_status = sent + config.status_interval_s
-        status_frames, status_start = 0, sent
+      status_line.frame(sent, frame, decision, policy.loaded, values,
+                        added[-1], perception_s)
       overhead.append(clock() - frame.received_s - perception_s)
   except video.CameraLostError as error:
     reason, message = "camera_lost", str(error)

@@ -53,7 +53,7 @@ class TrainArgs:
   qg_temperature_end: float = _arg(0.02, "... and at the end of its steps")
   mission_start: float = _arg(0.35, "easy missions: first ball-to-goal distance (m)")
   mission_step: float = _arg(0.25, "easy missions: distance added per promotion (m)")
-  mission_threshold: float = _arg(0.6, "easy missions: success rate that promotes")
+  mission_threshold: float = _arg(0.5, "easy missions: success rate that promotes")
   mission_window: int = _arg(20, "easy missions: trials per promotion decision")
   # Avoiding, Q^r (eq. 7-9).
   qr_steps: int = _arg(40_000, "control steps to learn Q^r in the avoid task")
