@@ -67,6 +67,8 @@ class TrainArgs:
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
   coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
   coord_alpha: float = _arg(0.25, "learning rate of Q^c")
+  coord_missions: bool = _arg(True, "learn and scratch also start from easy missions that "
+                                    "move out as they succeed (as Q^g does)")
   learn_normal_temperature: tuple[float, float] = _arg(
       (0.05, 0.01), "learn: temperature start,end at normal states (low)")
   learn_substate_temperature: tuple[float, float] = _arg(
@@ -76,6 +78,9 @@ class TrainArgs:
   # Evaluation and outputs.
   eval_trials: int = _arg(50, "test trials per method and seed (common placements)")
   eval_seed: int = _arg(20260101, "seed of the common test placements")
+  eval_mission_distance: float | None = _arg(
+      None, "test from easy missions at this ball-to-goal distance (m) instead of "
+            "random placements anywhere (None)")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
@@ -108,6 +113,8 @@ class TrainArgs:
     if self.replay_updates < 0 or self.replay_capacity < 1:
       raise ValueError(f"replay_updates={self.replay_updates} must be >= 0 and "
                        f"replay_capacity={self.replay_capacity} >= 1")
+    if self.eval_mission_distance is not None and not self.eval_mission_distance > 0:
+      raise ValueError(f"eval_mission_distance={self.eval_mission_distance} must be > 0 or None")
     if not 0 < self.mission_threshold <= 1:
       raise ValueError(f"mission_threshold={self.mission_threshold} must be in (0, 1]")
 
@@ -133,8 +140,14 @@ PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
 
 def _parse_value(kind, text: str, name: str):
   origin = typing.get_origin(kind)
+  if kind is bool:
+    if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+      raise ValueError("use true or false")
+    return text.lower() in ("true", "1", "yes")
   if kind in (int, float, str):
     return kind(text)
+  if kind == float | None:
+    return None if text.lower() == "none" else float(text)
   if kind == str | None or kind == typing.Optional[str]:
     return text
   if origin is tuple:

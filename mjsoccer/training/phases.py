@@ -86,8 +86,8 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
   temperature = (dict(normal_temperature=list(args.learn_normal_temperature),
                       substate_temperature=list(args.learn_substate_temperature))
                  if name == "learn" else dict(temperature=list(args.scratch_temperature)))
-  return common | dict(alpha=args.coord_alpha, gamma=args.qg_gamma,
-                       enemy_mode=args.enemy_mode) | temperature
+  return common | dict(alpha=args.coord_alpha, gamma=args.qg_gamma, enemy_mode=args.enemy_mode,
+                       missions=args.coord_missions) | temperature
 
 
 def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
@@ -187,7 +187,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     q = _initial_table(args, name, seed)
     steps = trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
-    curriculum = _Curriculum(args.mission_start if name == "qg" else None, [])
+    with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
+    curriculum = _Curriculum(args.mission_start if with_missions else None, [])
   learner = _learner(args, name, q, replay_rng)
   if saved is not None and learner.replay is not None:
     learner.replay.restore(saved)
@@ -289,6 +290,7 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
   policy = build_policy(args, method, seed)
   env = make_env(args, "shoot_avoid", seed=0, training=False)
   steps = sum(t["steps"] for t in trials)
+  env.task.mission_distance = args.eval_mission_distance
   for index in range(len(trials), args.eval_trials):
     env.task.reseed(trial_seed(args, index))
     rng = np.random.default_rng([args.eval_seed, index, seed, 7])

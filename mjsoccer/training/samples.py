@@ -19,6 +19,7 @@ _SPACE_OF_KEY = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c", "scrat
 def _records(args: TrainArgs, method: str, seed: int, trial: int):
   policy = phases.build_policy(args, method, seed)
   env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
+  env.task.mission_distance = args.eval_mission_distance
   env.task.reseed(phases.trial_seed(args, trial))
   rng = np.random.default_rng([args.eval_seed, trial, seed, 7])
   space = _SPACE_OF_KEY[method]
