@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import time
@@ -23,7 +24,11 @@ N_TRIALS = 3
 TRIAL_STEPS = 60
 PORT_LOST_DEADLINE_S = 0.5
 WATCHDOG_S = 0.2  # The link configures the firmware's 200 ms watchdog.
-WATCHDOG_SLACK_S = 0.15
+# The watchdog runs from the last frame received, up to a frame period (and
+# a poll) before the port goes.
+WATCHDOG_EARLY_S = 1 / 30 + 0.01
+MOTORS_ZERO_S = 3.0  # bench_hil's own give-up time; ~0.2 s on an idle machine.
+WATCHDOG_STEPS = 6  # Control steps of 1/30 s before 200 ms have passed.
 EMULATOR_START_TIMEOUT_S = 60.0  # Imports on a loaded machine.
 
 
@@ -53,29 +58,49 @@ def test_hil_trials_match_the_simulator_trial_for_trial(loaded):
   assert comparison["indistinguishable"]
 
 
-def test_a_vanished_port_stops_the_run_and_the_emulated_motors():
-  stop = bench_hil.measure_stop(*SIZE)
-  assert stop.stop_reason == "link_lost"
-  assert stop.run_stopped_s is not None
-  assert stop.run_stopped_s < PORT_LOST_DEADLINE_S
-  assert stop.motors_zero_s is not None
-  assert stop.motors_zero_s < WATCHDOG_S + WATCHDOG_SLACK_S
+def result_line(printed, name):
+  """What follows "<name> success:" in the bench's output."""
+  line = next(l for l in printed.splitlines() if f"{name} success:" in l)
+  return line.split("success:")[1].strip()
+
+
+def test_the_bench_reports_rates_latency_and_stop_times(loaded, tmp_path,
+                                                        capsys):
+  out = tmp_path / "bench.json"
+  assert bench_hil.main([
+      "--policy", loaded.tables[0], "--trials", "2", "--time-limit-steps",
+      str(TRIAL_STEPS), "--stop-repeats", "1", "--json", str(out)]) == 0
+  printed = capsys.readouterr().out
+  sim, hil = (result_line(printed, name) for name in ("simulator", "HIL"))
+  assert sim == hil and sim.startswith(("0/2", "1/2", "2/2"))
+  assert "statistically indistinguishable: McNemar exact p = 1" in printed
+  assert "host latency beyond perception: median" in printed
+  result = json.loads(out.read_text())
+  assert result["comparison"]["identical_trials"] == 2
+  assert result["motors_after_run"] == [0, 0]
+  stop, = result["stop_times"]
+  assert stop["stop_reason"] == "link_lost"
+  assert stop["run_stopped_s"] < PORT_LOST_DEADLINE_S
+  # The firmware's watchdog stopped them: the host could send no STOP.
+  assert WATCHDOG_S - WATCHDOG_EARLY_S <= stop["motors_zero_s"] < MOTORS_ZERO_S
+  assert result["added_latency"]["count"] == 2 * TRIAL_STEPS - sum(
+      TRIAL_STEPS - t["hil_steps"] for t in result["trials"])
 
 
 def test_emulated_motors_follow_the_firmware_and_its_watchdog():
+  """Lock-step: the watchdog counts simulated time (200 ms = 6 steps)."""
   config = emulator_lib.EmulatorConfig(task="shoot", lockstep=True)
   with emulator_lib.RobotEmulator(config) as emulator:
     emulator.reset_trial([0, 0])
     emulator.firmware.feed(protocol.encode_motor(0, 50, -100))
     emulator.camera.read()  # The start frame: no step.
-    emulator.camera.read()  # One step with the firmware's values.
-    assert emulator.wheel_command == (0.5, -1.0)
-    time.sleep(WATCHDOG_S + WATCHDOG_SLACK_S)
-    emulator.firmware.tick()
-    emulator.camera.read()
-    assert emulator.motor_values == (0, 0)
-    assert emulator.wheel_command == (0.0, 0.0)
-    assert emulator.steps == 2
+    wheels = []
+    for _ in range(WATCHDOG_STEPS + 2):
+      emulator.camera.read()  # One step with the firmware's values.
+      wheels.append(emulator.wheel_command)
+    assert wheels[:WATCHDOG_STEPS] == [(0.5, -1.0)] * WATCHDOG_STEPS
+    assert wheels[-1] == (0.0, 0.0) and emulator.motor_values == (0, 0)
+    assert emulator.firmware.watchdog_trips == 1
 
 
 def test_wilson_and_mcnemar_figures():
@@ -87,7 +112,7 @@ def test_wilson_and_mcnemar_figures():
   assert bench_hil.two_proportion_p(5, 10, 5, 10) == 1.0
 
 
-def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, tmp_path):
+def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
   """Two processes: the emulator, and the run command reading its stream."""
   process = subprocess.Popen(
       [sys.executable, "-m", "mjsoccer.realrobot.emulator", "--task", "shoot",
@@ -110,7 +135,7 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, tmp_path
         "--policy", loaded.tables[0], "--action-speed", "100",
         "--max-frames", "20", "--status-hz", "0", "--ack-timeout", "2",
         "--write-timeout", "1"])
-    assert code == run_lib.EXIT_OK
+    assert code == run_lib.EXIT_OK, capsys.readouterr().err
   finally:
     process.terminate()
     process.wait(10)

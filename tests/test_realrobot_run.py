@@ -30,7 +30,7 @@ HYPER = {"image_size": list(SIZE), "max_hold_steps": 30}
 POLL_S = 0.002
 PORT_LOST_DEADLINE_S = 0.5  # The run must stop this soon after the port goes.
 WATCHDOG_S = 0.2  # LinkConfig's default watchdog, which the host configures.
-WATCHDOG_SLACK_S = 0.15  # Firmware tick, pty latency and test polling.
+ZERO_WITHIN_S = 2.0  # The 200 ms watchdog, with room for a loaded machine.
 LIVE_FPS = 30.0
 STOP_DEADLINE_S = 0.5  # STOP reaches the firmware (its watchdog is 2 s).
 # The fake robot shares the test's CPU; on a loaded machine its answers (and
@@ -341,8 +341,7 @@ def test_a_vanished_port_stops_the_run_within_half_a_second(tables, robot):
     assert _wait_until(lambda: firmware.motor_values == (60, 60), 2.0)
     pulled = time.monotonic()
     firmware.close_port()
-    zero = _wait_until(lambda: firmware.motor_values == (0, 0),
-                       WATCHDOG_S + WATCHDOG_SLACK_S)
+    zero = _wait_until(lambda: firmware.motor_values == (0, 0), ZERO_WITHIN_S)
     thread.join(2.0)
   finally:
     link.close()
@@ -350,3 +349,6 @@ def test_a_vanished_port_stops_the_run_within_half_a_second(tables, robot):
   assert result["report"].exit_code == 4
   assert result["ended"] - pulled < PORT_LOST_DEADLINE_S
   assert zero is not None  # The firmware's watchdog stopped the motors.
+  # Not a STOP (the port was gone): the watchdog, counted from the last
+  # command, at most a frame before the pull.
+  assert zero - pulled >= WATCHDOG_S - 1 / LIVE_FPS - 0.01

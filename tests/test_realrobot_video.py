@@ -182,3 +182,47 @@ def test_source_specs_parse_to_index_url_or_path():
   assert video.parse_source(2) == 2
   assert video.parse_source("http://host/video.mjpg") == "http://host/video.mjpg"
   assert video.parse_source("clip.avi") == "clip.avi"
+
+
+class FakeCapture:
+  """A `cv2.VideoCapture` stand-in whose camera is unplugged for a while."""
+
+  opened = 0
+
+  def __init__(self, target, *args):
+    FakeCapture.opened += 1
+    self.target = target
+
+  def isOpened(self):  # pylint: disable=invalid-name
+    return True
+
+  def set(self, prop, value):
+    return True
+
+  def get(self, prop):
+    return FPS if prop == cv2.CAP_PROP_FPS else 0.0
+
+  def read(self):
+    if 2 <= FakeCapture.opened < 4:  # Unplugged until the third reopen.
+      return False, None
+    return True, cv2.cvtColor(_frame(RED_RGB), cv2.COLOR_RGB2BGR)
+
+  def release(self):
+    pass
+
+
+def test_an_unplugged_camera_is_reopened_while_waiting():
+  FakeCapture.opened = 0
+  source = video.OpenCVSource(0, capture_factory=FakeCapture)
+  assert source.is_camera and source.paced and source.fps == FPS
+  clock = FakeClock()
+  messages = []
+  camera = video.Camera(source, video.CameraConfig(
+      width=PERCEPTION_SIZE[0], height=PERCEPTION_SIZE[1], max_failures=3,
+      wait_for_camera=True), clock=clock, sleep=clock.sleep,
+                        report=messages.append)
+  source.reopen()  # Unplugged now: reads fail until it has been reopened.
+  frame = camera.read()
+  assert frame.index == 0 and FakeCapture.opened == 4
+  assert "camera index 0" in messages[0] and "waiting" in messages[0]
+  assert messages[-1] == "camera is back: camera index 0"

@@ -10,7 +10,9 @@ seed ``[eval_seed, i]``, tie-breaking stream ``[eval_seed, i, seed, 7]``, as
 * directly in the simulator: `episodes.run_trial`, as `phases.evaluate`;
 * through the host loop (HIL): emulator camera -> `Camera` -> `Perception` ->
   `HeldPolicy` -> `MotorLink` over a pty -> firmware -> physics
-  (`run.run_loop`, the code that drives the real robot).
+  (`run.run_loop`, the code that drives the real robot), with the emulator
+  in lock-step (default: one step per frame, simulated watchdog time) or in
+  real time (``--realtime``).
 
 It reports both success rates with Wilson 95% intervals and whether they are
 statistically indistinguishable. Trials are paired (same placement), so the
@@ -61,8 +63,8 @@ from mjsoccer.training.config import TrainArgs
 Z_95 = 1.959963984540054  # Two-sided 95 % normal quantile.
 ALPHA = 0.05
 EVAL_TIE_SALT = 7  # phases.evaluate's tie-breaking stream [eval_seed, i, seed, 7].
-POLL_S = 0.001
-RUNNING_TIMEOUT_S = 5.0  # Stop test: wait this long for the motors to run.
+POLL_S = 0.002  # Resolution of the stop-time measurements.
+RUNNING_TIMEOUT_S = 15.0  # Stop test: wait this long for the motors to run.
 ZERO_TIMEOUT_S = 3.0  # Stop test: give up waiting for zero motors after this.
 FRAMES_BEFORE_PULL = 10  # Stop test: frames run before the port vanishes.
 # The emulated robot shares the host's CPU: on a loaded machine its ACKs come
@@ -70,9 +72,13 @@ FRAMES_BEFORE_PULL = 10  # Stop test: frames run before the port vanishes.
 # out, so the HIL links tolerate slower answers than a real robot needs. The
 # stop test keeps the default 200 ms watchdog: a vanished port is seen as a
 # read error, whatever these timeouts.
-HIL_LINK_TOLERANCE = dict(ack_timeout_s=0.5, max_missed_acks=10,
-                          write_timeout_s=1.0)
-HIL_WATCHDOG_MS = 1000
+HIL_LINK_TOLERANCE = dict(ack_timeout_s=1.0, max_missed_acks=10,
+                          write_timeout_s=5.0)
+# In lock-step no wall-clock time matters, only that every frame arrives:
+# the link gives up only after a minute of silence (a vanished port is still
+# seen at once, as a read error).
+LOCKSTEP_LINK_TOLERANCE = dict(ack_timeout_s=2.0, max_missed_acks=1000,
+                               write_timeout_s=10.0)
 # A real-time emulator that shares a loaded CPU can stall for a second; its
 # camera is lost only after this long without a frame.
 HIL_CAMERA_TIMEOUT_S = 5.0
@@ -195,16 +201,22 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
   perceiving: list[float] = []
   reasons = []
   with emulator_lib.RobotEmulator(config) as emulator:
-    lost = threading.Event()
     link_config = link_lib.LinkConfig(
         port=emulator.port, action_speed=config.motor_full_scale,
-        watchdog_ms=HIL_WATCHDOG_MS, **HIL_LINK_TOLERANCE)
-    with link_lib.MotorLink(link_config, on_lost=lambda e: lost.set()) as motors:
-      camera = video.Camera(emulator.camera, video.CameraConfig(
-          width=width, height=height, lost_timeout_s=HIL_CAMERA_TIMEOUT_S),
-                            cancel=lost.is_set)
-      perception = Perception()
+        **(HIL_LINK_TOLERANCE if realtime else LOCKSTEP_LINK_TOLERANCE))
+    perception = Perception()
+    motors = None
+    try:
       for trial in range(setup.trials):
+        if motors is None or motors.error is not None:
+          if motors is not None:  # Real time on a starved CPU: reconnect.
+            motors.close()
+          lost = threading.Event()
+          motors = link_lib.MotorLink(
+              link_config, on_lost=lambda error, lost=lost: lost.set()).open()
+          camera = video.Camera(emulator.camera, video.CameraConfig(
+              width=width, height=height, lost_timeout_s=HIL_CAMERA_TIMEOUT_S),
+                                cancel=lost.is_set)
         perception.reset(emulator.reset_trial(setup.task_seed(trial), trial))
         held = policy_lib.HeldPolicy(loaded, setup.tie_rng(trial))
         report = run_lib.run_loop(
@@ -216,8 +228,10 @@ def hil_trials(loaded: policy_lib.LoadedPolicy, setup: TrialSetup, *,
           if not realtime:  # Lock-step cannot lose frames: a real fault.
             raise RuntimeError(f"HIL trial {trial} ended early: {report.message}")
           emulator.end_trial()  # Counted as a failure, and reported.
-    _wait_until(lambda: emulator.motor_values == (0, 0),
-                HIL_WATCHDOG_MS / 1000 + ZERO_TIMEOUT_S)
+    finally:
+      if motors is not None:
+        motors.close()
+    _wait_until(lambda: emulator.motor_values == (0, 0), ZERO_TIMEOUT_S)
     motors_after = emulator.motor_values
     reports = list(emulator.reports)
   return HilResult(reports, latencies, perceiving, reasons, motors_after)
@@ -245,7 +259,8 @@ def forward_policy(width: int, height: int) -> policy_lib.LoadedPolicy:
 
 @dataclasses.dataclass(frozen=True)
 class StopTimes:
-  """One pulled cable: seconds from the port vanishing to each event."""
+  """One pulled cable: seconds from the request to close the port to each
+  event (an upper bound: the firmware thread closes it a moment later)."""
 
   run_stopped_s: float | None
   """The run loop returned (None: not within the timeout)."""
@@ -304,7 +319,11 @@ def _measure_stop(width: int, height: int, task: str) -> StopTimes:
                           and camera.stats.good >= FRAMES_BEFORE_PULL,
                           RUNNING_TIMEOUT_S)
       if running is None:
-        raise RuntimeError("the motors never ran; the HIL loop is broken")
+        raise RuntimeError(
+            f"the motors never ran within {RUNNING_TIMEOUT_S:g} s (motors "
+            f"{emulator.motor_values}, {camera.stats.good} frames, run "
+            f"{outcome.get('reason', 'still running')}); the HIL loop is "
+            "broken or the machine starved it")
       pulled = time.monotonic()
       emulator.close_port()
       zero = _wait_until(lambda: emulator.motor_values == (0, 0),

@@ -14,13 +14,18 @@ from the command line, as an MJPEG stream over HTTP that
 Time runs one of two ways:
 
 * real time (default): a thread steps the physics every 1/30 s of wall time
-  with the motor values in force, and the camera returns the newest frame;
+  with the motor values in force, and the camera returns the newest frame.
+  A trial's physics starts with the host's first motor command after its
+  reset; before that, and after the trial ends, the camera keeps sending the
+  current frame, as a real camera would;
 * lock-step (``lockstep=True``, for tests and `bench_hil`): the physics makes
   one control step per camera frame read, after the firmware has handled
   every byte the host wrote before the read. The host reads frame k, sends
   its command, reads frame k+1: the step between them uses that command, as
-  `episodes.run_trial` does in simulation, whatever the host's speed. All
-  simulation then runs in the thread that reads the camera.
+  `episodes.run_trial` does in simulation, whatever the host's speed. The
+  firmware's clock is then the simulated time, so its watchdog stops a robot
+  left without commands for 200 simulated ms, and a slow host never trips
+  it. All simulation runs in the thread that reads the camera.
 
 Trials. `reset_trial(seed)` places the objects as the simulator's evaluation
 does for that seed (``env.task.reseed``, `phases.trial_seed`); a trial ends
@@ -63,6 +68,7 @@ STREAM_PATH = "/camera.mjpg"
 JPEG_QUALITY = 95
 BOUNDARY = "mjsoccerframe"
 SIM_CALL_TIMEOUT_S = 10.0
+CLOSE_PORT_TIMEOUT_S = 10.0  # A starved firmware thread may take a while.
 STOP = np.int32(actions.STOP_ACTION)
 
 
@@ -85,6 +91,9 @@ class EmulatorConfig:
   """One control step per camera frame read (see the module doc)."""
   motor_full_scale: int = protocol.MOTOR_VALUE_MAX
   """Motor value that means the simulator's full wheel speed."""
+  start_on_command: bool = True
+  """Real time: a trial's physics starts with the first MOTOR command after
+  its reset, so no trial runs away before the host drives."""
   firmware: FirmwareConfig = FirmwareConfig()
 
   def __post_init__(self):
@@ -186,7 +195,12 @@ class RobotEmulator:
                on_trial_end: Callable[[TrialReport], None] | None = None):
     self.config = config
     self._on_trial_end = on_trial_end
-    self.firmware = _CountingFirmware(config.firmware)
+    self._total_steps = 0
+    self._motor_commands = 0
+    self._commands_at_reset = 0
+    clock = self.emulated_time if config.lockstep else time.monotonic
+    self.firmware = _CountingFirmware(config.firmware, clock=clock,
+                                      on_command=self._count_command)
     self.port: str | None = None
     self._env: control.Environment | None = None
     self._lock = threading.RLock()
@@ -242,10 +256,10 @@ class RobotEmulator:
   def __exit__(self, *exc_info) -> None:
     self.close()
 
-  def close_port(self) -> None:
+  def close_port(self, timeout_s: float = CLOSE_PORT_TIMEOUT_S) -> None:
     """Closes the pty as if the cable were pulled; the watchdog still runs."""
     self._port_closed = True
-    self.firmware.close_port()
+    self.firmware.close_port(timeout_s)
 
   # --- State ------------------------------------------------------------------
 
@@ -263,6 +277,20 @@ class RobotEmulator:
   @property
   def trial_over(self) -> bool:
     return self._over
+
+  def _count_command(self, frame: protocol.Frame, values) -> None:
+    if frame.msg_type == protocol.MessageType.MOTOR:
+      with self._lock:
+        self._motor_commands += 1
+
+  def emulated_time(self) -> float:
+    """Seconds of simulated time over all trials (lock-step's clock)."""
+    return self._total_steps * soccer.CONTROL_TIMESTEP
+
+  @property
+  def closed(self) -> bool:
+    """Whether `close` was called."""
+    return self._stop.is_set()
 
   @property
   def steps(self) -> int:
@@ -298,6 +326,7 @@ class RobotEmulator:
         self._steps = self._collisions = 0
         self._success = False
         self._over = False
+        self._commands_at_reset = self._motor_commands
         self._first_percept = env.task.last_percept
         self._publish(timestep.observation["pixels"])
         self._serve_first_frame = True
@@ -318,6 +347,7 @@ class RobotEmulator:
     timestep = env.step(STOP)
     observation = timestep.observation
     with self._lock:
+      self._total_steps += 1
       self._steps += 1
       self._collisions += int(observation.get("collision", 0))
       self._success = self._success or bool(observation.get("goal_scored", 0))
@@ -385,7 +415,13 @@ class RobotEmulator:
         continue
       next_step = max(next_step + period, now - MAX_LAG_STEPS * period)
       with self._lock:
-        running = self._env is not None and not self._over
+        if self._env is None:
+          continue
+        running = not self._over and (
+            not self.config.start_on_command
+            or self._motor_commands > self._commands_at_reset)
+        if not running:  # A camera keeps sending frames: the same one.
+          self._publish(self._frame)
       if running:
         self._step()
 
@@ -475,7 +511,7 @@ class CameraStream:
         self.end_headers()
         seq = 0
         try:
-          while not emulator_ref._stop.is_set():  # pylint: disable=protected-access
+          while not emulator_ref.closed:
             frame, seq = emulator_ref.newest_frame(seq, FRAME_TIMEOUT_S)
             if frame is None:
               continue
@@ -550,22 +586,26 @@ def main(argv: Sequence[str] | None = None) -> int:
   emulator = RobotEmulator(config, on_trial_end=lambda report: (
       print(report.text(), flush=True), ended.set()))
   port = emulator.start()
+  seeds = TrainArgs(eval_seed=args.seed)
+  emulator.reset_trial(phases.trial_seed(seeds, 0), 0)  # Frames flow now.
   stream = CameraStream(emulator, args.camera_port)
   print(f"serial port: {port}")
   print(f"camera: {stream.url}")
   print(f"drive it with: python -m mjsoccer.realrobot.run --camera {stream.url} "
         f"--port {port} --action-speed {config.motor_full_scale} --policy Q.npz",
         flush=True)
+  print("a trial starts with the first motor command", flush=True)
   trial = 0
   try:
-    while args.trials is None or trial < args.trials:
-      seed = phases.trial_seed(TrainArgs(eval_seed=args.seed), trial)
-      emulator.reset_trial(seed, trial)
-      ended.clear()
+    while True:
       while not ended.wait(0.1):
         pass
+      ended.clear()
       trial += 1
+      if args.trials is not None and trial >= args.trials:
+        break
       time.sleep(args.pause)
+      emulator.reset_trial(phases.trial_seed(seeds, trial), trial)
   except KeyboardInterrupt:
     print("emulator stopped")
   finally:
