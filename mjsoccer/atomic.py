@@ -13,6 +13,8 @@ import pathlib
 import tempfile
 import uuid
 
+FILE_MODE = 0o644
+
 
 def temp_path_beside(path: os.PathLike | str) -> pathlib.Path:
   """A fresh hidden file name in `path`'s folder, for writers that need a path."""
@@ -32,6 +34,7 @@ def write_bytes(path: os.PathLike | str, data: bytes, *, make_parents: bool = Tr
       file.write(data)
       file.flush()
       os.fsync(file.fileno())
+    os.chmod(temp, FILE_MODE)  # mkstemp makes 0600 files; results are for sharing.
     os.replace(temp, path)
   except BaseException:
     pathlib.Path(temp).unlink(missing_ok=True)

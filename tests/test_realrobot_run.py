@@ -309,7 +309,8 @@ def test_a_lost_camera_stops_the_robot_at_once(tables, robot):
     assert report.stop_reason == "camera_lost", report.message
     assert report.exit_code == 3
     assert "ended after 10 good frames" in report.message
-    assert (60, 60) in commands  # It was driving.
+    # It was driving (the firmware thread may still be reading the pty).
+    assert _wait_until(lambda: (60, 60) in commands, STOP_DEADLINE_S) is not None, commands
     # Well before the 2 s watchdog: the STOP did it.
     assert _wait_until(lambda: firmware.motor_values == (0, 0),
                        STOP_DEADLINE_S) is not None, firmware.motor_values

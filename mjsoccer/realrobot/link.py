@@ -75,8 +75,11 @@ class LinkConfig:
   """Line speed; must match the firmware (8N1, no flow control)."""
   read_timeout_s: float = 0.05
   """Serial read timeout; bounds how long the reader waits per read."""
-  write_timeout_s: float = 0.1
-  """Serial write timeout; a write that blocks longer loses the link."""
+  write_timeout_s: float = 0.25
+  """Serial write timeout; a write that blocks longer loses the link. pyserial
+  checks it after the write returns, so on a busy host a write that only
+  waited for the CPU can exceed a tight value; 0.25 s still stops a run on a
+  vanished port well within 0.5 s."""
   heartbeat_hz: float = 20.0
   """The current command is retransmitted at least this often."""
   ack_timeout_s: float = 0.1

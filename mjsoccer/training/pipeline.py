@@ -183,10 +183,31 @@ NOTES = (
     "A 'step' is one control step of 1/30 s, the paper's video rate; the paper does not say "
     "what its steps were, so steps-to-shoot compares only in order of magnitude.",
     "Our simulator is MuJoCo with a rendered 30-degree camera and HSV segmentation; the paper's "
-    "was a 2-D simulation of its own, and its initial placements and enemy speed are unknown: "
-    "ours are random, non-overlapping placements anywhere on the field and an enemy as fast "
-    "as the robot.",
+    "was a 2-D simulation of its own, and its initial placements and enemy speed are unknown; "
+    "our enemy is as fast as the robot.",
 )
+
+
+def _notes(args: TrainArgs, curves: dict) -> list[str]:
+  notes = list(NOTES)
+  if args.eval_mission_distance is None:
+    notes.append("Test trials start from random, non-overlapping placements anywhere on the "
+                 "field, the robot facing any way.")
+  else:
+    notes.append(f"Test trials start from easy missions: the ball within "
+                 f"{args.eval_mission_distance} m of the goal and the robot behind it, not "
+                 "from random placements anywhere.")
+  reached = {seed: points[-1].get("mission_distance") for seed, points in
+             curves.get("qg", {}).items() if points}
+  if reached:
+    text = ", ".join(f"seed {seed}: {'the whole field' if d is None else f'{d:.2f} m'}"
+                     for seed, d in sorted(reached.items()))
+    notes.append(f"Q^g's easy missions had reached ({text}) when its {args.qg_steps} "
+                 "training steps ran out.")
+  if args.replay_updates:
+    notes.append(f"Each real transition was followed by {args.replay_updates} replayed ones "
+                 "(experience replay); --replay-updates 0 is the paper's online Q-learning.")
+  return notes
 
 
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
@@ -214,7 +235,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   report.write_results_json(out / "results.json", summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   report.write_results_md(out / "results.md", summary, comparisons, args=args.to_json(),
-                          wall_time_s=wall_time_s, notes=list(NOTES))
+                          wall_time_s=wall_time_s, notes=_notes(args, curves))
   return summary
 
 
@@ -228,7 +249,13 @@ def run(args: TrainArgs, echo=sys.stderr) -> dict:
     _check_resumable(args)
     print(f"mjsoccer: writing to {out}", file=echo)
     _run_jobs(args, plan(args), echo)
-    summary = write_report(args, time.monotonic() - start, echo)
-  print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s)",
-        file=echo)
+    # Wall time over every invocation that worked on this folder (resumes add up).
+    timing_path = out / "wall_time.json"
+    before = files.read_json(timing_path) if timing_path.exists() else {
+        "seconds": 0.0, "invocations": 0}
+    summary = write_report(args, before["seconds"] + time.monotonic() - start, echo)
+    files.write_json_atomic(timing_path, {"seconds": before["seconds"] + time.monotonic() - start,
+                                          "invocations": before["invocations"] + 1})
+  print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s "
+        "this invocation)", file=echo)
   return summary

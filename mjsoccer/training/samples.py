@@ -55,6 +55,10 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   out = pathlib.Path(args.out)
   (out / "videos").mkdir(parents=True, exist_ok=True)
   (out / "episodes").mkdir(parents=True, exist_ok=True)
+  rrds = [out / "episodes" / f"{method}_trial{trial}.rrd" for trial in range(args.sample_trials)]
+  video = out / "videos" / f"{method}.mp4"
+  if args.sample_trials and video.exists() and all(rrd.exists() for rrd in rrds):
+    return [str(path.relative_to(out)) for path in rrds + [video]]  # Recorded before.
   written, all_records = [], []
   for trial in range(args.sample_trials):
     rrd = out / "episodes" / f"{method}_trial{trial}.rrd"
@@ -66,7 +70,6 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
                                    collisions=outcome.collisions))
     written.append(str(rrd.relative_to(out)))
     all_records.extend(records)
-  video = out / "videos" / f"{method}.mp4"
   if all_records and not video.exists():
     write_episode_video(video, all_records, fps=round(1 / CONTROL_TIMESTEP))
   if all_records:
