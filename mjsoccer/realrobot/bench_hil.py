@@ -62,7 +62,6 @@ from mjsoccer.training.config import TrainArgs
 
 Z_95 = 1.959963984540054  # Two-sided 95 % normal quantile.
 ALPHA = 0.05
-EVAL_TIE_SALT = 7  # phases.evaluate's tie-breaking stream [eval_seed, i, seed, 7].
 POLL_S = 0.002  # Resolution of the stop-time measurements.
 RUNNING_TIMEOUT_S = 15.0  # Stop test: wait this long for the motors to run.
 ZERO_TIMEOUT_S = 3.0  # Stop test: give up waiting for zero motors after this.
@@ -150,8 +149,7 @@ class TrialSetup:
     return phases.trial_seed(TrainArgs(eval_seed=self.eval_seed), trial)
 
   def tie_rng(self, trial: int) -> np.random.Generator:
-    return np.random.default_rng([self.eval_seed, trial, self.table_seed,
-                                  EVAL_TIE_SALT])
+    return phases.tie_breaking_rng(TrainArgs(eval_seed=self.eval_seed), trial, self.table_seed)
 
 
 def _image_size(loaded: policy_lib.LoadedPolicy) -> tuple[int, int]:

@@ -270,6 +270,14 @@ def trial_seed(args: TrainArgs, trial: int) -> list[int]:
   return [args.eval_seed, trial]
 
 
+def tie_breaking_rng(args: TrainArgs, trial: int, seed: int) -> np.random.Generator:
+  """The generator that breaks a policy's ties in test trial `trial` of `seed`."""
+  return np.random.default_rng([args.eval_seed, trial, seed, _TIE_SALT])
+
+
+_TIE_SALT = 7
+
+
 def decide(policy, rng):
   def choose(obs, state):
     return policy.act(obs.get("state_g"), obs.get("state_r"), obs.get("state_c"), rng)
@@ -293,7 +301,7 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
   env.task.mission_distance = args.eval_mission_distance
   for index in range(len(trials), args.eval_trials):
     env.task.reseed(trial_seed(args, index))
-    rng = np.random.default_rng([args.eval_seed, index, seed, 7])
+    rng = tie_breaking_rng(args, index, seed)
     outcome = episodes.run_trial(env, key=DECISION_KEYS[method], choose=decide(policy, rng),
                                  max_hold_steps=args.max_hold_steps)
     trials.append(dataclasses.asdict(outcome))

@@ -21,7 +21,7 @@ def _records(args: TrainArgs, method: str, seed: int, trial: int):
   env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
   env.task.mission_distance = args.eval_mission_distance
   env.task.reseed(phases.trial_seed(args, trial))
-  rng = np.random.default_rng([args.eval_seed, trial, seed, 7])
+  rng = phases.tie_breaking_rng(args, trial, seed)
   space = _SPACE_OF_KEY[method]
   records = []
 
