@@ -90,6 +90,14 @@ def test_bad_options_exit_with_a_clear_message(tmp_path, flag, value, message):
   assert not (tmp_path / "r").exists()
 
 
+def test_help_lists_every_argument():
+  result = subprocess.run([sys.executable, "-m", "mjsoccer.train", "--help"],
+                          capture_output=True, text=True, timeout=60)
+  assert result.returncode == 0, result.stderr[-2000:]
+  for field in ("--qg-steps", "--seeds", "--method", "--out", "--preset", "--replay-updates"):
+    assert field in result.stdout
+
+
 def _args(out, **overrides):
   values = dict(config.QUICK_OVERRIDES, qg_steps=3000, train_time_limit_steps=150,
                 checkpoint_interval=500, curve_interval=500, out=str(out))

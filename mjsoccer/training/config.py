@@ -173,8 +173,9 @@ def parse_args(argv=None) -> TrainArgs:
       aliases.append("--method")
     default = field.default
     shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS, metavar=
-                        field.name.upper(), help=f"{field.metadata['help']} (default: {shown})")
+    text = f"{field.metadata['help']} (default: {shown})".replace("%", "%%")
+    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS,
+                        metavar=field.name.upper(), help=text)
   given = vars(parser.parse_args(argv))
   preset = given.pop("preset", "default")
   if preset not in PRESETS:

@@ -51,7 +51,7 @@ def plan(args: TrainArgs) -> list[Job]:
   for seed in args.seeds:
     for method in args.learned_methods:
       jobs.append(Job("table", method, seed, args.coord_steps, needs=(("qg", seed), ("qr", seed))))
-  eval_steps = args.eval_trials * args.time_limit_steps // 2
+  eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for seed in args.seeds:
     for method in args.methods:
       needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
