@@ -162,16 +162,6 @@ def is_occluded_substate(index: int) -> bool:
   return _check("state_c", index, N_STATES_C) >= N_STATES_PRODUCT
 
 
-def split_c(index: int) -> tuple[int, int]:
-  """(S^g, S^r) indices of a product state of S^c.
-
-  For an occluded substate the S^g index is the one plain S^g perception
-  reports there: the ball lost to the side where the enemy hides it (a
-  centred enemy counts as left; see `substate_origins` for both sides).
-  """
-  return substate_origins(index)[0]
-
-
 def substate_origins(index: int) -> tuple[tuple[int, int], ...]:
   """The product states (g, r) an S^c state stood for before substates existed.
 

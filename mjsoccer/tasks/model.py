@@ -22,7 +22,6 @@ ROBOT_CAMERA = "robot/eye"
 OVERHEAD_CAMERA = "overhead"
 MOTORS = {ROBOT: ("robot/left_motor", "robot/right_motor"),
           ENEMY: ("enemy/left_motor", "enemy/right_motor")}
-GOAL_GEOM_PREFIX = "goal_"
 
 ENEMY_RGBA = (0.95, 0.8, 0.1, 1.0)
 
@@ -37,8 +36,8 @@ ROBOT_HALF_LENGTH = 0.10
 ROBOT_HALF_WIDTH = 0.08
 # Radius of the circle that encloses a robot's footprint.
 ROBOT_RADIUS = (ROBOT_HALF_LENGTH**2 + ROBOT_HALF_WIDTH**2) ** 0.5
-# Wheel speed (rad/s) of a "forward" motor command: 10 rad/s x 0.03 m = 0.3 m/s.
-WHEEL_RADIUS = 0.03
+# Wheel speed (rad/s) of a "forward" motor command: 10 rad/s x 0.03 m wheel
+# radius = 0.3 m/s unloaded (about 0.26 m/s measured on the floor).
 MOTOR_SPEED = 10.0
 
 
