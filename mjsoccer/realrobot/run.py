@@ -38,6 +38,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer.perception import Perception
 from mjsoccer.perception import PerceptionConfig
 from mjsoccer.perception import load_thresholds
@@ -370,8 +371,7 @@ def _record(frame: video.Frame, percept, decision, loaded,
 # --- Command line --------------------------------------------------------------
 
 
-def _arg(default, help: str):
-  return dataclasses.field(default=default, metadata={"help": help})
+_arg = cli.arg
 
 
 @dataclasses.dataclass(frozen=True)
@@ -432,15 +432,15 @@ def parse_args(argv: Sequence[str] | None = None) -> RunArgs:
   hints = typing.get_type_hints(RunArgs)
   for field in dataclasses.fields(RunArgs):
     flag = "--" + field.name.replace("_", "-")
-    help_text = field.metadata["help"]
     if field.default is False:
-      parser.add_argument(flag, action="store_true", help=help_text)
+      parser.add_argument(flag, action="store_true",
+                          help=field.metadata["help"].replace("%", "%%"))
       continue
     kind = hints[field.name]
     kind = next((t for t in typing.get_args(kind) if t is not type(None)), kind)
     parser.add_argument(flag, type=kind, default=field.default,
                         required=field.name == "camera",
-                        help=f"{help_text} (default: {field.default})")
+                        help=cli.help_text(field, field.default))
   args = RunArgs(**vars(parser.parse_args(argv)))
   if args.port is None and not args.dry_run:
     parser.error("--port is required unless --dry-run (list ports with "

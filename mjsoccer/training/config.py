@@ -11,14 +11,14 @@ import dataclasses
 import datetime
 import typing
 
+from mjsoccer import cli
 from mjsoccer.learners import coordination, holding
 from mjsoccer.tasks import enemy as enemy_lib
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
 
 
-def _arg(default, help: str, **extra):
-  return dataclasses.field(default=default, metadata={"help": help, **extra})
+_arg = cli.arg
 
 
 @dataclasses.dataclass(frozen=True)
@@ -173,9 +173,8 @@ def parse_args(argv=None) -> TrainArgs:
       aliases.append("--method")
     default = field.default
     shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-    text = f"{field.metadata['help']} (default: {shown})".replace("%", "%%")
     parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS,
-                        metavar=field.name.upper(), help=text)
+                        metavar=field.name.upper(), help=cli.help_text(field, shown))
   given = vars(parser.parse_args(argv))
   preset = given.pop("preset", "default")
   if preset not in PRESETS:
