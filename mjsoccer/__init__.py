@@ -25,3 +25,11 @@ def check_mujoco_gl() -> None:
         f"MUJOCO_GL={value!r} is not a rendering backend mjsoccer can use; set "
         "MUJOCO_GL to one of: egl (headless, GPU or Mesa), osmesa (software), "
         "glfw or glx (a display)")
+
+
+def _register_gymnasium_ids() -> None:
+  from mjsoccer import gym_registration
+  gym_registration.register()
+
+
+_register_gymnasium_ids()

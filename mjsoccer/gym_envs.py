@@ -6,10 +6,10 @@ for the quantised states and events); the action is ``Discrete(9)``. A trial
 that ends on a goal is ``terminated``; one that reaches the time limit is
 ``truncated``. ``info`` carries the ground-truth poses, for analysis only.
 
-Importing this module registers the environments::
+``import mjsoccer`` registers the environments (`mjsoccer.gym_registration`)::
 
-  import gymnasium as gym
-  env = gym.make("mjsoccer.gym_envs:mjsoccer/ShootAvoid-v0")
+  import gymnasium as gym, mjsoccer
+  env = gym.make("mjsoccer/ShootAvoid-v0")
 """
 
 from __future__ import annotations
@@ -20,9 +20,7 @@ from dm_env import specs
 from gymnasium import spaces
 
 from mjsoccer import tasks
-
-GYM_IDS = {"mjsoccer/Shoot-v0": "shoot", "mjsoccer/Avoid-v0": "avoid",
-           "mjsoccer/ShootAvoid-v0": "shoot_avoid"}
+from mjsoccer.gym_registration import GYM_IDS, register
 
 
 def _space(spec) -> spaces.Space:
@@ -93,14 +91,6 @@ class SoccerGymEnv(gym.Env):
   def close(self):
     self._env.physics.close_renderers()
     self._env.close()
-
-
-def register() -> None:
-  """Registers the three environments with Gymnasium (idempotent)."""
-  for gym_id, task in GYM_IDS.items():
-    if gym_id not in gym.registry:
-      gym.register(gym_id, entry_point="mjsoccer.gym_envs:SoccerGymEnv",
-                   kwargs={"task": task}, max_episode_steps=None)
 
 
 register()

@@ -46,3 +46,25 @@ def test_render_gives_the_overhead_view():
   frame = env.render()
   assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
   env.close()
+
+
+@pytest.mark.parametrize("code", [
+    "import gymnasium as gym, mjsoccer; gym.make('mjsoccer/ShootAvoid-v0', time_limit_steps=5)",
+    "import gymnasium as gym; gym.make('mjsoccer.gym_envs:mjsoccer/ShootAvoid-v0')",
+])
+def test_gym_ids_work_with_and_without_the_module_prefix(code):
+  import subprocess
+  import sys
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+  assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_importing_mjsoccer_registers_without_loading_mujoco():
+  import subprocess
+  import sys
+  code = ("import sys, gymnasium, mjsoccer; assert 'mjsoccer/Shoot-v0' in gymnasium.registry; "
+          "assert 'mujoco' not in sys.modules")
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+  assert result.returncode == 0, result.stderr[-2000:]

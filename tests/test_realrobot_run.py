@@ -150,15 +150,19 @@ def test_held_policy_acts_exactly_like_the_simulator_trial(tables):
   env = tasks.load("shoot_avoid", seed=0, time_limit_steps=60)
   env.task.reseed([1, 2])
   percepts, sim_actions = [], []
+  choose = phases.decide(loaded.policy, np.random.default_rng(7))
 
-  def key(observation):
+  def choose_and_note(observation, state):
+    if not percepts:  # The trial's first percept; on_step notes the others.
+      percepts.append(env.task.last_percept)
+    return choose(observation, state)
+
+  def note(info):
+    sim_actions.append(info.action)
     percepts.append(env.task.last_percept)
-    return loaded.decision_key(observation)
 
-  episodes.run_trial(env, key=key,
-                     choose=phases.decide(loaded.policy, np.random.default_rng(7)),
-                     max_hold_steps=loaded.max_hold_steps,
-                     on_step=lambda info: sim_actions.append(info.action))
+  episodes.run_trial(env, key=phases.DECISION_SPACES["sum"], choose=choose_and_note,
+                     max_hold_steps=loaded.max_hold_steps, on_step=note)
   env.physics.close_renderers()
   held = policy_lib.HeldPolicy(loaded, np.random.default_rng(7))
   host_actions = [held(p).action for p in percepts[:len(sim_actions)]]

@@ -126,3 +126,27 @@ def reflexive_schedule(
   """Default schedule for learning Q^r (applied to -Q^r)."""
   return TemperatureSchedule(REFLEXIVE_TEMPERATURE_START,
                              REFLEXIVE_TEMPERATURE_END, decay_steps)
+
+
+def boltzmann_actions(q_rows: np.ndarray, temperatures: np.ndarray | float,
+                      rng: np.random.Generator) -> np.ndarray:
+  """Eq. 6 for many states at once: one sampled action per row of ``q_rows``.
+
+  ``temperatures`` is one temperature or one per row. Rows are trusted to be
+  finite (the trainer's own tables).
+  """
+  temperatures = np.broadcast_to(np.asarray(temperatures, np.float64), q_rows.shape[:1])
+  weights = np.exp((q_rows - q_rows.max(axis=1, keepdims=True))
+                   / temperatures[:, None])  # eq. 6 numerators
+  cumulative = np.cumsum(weights, axis=1)
+  draws = rng.random(q_rows.shape[0]) * cumulative[:, -1]
+  actions = (cumulative <= draws[:, None]).sum(axis=1)
+  return np.minimum(actions, q_rows.shape[1] - 1)
+
+
+def greedy_actions(q_rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+  """Eq. 5 for many states at once, ties broken at random through ``rng``."""
+  best = q_rows == q_rows.max(axis=1, keepdims=True)
+  # A random key per action; the best-scoring tie wins, uniformly among ties.
+  keys = np.where(best, rng.random(q_rows.shape), -1.0)
+  return keys.argmax(axis=1)

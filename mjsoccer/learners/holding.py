@@ -29,6 +29,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 
+import numpy as np
+
 DISCOUNTING_DECISION = "decision"
 DISCOUNTING_SMDP = "smdp"
 DISCOUNTING_MODES = (DISCOUNTING_DECISION, DISCOUNTING_SMDP)
@@ -185,3 +187,111 @@ class ActionHold:
     if not self.active:
       raise RuntimeError(f"{what}: no action is held; call "
                          "start(state, action) first")
+
+
+@dataclasses.dataclass(frozen=True)
+class HeldBatch:
+  """Finished holds of several environments, as arrays of equal length."""
+  env: np.ndarray
+  """Which environment each hold belongs to."""
+  state: np.ndarray
+  action: np.ndarray
+  hold_return: np.ndarray
+  """Eq. 4/7's reward term of each hold (`hold_return` of its rewards)."""
+  steps: np.ndarray
+  """The hold length k of each."""
+  bootstrap: np.ndarray
+  """Eq. 4/7's discount on the bootstrap term (`bootstrap_factor`)."""
+
+  def __len__(self) -> int:
+    return int(self.env.size)
+
+
+class HeldActions:
+  """`ActionHold` for N environments at once, all as arrays.
+
+  Each environment holds its action until its decision state changes or the
+  cap is reached. Rewards are folded into each hold's return as they come
+  (``gamma`` and ``discounting`` as in `hold_return`), so a finished hold
+  gives eq. 4/7 everything it needs. Once per control step::
+
+    deciding = holds.needs_decision(states)
+    finished = holds.finish(deciding & holds.active)  # update Q from these
+    holds.start(deciding, states, choose(states[deciding]))
+    rewards = env.step(holds.action)
+    holds.tick(rewards)
+  """
+
+  def __init__(self, num_envs: int, max_hold_steps: int = DEFAULT_MAX_HOLD_STEPS,
+               gamma: float = 0.0, discounting: str = DEFAULT_DISCOUNTING):
+    if int(max_hold_steps) != max_hold_steps or max_hold_steps < 1:
+      raise ValueError(f"max_hold_steps={max_hold_steps!r} must be a positive "
+                       f"integer (default {DEFAULT_MAX_HOLD_STEPS} = 1 s)")
+    if int(num_envs) != num_envs or num_envs < 1:
+      raise ValueError(f"num_envs={num_envs!r} must be a positive integer")
+    self.max_hold_steps = int(max_hold_steps)
+    self.gamma = check_gamma(gamma)
+    self.discounting = check_discounting(discounting)
+    n = int(num_envs)
+    self.active = np.zeros(n, bool)
+    self.state = np.zeros(n, np.int64)
+    self.action = np.zeros(n, np.int64)
+    self.steps = np.zeros(n, np.int64)
+    self.hold_return = np.zeros(n)
+    self._weight = np.ones(n)  # gamma^k (smdp) or 1 (decision): the next reward's weight.
+
+  @property
+  def num_envs(self) -> int:
+    return self.active.size
+
+  def needs_decision(self, states: np.ndarray) -> np.ndarray:
+    """Mask of environments that must choose: idle, state changed, or capped."""
+    return ~self.active | (states != self.state) | (self.steps >= self.max_hold_steps)
+
+  def start(self, mask: np.ndarray, states: np.ndarray, actions: np.ndarray) -> None:
+    """Begins holding ``actions`` (one per True in ``mask``) in ``states[mask]``."""
+    if (self.active & mask).any():
+      raise RuntimeError("start() on environments that still hold an action; "
+                         "finish() them first")
+    self.active[mask] = True
+    self.state[mask] = states[mask]
+    self.action[mask] = actions
+    self.steps[mask] = 0
+    self.hold_return[mask] = 0.0
+    self._weight[mask] = 1.0
+
+  def tick(self, rewards: np.ndarray) -> None:
+    """Adds one control step's rewards (N,) to the active holds."""
+    active = self.active
+    self.hold_return[active] += self._weight[active] * rewards[active]
+    if self.discounting == DISCOUNTING_SMDP:
+      self._weight[active] *= self.gamma
+    self.steps[active] += 1
+
+  def finish(self, mask: np.ndarray) -> HeldBatch:
+    """Ends the holds in ``mask`` (which must be active and ticked)."""
+    envs = np.flatnonzero(mask)
+    if not self.active[envs].all() or (self.steps[envs] < 1).any():
+      raise RuntimeError("finish() on environments with no ticked hold; hold an "
+                         "action for at least one control step first")
+    steps = self.steps[envs].copy()
+    bootstrap = (np.power(self.gamma, steps) if self.discounting == DISCOUNTING_SMDP
+                 else np.full(envs.size, self.gamma))
+    held = HeldBatch(env=envs, state=self.state[envs].copy(), action=self.action[envs].copy(),
+                     hold_return=self.hold_return[envs].copy(), steps=steps,
+                     bootstrap=bootstrap)
+    self.active[envs] = False
+    return held
+
+  def drop(self, mask: np.ndarray) -> None:
+    """Forgets the holds in ``mask`` without a transition."""
+    self.active[mask] = False
+
+  def arrays(self) -> dict[str, np.ndarray]:
+    """Everything needed to restore the holds (checkpoints)."""
+    return {f"hold_{name}": getattr(self, name).copy()
+            for name in ("active", "state", "action", "steps", "hold_return", "_weight")}
+
+  def restore(self, arrays) -> None:
+    for name in ("active", "state", "action", "steps", "hold_return", "_weight"):
+      getattr(self, name)[:] = arrays[f"hold_{name}"]

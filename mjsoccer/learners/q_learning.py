@@ -190,3 +190,29 @@ class ReflexiveConfig:
     if not (np.isfinite(self.reward_collision) and self.reward_collision < 0):
       raise ValueError(f"reward_collision={self.reward_collision} must be "
                        "finite and < 0 (the paper uses -1)")
+
+
+def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.ndarray,
+                 bootstrap: np.ndarray, s_next: np.ndarray, terminal: np.ndarray,
+                 alpha: float, backup: str) -> None:
+  """Eq. 4 (``backup="max"``) or eq. 7 (``"min"``) for many transitions at once.
+
+  Transition i is ``(s[i], a[i])`` held with reward term ``hold_return[i]``
+  and bootstrap discount ``bootstrap[i]`` (`holding.hold_return` and
+  `holding.bootstrap_factor`) into ``s_next[i]``. Targets use the table as it
+  was before the call. Several transitions of one (s, a) pair are applied as
+  ``c`` updates towards their mean target: ``Q <- (1-alpha)^c Q + (1 -
+  (1-alpha)^c) mean(target)``, which is exact when their targets agree and
+  keeps ``Q`` inside the targets' range whatever ``c`` is. Arguments are
+  trusted (the trainer builds them); validate tables with `check_qtable`.
+  """
+  if s.size == 0:
+    return
+  next_values = q[s_next].max(axis=1) if backup == "max" else q[s_next].min(axis=1)
+  target = hold_return + np.where(terminal, 0.0, bootstrap * next_values)  # eq. 4 / eq. 7
+  flat = s * N_ACTIONS + a
+  pairs, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+  mean_target = np.bincount(inverse, weights=target, minlength=pairs.size) / counts
+  keep = (1.0 - alpha) ** counts
+  table = q.reshape(-1)
+  table[pairs] = keep * table[pairs] + (1.0 - keep) * mean_target

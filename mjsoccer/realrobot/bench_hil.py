@@ -168,7 +168,7 @@ def simulate_trials(loaded: policy_lib.LoadedPolicy,
   for trial in range(setup.trials):
     env.task.reseed(setup.task_seed(trial))
     outcomes.append(episodes.run_trial(
-        env, key=loaded.decision_key,
+        env, key=phases.DECISION_SPACES[loaded.method],
         choose=phases.decide(loaded.policy, setup.tie_rng(trial)),
         max_hold_steps=loaded.max_hold_steps))
   env.physics.close_renderers()

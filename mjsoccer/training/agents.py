@@ -1,14 +1,16 @@
-"""Tabular learners that act on one quantised state space.
+"""Tabular learners that act on one quantised state space, many envs at once.
 
 `TabularLearner` wraps a Q-table with its update rule (eq. 4 or eq. 7), its
 exploration (eq. 6, over Q or over -Q for the collision-seeking reflexive
-learner) and its temperature, which may differ per state (section 6(c)).
+learner) and its temperature, which may differ per state (section 6(c)). It
+chooses and updates for a batch of environments in one call.
 
 Experience replay (Lin 1992, contemporary with the paper) is optional: each
-real held-action transition is stored, and after every real update
-`replay_updates` stored transitions drawn at random are updated again by the
-same equation. It changes how often eq. 4/7 is applied, not what it is; with
-``replay_updates=0`` the learner is the paper's plain online Q-learning.
+real held-action transition is stored, and after every batch of real updates
+`replay_updates` stored transitions per real one, drawn at random, are
+updated again by the same equation. It changes how often eq. 4/7 is applied,
+not what it is; with ``replay_updates=0`` the learner is the paper's plain
+online Q-learning.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 
 from mjsoccer.learners import exploration, holding, q_learning
 
-_BUFFER_FIELDS = ("state", "action", "reward", "hold", "next_state", "terminal")
+_BUFFER_FIELDS = ("state", "action", "reward", "bootstrap", "next_state", "terminal")
 
 
 class ReplayBuffer:
@@ -30,21 +32,28 @@ class ReplayBuffer:
     if capacity < 1:
       raise ValueError(f"replay capacity {capacity} must be a positive integer")
     self.capacity = int(capacity)
-    self.state = np.zeros(capacity, np.int32)
-    self.action = np.zeros(capacity, np.int8)
+    self.state = np.zeros(capacity, np.int64)
+    self.action = np.zeros(capacity, np.int64)
     self.reward = np.zeros(capacity, np.float64)  # The hold's return (holding.hold_return).
-    self.hold = np.zeros(capacity, np.int16)  # k, the hold length.
-    self.next_state = np.zeros(capacity, np.int32)
+    self.bootstrap = np.zeros(capacity, np.float64)  # Its bootstrap discount.
+    self.next_state = np.zeros(capacity, np.int64)
     self.terminal = np.zeros(capacity, bool)
     self.size = 0
     self.position = 0
 
-  def add(self, state, action, reward, hold, next_state, terminal) -> None:
-    i = self.position
-    self.state[i], self.action[i], self.reward[i] = state, action, reward
-    self.hold[i], self.next_state[i], self.terminal[i] = hold, next_state, terminal
-    self.position = (i + 1) % self.capacity
-    self.size = min(self.size + 1, self.capacity)
+  def add(self, state, action, reward, bootstrap, next_state, terminal) -> None:
+    """Stores arrays of transitions, overwriting the oldest when full."""
+    n = len(state)
+    if n > self.capacity:  # Only the newest fit.
+      state, action, reward, bootstrap, next_state, terminal = (
+          v[-self.capacity:] for v in (state, action, reward, bootstrap, next_state, terminal))
+      n = self.capacity
+    slots = (self.position + np.arange(n)) % self.capacity
+    self.state[slots], self.action[slots], self.reward[slots] = state, action, reward
+    self.bootstrap[slots], self.next_state[slots] = bootstrap, next_state
+    self.terminal[slots] = terminal
+    self.position = int((self.position + n) % self.capacity)
+    self.size = min(self.size + n, self.capacity)
 
   def arrays(self) -> dict[str, np.ndarray]:
     """Everything needed to restore the buffer (for checkpoints)."""
@@ -56,8 +65,11 @@ class ReplayBuffer:
       getattr(self, name)[:] = arrays[f"replay_{name}"]
     self.size, self.position = (int(v) for v in arrays["replay_cursor"])
 
+
 BACKUP_MAX = "max"  # Goal-directed, eq. 4.
 BACKUP_MIN = "min"  # Reflexive, eq. 7.
+Temperature = Callable[[int], "float | np.ndarray"]
+"""Training steps -> Boltzmann temperature, one for all states or one per state."""
 
 
 @dataclasses.dataclass
@@ -70,11 +82,12 @@ class TabularLearner:
     gamma: discount per decision (or per step with smdp discounting).
     backup: "max" (eq. 4, goal-directed) or "min" (eq. 7, reflexive).
     discounting: "decision" or "smdp" (see mjsoccer.learners.holding).
-    temperature: (training steps, state) -> Boltzmann temperature (eq. 6).
+    temperature: training steps -> Boltzmann temperature (eq. 6), a number or
+      one per state.
     steps: control steps of training so far, set by the trainer; drives the
       temperature schedule.
     replay: stored transitions, or None for no replay.
-    replay_updates: replayed updates after each real one.
+    replay_updates: replayed updates per real one.
     replay_rng: the generator that draws replayed transitions.
   """
   q: np.ndarray
@@ -82,41 +95,47 @@ class TabularLearner:
   gamma: float
   backup: str
   discounting: str
-  temperature: Callable[[int, int], float]
+  temperature: Temperature
   steps: int = 0
   replay: ReplayBuffer | None = None
   replay_updates: int = 0
   replay_rng: np.random.Generator | None = None
 
-  def choose(self, state: int, rng: np.random.Generator) -> int:
-    """An exploring action (eq. 6); the reflexive learner seeks low Q (eq. 8-9)."""
-    temperature = self.temperature(self.steps, state)
-    if self.backup == BACKUP_MIN:
-      return exploration.reflexive_boltzmann_action(self.q[state], temperature, rng)
-    return exploration.boltzmann_action(self.q[state], temperature, rng)
+  def __post_init__(self):
+    q_learning.check_qtable(self.q)
+    q_learning.check_alpha(self.alpha)
+    holding.check_gamma(self.gamma)
+    holding.check_discounting(self.discounting)
+    if self.backup not in (BACKUP_MAX, BACKUP_MIN):
+      raise ValueError(f"unknown backup {self.backup!r}; choose 'max' (eq. 4) or 'min' (eq. 7)")
 
-  def _apply(self, state, action, rewards, next_state, terminal) -> None:
-    update = (q_learning.reflexive_update if self.backup == BACKUP_MIN
-              else q_learning.goal_directed_update)
-    update(self.q, state, action, rewards, next_state, terminal, self.alpha, self.gamma,
-           discounting=self.discounting)
+  def choose(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Exploring actions (eq. 6) for ``states``; the reflexive learner seeks low Q (eq. 8-9)."""
+    temperature = np.asarray(self.temperature(self.steps), np.float64)
+    if temperature.ndim:
+      temperature = temperature[states]
+    rows = self.q[states]
+    return exploration.boltzmann_actions(-rows if self.backup == BACKUP_MIN else rows,
+                                         temperature, rng)
 
-  def update(self, held: holding.HeldAction, next_state: int, terminal: bool) -> None:
-    """Eq. 4 (max) or eq. 7 (min) for one held action, then any replays."""
-    self._apply(held.state, held.action, held.rewards, next_state, terminal)
-    if self.replay is None:
+  def update(self, held: holding.HeldBatch, next_states: np.ndarray,
+             terminal: np.ndarray) -> None:
+    """Eq. 4 (max) or eq. 7 (min) for finished holds, then any replays."""
+    q_learning.batch_update(self.q, held.state, held.action, held.hold_return, held.bootstrap,
+                            next_states, terminal, self.alpha, self.backup)
+    if self.replay is None or len(held) == 0:
       return
-    hold_return = holding.hold_return(held.rewards, self.gamma, self.discounting)
-    self.replay.add(held.state, held.action, hold_return, held.steps, next_state, terminal)
     buffer = self.replay
-    for i in self.replay_rng.integers(buffer.size, size=self.replay_updates):
-      # (R, 0, ..., 0) over k steps has return R and bootstrap factor gamma or
-      # gamma^k in both discounting modes: the stored transition exactly.
-      rewards = (float(buffer.reward[i]),) + (0.0,) * (int(buffer.hold[i]) - 1)
-      self._apply(int(buffer.state[i]), int(buffer.action[i]), rewards,
-                  int(buffer.next_state[i]), bool(buffer.terminal[i]))
+    buffer.add(held.state, held.action, held.hold_return, held.bootstrap, next_states, terminal)
+    for _ in range(self.replay_updates):
+      # One replayed transition per real one, applied as a batch, so a pair
+      # drawn twice in a round is updated twice (as c grouped updates).
+      i = self.replay_rng.integers(buffer.size, size=len(held))
+      q_learning.batch_update(self.q, buffer.state[i], buffer.action[i], buffer.reward[i],
+                              buffer.bootstrap[i], buffer.next_state[i], buffer.terminal[i],
+                              self.alpha, self.backup)
 
 
-def schedule_temperature(schedule: exploration.TemperatureSchedule):
+def schedule_temperature(schedule: exploration.TemperatureSchedule) -> Temperature:
   """A temperature that depends on the training step only."""
-  return lambda steps, state: schedule.value(steps)
+  return schedule.value

@@ -16,6 +16,7 @@ from mjsoccer.learners import coordination, holding
 from mjsoccer.tasks import enemy as enemy_lib
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
+SIMS = ("batched", "rendered")
 
 
 _arg = cli.arg
@@ -32,6 +33,12 @@ class TrainArgs:
   methods: tuple[str, ...] = _arg(ALL_METHODS, "coordination methods to evaluate, comma "
                                                f"list of: {', '.join(ALL_METHODS)}")
   workers: int = _arg(2, "worker processes (one per CPU core)")
+  sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
+                             "mujoco.batch.Batch, states projected from geometry) or 'rendered' "
+                             "(one dm_control env, the rendered camera); tests always render")
+  num_envs: int = _arg(128, "simulations per batch with --sim batched")
+  sim_threads: int = _arg(1, "physics threads per batch with --sim batched (workers x threads "
+                             "should not exceed the CPU cores)")
   image_width: int = _arg(80, "robot camera width (px)")
   image_height: int = _arg(60, "robot camera height (px)")
   time_limit_steps: int = _arg(1000, "control steps before a test trial without a goal ends")
@@ -94,7 +101,9 @@ class TrainArgs:
       raise ValueError(f"unknown method(s) {unknown}; choose from: {', '.join(ALL_METHODS)}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
-    for name in ("workers", "image_width", "image_height", "time_limit_steps", "max_hold_steps",
+    if self.sim not in SIMS:
+      raise ValueError(f"unknown sim {self.sim!r}; choose one of: {', '.join(SIMS)}")
+    for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height", "time_limit_steps", "max_hold_steps",
                  "train_time_limit_steps",
                  "qg_steps", "qr_steps", "coord_steps", "eval_trials", "mission_window",
                  "n_bootstrap", "curve_interval", "checkpoint_interval"):

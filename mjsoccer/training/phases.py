@@ -21,7 +21,8 @@ import numpy as np
 from mjsoccer import tasks
 from mjsoccer.learners import coordination, exploration, qtable_io
 from mjsoccer.perception import states
-from mjsoccer.training import agents, episodes, files
+from mjsoccer.tasks import vector
+from mjsoccer.training import agents, episodes, files, loop
 from mjsoccer.training.config import TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
@@ -32,21 +33,16 @@ class TableJob:
   """How one Q-table is learned."""
   name: str  # qg, qr, learn, scratch
   task: str
-  space: str
-  key: Callable[[dict], int]
-  reward: Callable[[dict], float]
+  space: str  # Its state space, also the decision key.
+  rewards: str  # A key of loop.REWARDS.
   backup: str
 
 
 TABLE_JOBS = {
-    "qg": TableJob("qg", "shoot", "g", episodes.key_g, episodes.shooting_reward,
-                   agents.BACKUP_MAX),
-    "qr": TableJob("qr", "avoid", "r", episodes.key_r, episodes.avoiding_reward,
-                   agents.BACKUP_MIN),
-    "learn": TableJob("learn", "shoot_avoid", "c", episodes.key_c, episodes.combined_reward,
-                      agents.BACKUP_MAX),
-    "scratch": TableJob("scratch", "shoot_avoid", "c", episodes.key_c,
-                        episodes.combined_reward, agents.BACKUP_MAX),
+    "qg": TableJob("qg", "shoot", "g", "shoot", agents.BACKUP_MAX),
+    "qr": TableJob("qr", "avoid", "r", "avoid", agents.BACKUP_MIN),
+    "learn": TableJob("learn", "shoot_avoid", "c", "combined", agents.BACKUP_MAX),
+    "scratch": TableJob("scratch", "shoot_avoid", "c", "combined", agents.BACKUP_MAX),
 }
 
 
@@ -120,7 +116,7 @@ def _learner(args: TrainArgs, name: str, q: np.ndarray,
         alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.qg_discounting,
         temperature_schedule=_schedule(args.scratch_temperature, steps))
   return agents.TabularLearner(q, config.alpha, config.gamma, agents.BACKUP_MAX,
-                               config.discounting, config.temperature, **replay)
+                               config.discounting, config.temperatures, **replay)
 
 
 def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
@@ -161,6 +157,17 @@ class _Curriculum:
 MISSION_FULL_FIELD = 2.0
 
 
+def make_train_env(args: TrainArgs, task: str, seed) -> vector.VectorEnv:
+  """The environments a table learns in: `--sim batched` or `--sim rendered`."""
+  if args.sim == "batched":
+    from mjsoccer.tasks import batched_env
+    return batched_env.BatchedVectorEnv(
+        task, args.num_envs, seed=seed, nthread=args.sim_threads,
+        time_limit_steps=args.train_time_limit_steps, enemy_mode=args.enemy_mode,
+        image_width=args.image_width, image_height=args.image_height)
+  return vector.DmControlVectorEnv([make_env(args, task, seed, training=True)])
+
+
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
   job = TABLE_JOBS[name]
@@ -168,70 +175,82 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   if (phase / "done.json").exists():
     return
   budget = _budget(args, name)
-  env = make_env(args, job.task, seed=[seed, _JOB_SALT[name]], training=True)
+  env = make_train_env(args, job.task, seed=[seed, _JOB_SALT[name]])
   rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
   replay_rng = np.random.default_rng([seed, _JOB_SALT[name], 2])
   checkpoint = phase / "checkpoint.npz"
-  saved = None
   if checkpoint.exists():
     saved = np.load(checkpoint, allow_pickle=False)
     meta = files.read_json(phase / "checkpoint.json")
     q = np.array(saved["q"])
-    env.task.rng.bit_generator.state = meta["env_rng"]
-    rng.bit_generator.state = meta["agent_rng"]
-    replay_rng.bit_generator.state = meta["replay_rng"]
-    steps, trials, curves = meta["steps"], meta["trials"], meta["curves"]
-    window = meta["curve_window"]
+    trials, curves, window = meta["trials"], meta["curves"], meta["curve_window"]
     curriculum = _Curriculum(meta["mission_distance"], meta["mission_window"])
   else:
+    saved = meta = None
     q = _initial_table(args, name, seed)
-    steps = trials = 0
+    trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
     with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
     curriculum = _Curriculum(args.mission_start if with_missions else None, [])
   learner = _learner(args, name, q, replay_rng)
-  if saved is not None and learner.replay is not None:
-    learner.replay.restore(saved)
-  next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
-  next_curve = (steps // args.curve_interval + 1) * args.curve_interval
-  while steps < budget:
-    env.task.mission_distance = curriculum.distance
-    learner.steps = steps
-    outcome = episodes.run_trial(
-        env, key=job.key, choose=lambda obs, state: learner.choose(state, rng),
-        max_hold_steps=args.max_hold_steps, learner=learner, reward=job.reward,
-        step_budget=budget - steps)
-    steps += outcome.steps
+
+  def next_trial(index):
+    return vector.TrialStart(seed=None, mission_distance=curriculum.distance)
+
+  def on_trial_end(index, outcome):
+    nonlocal trials, window
     trials += 1
     curriculum.record(outcome.success, args)
     window = [window[0] + 1, window[1] + outcome.success, window[2] + outcome.steps,
               window[3] + outcome.collisions]
-    if steps >= next_curve or steps >= budget:
+
+  runner = loop.TrialRunner(
+      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
+      next_trial=next_trial, on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
+      time_limit_steps=args.train_time_limit_steps, learner=learner,
+      rewards=loop.REWARDS[job.rewards])
+  if saved is not None:
+    runner.restore(saved)
+    env.set_state({k[len("env_"):]: saved[k] for k in saved.files if k.startswith("env_")},
+                  meta["env"])
+    rng.bit_generator.state = meta["agent_rng"]
+    replay_rng.bit_generator.state = meta["replay_rng"]
+    if learner.replay is not None:
+      learner.replay.restore(saved)
+  next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
+  next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
+  done = False
+  while not done:
+    done = runner.run(until_steps=min(next_checkpoint, next_curve), budget=budget)
+    steps = runner.total_steps
+    if (steps >= next_curve or done) and window[0]:
       curves.append(dict(step=steps, episodes=trials,
                          shoot_rate=100.0 * window[1] / window[0] if job.task != "avoid" else None,
                          collisions_per_step=window[3] / window[2] if job.task != "shoot" else None,
                          mission_distance=curriculum.distance))
       window = [0, 0, 0, 0]
-      next_curve = (steps // args.curve_interval + 1) * args.curve_interval
+    next_curve = (steps // args.curve_interval + 1) * args.curve_interval
     if progress is not None:
-      progress(steps, _live_figures(curves, curriculum))
-    if steps >= next_checkpoint and steps < budget:
+      progress(min(steps, budget), _live_figures(curves, curriculum))
+    if steps >= next_checkpoint and not done:
+      env_arrays, env_values = env.get_state()
       replay = learner.replay.arrays() if learner.replay is not None else {}
-      files.write_npz_atomic(checkpoint, q=learner.q, **replay)
+      files.write_npz_atomic(checkpoint, q=learner.q, **replay, **runner.arrays(),
+                             **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, curves=curves, curve_window=window,
           mission_distance=curriculum.distance, mission_window=curriculum.window,
-          env_rng=env.task.rng.bit_generator.state, agent_rng=rng.bit_generator.state,
+          env=env_values, agent_rng=rng.bit_generator.state,
           replay_rng=replay_rng.bit_generator.state))
-      next_checkpoint += args.checkpoint_interval
+      next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
   qtable_io.save_qtable(qtable_path(args.out, name, seed), learner.q, space=job.space,
                         hyperparameters=_hyperparameters(args, name), seed=seed,
-                        extra=dict(trials=trials, steps=steps,
+                        extra=dict(trials=trials, steps=runner.total_steps,
                                    final_mission_distance=curriculum.distance))
   files.write_json_atomic(phase / "curve.json", curves)
-  files.write_json_atomic(phase / "done.json", dict(steps=steps, trials=trials))
-  env.physics.close_renderers()
+  files.write_json_atomic(phase / "done.json", dict(steps=runner.total_steps, trials=trials))
+  env.close()
 
 
 _JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14}
@@ -252,9 +271,21 @@ def _live_figures(curves, curriculum) -> dict:
 
 # --- Evaluation -------------------------------------------------------------
 
-DECISION_KEYS = {"only_qg": episodes.key_g, "sum": episodes.key_g_and_r,
-                 "switch": episodes.key_g_and_r, "learn": episodes.key_c,
-                 "scratch": episodes.key_c}
+DECISION_SPACES = {"only_qg": "g", "sum": "gr", "switch": "gr", "learn": "c", "scratch": "c"}
+"""Each method's decision state (`loop.DECISION_KEYS`): its held action ends
+when this changes."""
+
+
+def _observation_key(space: str):
+  def key(observation) -> int:
+    states = {s: np.array([int(observation[k])]) for s, k in vector.STATE_KEYS.items()
+              if k in observation}
+    return int(loop.decision_states(states, space)[0])
+  return key
+
+
+DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_SPACES.items()}
+"""The same decision states as functions of one observation (the real robot's)."""
 
 
 def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.CoordinatedPolicy:
@@ -302,7 +333,7 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
   for index in range(len(trials), args.eval_trials):
     env.task.reseed(trial_seed(args, index))
     rng = tie_breaking_rng(args, index, seed)
-    outcome = episodes.run_trial(env, key=DECISION_KEYS[method], choose=decide(policy, rng),
+    outcome = episodes.run_trial(env, key=DECISION_SPACES[method], choose=decide(policy, rng),
                                  max_hold_steps=args.max_hold_steps)
     trials.append(dataclasses.asdict(outcome))
     steps += outcome.steps

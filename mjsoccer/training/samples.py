@@ -43,7 +43,7 @@ def _records(args: TrainArgs, method: str, seed: int, trial: int):
                                            "collision": bool(obs["collision"])},
         poses={name: physics.pose(name) for name in physics.objects}))
 
-  outcome = episodes.run_trial(env, key=phases.DECISION_KEYS[method],
+  outcome = episodes.run_trial(env, key=phases.DECISION_SPACES[method],
                                choose=phases.decide(policy, rng),
                                max_hold_steps=args.max_hold_steps, on_step=on_step)
   env.physics.close_renderers()

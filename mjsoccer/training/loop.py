@@ -1,0 +1,224 @@
+"""The one trial loop: held actions, Q updates and trial accounting, vectorised.
+
+Every trial of mjsoccer, training or test, rendered or batched, one
+environment or hundreds, is stepped here. As in [8], an action is held until
+the quantised decision state changes, or for at most `max_hold_steps` control
+steps (`mjsoccer.learners.holding`); the learner, if any, is updated once per
+held action. Each control step is one call into the `VectorEnv` for all its
+environments, and the bookkeeping is numpy over them.
+
+A trial ends with a goal (a terminal transition: no bootstrap), at its time
+limit, or when the runner's step budget is spent (both truncations). An
+environment whose trial ended waits for the next iteration, which starts its
+next trial, if `next_trial` gives one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import numpy as np
+
+from mjsoccer.learners import holding
+from mjsoccer.perception import states as state_spaces
+from mjsoccer.tasks import REWARD_COLLISION, REWARD_GOAL
+from mjsoccer.tasks.vector import TrialStart, VectorEnv, VectorStep
+
+DECISION_KEYS = ("g", "r", "c", "gr")
+"""Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""
+REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
+           "combined": (REWARD_GOAL, REWARD_COLLISION)}
+"""A learner's (goal, collision) reward weights: Q^g, Q^r, and Q^c."""
+
+
+def decision_states(states: dict[str, np.ndarray], key: str) -> np.ndarray:
+  """The decision state of every environment under ``key``."""
+  if key == "gr":
+    return states["g"] * state_spaces.N_STATES_R + states["r"]
+  return states[key]
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialOutcome:
+  """What happened in one trial."""
+  success: bool  # The ball entered the goal.
+  steps: int  # Control steps until the goal, the time limit or the budget.
+  collisions: int  # Control steps with robot-enemy contact.
+  decisions: int  # Held actions taken.
+
+
+@dataclasses.dataclass(frozen=True)
+class StepBatch:
+  """One control step of every environment, for recorders."""
+  running: np.ndarray  # Which environments stepped.
+  step: np.ndarray  # Control steps of each one's trial so far.
+  decision_state: np.ndarray  # The state each action was decided in.
+  action: np.ndarray
+  reward: np.ndarray  # The learner's reward (or the combined one).
+  vector_step: VectorStep
+
+
+Decide = Callable[[dict[str, np.ndarray], np.ndarray, np.ndarray], np.ndarray]
+"""(all states, decision states, ids of the deciding environments) -> their actions."""
+
+
+class TrialRunner:
+  """Runs trials in a `VectorEnv` until no trial is left or a budget is spent.
+
+  Args:
+    env: the environments.
+    key: decision state, one of `DECISION_KEYS`.
+    decide: chooses the actions of the environments that must decide.
+    next_trial: environment index -> its next `TrialStart`, or None when it
+      should start no more trials.
+    on_trial_end: called with (environment index, `TrialOutcome`).
+    max_hold_steps: cap on a hold.
+    time_limit_steps: a trial without a goal ends after this many steps.
+    learner: an object with ``update(held_batch, next_states, terminal)``,
+      ``gamma``, ``discounting`` and a ``steps`` attribute (set to the
+      runner's total steps), or None.
+    rewards: the learner's (goal, collision) weights, from `REWARDS`.
+    on_step: called after every control step with a `StepBatch`.
+  """
+
+  def __init__(self, env: VectorEnv, *, key: str, decide: Decide,
+               next_trial: Callable[[int], TrialStart | None],
+               on_trial_end: Callable[[int, TrialOutcome], None],
+               max_hold_steps: int, time_limit_steps: int, learner=None,
+               rewards: tuple[float, float] = REWARDS["combined"],
+               on_step: Callable[[StepBatch], None] | None = None):
+    if key not in DECISION_KEYS:
+      raise ValueError(f"unknown decision key {key!r}; choose one of: {', '.join(DECISION_KEYS)}")
+    if int(time_limit_steps) != time_limit_steps or time_limit_steps < 1:
+      raise ValueError(f"time_limit_steps={time_limit_steps!r} must be a positive integer")
+    self.env = env
+    self.key = key
+    self.decide = decide
+    self.next_trial = next_trial
+    self.on_trial_end = on_trial_end
+    self.time_limit_steps = int(time_limit_steps)
+    self.learner = learner
+    self.rewards = rewards
+    self.on_step = on_step
+    n = env.num_envs
+    gamma = learner.gamma if learner is not None else 0.0
+    discounting = learner.discounting if learner is not None else holding.DEFAULT_DISCOUNTING
+    self.holds = holding.HeldActions(n, max_hold_steps, gamma, discounting)
+    self.running = np.zeros(n, bool)
+    self.waiting = np.ones(n, bool)  # Ready for a next trial at the next iteration.
+    self.retired = np.zeros(n, bool)  # next_trial gave None: starts no more.
+    self.trial_steps = np.zeros(n, np.int64)
+    self.trial_collisions = np.zeros(n, np.int64)
+    self.trial_decisions = np.zeros(n, np.int64)
+    self.states = {space: np.zeros(n, np.int64) for space in env.observe()}
+    self.total_steps = 0
+
+  # --- Checkpoints ------------------------------------------------------------
+
+  _ARRAYS = ("running", "waiting", "retired", "trial_steps", "trial_collisions",
+             "trial_decisions")
+
+  def arrays(self) -> dict[str, np.ndarray]:
+    """The runner's own state (not the env's or the learner's)."""
+    arrays = {f"runner_{name}": getattr(self, name).copy() for name in self._ARRAYS}
+    arrays |= {f"runner_state_{space}": values.copy() for space, values in self.states.items()}
+    arrays["runner_total_steps"] = np.array([self.total_steps])
+    return arrays | self.holds.arrays()
+
+  def restore(self, arrays) -> None:
+    for name in self._ARRAYS:
+      getattr(self, name)[:] = arrays[f"runner_{name}"]
+    for space, values in self.states.items():
+      values[:] = arrays[f"runner_state_{space}"]
+    self.total_steps = int(arrays["runner_total_steps"][0])
+    self.holds.restore(arrays)
+
+  # --- The loop ----------------------------------------------------------------
+
+  def _start_waiting(self) -> None:
+    waiting = np.flatnonzero(self.waiting & ~self.retired)
+    ids, starts = [], []
+    for index in waiting.tolist():
+      start = self.next_trial(index)
+      if start is None:
+        self.retired[index] = True
+      else:
+        ids.append(index)
+        starts.append(start)
+    self.waiting[:] = False
+    if ids:
+      ids = np.array(ids)
+      self.env.start_trials(ids, starts)
+      observed = self.env.observe()
+      for space, values in self.states.items():
+        values[ids] = observed[space][ids]
+      self.running[ids] = True
+      self.trial_steps[ids] = self.trial_collisions[ids] = self.trial_decisions[ids] = 0
+
+  def _end_trials(self, ended: np.ndarray, goal: np.ndarray) -> None:
+    held = self.holds.finish(ended & self.holds.active)
+    if self.learner is not None and len(held):
+      # A goal ends the trial (no bootstrap); a time limit only truncates it.
+      self.learner.update(held, decision_states(self.states, self.key)[held.env],
+                          goal[held.env])
+    for index in np.flatnonzero(ended).tolist():
+      self.on_trial_end(index, TrialOutcome(
+          success=bool(goal[index]), steps=int(self.trial_steps[index]),
+          collisions=int(self.trial_collisions[index]),
+          decisions=int(self.trial_decisions[index])))
+    self.running[ended] = False
+    self.waiting[ended] = True
+
+  def step(self) -> None:
+    """One control step of every running environment."""
+    decision = decision_states(self.states, self.key)
+    deciding = self.running & self.holds.needs_decision(decision)
+    held = self.holds.finish(deciding & self.holds.active)
+    if self.learner is not None and len(held):
+      self.learner.update(held, decision[held.env], np.zeros(len(held), bool))
+    ids = np.flatnonzero(deciding)
+    if ids.size:
+      self.holds.start(deciding, decision, self.decide(self.states, decision, ids))
+      self.trial_decisions[ids] += 1
+    result = self.env.step(self.holds.action, self.running)
+    goal = result.goal & self.running
+    collision = result.collision & self.running
+    goal_weight, collision_weight = self.rewards
+    reward = goal_weight * goal + collision_weight * collision
+    self.holds.tick(reward)
+    stepped = self.running.copy()
+    self.trial_steps[stepped] += 1
+    self.trial_collisions += collision
+    self.total_steps += int(stepped.sum())
+    for space, values in self.states.items():
+      values[stepped] = result.states[space][stepped]
+    if self.on_step is not None:
+      self.on_step(StepBatch(stepped, self.trial_steps.copy(), decision, self.holds.action.copy(),
+                             reward, result))
+    ended = stepped & (goal | (self.trial_steps >= self.time_limit_steps))
+    if ended.any():
+      self._end_trials(ended, goal)
+
+  def run(self, until_steps: int | None = None, budget: int | None = None) -> bool:
+    """Steps until `until_steps` total steps (then stops at the next point
+    where the env can be checkpointed) or until every trial is over.
+
+    ``budget`` truncates every running trial once the total reaches it and
+    starts no more. Returns True when nothing is left to run.
+    """
+    while True:
+      if budget is not None and self.total_steps >= budget:
+        if self.running.any():
+          self._end_trials(self.running.copy(), np.zeros(self.env.num_envs, bool))
+        self.retired[:] = True
+        return True
+      if until_steps is not None and self.total_steps >= until_steps and (
+          self.env.checkpointable(self.waiting | ~self.running)):
+        return False
+      self._start_waiting()
+      if not self.running.any():
+        return True
+      if self.learner is not None:
+        self.learner.steps = self.total_steps
+      self.step()

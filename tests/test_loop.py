@@ -1,0 +1,241 @@
+"""The one trial loop and its vectorised pieces: holds, batch updates, exploration."""
+
+import numpy as np
+import pytest
+
+from mjsoccer.learners import exploration, holding, q_learning
+from mjsoccer.tasks.vector import TrialStart, VectorStep
+from mjsoccer.training import agents, loop
+
+FORWARD = 8  # Both wheels forward.
+
+
+class ChainEnv:
+  """N corridors of `length` cells: FORWARD moves one cell on, the goal is at the end.
+
+  The state (in space "g") is the cell; any other action stays put.
+  """
+
+  def __init__(self, num_envs, length=4):
+    self.num_envs = num_envs
+    self.task = "shoot"
+    self.length = length
+    self.cell = np.zeros(num_envs, np.int64)
+    self.started = []
+
+  def start_trials(self, ids, starts):
+    self.cell[ids] = 0
+    self.started.extend(ids.tolist())
+
+  def observe(self):
+    return {"g": self.cell.copy()}
+
+  def step(self, actions, running):
+    self.cell = np.where(running & (actions == FORWARD), self.cell + 1, self.cell)
+    goal = self.cell >= self.length
+    return VectorStep({"g": np.minimum(self.cell, self.length)}, goal,
+                      np.zeros(self.num_envs, bool))
+
+  def checkpointable(self, waiting):
+    return True
+
+  def get_state(self):
+    return {"cell": self.cell.copy()}, {}
+
+  def set_state(self, arrays, values):
+    self.cell[:] = arrays["cell"]
+
+  def close(self):
+    pass
+
+
+def _learner(gamma=0.8, discounting="decision", temperature=1.0, n_states=8):
+  return agents.TabularLearner(np.zeros((n_states, q_learning.N_ACTIONS)), alpha=0.5, gamma=gamma,
+                               backup=agents.BACKUP_MAX, discounting=discounting,
+                               temperature=lambda steps: temperature)
+
+
+# Held actions -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("discounting", ["decision", "smdp"])
+def test_held_actions_give_the_scalar_hold_return_and_bootstrap(discounting):
+  holds = holding.HeldActions(2, max_hold_steps=3, gamma=0.5, discounting=discounting)
+  states = np.array([4, 7])
+  assert holds.needs_decision(states).all()
+  holds.start(np.array([True, True]), states, np.array([1, 2]))
+  rewards = [np.array([1.0, 0.0]), np.array([0.0, 0.0]), np.array([2.0, 3.0])]
+  for reward in rewards:
+    assert not holds.needs_decision(states).any()
+    holds.tick(reward)
+  assert holds.needs_decision(states).all()  # The cap of 3 steps.
+  held = holds.finish(np.array([True, True]))
+  for i in range(2):
+    sequence = [float(r[i]) for r in rewards]
+    assert held.hold_return[i] == pytest.approx(holding.hold_return(sequence, 0.5, discounting))
+    assert held.bootstrap[i] == pytest.approx(holding.bootstrap_factor(0.5, 3, discounting))
+  np.testing.assert_array_equal(held.steps, [3, 3])
+  np.testing.assert_array_equal(held.action, [1, 2])
+
+
+def test_held_actions_end_when_the_state_changes():
+  holds = holding.HeldActions(2, max_hold_steps=30)
+  holds.start(np.array([True, True]), np.array([0, 0]), np.array([3, 3]))
+  holds.tick(np.zeros(2))
+  np.testing.assert_array_equal(holds.needs_decision(np.array([0, 1])), [False, True])
+
+
+def test_held_actions_misuse_is_reported():
+  holds = holding.HeldActions(1)
+  holds.start(np.array([True]), np.array([0]), np.array([0]))
+  with pytest.raises(RuntimeError, match="finish"):
+    holds.start(np.array([True]), np.array([0]), np.array([0]))
+  with pytest.raises(RuntimeError, match="at least one control step"):
+    holds.finish(np.array([True]))
+  with pytest.raises(ValueError, match="max_hold_steps"):
+    holding.HeldActions(1, max_hold_steps=0)
+
+
+# Batch updates -------------------------------------------------------------------
+
+
+def test_batch_update_equals_eq4_for_distinct_pairs():
+  rng = np.random.default_rng(0)
+  q = rng.normal(size=(6, 9))
+  expected = q.copy()
+  s, a, s_next = np.array([0, 1, 2]), np.array([3, 4, 5]), np.array([3, 4, 5])
+  terminal = np.array([False, True, False])
+  for i in range(3):
+    q_learning.goal_directed_update(expected, s[i], a[i], (1.0, 0.5), s_next[i], terminal[i],
+                                    alpha=0.3, gamma=0.8, discounting="smdp")
+  q_learning.batch_update(q, s, a, np.full(3, 1.0 + 0.8 * 0.5), np.full(3, 0.64), s_next,
+                          terminal, alpha=0.3, backup="max")
+  np.testing.assert_allclose(q, expected, atol=1e-12)
+
+
+def test_batch_update_of_one_pair_twice_is_two_updates_to_the_same_target():
+  q = np.zeros((2, 9))
+  q_learning.batch_update(q, np.array([0, 0]), np.array([1, 1]), np.array([3.0, 3.0]),
+                          np.full(2, 0.8), np.array([1, 1]), np.array([True, True]),
+                          alpha=0.5, backup="max")
+  assert q[0, 1] == pytest.approx(3.0 * (1 - 0.5**2))  # 0 -> 1.5 -> 2.25
+  assert np.count_nonzero(q) == 1
+
+
+def test_batch_update_min_backup_is_eq7():
+  q = np.zeros((2, 9))
+  q[1] = [-1.0, -0.5] + [0.0] * 7
+  q_learning.batch_update(q, np.array([0]), np.array([4]), np.array([0.0]), np.array([0.1]),
+                          np.array([1]), np.array([False]), alpha=0.5, backup="min")
+  assert q[0, 4] == pytest.approx(-0.05)  # 0.5 * (0 + 0.1 * -1)
+
+
+# Exploration ----------------------------------------------------------------------
+
+
+def test_boltzmann_actions_sample_eq6_per_row_temperature():
+  rng = np.random.default_rng(1)
+  rows = np.tile(np.array([0.0, 1.0, 2.0] + [0.0] * 6), (40_000, 1))
+  temperatures = np.repeat([0.5, 5.0], 20_000)
+  actions = exploration.boltzmann_actions(rows, temperatures, rng)
+  for half, temperature in ((slice(0, 20_000), 0.5), (slice(20_000, None), 5.0)):
+    frequencies = np.bincount(actions[half], minlength=9) / 20_000
+    expected = exploration.boltzmann_probabilities(rows[0], temperature)
+    np.testing.assert_allclose(frequencies, expected, atol=0.012)
+
+
+def test_greedy_actions_break_ties_uniformly():
+  rng = np.random.default_rng(2)
+  rows = np.tile(np.array([1.0, 0.0, 1.0] + [0.0] * 6), (9000, 1))
+  counts = np.bincount(exploration.greedy_actions(rows, rng), minlength=9)
+  assert counts[1] == 0 and counts[3:].sum() == 0
+  assert abs(counts[0] - counts[2]) < 400
+
+
+# The trial runner ------------------------------------------------------------------
+
+
+def _run_chain(env, *, decide, learner=None, trials=None, time_limit=10, budget=None):
+  outcomes = []
+  starts = {"left": trials}
+
+  def next_trial(index):
+    if starts["left"] is None:
+      return TrialStart()
+    if starts["left"] == 0:
+      return None
+    starts["left"] -= 1
+    return TrialStart()
+
+  runner = loop.TrialRunner(env, key="g", decide=decide, next_trial=next_trial,
+                            on_trial_end=lambda i, o: outcomes.append((i, o)),
+                            max_hold_steps=30, time_limit_steps=time_limit, learner=learner,
+                            rewards=loop.REWARDS["shoot"])
+  runner.run(budget=budget)
+  return runner, outcomes
+
+
+def test_runner_accounts_goals_time_limits_and_decisions():
+  env = ChainEnv(2, length=3)
+  # Env 0 always goes forward: a goal after 3 steps and 3 decisions (the
+  # state changes every step). Env 1 never moves: the time limit, 1 decision
+  # per 30-step cap.
+  decide = lambda states, decision, ids: np.where(ids == 0, FORWARD, 0)
+  runner, outcomes = _run_chain(env, decide=decide, trials=4, time_limit=10)
+  by_env = {0: [], 1: []}
+  for index, outcome in outcomes:
+    by_env[index].append(outcome)
+  assert len(outcomes) == 4
+  assert all(o.success and o.steps == 3 and o.decisions == 3 for o in by_env[0])
+  assert all(not o.success and o.steps == 10 and o.decisions == 1 for o in by_env[1])
+  assert runner.total_steps == sum(o.steps for _, o in outcomes)
+
+
+def test_runner_budget_truncates_and_starts_no_more_trials():
+  env = ChainEnv(3, length=100)
+  runner, outcomes = _run_chain(env, decide=lambda s, d, ids: np.full(ids.size, FORWARD),
+                                budget=30, time_limit=1000)
+  assert runner.total_steps == 30 and len(outcomes) == 3
+  assert not any(o.success for _, o in outcomes)
+
+
+def test_runner_learns_the_chain_and_goals_do_not_bootstrap():
+  env = ChainEnv(8, length=3)
+  learner = _learner(gamma=0.8, temperature=1.0)
+  rng = np.random.default_rng(3)
+  _run_chain(env, decide=lambda s, decision, ids: learner.choose(decision[ids], rng),
+             learner=learner, budget=20_000, time_limit=50)
+  # Q*(cell, forward) = 3 * 0.8^(2 - cell) with decision discounting.
+  np.testing.assert_allclose(learner.q[[0, 1, 2], FORWARD], [3 * 0.64, 3 * 0.8, 3.0], atol=0.05)
+  assert learner.q[3].max() == 0.0  # The goal cell is terminal: never updated.
+
+
+def test_runner_continues_identically_after_a_restore():
+  def make():
+    env = ChainEnv(4, length=5)
+    learner = _learner(temperature=2.0)
+    rng = np.random.default_rng(4)
+    runner = loop.TrialRunner(env, key="g", decide=lambda s, d, ids: learner.choose(d[ids], rng),
+                              next_trial=lambda i: TrialStart(), on_trial_end=lambda i, o: None,
+                              max_hold_steps=3, time_limit_steps=20, learner=learner)
+    return env, learner, rng, runner
+
+  env, learner, rng, runner = make()
+  runner.run(until_steps=101)
+  saved = (runner.arrays(), env.get_state(), learner.q.copy(), rng.bit_generator.state)
+  runner.run(budget=400)
+  expected = learner.q.copy()
+
+  env, learner, rng, runner = make()
+  runner.restore(saved[0])
+  env.set_state(*saved[1])
+  learner.q[:] = saved[2]
+  rng.bit_generator.state = saved[3]
+  runner.run(budget=400)
+  np.testing.assert_array_equal(learner.q, expected)
+
+
+def test_runner_rejects_an_unknown_decision_key():
+  with pytest.raises(ValueError, match="unknown decision key 'x'"):
+    loop.TrialRunner(ChainEnv(1), key="x", decide=None, next_trial=None, on_trial_end=None,
+                     max_hold_steps=1, time_limit_steps=1)
