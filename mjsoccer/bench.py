@@ -10,10 +10,20 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
 * ``env_over_bare``: the ratio of the two per-step times (1.0 is the limit);
 * ``dm_control_render_steps_per_s``: dm_control's default pixel path,
   ``physics.render`` at the same size, with the same substeps;
-* ``perception_ms_per_frame``: segmentation, features and quantisation alone.
+* ``perception_ms_per_frame``: segmentation, features and quantisation alone;
+* ``projected_env_steps_per_s``: the same dm_control env with
+  ``state_source="projected"``: states from geometry, no render;
+* ``batched``: the training simulator (``--sim batched``) at ``--num-envs``
+  simulations on ``--threads`` threads: ``trainer_steps_per_s`` is the whole
+  training loop (physics, projected states, rewards, held actions, Boltzmann
+  choices and Q updates with the default replay, `mjsoccer.training.loop`)
+  learning Q^c, ``bare_steps_per_s`` is ``mujoco.batch.Batch.step`` alone on
+  the same model, N and threads, and ``trainer_over_bare`` their ratio of
+  rates; ``single_mjdata_steps_per_s`` is one MjData for reference.
 
-Targets on the 2-core CPU machine: ``env_over_bare <= 1.3`` and
-``env_steps_per_s >= 500``.
+Targets on the 2-core CPU machine: ``env_over_bare <= 1.3``,
+``env_steps_per_s >= 500``, ``trainer_steps_per_s >= 5000`` and
+``trainer_over_bare >= 0.8``.
 """
 
 from __future__ import annotations
@@ -28,11 +38,15 @@ from mjsoccer import tasks
 
 ENV_TARGET_STEPS_PER_S = 500
 RATIO_TARGET = 1.3
+TRAINER_TARGET_STEPS_PER_S = 5000
+TRAINER_RATIO_TARGET = 0.8
 
 
-def _time_env(task: str, steps: int, width: int, height: int, seed: int) -> float:
+def _time_env(task: str, steps: int, width: int, height: int, seed: int,
+              state_source: str = "rendered") -> float:
   import numpy as np
-  env = tasks.load(task, seed=seed, image_width=width, image_height=height)
+  env = tasks.load(task, seed=seed, image_width=width, image_height=height,
+                   state_source=state_source)
   rng = np.random.default_rng(seed)
   env.reset()
   actions = rng.integers(0, tasks.NUM_ACTIONS, size=steps).astype(np.int32)
@@ -89,15 +103,69 @@ def _time_dm_control_render(task: str, steps: int, width: int, height: int) -> f
   return (time.perf_counter() - start) / steps
 
 
+def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int,
+                  height: int, seed: int) -> float:
+  """Seconds per control step of the batched training loop learning one table."""
+  import numpy as np
+  from mjsoccer.tasks import batched_env
+  from mjsoccer.tasks.vector import TrialStart
+  from mjsoccer.training import config, loop, phases
+  args = config.TrainArgs(num_envs=num_envs, sim_threads=threads)
+  name = {"shoot": "qg", "avoid": "qr", "shoot_avoid": "scratch"}[task]
+  job = phases.TABLE_JOBS[name]
+  env = batched_env.BatchedVectorEnv(task, num_envs, seed=seed, nthread=threads,
+                                     image_width=width, image_height=height)
+  n_states = {"g": 319, "r": 11, "c": 3770}[job.space]
+  learner = phases._learner(args, name, np.zeros((n_states, tasks.NUM_ACTIONS)),
+                            np.random.default_rng(seed))
+  rng = np.random.default_rng(seed + 1)
+  runner = loop.TrialRunner(
+      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
+      next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
+      max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
+      learner=learner, rewards=loop.REWARDS[job.rewards])
+  runner.run(budget=num_envs * 20)  # Warm up: fill the replay buffer a little.
+  runner = loop.TrialRunner(
+      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
+      next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
+      max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
+      learner=learner, rewards=loop.REWARDS[job.rewards])
+  start = time.perf_counter()
+  runner.run(budget=steps)
+  return (time.perf_counter() - start) / runner.total_steps
+
+
+def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int = 128,
+                threads: int = 2, width: int = 80, height: int = 60, seed: int = 0) -> dict:
+  """The batched simulator's measurements."""
+  from mjsoccer.tasks import batched_bench
+  trainer_s = _time_trainer(task, steps, num_envs, threads, width, height, seed)
+  bare_rate = batched_bench.bare_batch_steps_per_s(task, num_envs, threads, steps // 4)
+  trainer_rate = 1 / trainer_s
+  ratio = trainer_rate / bare_rate
+  return {
+      "num_envs": num_envs, "threads": threads, "steps": steps,
+      "trainer_steps_per_s": round(trainer_rate, 1),
+      "bare_steps_per_s": round(bare_rate, 1),
+      "trainer_over_bare": round(ratio, 3),
+      "single_mjdata_steps_per_s": round(batched_bench.single_data_steps_per_s(task, 2000), 1),
+      "targets": {"trainer_steps_per_s_min": TRAINER_TARGET_STEPS_PER_S,
+                  "trainer_over_bare_min": TRAINER_RATIO_TARGET,
+                  "rate_met": trainer_rate >= TRAINER_TARGET_STEPS_PER_S,
+                  "ratio_met": ratio >= TRAINER_RATIO_TARGET},
+  }
+
+
 def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
-        height: int | None = None,
-        seed: int = 0) -> dict:
+        height: int | None = None, seed: int = 0, batched_steps: int = 100_000,
+        num_envs: int = 128, threads: int = 2) -> dict:
   """Runs every measurement and returns the report as a dict."""
   from mjsoccer.perception import bench_perception
   defaults = tasks.TaskOptions()
   width = width or defaults.image_width
   height = height or defaults.image_height
   env_s = _time_env(task, steps, width, height, seed)
+  projected_s = _time_env(task, steps * 2, width, height, seed, state_source="projected")
   bare_s = _time_bare(task, steps, width, height)
   dm_s = _time_dm_control_render(task, max(steps // 4, 50), width, height)
   perception_s = bench_perception.time_perception(width=width, height=height,
@@ -111,6 +179,8 @@ def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
       "env_over_bare": round(ratio, 3),
       "dm_control_render_steps_per_s": round(1 / dm_s, 1),
       "perception_ms_per_frame": round(perception_s * 1e3, 4),
+      "projected_env_steps_per_s": round(1 / projected_s, 1),
+      "batched": run_batched(task, batched_steps, num_envs, threads, width, height, seed),
       "targets": {"env_over_bare_max": RATIO_TARGET,
                   "env_steps_per_s_min": ENV_TARGET_STEPS_PER_S,
                   "ratio_met": ratio <= RATIO_TARGET,
@@ -131,10 +201,18 @@ def main(argv=None) -> int:
   parser.add_argument("--height", type=int, default=None,
                       help="robot camera height (px); default: the tasks' default")
   parser.add_argument("--seed", type=int, default=0)
+  parser.add_argument("--batched-steps", type=int, default=100_000,
+                      help="control steps to time the batched trainer")
+  parser.add_argument("--num-envs", type=int, default=128, help="simulations per batch")
+  parser.add_argument("--threads", type=int, default=2, help="physics threads of the batch")
   args = parser.parse_args(argv)
   if args.steps < 10:
     parser.error(f"--steps {args.steps} is too few to time; use at least 10")
-  print(json.dumps(run(args.task, args.steps, args.width, args.height, args.seed), indent=2))
+  if args.batched_steps < 10 * args.num_envs or args.num_envs < 1 or args.threads < 1:
+    parser.error("--batched-steps must be at least 10 x --num-envs, and --num-envs and "
+                 "--threads positive")
+  print(json.dumps(run(args.task, args.steps, args.width, args.height, args.seed,
+                       args.batched_steps, args.num_envs, args.threads), indent=2))
   return 0
 
 

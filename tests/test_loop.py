@@ -239,3 +239,43 @@ def test_runner_rejects_an_unknown_decision_key():
   with pytest.raises(ValueError, match="unknown decision key 'x'"):
     loop.TrialRunner(ChainEnv(1), key="x", decide=None, next_trial=None, on_trial_end=None,
                      max_hold_steps=1, time_limit_steps=1)
+
+
+# Dyna-Q -------------------------------------------------------------------------
+
+
+def _one_forward_episode(learner, length=5):
+  env = ChainEnv(1, length=length)
+  _run_chain(env, decide=lambda s, d, ids: np.full(ids.size, FORWARD), learner=learner,
+             trials=1, time_limit=50)
+
+
+def test_dyna_planning_carries_a_goal_back_to_the_start_in_one_episode():
+  from mjsoccer.learners import dyna
+  plain = _learner(gamma=0.8, temperature=1.0)
+  _one_forward_episode(plain)
+  # One-step Q-learning moves the reward back one decision per visit.
+  assert plain.q[4, FORWARD] > 0 and plain.q[:4, FORWARD].max() == 0
+  planned = _learner(gamma=0.8, temperature=1.0)
+  planned.model = dyna.TransitionModel(8, q_learning.N_ACTIONS)
+  planned.planning_interval, planned.planning_sweeps, planned.planning_min_count = 1, 10, 1
+  _one_forward_episode(planned)
+  # Q*(cell, forward) = 3 * 0.8^(4 - cell) along the whole corridor.
+  np.testing.assert_allclose(planned.q[:5, FORWARD], 3 * 0.8 ** np.arange(4, -1, -1), atol=1e-9)
+
+
+def test_dyna_sweep_is_the_expected_backup_over_counted_outcomes():
+  from mjsoccer.learners import dyna
+  model = dyna.TransitionModel(3, 2)
+  # (0, 0) reaches the goal (terminal, R=3) twice and state 1 (R=0, B=0.5) twice.
+  model.add([0, 0, 0, 0], [0, 0, 0, 0], [2, 2, 1, 1], [3.0, 3.0, 0.0, 0.0],
+            [0.5] * 4, [True, True, False, False])
+  model.add([1], [1], [2], [1.0], [0.5], [True])  # Seen once: untrusted at min_count 2.
+  q = np.zeros((3, 2))
+  q[1] = [0.0, 2.0]
+  model.sweep(q, backup="max", sweeps=1, min_count=2)
+  assert q[0, 0] == pytest.approx(0.5 * 3.0 + 0.5 * (0.0 + 0.5 * 2.0))
+  assert q[1, 1] == 2.0  # Not trusted: left as it was.
+  restored = dyna.TransitionModel(3, 2)
+  restored.restore(model.arrays())
+  np.testing.assert_array_equal(restored.pair_counts(), model.pair_counts())

@@ -110,3 +110,39 @@ def test_robot_drives_forward_and_turns():
   physics.set_motors("robot", -1, 1)
   physics.step(60)  # 0.2 s, turning left in place
   assert physics.pose("robot")[2] > yaw + 0.4
+
+
+def _scan_robot_enemy_contact(model, data):
+  """Robot-enemy contact found by scanning data.contact, without the sensor."""
+  root = model.body_rootid[model.geom_bodyid]
+  robot = root == model.body_rootid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "robot/")]
+  enemy = root == model.body_rootid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "enemy/")]
+  pairs = data.contact.geom[:data.ncon]
+  return bool(((robot[pairs[:, 0]] & enemy[pairs[:, 1]]) | (robot[pairs[:, 1]] & enemy[pairs[:, 0]])).any())
+
+
+def test_contact_sensor_sees_every_robot_enemy_contact_and_leaves_the_dynamics_alone():
+  scene = names.build_scene(with_ball=True, with_enemy=True)
+  scene.find("sensor", names.ROBOT_ENEMY_CONTACT_SENSOR).remove()
+  runs = []
+  for xml in (names.scene_xml(with_ball=True, with_enemy=True), scene.to_xml_string()):
+    physics = SoccerPhysics.from_xml_string(xml)
+    model = physics.model.ptr
+    physics.set_pose("robot", 0.0, -0.3, math.pi / 2)  # Facing the enemy, 0.4 m away.
+    physics.set_pose("enemy", 0.0, 0.1, 0.0)
+    physics.set_pose("ball", 0.6, 0.6)
+    physics.set_motors("robot", 1, 1)
+    trajectory, contacts = [], []
+    for step in range(900):  # 3 s: they meet, the robot pushes, then the enemy flees.
+      if step == 600:
+        physics.set_motors("enemy", 1, 1)
+      mujoco.mj_step(model, physics.data.ptr)
+      trajectory.append(physics.data.qpos.copy())
+      scanned = _scan_robot_enemy_contact(model, physics.data)
+      if model.nsensor:
+        assert physics.robot_enemy_contact() == scanned
+      contacts.append(scanned)
+    runs.append((model.nsensor, np.array(trajectory), contacts))
+  assert [nsensor for nsensor, _, _ in runs] == [1, 0]
+  np.testing.assert_array_equal(runs[0][1], runs[1][1])
+  assert runs[0][2] == runs[1][2] and 30 < sum(runs[0][2]) < 900

@@ -12,17 +12,23 @@ from mjsoccer.perception import states
 from mjsoccer.tasks import actions
 
 SHORT = dict(time_limit_steps=40)
+SOURCES = ("rendered", "projected")
 
 
 def _random_policy(env, rng):
   return np.int32(rng.integers(env.action_spec().num_values))
 
 
+@pytest.fixture(params=SOURCES)
+def source(request):
+  return request.param
+
+
 @pytest.mark.parametrize("task", tasks.TASKS)
 class TestContract:
 
-  def test_observations_match_their_specs_and_are_finite(self, task):
-    env = tasks.load(task, seed=0, **SHORT)
+  def test_observations_match_their_specs_and_are_finite(self, task, source):
+    env = tasks.load(task, seed=0, state_source=source, **SHORT)
     obs_spec = env.observation_spec()
     rng = np.random.default_rng(0)
     timestep = env.reset()
@@ -33,20 +39,22 @@ class TestContract:
         assert np.all(np.isfinite(value)), key
       timestep = env.step(_random_policy(env, rng))
 
-  def test_same_seed_gives_the_same_trajectory(self, task):
+  def test_same_seed_gives_the_same_trajectory(self, task, source):
     def rollout():
-      env = tasks.load(task, seed=7, **SHORT)
+      env = tasks.load(task, seed=7, state_source=source, **SHORT)
       rng = np.random.default_rng(1)
       env.reset()
       trace = []
       for _ in range(25):
         ts = env.step(_random_policy(env, rng))
-        trace.append((ts.observation["pixels"].copy(),
+        trace.append(({k: v.copy() for k, v in ts.observation.items()},
                       [env.physics.pose(n) for n in env.physics.objects]))
       return trace
     first, second = rollout(), rollout()
-    for (pix_a, pose_a), (pix_b, pose_b) in zip(first, second):
-      np.testing.assert_array_equal(pix_a, pix_b)
+    for (obs_a, pose_a), (obs_b, pose_b) in zip(first, second):
+      assert obs_a.keys() == obs_b.keys()
+      for key in obs_a:
+        np.testing.assert_array_equal(obs_a[key], obs_b[key])
       assert pose_a == pose_b
 
   def test_initial_state_is_randomised(self, task):
@@ -57,8 +65,8 @@ class TestContract:
       starts.append(env.physics.pose("robot"))
     assert len(set(starts)) == 3
 
-  def test_consecutive_observations_do_not_share_memory(self, task):
-    env = tasks.load(task, seed=0, **SHORT)
+  def test_consecutive_observations_do_not_share_memory(self, task, source):
+    env = tasks.load(task, seed=0, state_source=source, **SHORT)
     first = env.reset().observation
     second = env.step(np.int32(actions.FORWARD_ACTION)).observation
     for key in first:
@@ -92,6 +100,17 @@ class TestDmEnvShootAvoid(test_utils.EnvironmentTestMixin, unittest.TestCase):
     return tasks.load("shoot_avoid", seed=0, **SHORT)
 
 
+class TestDmEnvShootAvoidProjected(test_utils.EnvironmentTestMixin,
+                                   unittest.TestCase):
+  def make_object_under_test(self):
+    return tasks.load("shoot_avoid", seed=0, state_source="projected", **SHORT)
+
+
+class TestDmEnvShootProjected(test_utils.EnvironmentTestMixin, unittest.TestCase):
+  def make_object_under_test(self):
+    return tasks.load("shoot", seed=0, state_source="projected", **SHORT)
+
+
 def test_task_list_and_observation_keys():
   assert tasks.TASKS == ("shoot", "avoid", "shoot_avoid")
   keys = {t: set(tasks.load(t, seed=0).observation_spec()) for t in tasks.TASKS}
@@ -99,6 +118,9 @@ def test_task_list_and_observation_keys():
   assert keys["avoid"] == {"pixels", "state_r", "collision"}
   assert keys["shoot_avoid"] == {"pixels", "state_g", "state_r", "state_c", "goal_scored",
                                  "collision"}
+  projected = {t: set(tasks.load(t, seed=0, state_source="projected").observation_spec())
+               for t in tasks.TASKS}
+  assert projected == {t: keys[t] - {"pixels"} for t in tasks.TASKS}
   spec = tasks.load("shoot_avoid", seed=0).observation_spec()
   assert spec["state_g"].num_values == 319 and spec["state_r"].num_values == 11
   assert spec["state_c"].num_values >= 319 * 11
@@ -116,10 +138,34 @@ def test_unknown_task_names_the_valid_ones():
     (dict(time_limit_steps=0), "time_limit_steps=0 is invalid"),
     (dict(enemy_mode="hunter"), "unknown enemy_mode 'hunter'; choose one of: paper, static, goalkeeper"),
     (dict(mission_distance=-1.0), "mission_distance=-1.0 is invalid"),
+    (dict(state_source="drawn"),
+     "unknown state_source 'drawn'; choose one of: rendered, projected"),
+    (dict(state_source="projected", image_width=160, image_height=120),
+     "image_height=120 is too tall for state_source='projected'"),
+    (dict(perception="defaults"), "perception must be a PerceptionConfig or None"),
 ])
 def test_bad_options_are_refused_clearly(options, message):
   with pytest.raises(ValueError, match=message):
     tasks.load("shoot_avoid", **options)
+
+
+def test_projected_env_renders_nothing_and_perceives_like_the_rendered_one():
+  rendered = tasks.load("shoot_avoid", seed=4, enemy_mode="static")
+  projected = tasks.load("shoot_avoid", seed=4, enemy_mode="static",
+                         state_source="projected")
+  for env in (rendered, projected):
+    env.reset()
+    env.physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
+    env.physics.set_pose("ball", 0.01, -0.1)  # 0.4 m ahead, 1.4 degrees right.
+    env.physics.set_pose("enemy", -0.8, 0.6, 0.0)
+  obs = [env.step(np.int32(actions.STOP_ACTION)).observation
+         for env in (rendered, projected)]
+  assert "pixels" not in obs[1]
+  assert not getattr(projected.physics, "_renderers", {})
+  for key in ("state_g", "state_r", "state_c"):
+    assert obs[0][key] == obs[1][key], key
+  assert projected.task.last_percept.masks is None
+  assert projected.task.last_percept.label("g").startswith("ball:center/")
 
 
 def test_bad_actions_are_refused_clearly():

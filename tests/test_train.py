@@ -105,36 +105,49 @@ def _args(out, **overrides):
   return config.TrainArgs(preset="quick", **values)
 
 
-def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path):
+# Budgets that take a few seconds on each simulator, with several checkpoints.
+SIM_BUDGETS = {
+    "rendered": dict(sim="rendered", qg_steps=3000, checkpoint_interval=500, greedy_trials=0),
+    "batched": dict(sim="batched", num_envs=32, qg_steps=40_000, checkpoint_interval=4_000,
+                    greedy_interval=10_000, greedy_trials=4),
+}
+
+
+@pytest.mark.parametrize("sim", list(SIM_BUDGETS))
+def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
+  budget = dict(SIM_BUDGETS[sim], qg_steps=SIM_BUDGETS[sim]["qg_steps"] // 2)
   tables = []
   for name in ("a", "b"):
-    args = _args(tmp_path / name, qg_steps=1500)
+    args = _args(tmp_path / name, **budget)
     phases.train_table(args, "qg", 0)
     tables.append(qtable_io.load_qtable(phases.qtable_path(args.out, "qg", 0)).values)
   np.testing.assert_array_equal(tables[0], tables[1])
-  other = _args(tmp_path / "c", qg_steps=1500)
+  assert np.abs(tables[0]).sum() > 0  # It learned something.
+  other = _args(tmp_path / "c", **budget)
   phases.train_table(other, "qg", 1)
   assert not np.array_equal(tables[0], qtable_io.load_qtable(
       phases.qtable_path(other.out, "qg", 1)).values)
 
 
 KILLABLE = """
-import sys
+import json, sys
 from mjsoccer.training import config, phases
-values = dict(config.QUICK_OVERRIDES, qg_steps=3000, train_time_limit_steps=150,
-              checkpoint_interval=500, curve_interval=500, out=sys.argv[1])
+values = dict(config.QUICK_OVERRIDES, train_time_limit_steps=150, curve_interval=500,
+              out=sys.argv[1], **json.loads(sys.argv[2]))
 phases.train_table(config.TrainArgs(preset="quick", **values), "qg", 0)
 """
 
 
-def test_resume_after_kill_9_reaches_the_same_table(tmp_path):
-  reference = _args(tmp_path / "reference")
+@pytest.mark.parametrize("sim", list(SIM_BUDGETS))
+def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
+  budget = SIM_BUDGETS[sim]
+  reference = _args(tmp_path / "reference", **budget)
   phases.train_table(reference, "qg", 0)
   expected = qtable_io.load_qtable(phases.qtable_path(reference.out, "qg", 0)).values
 
-  killed = _args(tmp_path / "killed")
+  killed = _args(tmp_path / "killed", **budget)
   checkpoint = pathlib.Path(killed.out) / "phases" / "qg" / "seed0" / "checkpoint.json"
-  process = subprocess.Popen([sys.executable, "-c", KILLABLE, killed.out],
+  process = subprocess.Popen([sys.executable, "-c", KILLABLE, killed.out, json.dumps(budget)],
                              env=dict(os.environ, MUJOCO_GL="egl"))
   deadline = time.monotonic() + 120
   while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
@@ -145,10 +158,15 @@ def test_resume_after_kill_9_reaches_the_same_table(tmp_path):
   process.wait()
   assert not phases.qtable_path(killed.out, "qg", 0).exists()
   steps_at_kill = json.loads(checkpoint.read_text())["steps"]
-  assert 0 < steps_at_kill < 3000
+  assert 0 < steps_at_kill < budget["qg_steps"]
   phases.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
   resumed = qtable_io.load_qtable(phases.qtable_path(killed.out, "qg", 0)).values
   np.testing.assert_array_equal(resumed, expected)
+
+
+def test_unknown_simulator_is_refused():
+  with pytest.raises(ValueError, match="unknown sim 'fast'; choose one of: batched, rendered"):
+    config.TrainArgs(sim="fast")
 
 
 def test_killed_command_resumes_to_completion(tmp_path):

@@ -4,19 +4,29 @@
 * `segmentation`: one boolean mask per object.
 * `features`: each object's largest blob: centroid, area, box, goal edges.
 * `quantise`: positions, angular sizes, goal orientation, lost/occluded memory.
-* `pipeline`: `Perception`, image in, S^g / S^r / S^c states out.
+* `pipeline`: `Perception`, image in, S^g / S^r / S^c states out;
+  `BatchPerception`, feature batches of N scenes in, arrays of states out.
+* `projection`: `Projector`, the features of N scenes from poses and shapes,
+  without rendering (`camera_view`: the image's columns; `goal_raster`: the
+  goal's face, sample by sample; `column_blobs`: blobs of column masks).
 * `states`: the state spaces' layout and labels.
 """
 
+from mjsoccer.perception.features import FeatureBatch
+from mjsoccer.perception.features import GoalFeatureBatch
 from mjsoccer.perception.features import GoalFeatures
+from mjsoccer.perception.features import ObjectFeatureBatch
 from mjsoccer.perception.features import ObjectFeatures
 from mjsoccer.perception.features import SceneFeatures
 from mjsoccer.perception.features import extract_features
+from mjsoccer.perception.pipeline import BatchPercept
+from mjsoccer.perception.pipeline import BatchPerception
 from mjsoccer.perception.pipeline import Percept
 from mjsoccer.perception.pipeline import Perception
 from mjsoccer.perception.pipeline import PerceptionConfig
 from mjsoccer.perception.quantise import ObjectMemory
 from mjsoccer.perception.quantise import QuantiserConfig
+from mjsoccer.perception.quantise import SceneMemory
 from mjsoccer.perception.segmentation import Masks
 from mjsoccer.perception.segmentation import segment
 from mjsoccer.perception.states import N_STATES_C

@@ -86,6 +86,86 @@ class SceneFeatures:
   height: int
 
 
+@dataclasses.dataclass(frozen=True, slots=True)
+class ObjectFeatureBatch:
+  """One object's features in each of N scenes, as in `ObjectFeatures`; the
+  numbers of a scene are meaningless where it is not visible."""
+
+  visible: np.ndarray
+  """(N,) bool."""
+  centroid_x: np.ndarray
+  """(N,) float, continuous pixel coordinates."""
+  area: np.ndarray
+  """(N,) int, pixels in the blob."""
+  bbox: np.ndarray
+  """(N, 4) int, exclusive ``(x0, y0, x1, y1)``."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class GoalFeatureBatch(ObjectFeatureBatch):
+  """The goal's features in each of N scenes, as in `GoalFeatures`."""
+
+  left_edge_height: np.ndarray
+  """(N,) int."""
+  right_edge_height: np.ndarray
+  """(N,) int."""
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class FeatureBatch:
+  """Features of all three objects in N images of ``width`` x ``height``:
+  what `extract_features` gives for each image, as arrays over the scenes."""
+
+  ball: ObjectFeatureBatch
+  goal: GoalFeatureBatch
+  enemy: ObjectFeatureBatch
+  width: int
+  height: int
+
+  def __len__(self) -> int:
+    return len(self.ball.visible)
+
+  def scene(self, index: int) -> SceneFeatures:
+    """Scene ``index`` as `SceneFeatures` (``centroid_y`` is not measured
+    in a batch: NaN)."""
+    def one(batch, goal=False):
+      if not batch.visible[index]:
+        return GOAL_NOT_VISIBLE if goal else NOT_VISIBLE
+      fields = dict(visible=True, centroid_x=float(batch.centroid_x[index]),
+                    centroid_y=math.nan, area=int(batch.area[index]),
+                    bbox=tuple(int(v) for v in batch.bbox[index]))
+      if not goal:
+        return ObjectFeatures(**fields)
+      return GoalFeatures(
+          **fields, left_edge_height=int(batch.left_edge_height[index]),
+          right_edge_height=int(batch.right_edge_height[index]))
+    return SceneFeatures(ball=one(self.ball), goal=one(self.goal, goal=True),
+                         enemy=one(self.enemy), width=self.width,
+                         height=self.height)
+
+  @classmethod
+  def from_scenes(cls, scenes: list[SceneFeatures]) -> FeatureBatch:
+    """A batch of ``scenes`` (all of one image size)."""
+    def stack(objects, goal=False):
+      fields = dict(
+          visible=np.array([o.visible for o in objects], bool),
+          centroid_x=np.array([o.centroid_x for o in objects], float),
+          area=np.array([o.area for o in objects], np.int64),
+          bbox=np.array([o.bbox for o in objects], np.int64).reshape(-1, 4))
+      if not goal:
+        return ObjectFeatureBatch(**fields)
+      return GoalFeatureBatch(
+          **fields,
+          left_edge_height=np.array([o.left_edge_height for o in objects],
+                                    np.int64),
+          right_edge_height=np.array([o.right_edge_height for o in objects],
+                                     np.int64))
+    return cls(ball=stack([s.ball for s in scenes]),
+               goal=stack([s.goal for s in scenes], goal=True),
+               enemy=stack([s.enemy for s in scenes]),
+               width=scenes[0].width, height=scenes[0].height)
+
+
 NOT_VISIBLE = ObjectFeatures(False, math.nan, math.nan, 0, NO_BOX)
 GOAL_NOT_VISIBLE = GoalFeatures(False, math.nan, math.nan, 0, NO_BOX, 0, 0)
 

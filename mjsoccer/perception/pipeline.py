@@ -6,6 +6,9 @@ Pure numpy and OpenCV, so the real robot uses it unchanged::
   perception.reset(initial_side=states.SIDE_LEFT)  # at each episode start
   percept = perception(image_rgb)  # HxWx3 uint8
   percept.state_c, percept.label("c")
+
+`BatchPerception` quantises a `FeatureBatch` of N scenes at once (e.g. from
+`projection`, without images); `Perception` is it for a batch of one image.
 """
 
 from __future__ import annotations
@@ -16,11 +19,13 @@ import math
 import numpy as np
 
 from mjsoccer.perception import states
+from mjsoccer.perception.features import FeatureBatch
 from mjsoccer.perception.features import SceneFeatures
 from mjsoccer.perception.features import extract_features
 from mjsoccer.perception.quantise import ObjectMemory
 from mjsoccer.perception.quantise import QuantiserConfig
-from mjsoccer.perception.quantise import quantise_scene
+from mjsoccer.perception.quantise import SceneMemory
+from mjsoccer.perception.quantise import quantise_batch
 from mjsoccer.perception.segmentation import Masks
 from mjsoccer.perception.segmentation import segment
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
@@ -59,7 +64,8 @@ class PerceptionConfig:
 class Percept:
   """What the robot perceives in one image."""
 
-  masks: Masks
+  masks: Masks | None
+  """The colour masks; None where the states came from projection."""
   features: SceneFeatures
   ball_code: int
   """0-8 visible, 9 lost-left, 10 lost-right, 11 occluded (see `states`)."""
@@ -80,17 +86,31 @@ class Percept:
     return states.state_label(space, index)
 
 
-class Perception:
-  """Segments, measures and quantises images, remembering where objects went.
+@dataclasses.dataclass(frozen=True, slots=True)
+class BatchPercept:
+  """What the robot perceives in each of N scenes: (N,) int arrays."""
 
-  Call `reset` at each episode start. Calling it twice on one image gives the
-  same percept: memory only changes for objects visible in the image, and
-  their codes do not depend on it.
+  ball_code: np.ndarray
+  goal_code: np.ndarray
+  enemy_code: np.ndarray
+  state_g: np.ndarray
+  state_r: np.ndarray
+  state_c: np.ndarray
+
+
+class BatchPerception:
+  """Quantises `FeatureBatch`es of N scenes, remembering where objects went.
+
+  ``reset(ids, initial_sides)`` at the start of each scene's episode; each
+  call quantises one batch (scene ``i`` of every batch is scene ``i`` of the
+  memory) and then records its visible objects. Calling it twice on one
+  batch gives the same percept.
   """
 
-  def __init__(self, config: PerceptionConfig | None = None):
+  def __init__(self, config: PerceptionConfig | None = None,
+               n_scenes: int = 1):
     self._config = PerceptionConfig() if config is None else config
-    self._memory = ObjectMemory()
+    self._memory = ObjectMemory(n_scenes)
 
   @property
   def config(self) -> PerceptionConfig:
@@ -98,25 +118,72 @@ class Perception:
 
   @property
   def memory(self) -> ObjectMemory:
+    """The live memory (arrays, one entry a scene)."""
+    return self._memory
+
+  def __len__(self) -> int:
+    return len(self._memory)
+
+  def reset(self, ids=slice(None), initial_sides=states.SIDE_LEFT) -> None:
+    """Forgets all sightings of scenes ``ids`` (indices, a bool mask or a
+    slice; default all); their unseen objects are lost to ``initial_sides``
+    (one side, or one a scene in ``ids``)."""
+    self._memory.reset(ids, initial_sides)
+
+  def __call__(self, batch: FeatureBatch) -> BatchPercept:
+    config = self._config
+    codes = quantise_batch(batch, self._memory, config.quantiser,
+                           config.horizontal_fov_deg)
+    self._memory.update(batch)
+    return BatchPercept(
+        ball_code=codes.ball, goal_code=codes.goal, enemy_code=codes.enemy,
+        state_g=states.encode_g_batch(codes.ball_g, codes.goal),
+        state_r=codes.enemy,
+        state_c=states.encode_c_batch(codes.ball, codes.goal, codes.enemy))
+
+
+def percept_of(batch: BatchPercept, index: int, features: SceneFeatures,
+               masks: Masks | None = None) -> Percept:
+  """Scene ``index`` of ``batch`` as a `Percept` (ints)."""
+  return Percept(
+      masks=masks, features=features,
+      ball_code=int(batch.ball_code[index]),
+      goal_code=int(batch.goal_code[index]),
+      enemy_code=int(batch.enemy_code[index]),
+      state_g=int(batch.state_g[index]), state_r=int(batch.state_r[index]),
+      state_c=int(batch.state_c[index]))
+
+
+class Perception:
+  """Segments, measures and quantises images, remembering where objects went.
+
+  Call `reset` at each episode start. Calling it twice on one image gives the
+  same percept: memory only changes for objects visible in the image, and
+  their codes do not depend on it. The quantiser is `BatchPerception`'s, on a
+  batch of one.
+  """
+
+  def __init__(self, config: PerceptionConfig | None = None):
+    self._batch = BatchPerception(config, n_scenes=1)
+
+  @property
+  def config(self) -> PerceptionConfig:
+    return self._batch.config
+
+  @property
+  def memory(self) -> SceneMemory:
     """A copy of the memory: the side each object was last seen on."""
-    return dataclasses.replace(self._memory)
+    return self._batch.memory.scene(0)
 
   def reset(self, initial_side: int = states.SIDE_LEFT) -> None:
     """Forgets all sightings; unseen objects are lost to ``initial_side``."""
-    self._memory.reset(initial_side)
+    self._batch.reset(initial_sides=initial_side)
 
   def __call__(self, image_rgb: np.ndarray) -> Percept:
-    config = self._config
+    config = self.config
     masks = segment(image_rgb, config.thresholds)
     for mask in (masks.ball, masks.goal, masks.enemy):
       mask.flags.writeable = False  # A percept is a record; keep it one.
     scene = extract_features(masks, config.thresholds.min_blob_fraction)
-    codes = quantise_scene(scene, self._memory, config.quantiser,
-                           config.horizontal_fov_deg)
-    self._memory.update(scene)
-    return Percept(
-        masks=masks, features=scene,
-        ball_code=codes.ball, goal_code=codes.goal, enemy_code=codes.enemy,
-        state_g=states.encode_g(codes.ball_g, codes.goal),
-        state_r=codes.enemy,
-        state_c=states.encode_c(codes.ball, codes.goal, codes.enemy))
+    return percept_of(self._batch(FeatureBatch.from_scenes([scene])), 0,
+                      scene, masks)

@@ -10,6 +10,9 @@
 * occluded (S^c only): the ball is invisible, the enemy is visible, and the
   ball's last box overlaps the enemy's box grown by a margin.
 
+Every quantiser works on numpy arrays of N scenes (a scalar is a batch of
+none: a 0-d array), so the image pipeline and the projected one share them.
+
 Thresholds come from the simulator's geometry (metres; 1 paper unit = 1 cm):
 a horizontal camera 0.05 m above the floor, a 30-degree horizontal field of
 view, a 0.06 m ball, a 0.50 m x 0.10 m goal on a 2 m x 2 m field, and an enemy
@@ -21,10 +24,11 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from mjsoccer.perception import states
 from mjsoccer.perception.features import Box
-from mjsoccer.perception.features import GoalFeatures
-from mjsoccer.perception.features import ObjectFeatures
+from mjsoccer.perception.features import FeatureBatch
 from mjsoccer.perception.features import SceneFeatures
 
 CAMERA_HEIGHT_M = 0.08  # On a mast above the robot's centre.
@@ -153,81 +157,118 @@ def check_side(side: int) -> int:
   return side
 
 
-def position_of(centroid_x: float, width: int) -> int:
+def position_of(centroid_x, width: int):
   """`states.LEFT` / `CENTER` / `RIGHT`: the third of the width holding x."""
-  if centroid_x < width / 3:
-    return states.LEFT
-  if centroid_x < 2 * width / 3:
-    return states.CENTER
-  return states.RIGHT
+  centroid_x = np.asarray(centroid_x)
+  return ((centroid_x >= width / 3).astype(np.int64)
+          + (centroid_x >= 2 * width / 3))
 
 
-def side_of(centroid_x: float, width: int) -> int:
+def side_of(centroid_x, width: int):
   """`states.SIDE_LEFT` or `SIDE_RIGHT`: the image half holding x."""
-  return states.SIDE_LEFT if centroid_x < width / 2 else states.SIDE_RIGHT
+  return (np.asarray(centroid_x) >= width / 2).astype(np.int64)
 
 
-def size_of(angle_deg: float, small_below_deg: float,
-            large_from_deg: float) -> int:
+def size_of(angle_deg, small_below_deg: float, large_from_deg: float):
   """`states.SMALL` / `MEDIUM` / `LARGE` of an angular size."""
-  if angle_deg < small_below_deg:
-    return states.SMALL
-  if angle_deg < large_from_deg:
-    return states.MEDIUM
-  return states.LARGE
+  angle_deg = np.asarray(angle_deg)
+  return ((angle_deg >= small_below_deg).astype(np.int64)
+          + (angle_deg >= large_from_deg))
 
 
-def orientation_of(left_edge_height: float, right_edge_height: float,
-                   tolerance: float) -> int:
-  """`states.ORIENTATIONS` index from the goal's edge heights."""
-  ratio = left_edge_height / right_edge_height
-  if ratio > 1 + tolerance:
-    return states.LEFT  # Left post nearer: robot left of the goal's axis.
-  if ratio < 1 / (1 + tolerance):
-    return states.RIGHT
-  return states.CENTER  # "front"
+def orientation_of(left_edge_height, right_edge_height, tolerance: float):
+  """`states.ORIENTATIONS` index from the goal's edge heights: "left" when
+  the left edge is over ``1 + tolerance`` times the right (the left post is
+  nearer: the robot is left of the goal's axis), "right" when under
+  ``1 / (1 + tolerance)`` times, else "front"."""
+  with np.errstate(divide="ignore", invalid="ignore"):
+    ratio = np.divide(left_edge_height, right_edge_height, dtype=float)
+  return (states.CENTER - (ratio > 1 + tolerance).astype(np.int64)
+          + (ratio < 1 / (1 + tolerance)))
 
 
-def boxes_overlap(a: Box, b: Box) -> bool:
-  """Whether two exclusive ``(x0, y0, x1, y1)`` boxes share any area."""
-  return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+def boxes_overlap(a, b):
+  """Whether exclusive ``(..., 4)`` ``(x0, y0, x1, y1)`` boxes share area."""
+  a, b = np.asarray(a), np.asarray(b)
+  return ((a[..., 0] < b[..., 2]) & (b[..., 0] < a[..., 2])
+          & (a[..., 1] < b[..., 3]) & (b[..., 1] < a[..., 3]))
 
 
-def grow_box(box: Box, margin: float) -> tuple[float, float, float, float]:
-  return (box[0] - margin, box[1] - margin, box[2] + margin, box[3] + margin)
+def grow_box(box, margin: float):
+  """``box`` (``(..., 4)``) grown by ``margin`` on every side."""
+  return np.asarray(box) + np.array([-margin, -margin, margin, margin])
 
 
-@dataclasses.dataclass
-class ObjectMemory:
-  """Where each object was last seen: the image half, and the ball's box."""
+@dataclasses.dataclass(frozen=True, slots=True)
+class SceneMemory:
+  """One scene's `ObjectMemory`: the side each object was last seen on."""
 
-  ball_side: int = states.SIDE_LEFT
-  goal_side: int = states.SIDE_LEFT
-  enemy_side: int = states.SIDE_LEFT
-  last_ball_bbox: Box | None = None
+  ball_side: int
+  goal_side: int
+  enemy_side: int
+  last_ball_bbox: Box | None
   """The ball's bbox when last seen; None until it is seen."""
 
-  def reset(self, initial_side: int = states.SIDE_LEFT) -> None:
-    """Forgets everything; unseen objects count as lost to ``initial_side``."""
-    check_side(initial_side)
-    self.ball_side = self.goal_side = self.enemy_side = initial_side
-    self.last_ball_bbox = None
 
-  def update(self, scene: SceneFeatures) -> None:
-    """Records the objects visible in ``scene``; the others keep their memory,
-    so updating twice with one scene is the same as once."""
-    if scene.ball.visible:
-      self.ball_side = side_of(scene.ball.centroid_x, scene.width)
-      self.last_ball_bbox = scene.ball.bbox
-    if scene.goal.visible:
-      self.goal_side = side_of(scene.goal.centroid_x, scene.width)
-    if scene.enemy.visible:
-      self.enemy_side = side_of(scene.enemy.centroid_x, scene.width)
+class ObjectMemory:
+  """Where each object was last seen, in each of N scenes: the image half,
+  and the ball's box.
+
+  Arrays, one entry a scene: ``ball_side``, ``goal_side``, ``enemy_side``
+  (`states.SIDE_LEFT` / `SIDE_RIGHT`), ``last_ball_bbox`` (N, 4) and
+  ``ball_seen`` (whether ``last_ball_bbox`` holds a sighting).
+  """
+
+  def __init__(self, n_scenes: int = 1, initial_side: int = states.SIDE_LEFT):
+    if n_scenes < 1:
+      raise ValueError(f"n_scenes must be >= 1; got {n_scenes}")
+    check_side(initial_side)
+    self.ball_side = np.full(n_scenes, initial_side, np.int64)
+    self.goal_side = self.ball_side.copy()
+    self.enemy_side = self.ball_side.copy()
+    self.last_ball_bbox = np.zeros((n_scenes, 4), np.int64)
+    self.ball_seen = np.zeros(n_scenes, bool)
+
+  def __len__(self) -> int:
+    return len(self.ball_side)
+
+  def reset(self, ids=slice(None), initial_sides=states.SIDE_LEFT) -> None:
+    """Forgets everything in scenes ``ids`` (indices, a mask or a slice;
+    default all); their unseen objects count as lost to ``initial_sides``
+    (one side, or one a scene in ``ids``)."""
+    sides = np.asarray(initial_sides)
+    if not np.isin(sides, (states.SIDE_LEFT, states.SIDE_RIGHT)).all():
+      bad = sides[~np.isin(sides, (states.SIDE_LEFT, states.SIDE_RIGHT))]
+      check_side(bad.ravel()[0].item())
+    for side in (self.ball_side, self.goal_side, self.enemy_side):
+      side[ids] = sides
+    self.last_ball_bbox[ids] = 0
+    self.ball_seen[ids] = False
+
+  def update(self, batch: FeatureBatch) -> None:
+    """Records the objects visible in ``batch`` (one scene a memory entry);
+    the others keep their memory, so updating twice with one batch is the
+    same as once."""
+    width = batch.width
+    for memory, seen in ((self.ball_side, batch.ball),
+                         (self.goal_side, batch.goal),
+                         (self.enemy_side, batch.enemy)):
+      np.copyto(memory, side_of(seen.centroid_x, width), where=seen.visible)
+    np.copyto(self.last_ball_bbox, batch.ball.bbox,
+              where=batch.ball.visible[:, None])
+    self.ball_seen |= batch.ball.visible
+
+  def scene(self, index: int) -> SceneMemory:
+    """A copy of scene ``index``'s memory."""
+    bbox = (tuple(int(v) for v in self.last_ball_bbox[index])
+            if self.ball_seen[index] else None)
+    return SceneMemory(int(self.ball_side[index]), int(self.goal_side[index]),
+                       int(self.enemy_side[index]), bbox)
 
 
 @dataclasses.dataclass(frozen=True, slots=True)
 class SceneCodes:
-  """Object codes (see `states`) of one scene."""
+  """Object codes (see `states`) of one scene, or arrays of them over N."""
 
   ball: int
   """Ball code of S^c: 0-8 visible, 9/10 lost, 11 occluded."""
@@ -238,65 +279,68 @@ class SceneCodes:
   enemy: int
 
 
-def _ball_code(ball: ObjectFeatures, width: int, deg_per_pixel: float,
-               config: QuantiserConfig) -> int:
-  diameter_deg = max(ball.width, ball.height) * deg_per_pixel
-  return states.visible_code(
+def _size_scale(batch: FeatureBatch, horizontal_fov_deg: float) -> float:
+  return horizontal_fov_deg / batch.width  # Degrees a pixel.
+
+
+def ball_occluded(batch: FeatureBatch, memory: ObjectMemory,
+                  margin_px: float):
+  """Section 6(c)'s "occluded" in each scene: the ball has vanished where
+  the enemy is (its last box overlaps the enemy's, grown by the margin)."""
+  return (~batch.ball.visible & batch.enemy.visible & memory.ball_seen
+          & boxes_overlap(memory.last_ball_bbox,
+                          grow_box(batch.enemy.bbox, margin_px)))
+
+
+def quantise_batch(batch: FeatureBatch, memory: ObjectMemory,
+                   config: QuantiserConfig,
+                   horizontal_fov_deg: float) -> SceneCodes:
+  """`SceneCodes` of arrays, one code a scene of ``batch``; reads ``memory``
+  (one entry a scene) but does not update it."""
+  width = batch.width
+  deg_per_pixel = _size_scale(batch, horizontal_fov_deg)
+  ball, goal, enemy = batch.ball, batch.goal, batch.enemy
+
+  ball_box_px = np.maximum(ball.bbox[:, 2] - ball.bbox[:, 0],
+                           ball.bbox[:, 3] - ball.bbox[:, 1])
+  ball_seen_code = states.visible_code(
       position_of(ball.centroid_x, width),
-      size_of(diameter_deg, config.ball_small_below_deg,
+      size_of(ball_box_px * deg_per_pixel, config.ball_small_below_deg,
               config.ball_large_from_deg))
+  ball_g = np.where(ball.visible, ball_seen_code,
+                    states.lost_code(states.N_BALL_VISIBLE, memory.ball_side))
+  occluded = ball_occluded(batch, memory,
+                           config.occlusion_margin_deg / deg_per_pixel)
+  ball_c = np.where(occluded, states.BALL_OCCLUDED, ball_g)
 
-
-def _goal_code(goal: GoalFeatures, width: int, deg_per_pixel: float,
-               config: QuantiserConfig) -> int:
-  height_deg = (goal.left_edge_height + goal.right_edge_height) / 2 * (
+  goal_height_deg = (goal.left_edge_height + goal.right_edge_height) / 2 * (
       deg_per_pixel)
-  return states.goal_visible_code(
+  goal_seen_code = states.goal_visible_code(
       position_of(goal.centroid_x, width),
-      size_of(height_deg, config.goal_small_below_deg,
+      size_of(goal_height_deg, config.goal_small_below_deg,
               config.goal_large_from_deg),
       orientation_of(goal.left_edge_height, goal.right_edge_height,
                      config.goal_orientation_tolerance))
+  goal_code = np.where(goal.visible, goal_seen_code,
+                       states.lost_code(states.N_GOAL_VISIBLE, memory.goal_side))
 
-
-def _enemy_code(enemy: ObjectFeatures, width: int, deg_per_pixel: float,
-                config: QuantiserConfig) -> int:
-  return states.visible_code(
+  enemy_seen_code = states.visible_code(
       position_of(enemy.centroid_x, width),
-      size_of(enemy.height * deg_per_pixel, config.enemy_small_below_deg,
-              config.enemy_large_from_deg))
-
-
-def ball_occluded(scene: SceneFeatures, memory: ObjectMemory,
-                  margin_px: float) -> bool:
-  """Section 6(c)'s "occluded": the ball has vanished where the enemy is."""
-  if scene.ball.visible or not scene.enemy.visible:
-    return False
-  if memory.last_ball_bbox is None:
-    return False
-  return boxes_overlap(memory.last_ball_bbox,
-                       grow_box(scene.enemy.bbox, margin_px))
+      size_of((enemy.bbox[:, 3] - enemy.bbox[:, 1]) * deg_per_pixel,
+              config.enemy_small_below_deg, config.enemy_large_from_deg))
+  enemy_code = np.where(enemy.visible, enemy_seen_code,
+                        states.lost_code(states.N_ENEMY_VISIBLE,
+                                         memory.enemy_side))
+  return SceneCodes(ball=ball_c, ball_g=ball_g, goal=goal_code,
+                    enemy=enemy_code)
 
 
 def quantise_scene(scene: SceneFeatures, memory: ObjectMemory,
                    config: QuantiserConfig,
                    horizontal_fov_deg: float) -> SceneCodes:
-  """`SceneCodes` of ``scene``; reads ``memory`` but does not update it."""
-  width = scene.width
-  deg_per_pixel = horizontal_fov_deg / width
-  if scene.ball.visible:
-    ball_g = ball = _ball_code(scene.ball, width, deg_per_pixel, config)
-  else:
-    ball_g = states.lost_code(states.N_BALL_VISIBLE, memory.ball_side)
-    occluded = ball_occluded(scene, memory,
-                             config.occlusion_margin_deg / deg_per_pixel)
-    ball = states.BALL_OCCLUDED if occluded else ball_g
-  if scene.goal.visible:
-    goal = _goal_code(scene.goal, width, deg_per_pixel, config)
-  else:
-    goal = states.lost_code(states.N_GOAL_VISIBLE, memory.goal_side)
-  if scene.enemy.visible:
-    enemy = _enemy_code(scene.enemy, width, deg_per_pixel, config)
-  else:
-    enemy = states.lost_code(states.N_ENEMY_VISIBLE, memory.enemy_side)
-  return SceneCodes(ball=ball, ball_g=ball_g, goal=goal, enemy=enemy)
+  """`SceneCodes` (ints) of one scene; ``memory`` holds one scene. Reads it
+  but does not update it."""
+  codes = quantise_batch(FeatureBatch.from_scenes([scene]), memory, config,
+                         horizontal_fov_deg)
+  return SceneCodes(*(int(getattr(codes, f.name)[0])
+                      for f in dataclasses.fields(SceneCodes)))

@@ -39,6 +39,8 @@ S^c (``"c"``, 3770 states):
 
 from __future__ import annotations
 
+import numpy as np
+
 POSITIONS = ("left", "center", "right")
 SIZES = ("small", "medium", "large")
 ORIENTATIONS = ("left", "front", "right")
@@ -106,16 +108,22 @@ def encode_g(ball_code: int, goal_code: int) -> int:
   """S^g index of a ball code (not occluded) and a goal code."""
   ball_code = _check("ball code", ball_code, BALL_OCCLUDED)
   goal_code = _check("goal code", goal_code, N_GOAL_CODES)
+  return int(encode_g_batch(ball_code, goal_code))
+
+
+def encode_g_batch(ball_code, goal_code):
+  """`encode_g` of arrays of codes (not checked: the hot path of batches)."""
+  ball_code, goal_code = np.asarray(ball_code), np.asarray(goal_code)
   ball_seen = ball_code < N_BALL_VISIBLE
   goal_seen = goal_code < N_GOAL_VISIBLE
-  if ball_seen and goal_seen:
-    return _G_BOTH_VISIBLE + ball_code * N_GOAL_VISIBLE + goal_code
-  if ball_seen:
-    return _G_GOAL_LOST + ball_code * len(SIDES) + (goal_code - N_GOAL_VISIBLE)
-  if goal_seen:
-    return _G_BALL_LOST + (ball_code - N_BALL_VISIBLE) * N_GOAL_VISIBLE + goal_code
-  return _G_BOTH_LOST + (ball_code - N_BALL_VISIBLE) * len(SIDES) + (
-      goal_code - N_GOAL_VISIBLE)
+  ball_side = ball_code - N_BALL_VISIBLE
+  goal_side = goal_code - N_GOAL_VISIBLE
+  return np.where(
+      ball_seen,
+      np.where(goal_seen, _G_BOTH_VISIBLE + ball_code * N_GOAL_VISIBLE + goal_code,
+               _G_GOAL_LOST + ball_code * len(SIDES) + goal_side),
+      np.where(goal_seen, _G_BALL_LOST + ball_side * N_GOAL_VISIBLE + goal_code,
+               _G_BOTH_LOST + ball_side * len(SIDES) + goal_side))
 
 
 def decode_g(index: int) -> tuple[int, int]:
@@ -136,14 +144,23 @@ def decode_g(index: int) -> tuple[int, int]:
 def encode_c(ball_code: int, goal_code: int, enemy_code: int) -> int:
   """S^c index; an occluded ball needs a visible enemy."""
   ball_code = _check("ball code", ball_code, N_BALL_CODES)
+  goal_code = _check("goal code", goal_code, N_GOAL_CODES)
   enemy_code = _check("enemy code", enemy_code, N_ENEMY_CODES)
-  if ball_code == BALL_OCCLUDED:
-    goal_code = _check("goal code", goal_code, N_GOAL_CODES)
-    if enemy_code >= N_ENEMY_VISIBLE:
-      raise ValueError("an occluded ball needs a visible enemy; "
-                       f"got enemy code {enemy_code}")
-    return N_STATES_PRODUCT + goal_code * N_ENEMY_VISIBLE + enemy_code
-  return encode_g(ball_code, goal_code) * N_STATES_R + enemy_code
+  if ball_code == BALL_OCCLUDED and enemy_code >= N_ENEMY_VISIBLE:
+    raise ValueError("an occluded ball needs a visible enemy; "
+                     f"got enemy code {enemy_code}")
+  return int(encode_c_batch(ball_code, goal_code, enemy_code))
+
+
+def encode_c_batch(ball_code, goal_code, enemy_code):
+  """`encode_c` of arrays of codes (not checked: the hot path of batches)."""
+  ball_code = np.asarray(ball_code)
+  occluded = ball_code == BALL_OCCLUDED
+  product = encode_g_batch(np.where(occluded, 0, ball_code),
+                           goal_code) * N_STATES_R + enemy_code
+  return np.where(occluded,
+                  N_STATES_PRODUCT + np.asarray(goal_code) * N_ENEMY_VISIBLE
+                  + enemy_code, product)
 
 
 def decode_c(index: int) -> tuple[int, int, int]:

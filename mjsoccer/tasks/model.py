@@ -2,7 +2,8 @@
 
 The scene is `field.xml` with `robot.xml` attached on a free joint as the
 learner (``robot/``) and, where the task has one, again as the yellow enemy
-(``enemy/``). The avoid task has no ball.
+(``enemy/``). The avoid task has no ball. Scenes with the enemy carry a contact
+sensor that counts the robot-enemy contacts found at each physics step.
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ ROBOT_CAMERA = "robot/eye"
 OVERHEAD_CAMERA = "overhead"
 MOTORS = {ROBOT: ("robot/left_motor", "robot/right_motor"),
           ENEMY: ("enemy/left_motor", "enemy/right_motor")}
+# robot.xml's body that holds every geom of a robot, in each attached robot.
+CHASSIS = "chassis"
+CHASSIS_NAMES = {ROBOT: f"{ROBOT}/{CHASSIS}", ENEMY: f"{ENEMY}/{CHASSIS}"}
+# Number of contacts between the robot's and the enemy's chassis subtrees (0: none).
+ROBOT_ENEMY_CONTACT_SENSOR = "robot_enemy_contact"
 
 ENEMY_RGBA = (0.95, 0.8, 0.1, 1.0)
 
@@ -64,8 +70,8 @@ def build_scene(*, with_ball: bool, with_enemy: bool) -> mjcf.RootElement:
   field = _read_model("field.xml")
   if not with_ball:
     field.find("body", BALL).remove()
-  robots = [ROBOT] + ([ENEMY] if with_enemy else [])
-  for name in robots:
+  chassis = {}
+  for name in [ROBOT] + ([ENEMY] if with_enemy else []):
     robot = _read_model("robot.xml")
     robot.model = name
     if name == ENEMY:
@@ -74,6 +80,12 @@ def build_scene(*, with_ball: bool, with_enemy: bool) -> mjcf.RootElement:
         material.rgba = ENEMY_RGBA
     frame = field.worldbody.attach(robot)
     frame.add("freejoint", name="root")
+    chassis[name] = robot.find("body", CHASSIS)
+  if with_enemy:
+    # Computed at the position stage from the contacts of each step; it reads
+    # the dynamics and does not change them.
+    field.sensor.add("contact", name=ROBOT_ENEMY_CONTACT_SENSOR, subtree1=chassis[ROBOT],
+                     subtree2=chassis[ENEMY], data="found", num=1)
   return field
 
 

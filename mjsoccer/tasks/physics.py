@@ -26,9 +26,10 @@ def vertical_fov_deg(width: int, height: int,
   return math.degrees(2 * math.atan(math.tan(half) * height / width))
 
 
-def _yaw_from_quat(quat: np.ndarray) -> float:
-  w, x, y, z = quat
-  return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+def yaw_from_quat(quat: np.ndarray) -> np.ndarray:
+  """Heading (radians) of (..., 4) (w, x, y, z) quaternions about the vertical."""
+  w, x, y, z = np.moveaxis(np.asarray(quat), -1, 0)
+  return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 class SoccerPhysics(engine.Physics):
@@ -47,18 +48,12 @@ class SoccerPhysics(engine.Physics):
               for name, body in names.BODY_NAMES.items() if name in joints}
     motors = {name: [find(mujoco.mjtObj.mjOBJ_ACTUATOR, m) for m in pair]
               for name, pair in names.MOTORS.items() if name in joints}
-    def subtree_geoms(root):
-      if root is None:
-        return np.zeros(model.ngeom, bool)
-      body_root = model.body_rootid[model.geom_bodyid]
-      return body_root == model.body_rootid[root]
-    robot_geoms = subtree_geoms(bodies.get(names.ROBOT))
-    enemy_geoms = subtree_geoms(bodies.get(names.ENEMY))
+    sensor = find(mujoco.mjtObj.mjOBJ_SENSOR, names.ROBOT_ENEMY_CONTACT_SENSOR)
     return dict(
         joints=joints, bodies=bodies, motors=motors,
         qpos={n: model.jnt_qposadr[j] for n, j in joints.items()},
         dof={n: model.jnt_dofadr[j] for n, j in joints.items()},
-        robot_geoms=robot_geoms, enemy_geoms=enemy_geoms,
+        contact_sensor=None if sensor is None else model.sensor_adr[sensor],
         robot_camera=find(mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA),
         overhead_camera=find(mujoco.mjtObj.mjOBJ_CAMERA, names.OVERHEAD_CAMERA),
     )
@@ -84,7 +79,7 @@ class SoccerPhysics(engine.Physics):
     adr = self._ids["qpos"][name]
     qpos = self.data.qpos
     return (float(qpos[adr]), float(qpos[adr + 1]),
-            _yaw_from_quat(qpos[adr + 3:adr + 7]))
+            float(yaw_from_quat(qpos[adr + 3:adr + 7])))
 
   def set_pose(self, name: str, x: float, y: float, yaw: float = 0.0) -> None:
     """Places an object at rest; the next observation shows the new scene."""
@@ -119,15 +114,13 @@ class SoccerPhysics(engine.Physics):
             and abs(x) < names.GOAL_HALF_WIDTH)
 
   def robot_enemy_contact(self) -> bool:
-    """Whether any robot geom touches any enemy geom now."""
-    ncon = self.data.ncon
-    if ncon == 0 or not self._ids["enemy_geoms"].any():
-      return False
-    pairs = self.data.contact.geom[:ncon]
-    robot, enemy = self._ids["robot_geoms"], self._ids["enemy_geoms"]
-    hits = (robot[pairs[:, 0]] & enemy[pairs[:, 1]]) | (
-        robot[pairs[:, 1]] & enemy[pairs[:, 0]])
-    return bool(hits.any())
+    """Whether any robot geom touched any enemy geom at the last physics step.
+
+    Reads the scene's contact sensor (`model.ROBOT_ENEMY_CONTACT_SENSOR`),
+    computed with the contacts of the last `mj_step` or `mj_forward`.
+    """
+    adr = self._ids["contact_sensor"]
+    return adr is not None and bool(self.data.sensordata[adr] > 0)
 
   @property
   def contact_in_last_step(self) -> bool:
@@ -139,7 +132,10 @@ class SoccerPhysics(engine.Physics):
 
     While the two robots are far apart no contact is possible within a control
     step, and all substeps run in one call into MuJoCo; when they are close,
-    each substep is checked.
+    each substep is checked. Afterwards the kinematics (body and camera poses)
+    describe the new state, so that the camera sees the world as it is now,
+    as the batched simulator's projection does; `mj_step` alone leaves them
+    one substep behind. The dynamics are unchanged: every step recomputes them.
     """
     self._contact_in_step = False
     enemy = self._ids["joints"].get(names.ENEMY)
@@ -150,11 +146,14 @@ class SoccerPhysics(engine.Physics):
       near = math.hypot(rx - ex, ry - ey) < _CONTACT_WATCH_DISTANCE
     if not near:
       super().step(nstep)
-      return
-    for _ in range(nstep):
-      super().step(1)
-      if self.robot_enemy_contact():
-        self._contact_in_step = True
+    else:
+      for _ in range(nstep):
+        super().step(1)
+        if self.robot_enemy_contact():
+          self._contact_in_step = True
+    model, data = self.model.ptr, self.data.ptr
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
 
   # --- Cameras ---------------------------------------------------------------
 

@@ -1,6 +1,7 @@
 """Initial placements of robot, ball and enemy for each trial.
 
-`random_placement` draws non-overlapping poses anywhere on the field.
+`random_placement` draws non-overlapping poses anywhere on the field;
+`random_placements` draws several, as arrays, for a batch of simulations.
 With `mission_distance` set, it draws an "easy mission" ([8]): the ball within
 that distance of the goal's centre and the robot behind the ball, facing it,
 so the shot is short. The same distance also loosens the robot's start: the
@@ -98,3 +99,17 @@ def random_placement(rng: np.random.Generator, *, with_ball: bool, with_enemy: b
       poses[names.ENEMY] = (*enemy, float(rng.uniform(-math.pi, math.pi)))
     return poses
   raise RuntimeError("could not place the objects without overlap")
+
+
+def random_placements(rng: np.random.Generator, count: int, *, with_ball: bool,
+                      with_enemy: bool, mission_distance: float | None = None
+                      ) -> dict[str, np.ndarray]:
+  """`count` placements as {object: (count, 3) x, y, yaw}, for a batch's `place`.
+
+  The same draws as `count` calls of `random_placement` in a row.
+  """
+  placements = [random_placement(rng, with_ball=with_ball, with_enemy=with_enemy,
+                                 mission_distance=mission_distance) for _ in range(count)]
+  objects = [names.ROBOT] + [names.BALL] * with_ball + [names.ENEMY] * with_enemy
+  return {name: np.array([poses[name] for poses in placements], float).reshape(count, 3)
+          for name in objects}

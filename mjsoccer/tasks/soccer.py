@@ -4,12 +4,17 @@ Actions are `mjsoccer.tasks.actions`' nine (left, right) motor pairs, as a
 ``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: ten
 physics substeps of 1/300 s, then one render of the robot camera.
 
+The states come from the rendered image (``state_source="rendered"``, the
+default) or, without rendering, from the camera's and the objects' poses
+projected through the same camera model (``"projected"``, see
+`mjsoccer.tasks.projected`); a projected environment has no ``pixels``.
+
 Observations (only what the camera shows, plus the events of the step):
 
 =============  ==================  =======================================
 key            spec                meaning
 =============  ==================  =======================================
-pixels         uint8 (H, W, 3)     the robot camera's RGB image
+pixels         uint8 (H, W, 3)     the robot camera's RGB image (rendered only)
 state_g        DiscreteArray(319)  shooting state S^g (shoot, shoot_avoid)
 state_r        DiscreteArray(11)   enemy state S^r (avoid, shoot_avoid)
 state_c        DiscreteArray(3770) combined state S^c (shoot_avoid)
@@ -38,11 +43,13 @@ from dm_control.suite import base
 from dm_env import specs
 
 from mjsoccer import perception
+from mjsoccer.perception import projection
 from mjsoccer.perception import states
 from mjsoccer.tasks import actions
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
+from mjsoccer.tasks import projected
 from mjsoccer.tasks.physics import SoccerPhysics
 
 CONTROL_TIMESTEP = 1 / 30  # The paper's video rate.
@@ -52,6 +59,7 @@ REWARD_COLLISION = -1.0
 DEFAULT_TIME_LIMIT_STEPS = 1000
 MIN_IMAGE_SIZE = 16
 MAX_IMAGE_SIZE = 640  # field.xml's off-screen buffer.
+STATE_SOURCES = ("rendered", "projected")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,6 +78,10 @@ class TaskOptions:
   the robot just behind it. None places everything at random on the field."""
   perception: perception.PerceptionConfig | None = None
   """Segmentation thresholds and quantiser settings; None for the defaults."""
+  state_source: str = "rendered"
+  """Where states come from: "rendered" (the camera image, segmented) or
+  "projected" (poses projected through the camera model, no image; its
+  image height is at most 64)."""
 
   def __post_init__(self):
     for field in ("image_width", "image_height"):
@@ -87,6 +99,18 @@ class TaskOptions:
     if self.mission_distance is not None and not self.mission_distance > 0:
       raise ValueError(f"mission_distance={self.mission_distance!r} is invalid; "
                        "use a positive distance in metres or None")
+    if self.state_source not in STATE_SOURCES:
+      raise ValueError(f"unknown state_source {self.state_source!r}; choose one "
+                       f"of: {', '.join(STATE_SOURCES)}")
+    if (self.state_source == "projected"
+        and self.image_height > projection.MAX_ROWS):
+      raise ValueError(f"image_height={self.image_height} is too tall for "
+                       f"state_source='projected'; use at most "
+                       f"{projection.MAX_ROWS} rows")
+    if self.perception is not None and not isinstance(
+        self.perception, perception.PerceptionConfig):
+      raise ValueError("perception must be a PerceptionConfig or None; got "
+                       f"{type(self.perception).__name__}")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,8 +134,16 @@ class SoccerTask(base.Task):
     self._kind = kind
     self._options = options
     self._rng = np.random.default_rng(seed)
-    self._perceive = perception.Perception(
-        options.perception or perception.PerceptionConfig())
+    config = options.perception or perception.PerceptionConfig()
+    self._projected = options.state_source == "projected"
+    if self._projected:
+      self._perceive = perception.BatchPerception(config, n_scenes=1)
+    else:
+      self._perceive = perception.Perception(config)
+    self._projector = None
+    self._pose_ids = None
+    self.initial_side = states.SIDE_LEFT
+    """The side unseen objects were lost to at this episode's start."""
     self._enemy = enemy_lib.make_enemy(options.enemy_mode)
     self.mission_distance = options.mission_distance
     self.next_placement: dict[str, tuple[float, float, float]] | None = None
@@ -151,7 +183,18 @@ class SoccerTask(base.Task):
         physics.set_motors(name, 0, 0)
     self._enemy.reset(self._rng)
     # The robot has seen nothing yet; its "lost" memory starts on a random side.
-    self._perceive.reset(initial_side=int(self._rng.integers(2)))
+    initial_side = int(self._rng.integers(2))
+    self.initial_side = initial_side
+    if self._projected:
+      self._perceive.reset(initial_sides=initial_side)
+      if self._projector is None:
+        options = self._options
+        self._projector = projected.make_projector(
+            physics, options.image_width, options.image_height,
+            self._perceive.config.thresholds.min_blob_fraction)
+        self._pose_ids = projected.pose_ids(physics)
+    else:
+      self._perceive.reset(initial_side=initial_side)
     self._steps = 0
     self._goal = False
     self._collision = False
@@ -181,8 +224,10 @@ class SoccerTask(base.Task):
 
   def observation_spec(self, physics):
     spec = collections.OrderedDict()
-    spec["pixels"] = specs.Array(
-        (self._options.image_height, self._options.image_width, 3), np.uint8, name="pixels")
+    if not self._projected:
+      spec["pixels"] = specs.Array(
+          (self._options.image_height, self._options.image_width, 3), np.uint8,
+          name="pixels")
     if self._kind.with_ball:
       spec["state_g"] = specs.DiscreteArray(states.N_STATES_G, dtype=np.int32, name="state_g")
     if self._kind.with_enemy:
@@ -195,12 +240,19 @@ class SoccerTask(base.Task):
       spec["collision"] = specs.DiscreteArray(2, dtype=np.int32, name="collision")
     return spec
 
+  def _perceive_projected(self, physics: SoccerPhysics) -> perception.Percept:
+    batch = projected.features_of_physics(self._projector, physics, self._pose_ids)
+    return perception.pipeline.percept_of(self._perceive(batch), 0, batch.scene(0))
+
   def get_observation(self, physics: SoccerPhysics):
-    pixels = physics.render_robot_camera()
-    percept = self._perceive(pixels)
-    self.last_percept = percept
     obs = collections.OrderedDict()
-    obs["pixels"] = pixels
+    if self._projected:
+      percept = self._perceive_projected(physics)
+    else:
+      pixels = physics.render_robot_camera()
+      percept = self._perceive(pixels)
+      obs["pixels"] = pixels
+    self.last_percept = percept
     if self._kind.with_ball:
       obs["state_g"] = np.int32(percept.state_g)
     if self._kind.with_enemy:

@@ -43,6 +43,8 @@ class VectorStep:
   """Whether the ball entered the goal at this step, per environment."""
   collision: np.ndarray
   """Whether robot and enemy touched at any substep of this step."""
+  truncated: np.ndarray | None = None
+  """Whether an environment's own time limit ended its trial (None: never)."""
 
 
 class VectorEnv(Protocol):
@@ -118,12 +120,15 @@ class DmControlVectorEnv:
   def step(self, actions, running) -> VectorStep:
     goal = np.zeros(self.num_envs, bool)
     collision = np.zeros(self.num_envs, bool)
+    truncated = np.zeros(self.num_envs, bool)
     for index in np.flatnonzero(running).tolist():
-      observation = self.envs[index].step(np.int32(actions[index])).observation
+      timestep = self.envs[index].step(np.int32(actions[index]))
+      observation = timestep.observation
       self._store(index, observation)
       goal[index] = bool(observation.get("goal_scored", 0))
       collision[index] = bool(observation.get("collision", 0))
-    return VectorStep(self.observe(), goal, collision)
+      truncated[index] = timestep.last() and not goal[index]
+    return VectorStep(self.observe(), goal, collision, truncated)
 
   def checkpointable(self, waiting) -> bool:
     # A dm_control env's private state (enemy, perception memory) is not

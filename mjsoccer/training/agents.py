@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.learners import exploration, holding, q_learning
+from mjsoccer.learners import dyna, exploration, holding, q_learning
 
 _BUFFER_FIELDS = ("state", "action", "reward", "bootstrap", "next_state", "terminal")
 
@@ -89,6 +89,10 @@ class TabularLearner:
     replay: stored transitions, or None for no replay.
     replay_updates: replayed updates per real one.
     replay_rng: the generator that draws replayed transitions.
+    model: Dyna-Q's learned model (`mjsoccer.learners.dyna`), or None for none.
+    planning_interval: real decisions between planning rounds.
+    planning_sweeps: expected backups over the model per planning round.
+    planning_min_count: pairs seen fewer times are not planned.
   """
   q: np.ndarray
   alpha: float
@@ -100,6 +104,11 @@ class TabularLearner:
   replay: ReplayBuffer | None = None
   replay_updates: int = 0
   replay_rng: np.random.Generator | None = None
+  model: dyna.TransitionModel | None = None
+  planning_interval: int = 2000
+  planning_sweeps: int = 0
+  planning_min_count: int = 3
+  decisions_since_planning: int = 0
 
   def __post_init__(self):
     q_learning.check_qtable(self.q)
@@ -123,6 +132,14 @@ class TabularLearner:
     """Eq. 4 (max) or eq. 7 (min) for finished holds, then any replays."""
     q_learning.batch_update(self.q, held.state, held.action, held.hold_return, held.bootstrap,
                             next_states, terminal, self.alpha, self.backup)
+    if self.model is not None and len(held):
+      self.model.add(held.state, held.action, next_states, held.hold_return, held.bootstrap,
+                     terminal)
+      self.decisions_since_planning += len(held)
+      if self.decisions_since_planning >= self.planning_interval:
+        self.model.sweep(self.q, backup=self.backup, sweeps=self.planning_sweeps,
+                         min_count=self.planning_min_count)
+        self.decisions_since_planning = 0
     if self.replay is None or len(held) == 0:
       return
     buffer = self.replay

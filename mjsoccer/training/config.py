@@ -49,6 +49,10 @@ class TrainArgs:
   replay_updates: int = _arg(16, "replayed updates per real one (experience replay, Lin "
                                  "1992); 0 is the paper's plain online Q-learning")
   replay_capacity: int = _arg(50_000, "held-action transitions kept for replay")
+  planning_sweeps: int = _arg(0, "Dyna-Q: expected backups of eq. 4/7 over the learned model "
+                                 "per planning round (Sutton 1990); 0 is no planning")
+  planning_interval: int = _arg(2000, "Dyna-Q: real decisions between planning rounds")
+  planning_min_count: int = _arg(3, "Dyna-Q: (s, a) pairs seen fewer times are not planned")
   enemy_mode: str = _arg("paper", f"enemy: {', '.join(enemy_lib.ENEMY_MODES)}")
   # Shooting, Q^g (eq. 4-6) with easy missions.
   qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
@@ -90,6 +94,10 @@ class TrainArgs:
             "random placements anywhere (None)")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
+  greedy_interval: int = _arg(50_000, "training steps between greedy tests of the table being "
+                                      "learned (learning curves of the greedy policy)")
+  greedy_trials: int = _arg(64, "trials per greedy test: random starts on held-out placements, "
+                                "batched simulator; 0 turns the greedy curves off")
   checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
   sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")
 
@@ -109,6 +117,9 @@ class TrainArgs:
                  "n_bootstrap", "curve_interval", "checkpoint_interval"):
       if getattr(self, name) < 1:
         raise ValueError(f"{name}={getattr(self, name)!r} must be a positive integer")
+    if self.greedy_interval < 1 or self.greedy_trials < 0:
+      raise ValueError(f"greedy_interval={self.greedy_interval} must be >= 1 and "
+                       f"greedy_trials={self.greedy_trials} >= 0")
     if self.sample_trials < 0:
       raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
     if self.switch_rule not in coordination.SWITCH_RULES:
@@ -119,6 +130,10 @@ class TrainArgs:
                        f"{', '.join(enemy_lib.ENEMY_MODES)}")
     holding.check_discounting(self.qg_discounting)
     holding.check_discounting(self.qr_discounting)
+    if self.planning_sweeps < 0 or self.planning_interval < 1 or self.planning_min_count < 1:
+      raise ValueError(f"planning_sweeps={self.planning_sweeps} must be >= 0, planning_interval="
+                       f"{self.planning_interval} and planning_min_count="
+                       f"{self.planning_min_count} >= 1")
     if self.replay_updates < 0 or self.replay_capacity < 1:
       raise ValueError(f"replay_updates={self.replay_updates} must be >= 0 and "
                        f"replay_capacity={self.replay_capacity} >= 1")
@@ -143,6 +158,7 @@ class TrainArgs:
 QUICK_OVERRIDES = dict(
     seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
     time_limit_steps=300, train_time_limit_steps=200, eval_trials=4, n_bootstrap=500, curve_interval=1_000,
+    greedy_interval=3_000, greedy_trials=8, num_envs=16,
     checkpoint_interval=2_000, mission_window=5)
 PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
 

@@ -197,6 +197,8 @@ class TrialRunner:
       self.on_step(StepBatch(stepped, self.trial_steps.copy(), decision, self.holds.action.copy(),
                              reward, result))
     ended = stepped & (goal | (self.trial_steps >= self.time_limit_steps))
+    if result.truncated is not None:  # The env's own time limit, if shorter.
+      ended |= stepped & result.truncated
     if ended.any():
       self._end_trials(ended, goal)
 

@@ -19,10 +19,10 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer import tasks
-from mjsoccer.learners import coordination, exploration, qtable_io
+from mjsoccer.learners import coordination, dyna, exploration, qtable_io
 from mjsoccer.perception import states
 from mjsoccer.tasks import vector
-from mjsoccer.training import agents, episodes, files, loop
+from mjsoccer.training import agents, episodes, files, greedy, loop
 from mjsoccer.training.config import TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
@@ -46,11 +46,12 @@ TABLE_JOBS = {
 }
 
 
-def make_env(args: TrainArgs, task: str, seed, *, training: bool):
+def make_env(args: TrainArgs, task: str, seed, *, training: bool,
+             state_source: str = "rendered"):
   limit = args.train_time_limit_steps if training else args.time_limit_steps
   return tasks.load(task, seed=seed, image_width=args.image_width,
                     image_height=args.image_height, time_limit_steps=limit,
-                    enemy_mode=args.enemy_mode)
+                    enemy_mode=args.enemy_mode, state_source=state_source)
 
 
 def qtable_path(out, name: str, seed: int) -> pathlib.Path:
@@ -69,7 +70,8 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
   discounting = args.qr_discounting if name == "qr" else args.qg_discounting
   common = dict(max_hold_steps=args.max_hold_steps, discounting=discounting,
                 replay_updates=args.replay_updates, replay_capacity=args.replay_capacity,
-                image_size=[args.image_width, args.image_height],
+                planning=[args.planning_sweeps, args.planning_interval, args.planning_min_count],
+                sim=args.sim, image_size=[args.image_width, args.image_height],
                 time_limit_steps=args.train_time_limit_steps, steps=_budget(args, name))
   if name == "qg":
     return common | dict(alpha=args.qg_alpha, gamma=args.qg_gamma, temperature=[
@@ -94,8 +96,12 @@ def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
 def _learner(args: TrainArgs, name: str, q: np.ndarray,
              replay_rng: np.random.Generator) -> agents.TabularLearner:
   steps = _budget(args, name)
+  n_states = q.shape[0]
   replay = dict(replay=agents.ReplayBuffer(args.replay_capacity) if args.replay_updates else None,
-                replay_updates=args.replay_updates, replay_rng=replay_rng)
+                replay_updates=args.replay_updates, replay_rng=replay_rng,
+                model=dyna.TransitionModel(n_states, q.shape[1]) if args.planning_sweeps else None,
+                planning_interval=args.planning_interval, planning_sweeps=args.planning_sweeps,
+                planning_min_count=args.planning_min_count)
   if name == "qg":
     temperature = agents.schedule_temperature(
         _schedule((args.qg_temperature_start, args.qg_temperature_end), steps))
@@ -217,12 +223,23 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     replay_rng.bit_generator.state = meta["replay_rng"]
     if learner.replay is not None:
       learner.replay.restore(saved)
+    if learner.model is not None:
+      learner.model.restore(saved)
+      learner.decisions_since_planning = meta["decisions_since_planning"]
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
+  next_greedy = (runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
+  with_greedy = args.greedy_trials > 0 and job.task != "avoid"
+  greedy_env = _greedy_env(args, job) if with_greedy else None
+  if with_greedy and not curves:
+    curves.append(_greedy_point(args, job, greedy_env, learner.q, 0, trials))
   done = False
   while not done:
-    done = runner.run(until_steps=min(next_checkpoint, next_curve), budget=budget)
+    done = runner.run(until_steps=min(next_checkpoint, next_curve, next_greedy), budget=budget)
     steps = runner.total_steps
+    if with_greedy and (steps >= next_greedy or done):
+      curves.append(_greedy_point(args, job, greedy_env, learner.q, steps, trials))
+      next_greedy = (steps // args.greedy_interval + 1) * args.greedy_interval
     if (steps >= next_curve or done) and window[0]:
       curves.append(dict(step=steps, episodes=trials,
                          shoot_rate=100.0 * window[1] / window[0] if job.task != "avoid" else None,
@@ -235,12 +252,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     if steps >= next_checkpoint and not done:
       env_arrays, env_values = env.get_state()
       replay = learner.replay.arrays() if learner.replay is not None else {}
-      files.write_npz_atomic(checkpoint, q=learner.q, **replay, **runner.arrays(),
+      model = learner.model.arrays() if learner.model is not None else {}
+      files.write_npz_atomic(checkpoint, q=learner.q, **replay, **model, **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, curves=curves, curve_window=window,
           mission_distance=curriculum.distance, mission_window=curriculum.window,
           env=env_values, agent_rng=rng.bit_generator.state,
+          decisions_since_planning=learner.decisions_since_planning,
           replay_rng=replay_rng.bit_generator.state))
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
@@ -253,17 +272,52 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   env.close()
 
 
+GREEDY_SEED_OFFSET = 1
+"""Greedy curves test on placements seeded eval_seed + this: held out from the test's."""
+
+
+def _greedy_env(args: TrainArgs, job: TableJob) -> vector.VectorEnv:
+  """The batched simulator that greedy curves are tested in."""
+  from mjsoccer.tasks import batched_env
+  return batched_env.BatchedVectorEnv(job.task, min(args.num_envs, args.greedy_trials), seed=0,
+                                      nthread=args.sim_threads, enemy_mode=args.enemy_mode,
+                                      image_width=args.image_width,
+                                      image_height=args.image_height)
+
+
+def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.ndarray,
+                  steps: int, trials: int) -> dict:
+  """A learning-curve point: the greedy policy of ``q`` from random starts.
+
+  Every trial starts from its own seed, so the point depends on ``q`` only,
+  not on what ``env`` ran before.
+  """
+  result = greedy.run_greedy(env, q.copy(), key=job.space, trials=args.greedy_trials,
+                             seed=args.eval_seed + GREEDY_SEED_OFFSET,
+                             max_hold_steps=args.max_hold_steps,
+                             time_limit_steps=args.time_limit_steps)
+  collisions = sum(o.collisions for o in result.outcomes)
+  total = sum(o.steps for o in result.outcomes)
+  return dict(step=steps, episodes=trials, greedy_shoot_rate=result.shoot_rate,
+              greedy_collisions_per_step=collisions / total if job.task == "shoot_avoid" else None,
+              greedy_steps_to_shoot=result.steps_to_shoot)
+
+
 _JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14}
 
 
 def _live_figures(curves, curriculum) -> dict:
   figures = {}
-  if curves:
-    last = curves[-1]
+  behaviour = [p for p in curves if "shoot_rate" in p]
+  tests = [p for p in curves if "greedy_shoot_rate" in p]
+  if behaviour:
+    last = behaviour[-1]
     if last["shoot_rate"] is not None:
       figures["shoot%"] = round(last["shoot_rate"], 1)
     if last["collisions_per_step"] is not None:
       figures["coll/step"] = round(last["collisions_per_step"], 4)
+  if tests:
+    figures["greedy%"] = round(tests[-1]["greedy_shoot_rate"], 1)
   if curriculum.distance is not None:
     figures["mission_m"] = round(curriculum.distance, 2)
   return figures
@@ -315,19 +369,30 @@ def decide(policy, rng):
   return choose
 
 
-def eval_path(out, method: str, seed: int) -> pathlib.Path:
-  return pathlib.Path(out) / "phases" / "eval" / method / f"seed{seed}.json"
+TRANSFER_METHOD = "only_qg"
+"""The method also tested with projected states, to measure the transfer gap."""
 
 
-def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None = None) -> None:
-  """Tests `method` with seed `seed`'s tables on the common placements."""
-  path = eval_path(args.out, method, seed)
+def eval_path(out, method: str, seed: int, state_source: str = "rendered") -> pathlib.Path:
+  folder = "eval" if state_source == "rendered" else f"eval_{state_source}"
+  return pathlib.Path(out) / "phases" / folder / method / f"seed{seed}.json"
+
+
+def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None = None,
+             state_source: str = "rendered") -> None:
+  """Tests `method` with seed `seed`'s tables on the common placements.
+
+  Tests use the rendered camera; ``state_source="projected"`` runs the same
+  trials (placements, enemy streams, ties) with states projected from the
+  geometry instead, for the transfer gap between the two.
+  """
+  path = eval_path(args.out, method, seed, state_source)
   partial = path.with_suffix(".partial.json")
   if path.exists():
     return
   trials = files.read_json(partial) if partial.exists() else []
   policy = build_policy(args, method, seed)
-  env = make_env(args, "shoot_avoid", seed=0, training=False)
+  env = make_env(args, "shoot_avoid", seed=0, training=False, state_source=state_source)
   steps = sum(t["steps"] for t in trials)
   env.task.mission_distance = args.eval_mission_distance
   for index in range(len(trials), args.eval_trials):
@@ -339,7 +404,7 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
     steps += outcome.steps
     files.write_json_atomic(partial, trials)
     if progress is not None:
-      rate = 100.0 * np.mean([t["success"] for t in trials])
+      rate = 100.0 * float(np.mean([t["success"] for t in trials]))
       progress(steps, {"shoot%": round(rate, 1), "trials": len(trials)})
   files.write_json_atomic(path, trials)
   partial.unlink(missing_ok=True)

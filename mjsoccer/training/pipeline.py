@@ -31,7 +31,7 @@ _RESUMABLE_DIFFERENCES = {"out", "workers"}
 
 @dataclasses.dataclass(frozen=True)
 class Job:
-  kind: str  # "table" or "eval"
+  kind: str  # "table", "eval" or "eval_projected"
   name: str  # qg, qr, learn, scratch, or a method
   seed: int
   steps: int
@@ -39,7 +39,8 @@ class Job:
 
   @property
   def id(self) -> str:
-    return f"{'eval/' if self.kind == 'eval' else ''}{self.name}/seed{self.seed}"
+    prefix = "" if self.kind == "table" else f"{self.kind}/"
+    return f"{prefix}{self.name}/seed{self.seed}"
 
 
 def plan(args: TrainArgs) -> list[Job]:
@@ -56,6 +57,8 @@ def plan(args: TrainArgs) -> list[Job]:
     for method in args.methods:
       needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
       jobs.append(Job("eval", method, seed, eval_steps, needs=needs))
+      if method == phases.TRANSFER_METHOD:
+        jobs.append(Job("eval_projected", method, seed, eval_steps, needs=needs))
   return jobs
 
 
@@ -74,7 +77,8 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
   if job.kind == "table":
     phases.train_table(args, job.name, job.seed, progress)
   else:
-    phases.evaluate(args, job.name, job.seed, progress)
+    source = "projected" if job.kind == "eval_projected" else "rendered"
+    phases.evaluate(args, job.name, job.seed, progress, state_source=source)
   return job.id
 
 
@@ -82,7 +86,8 @@ def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
     return phases.qtable_path(args.out, job.name, job.seed).exists() and (
         pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
-  return phases.eval_path(args.out, job.name, job.seed).exists()
+  source = "projected" if job.kind == "eval_projected" else "rendered"
+  return phases.eval_path(args.out, job.name, job.seed, source).exists()
 
 
 def _check_resumable(args: TrainArgs) -> None:
@@ -171,11 +176,53 @@ def _trials(args: TrainArgs) -> dict:
   return trials
 
 
+def transfer_gap(args: TrainArgs) -> dict | None:
+  """The same greedy policy on the same trials, with projected and rendered states."""
+  method = phases.TRANSFER_METHOD
+  if method not in args.methods:
+    return None
+  pairs = []
+  for seed in args.seeds:
+    rendered = files.read_json(phases.eval_path(args.out, method, seed))
+    projected = files.read_json(phases.eval_path(args.out, method, seed, "projected"))
+    pairs += [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
+  rendered_rate = 100.0 * sum(r for r, _ in pairs) / len(pairs)
+  projected_rate = 100.0 * sum(p for _, p in pairs) / len(pairs)
+  return dict(method=method, trials=len(pairs), rendered_shoot_rate=round(rendered_rate, 2),
+              projected_shoot_rate=round(projected_rate, 2),
+              same_outcome=sum(r == p for r, p in pairs))
+
+
+def _transfer_note(gap: dict | None) -> list[str]:
+  if gap is None:
+    return []
+  return [f"Transfer gap: on the same {gap['trials']} test trials (placements, enemy, ties), "
+          f"greedy {gap['method']} shot {gap['rendered_shoot_rate']:.1f} % with the rendered "
+          f"camera's states and {gap['projected_shoot_rate']:.1f} % with states projected from "
+          f"the geometry (the training simulator's); {gap['same_outcome']} of "
+          f"{gap['trials']} trials ended the same way."]
+
+
+GREEDY_SUFFIX = " greedy"
+"""Curve name of a table's greedy tests (random starts), beside its exploring behaviour."""
+
+
+def _greedy_curve(points: list[dict]) -> list[dict]:
+  return [dict(step=p["step"], shoot_rate=p["greedy_shoot_rate"],
+               collisions_per_step=p.get("greedy_collisions_per_step"))
+          for p in points if "greedy_shoot_rate" in p]
+
+
 def _curves(args: TrainArgs) -> dict:
+  """Learning curves by name and seed: each table's exploring behaviour in
+  training, and its greedy policy's tests under "<name> greedy"."""
   curves = {}
   for name in ("qg", "qr", *args.learned_methods):
     curves[name] = {seed: files.read_json(pathlib.Path(args.out) / "phases" / name /
                                           f"seed{seed}" / "curve.json") for seed in args.seeds}
+    greedy_points = {seed: _greedy_curve(points) for seed, points in curves[name].items()}
+    if any(greedy_points.values()):
+      curves[name + GREEDY_SUFFIX] = greedy_points
   return curves
 
 
@@ -190,6 +237,12 @@ NOTES = (
 
 def _notes(args: TrainArgs, curves: dict) -> list[str]:
   notes = list(NOTES)
+  if args.sim == "batched":
+    notes.append(f"The tables were learned on the batched, render-free simulator ({args.num_envs} "
+                 "simulations in one mujoco.batch.Batch, states projected from the geometry "
+                 "through the same quantisers); every test trial used the rendered camera.")
+  else:
+    notes.append("The tables were learned on the rendered camera (--sim rendered).")
   if args.eval_mission_distance is None:
     notes.append("Test trials start from random, non-overlapping placements anywhere on the "
                  "field, the robot facing any way.")
@@ -197,8 +250,9 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
     notes.append(f"Test trials start from easy missions: the ball within "
                  f"{args.eval_mission_distance} m of the goal and the robot behind it, not "
                  "from random placements anywhere.")
-  reached = {seed: points[-1].get("mission_distance") for seed, points in
-             curves.get("qg", {}).items() if points}
+  reached = {seed: [p for p in points if "mission_distance" in p][-1]["mission_distance"]
+             for seed, points in curves.get("qg", {}).items()
+             if any("mission_distance" in p for p in points)}
   if reached:
     text = ", ".join(f"seed {seed}: {'the whole field' if d is None else f'{d:.2f} m'}"
                      for seed, d in sorted(reached.items()))
@@ -221,21 +275,25 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   curves = _curves(args)
   plots = []
   if args.learned_methods:
-    report.plot_learning_curves(out / "learning_curves.png", curves,
-                                names=args.learned_methods)
+    names = [n for m in args.learned_methods for n in (m, m + GREEDY_SUFFIX) if n in curves]
+    report.plot_learning_curves(out / "learning_curves.png", curves, names=names)
     plots.append("learning_curves.png")
-  report.plot_behaviour_curves(out / "behaviour_curves.png", curves)
+  report.plot_behaviour_curves(out / "behaviour_curves.png", curves,
+                               shoot_names=[n for n in ("qg", "qg" + GREEDY_SUFFIX) if n in curves])
   plots.append("behaviour_curves.png")
   recorded = []
   for method in args.methods:
     recorded += samples.record_samples(args, method, args.seeds[0])
+  gap = transfer_gap(args)
   extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=comparisons, plots=plots,
+               transfer_gap=gap,
                recordings=recorded, curves=curves,
                qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
   report.write_results_json(out / "results.json", summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   report.write_results_md(out / "results.md", summary, comparisons, args=args.to_json(),
-                          wall_time_s=wall_time_s, notes=_notes(args, curves))
+                          wall_time_s=wall_time_s,
+                          notes=_notes(args, curves) + _transfer_note(gap))
   return summary
 
 

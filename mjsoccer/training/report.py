@@ -658,12 +658,12 @@ def plot_learning_curves(path_png: str | os.PathLike,
 
 def plot_behaviour_curves(path_png: str | os.PathLike,
                           curves: Curves, *,
-                          shoot_name: str = "qg",
+                          shoot_names: Sequence[str] = ("qg",),
                           avoid_name: str = "qr") -> pathlib.Path:
   """Q^g: shooting rate and mission distance (twin axis); Q^r: collisions."""
   return plot_curves(path_png, curves, [
       CurvePanel("Shooting ($Q^g$)", stats.SHOOT_RATE, "shooting rate (%)",
-                 (shoot_name,), twin_metric=MISSION_DISTANCE,
+                 tuple(shoot_names), twin_metric=MISSION_DISTANCE,
                  twin_ylabel="mission distance"),
       CurvePanel("Avoiding ($Q^r$)", stats.COLLISIONS_PER_STEP,
                  "collisions / step", (avoid_name,))])
