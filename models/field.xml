@@ -69,9 +69,13 @@
 
     <body name="ball" pos="0 0 0.03">
       <freejoint name="ball_joint"/>
-      <!-- 45 g; rolling friction 3e-4 m stops a ball rolling at 0.3 m/s in about 0.5 m. -->
+      <!-- 45 g. Rolling friction 1e-3 m stops a ball rolling at 0.3 m/s in about 0.57 m
+           (5.6 s), as a small ball on carpet does (measured; tests/test_models.py).
+           MuJoCo's soft rolling constraint brakes far less than the rigid estimate
+           a = (5/7) g mu / r: at 3e-4 m the ball still rolled at 0.27 m/s after 5 s, so
+           every touch was a kick to the nearest wall. -->
       <geom name="ball_geom" type="sphere" size="0.03" mass="0.045" material="ball_paint"
-            condim="6" friction="0.6 0.005 0.0003"/>
+            condim="6" friction="0.6 0.005 0.001"/>
     </body>
 
   </worldbody>

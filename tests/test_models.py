@@ -146,3 +146,22 @@ def test_contact_sensor_sees_every_robot_enemy_contact_and_leaves_the_dynamics_a
   assert [nsensor for nsensor, _, _ in runs] == [1, 0]
   np.testing.assert_array_equal(runs[0][1], runs[1][1])
   assert runs[0][2] == runs[1][2] and 30 < sum(runs[0][2]) < 900
+
+
+def test_a_rolling_ball_stops_within_about_half_a_metre():
+  """field.xml's rolling friction: 0.3 m/s of rolling stops in 0.4-0.8 m."""
+  import mujoco
+  from mjsoccer.tasks import model as names
+  model = mujoco.MjModel.from_xml_string(names.scene_xml(with_ball=True, with_enemy=False))
+  data = mujoco.MjData(model)
+  ball = model.joint("ball_joint")
+  robot = model.joint("robot/root/")
+  qpos, dof = model.jnt_qposadr[ball.id], model.jnt_dofadr[ball.id]
+  data.qpos[model.jnt_qposadr[robot.id]:model.jnt_qposadr[robot.id] + 3] = (-0.8, -0.8, 0.0)
+  data.qpos[qpos:qpos + 3] = (0.0, -0.9, 0.03)
+  data.qvel[dof:dof + 6] = (0.0, 0.3, 0.0, -0.3 / 0.03, 0.0, 0.0)  # Rolling along +y.
+  mujoco.mj_forward(model, data)
+  start = data.qpos[qpos + 1]
+  mujoco.mj_step(model, data, 300 * 8)  # 8 s.
+  assert abs(data.qvel[dof + 1]) < 0.01
+  assert 0.4 < data.qpos[qpos + 1] - start < 0.8

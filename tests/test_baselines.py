@@ -1,0 +1,135 @@
+"""Tests of the baseline policies: ground truth, and the S^g-only ones."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mjsoccer.baselines import evaluate
+from mjsoccer.baselines import ground_truth
+from mjsoccer.baselines import state_policy
+from mjsoccer.perception import states
+from mjsoccer.tasks import actions
+
+
+def _g(ball, goal) -> int:
+  return states.encode_g(ball, goal)
+
+
+BALL_CENTER_LARGE = states.visible_code(states.CENTER, states.LARGE)
+BALL_CENTER_MEDIUM = states.visible_code(states.CENTER, states.MEDIUM)
+BALL_LOST_LEFT = states.BALL_LOST_LEFT
+GOAL_CENTER = states.goal_visible_code(states.CENTER, states.MEDIUM, 1)
+GOAL_LOST_LEFT = states.GOAL_LOST_LEFT
+
+
+# Ground truth -----------------------------------------------------------------
+
+
+def test_ground_truth_scores_most_easy_missions():
+  args = evaluate.EvaluateArgs(policy="ground_truth", trials=5, mission_distance=0.6,
+                               time_limit_steps=400)
+  result = evaluate.evaluate(args)
+  assert result["successes"] >= 4  # 99 of 100 such missions score (report).
+
+
+def test_ground_truth_kicks_along_the_shot_line_from_behind_the_ball():
+  # Ball straight in front of the goal, robot 0.2 m behind it facing the goal.
+  ball = (0.0, 0.5, 0.0)
+  assert ground_truth.ground_truth_action((0.0, 0.3, math.pi / 2), ball) == (
+      actions.FORWARD_ACTION)
+  # Facing away, it turns (spins) first.
+  action = ground_truth.ground_truth_action((0.0, 0.3, -math.pi / 2), ball)
+  assert tuple(actions.MOTOR_SIGNS[action]) in {(1, -1), (-1, 1)}
+
+
+def test_ground_truth_goes_round_a_ball_it_faces_from_the_goal_side():
+  # Robot between ball and goal, facing the ball: it must not drive at it.
+  ball = (0.0, 0.0, 0.0)
+  robot = (0.0, 0.3, -math.pi / 2)
+  heading = ground_truth.heading(robot, ball)
+  to_ball = -math.pi / 2
+  assert abs(math.remainder(heading - to_ball, 2 * math.pi)) > math.radians(30)
+
+
+# State policies -----------------------------------------------------------------
+
+
+class _NoPhysics:
+  """An environment that fails if anything reads it."""
+
+  def __getattr__(self, name):
+    raise AssertionError(f"the state policy read env.{name}")
+
+
+@pytest.mark.parametrize("policy", ["state", "state_memoryless"])
+def test_state_policies_decide_from_the_state_alone(policy):
+  _, choose, max_hold = evaluate._decider(evaluate.EvaluateArgs(policy=policy), _NoPhysics())
+  assert max_hold == 30
+  for state in range(states.N_STATES_G):
+    assert 0 <= choose(None, state) < actions.NUM_ACTIONS
+
+
+def test_memoryless_policy_is_a_pure_function_of_the_state():
+  policy = state_policy.MemorylessPolicy()
+  rng = np.random.default_rng(0)
+  history = rng.integers(states.N_STATES_G, size=500)
+  chosen = [policy(int(s)) for s in history]
+  np.testing.assert_array_equal(chosen, policy.table[history])
+  np.testing.assert_array_equal(policy.table, state_policy.memoryless_table())
+  with pytest.raises(ValueError, match="319"):
+    state_policy.MemorylessPolicy(np.zeros(5, np.int64))
+
+
+def test_memoryless_policy_searches_kicks_and_edges_round_the_ball():
+  policy = state_policy.MemorylessPolicy()
+  assert policy(_g(BALL_LOST_LEFT, GOAL_CENTER)) == state_policy.SPIN_LEFT
+  assert policy(_g(BALL_CENTER_LARGE, GOAL_CENTER)) == actions.FORWARD_ACTION
+  # Goal lost to the left: keep the ball in the left third and drive on,
+  # which passes it on its right; back straight out when it is near.
+  ball_left_medium = states.visible_code(states.LEFT, states.MEDIUM)
+  assert policy(_g(ball_left_medium, GOAL_LOST_LEFT)) == actions.FORWARD_ACTION
+  assert policy(_g(BALL_CENTER_MEDIUM, GOAL_LOST_LEFT)) == state_policy.SPIN_RIGHT
+  assert policy(_g(BALL_CENTER_LARGE, GOAL_LOST_LEFT)) == state_policy.BACKWARD
+  # Mirrored for a goal on the right.
+  ball_right_medium = states.visible_code(states.RIGHT, states.MEDIUM)
+  assert policy(_g(ball_right_medium, states.GOAL_LOST_RIGHT)) == actions.FORWARD_ACTION
+  assert policy(_g(BALL_CENTER_MEDIUM, states.GOAL_LOST_RIGHT)) == state_policy.SPIN_LEFT
+
+
+def test_orbit_policy_backs_off_turns_away_from_the_goal_passes_and_looks_back():
+  policy = state_policy.OrbitPolicy()
+  near_ball_goal_left = _g(BALL_CENTER_LARGE, GOAL_LOST_LEFT)
+  assert policy(near_ball_goal_left) == state_policy.BACKWARD
+  # At the "large" border it spins right, away from the goal's side ...
+  assert policy(_g(BALL_CENTER_MEDIUM, GOAL_LOST_LEFT)) == state_policy.SPIN_RIGHT
+  # ... and the same blind state needs two different actions: pass, then look.
+  ball_lost = _g(BALL_LOST_LEFT, GOAL_LOST_LEFT)
+  assert policy(ball_lost) == actions.FORWARD_ACTION
+  assert policy(ball_lost) == state_policy.SPIN_LEFT
+  # Lined up again: it drives through the ball.
+  assert policy(_g(BALL_CENTER_MEDIUM, GOAL_CENTER)) == actions.FORWARD_ACTION
+  policy.reset()
+  assert policy.phase == state_policy.REACT
+
+
+# Command line -----------------------------------------------------------------
+
+
+def test_evaluate_command_prints_the_rate_and_its_interval():
+  command = [sys.executable, "-m", "mjsoccer.baselines.evaluate", "--policy", "state",
+             "--trials", "2", "--time-limit-steps", "30"]
+  done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=True)
+  result = json.loads(done.stdout)
+  assert result["args"]["trials"] == 2
+  low, high = result["interval_95"]
+  assert 0.0 <= low <= result["shoot_rate"] <= high <= 1.0
+  assert result["successes"] in (0, 1, 2)
+
+
+def test_evaluate_rejects_an_unknown_policy():
+  with pytest.raises(ValueError, match="unknown policy 'oracle'"):
+    evaluate.EvaluateArgs(policy="oracle")
