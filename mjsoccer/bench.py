@@ -107,6 +107,7 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
                   height: int, seed: int) -> float:
   """Seconds per control step of the batched training loop learning one table."""
   import numpy as np
+  from mjsoccer.perception.states import STATE_SPACE_SIZES
   from mjsoccer.tasks import batched_env
   from mjsoccer.tasks.vector import TrialStart
   from mjsoccer.training import config, loop, phases
@@ -115,8 +116,8 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
   job = phases.TABLE_JOBS[name]
   env = batched_env.BatchedVectorEnv(task, num_envs, seed=seed, nthread=threads,
                                      image_width=width, image_height=height)
-  n_states = {"g": 319, "r": 11, "c": 3770}[job.space]
-  learner = phases._learner(args, name, np.zeros((n_states, tasks.NUM_ACTIONS)),
+  n_states = STATE_SPACE_SIZES[job.space]
+  learner = phases.make_learner(args, name, np.zeros((n_states, tasks.NUM_ACTIONS)),
                             np.random.default_rng(seed))
   rng = np.random.default_rng(seed + 1)
   runner = loop.TrialRunner(
@@ -124,15 +125,13 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
       next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
       max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
       learner=learner, rewards=loop.REWARDS[job.rewards])
-  runner.run(budget=num_envs * 20)  # Warm up: fill the replay buffer a little.
-  runner = loop.TrialRunner(
-      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
-      next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
-      max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
-      learner=learner, rewards=loop.REWARDS[job.rewards])
+  warm_up = num_envs * 20  # Fills the replay buffer a little.
+  runner.run(until_steps=warm_up)
+  warmed = runner.total_steps
   start = time.perf_counter()
-  runner.run(budget=steps)
-  return (time.perf_counter() - start) / runner.total_steps
+  runner.run(budget=warmed + steps)
+  elapsed = time.perf_counter() - start
+  return elapsed / (runner.total_steps - warmed)
 
 
 def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int = 128,

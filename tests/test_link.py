@@ -433,7 +433,9 @@ def test_stop_on_context_exit(robot):
   # close() returns once the robot acknowledged a STOP: no waiting needed.
   assert robot.firmware.motor_values == (0, 0)
   assert robot.last_command_type() == MessageType.STOP
-  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
+  # Every repeat was written before close() returned; the fake robot's reader
+  # thread may still be decoding the last ones.
+  wait_for(lambda: robot.stops_since_last_motor() >= LinkConfig.stop_repeats)
   assert robot.firmware.watchdog_trips == 0
 
 

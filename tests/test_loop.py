@@ -279,3 +279,25 @@ def test_dyna_sweep_is_the_expected_backup_over_counted_outcomes():
   restored = dyna.TransitionModel(3, 2)
   restored.restore(model.arrays())
   np.testing.assert_array_equal(restored.pair_counts(), model.pair_counts())
+
+
+def test_runner_counts_contact_steps_and_contact_onsets():
+  class Bumps(ChainEnv):
+    """Contact at steps 2, 3, 4 and 7 of each trial: 4 contact steps, 2 onsets."""
+    def start_trials(self, ids, starts):
+      super().start_trials(ids, starts)
+      self.clock = np.zeros(self.num_envs, np.int64)
+
+    def step(self, actions, running):
+      result = super().step(actions, running)
+      self.clock += 1
+      collision = np.isin(self.clock, [2, 3, 4, 7])
+      return VectorStep(result.states, result.goal, collision)
+
+  outcomes = []
+  runner = loop.TrialRunner(Bumps(1, length=100), key="g", decide=lambda s, d, ids: np.zeros(1),
+                            next_trial=lambda i: TrialStart() if not outcomes else None,
+                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
+                            time_limit_steps=10)
+  runner.run()
+  assert (outcomes[0].collisions, outcomes[0].collision_onsets) == (4, 2)

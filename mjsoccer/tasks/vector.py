@@ -20,6 +20,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mjsoccer.tasks.soccer import TASK_KINDS
+
 STATE_KEYS = {"g": "state_g", "r": "state_r", "c": "state_c"}
 
 
@@ -88,7 +90,6 @@ class DmControlVectorEnv:
       raise ValueError("DmControlVectorEnv needs at least one environment")
     self.envs = list(envs)
     self.num_envs = len(self.envs)
-    from mjsoccer.tasks.soccer import TASK_KINDS
     names = {kind: name for name, kind in TASK_KINDS.items()}
     tasks = {names[env.task.kind] for env in self.envs}
     if len(tasks) != 1:

@@ -46,6 +46,7 @@ class TrialOutcome:
   steps: int  # Control steps until the goal, the time limit or the budget.
   collisions: int  # Control steps with robot-enemy contact.
   decisions: int  # Held actions taken.
+  collision_onsets: int = 0  # Contacts that began: a contact step after a step without one.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -110,13 +111,16 @@ class TrialRunner:
     self.retired = np.zeros(n, bool)  # next_trial gave None: starts no more.
     self.trial_steps = np.zeros(n, np.int64)
     self.trial_collisions = np.zeros(n, np.int64)
+    self.trial_onsets = np.zeros(n, np.int64)
+    self.in_contact = np.zeros(n, bool)  # Whether the last step had a contact.
     self.trial_decisions = np.zeros(n, np.int64)
     self.states = {space: np.zeros(n, np.int64) for space in env.observe()}
     self.total_steps = 0
 
   # --- Checkpoints ------------------------------------------------------------
 
-  _ARRAYS = ("running", "waiting", "retired", "trial_steps", "trial_collisions",
+  _ARRAYS = ("running", "waiting", "retired", "trial_steps", "trial_collisions", "trial_onsets",
+             "in_contact",
              "trial_decisions")
 
   def arrays(self) -> dict[str, np.ndarray]:
@@ -155,6 +159,8 @@ class TrialRunner:
         values[ids] = observed[space][ids]
       self.running[ids] = True
       self.trial_steps[ids] = self.trial_collisions[ids] = self.trial_decisions[ids] = 0
+      self.trial_onsets[ids] = 0
+      self.in_contact[ids] = False
 
   def _end_trials(self, ended: np.ndarray, goal: np.ndarray) -> None:
     held = self.holds.finish(ended & self.holds.active)
@@ -166,6 +172,7 @@ class TrialRunner:
       self.on_trial_end(index, TrialOutcome(
           success=bool(goal[index]), steps=int(self.trial_steps[index]),
           collisions=int(self.trial_collisions[index]),
+          collision_onsets=int(self.trial_onsets[index]),
           decisions=int(self.trial_decisions[index])))
     self.running[ended] = False
     self.waiting[ended] = True
@@ -190,6 +197,8 @@ class TrialRunner:
     stepped = self.running.copy()
     self.trial_steps[stepped] += 1
     self.trial_collisions += collision
+    self.trial_onsets += collision & ~self.in_contact
+    self.in_contact = np.where(stepped, collision, self.in_contact)
     self.total_steps += int(stepped.sum())
     for space, values in self.states.items():
       values[stepped] = result.states[space][stepped]

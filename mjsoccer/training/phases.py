@@ -93,8 +93,8 @@ def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
   return exploration.TemperatureSchedule(start, end, steps)
 
 
-def _learner(args: TrainArgs, name: str, q: np.ndarray,
-             replay_rng: np.random.Generator) -> agents.TabularLearner:
+def make_learner(args: TrainArgs, name: str, q: np.ndarray,
+                 replay_rng: np.random.Generator) -> agents.TabularLearner:
   steps = _budget(args, name)
   n_states = q.shape[0]
   replay = dict(replay=agents.ReplayBuffer(args.replay_capacity) if args.replay_updates else None,
@@ -198,7 +198,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
     with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
     curriculum = _Curriculum(args.mission_start if with_missions else None, [])
-  learner = _learner(args, name, q, replay_rng)
+  learner = make_learner(args, name, q, replay_rng)
 
   def next_trial(index):
     return vector.TrialStart(seed=None, mission_distance=curriculum.distance)

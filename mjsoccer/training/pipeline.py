@@ -193,6 +193,37 @@ def transfer_gap(args: TrainArgs) -> dict | None:
               same_outcome=sum(r == p for r, p in pairs))
 
 
+def collision_measures(args: TrainArgs) -> dict:
+  """Per method: contact steps per step (Table 1's measure), contact onsets per
+  step, and the mean length of a contact (steps), over every test trial."""
+  measures = {}
+  for method in args.methods:
+    trials = [t for seed in args.seeds
+              for t in files.read_json(phases.eval_path(args.out, method, seed))]
+    steps = sum(t["steps"] for t in trials)
+    contact = sum(t["collisions"] for t in trials)
+    onsets = sum(t.get("collision_onsets", 0) for t in trials)
+    measures[method] = dict(contact_steps_per_step=contact / steps if steps else None,
+                            onsets_per_step=onsets / steps if steps else None,
+                            mean_contact_steps=contact / onsets if onsets else None)
+  return measures
+
+
+def _collision_note(measures: dict) -> list[str]:
+  parts = []
+  for method, m in measures.items():
+    if m["contact_steps_per_step"] is None:
+      continue
+    length = "no contact" if m["mean_contact_steps"] is None else (
+        f"{m['mean_contact_steps']:.1f} steps a contact")
+    parts.append(f"{method} {m['contact_steps_per_step']:.4f} / {m['onsets_per_step']:.4f} "
+                 f"({length})")
+  if not parts:
+    return []
+  return ["Collisions per step counted two ways, contact steps / contact onsets (a contact "
+          "that begins), with the mean contact length: " + "; ".join(parts) + "."]
+
+
 def _transfer_note(gap: dict | None) -> list[str]:
   if gap is None:
     return []
@@ -285,15 +316,17 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   for method in args.methods:
     recorded += samples.record_samples(args, method, args.seeds[0])
   gap = transfer_gap(args)
+  collisions = collision_measures(args)
   extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=comparisons, plots=plots,
-               transfer_gap=gap,
+               transfer_gap=gap, collision_measures=collisions,
                recordings=recorded, curves=curves,
                qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
   report.write_results_json(out / "results.json", summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   report.write_results_md(out / "results.md", summary, comparisons, args=args.to_json(),
                           wall_time_s=wall_time_s,
-                          notes=_notes(args, curves) + _transfer_note(gap))
+                          notes=_notes(args, curves) + _transfer_note(gap)
+                          + _collision_note(collisions))
   return summary
 
 
