@@ -21,7 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjsoccer.learners import planning
+
 _FIELDS = ("state", "action", "next_state", "reward", "bootstrap", "terminal")
+_DTYPES = (np.int64, np.int64, np.int64, np.float64, np.float64, bool)
 
 
 class TransitionModel:
@@ -32,63 +35,54 @@ class TransitionModel:
       raise ValueError(f"a model needs n_states >= 1 and n_actions >= 1; got "
                        f"{n_states}, {n_actions}")
     self.n_states, self.n_actions = int(n_states), int(n_actions)
-    self._pending: list[tuple[np.ndarray, ...]] = []
-    self._outcomes = tuple(np.zeros(0, dtype) for dtype in
-                           (np.int64, np.int64, np.int64, np.float64, np.float64, bool))
+    self._pending: list[dict[str, np.ndarray]] = []
+    self._outcomes = {name: np.zeros(0, dtype) for name, dtype in zip(_FIELDS, _DTYPES)}
     self._counts = np.zeros(0, np.int64)
 
   def add(self, states, actions, next_states, rewards, bootstraps, terminals) -> None:
     """Counts transitions given as equal-length arrays."""
-    self._pending.append(tuple(np.asarray(v).copy() for v in
-                               (states, actions, next_states, rewards, bootstraps, terminals)))
+    values = (states, actions, next_states, rewards, bootstraps, terminals)
+    self._pending.append({name: np.asarray(v, dtype).copy()
+                          for name, v, dtype in zip(_FIELDS, values, _DTYPES)})
 
   def _compact(self) -> None:
-    if not self._pending:
-      return
-    columns = [np.concatenate([old] + [chunk[i] for chunk in self._pending])
-               for i, old in enumerate(self._outcomes)]
-    weights = np.concatenate([self._counts] + [np.ones(len(c[0]), np.int64)
-                                               for c in self._pending])
-    self._pending = []
-    table = np.rec.fromarrays(columns, names=_FIELDS)
-    unique, inverse = np.unique(table, return_inverse=True)
-    self._counts = np.bincount(inverse.ravel(), weights=weights,
-                               minlength=unique.size).astype(np.int64)
-    self._outcomes = tuple(np.asarray(unique[name]) for name in _FIELDS)
+    if self._pending:
+      self._outcomes, self._counts = planning.count_outcomes(self._outcomes, self._counts,
+                                                             self._pending)
+      self._pending = []
 
   def arrays(self) -> dict[str, np.ndarray]:
     """The counted outcomes, for checkpoints (`restore` takes them back)."""
     self._compact()
-    return {f"model_{name}": values for name, values in zip(_FIELDS, self._outcomes)} | {
+    return {f"model_{name}": values for name, values in self._outcomes.items()} | {
         "model_count": self._counts}
 
   def restore(self, arrays) -> None:
     self._pending = []
-    self._outcomes = tuple(np.asarray(arrays[f"model_{name}"]) for name in _FIELDS)
+    self._outcomes = {name: np.asarray(arrays[f"model_{name}"]) for name in _FIELDS}
     self._counts = np.asarray(arrays["model_count"])
 
   def pair_counts(self) -> np.ndarray:
     """(n_states, n_actions): real transitions counted for each pair."""
     self._compact()
-    counts = np.zeros(self.n_states * self.n_actions, np.int64)
-    state, action = self._outcomes[0], self._outcomes[1]
-    np.add.at(counts, state * self.n_actions + action, self._counts)
-    return counts.reshape(self.n_states, self.n_actions)
+    return planning.pair_counts(self._outcomes["state"], self._outcomes["action"],
+                                self._counts, self.n_states, self.n_actions)
 
   def sweep(self, q: np.ndarray, *, backup: str, sweeps: int, min_count: int = 1) -> None:
     """``sweeps`` synchronous expected backups of ``q`` in place (module docstring)."""
     self._compact()
     if not self._counts.size:
       return
-    state, action, next_state, reward, bootstrap, terminal = self._outcomes
-    pair = state * self.n_actions + action
-    totals = np.bincount(pair, weights=self._counts, minlength=q.size)
+    outcomes = self._outcomes
+    totals = self.pair_counts().reshape(-1)
+    pair = outcomes["state"] * self.n_actions + outcomes["action"]
     trusted = totals >= min_count
     keep = trusted[pair]
-    pair, next_state = pair[keep], next_state[keep]
+    pair, next_state = pair[keep], outcomes["next_state"][keep]
     probability = self._counts[keep] / totals[pair]
-    expected_reward = np.bincount(pair, probability * reward[keep], minlength=q.size)
-    weight = probability * bootstrap[keep] * ~terminal[keep]
+    expected_reward = np.bincount(pair, probability * outcomes["reward"][keep],
+                                  minlength=q.size)
+    weight = probability * outcomes["bootstrap"][keep] * ~outcomes["terminal"][keep]
     flat = q.reshape(-1)
     for _ in range(int(sweeps)):
       value = q.max(axis=1) if backup == "max" else q.min(axis=1)

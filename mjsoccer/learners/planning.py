@@ -37,6 +37,29 @@ DEFAULT_MAX_ITERATIONS = 100_000
 _OUTCOME_FIELDS = ("state", "action", "next_state", "hold", "reward", "terminal")
 
 
+def count_outcomes(outcomes: dict[str, np.ndarray], counts: np.ndarray,
+                   pending: list[dict[str, np.ndarray]]) -> tuple[dict[str, np.ndarray],
+                                                                  np.ndarray]:
+  """Distinct rows of ``outcomes`` (counted ``counts`` times) and of the
+  ``pending`` chunks (once each row), with how often each was seen."""
+  names = tuple(outcomes)
+  columns = [np.concatenate([outcomes[name]] + [chunk[name] for chunk in pending])
+             for name in names]
+  weights = np.concatenate([counts] + [np.ones(len(chunk[names[0]]), np.int64)
+                                       for chunk in pending])
+  unique, inverse = np.unique(np.rec.fromarrays(columns, names=names), return_inverse=True)
+  merged = np.bincount(inverse.ravel(), weights=weights, minlength=unique.size)
+  return {name: np.asarray(unique[name]) for name in names}, merged.astype(np.int64)
+
+
+def pair_counts(states: np.ndarray, actions: np.ndarray, counts: np.ndarray,
+                n_states: int, n_actions: int) -> np.ndarray:
+  """(n_states, n_actions): the counts summed per (state, action) pair."""
+  totals = np.zeros((n_states, n_actions), np.int64)
+  np.add.at(totals, (states, actions), counts)
+  return totals
+
+
 class HeldActionModel:
   """Counts of held-action outcomes ``(s, a) -> (s', k, r, terminal)``."""
 
@@ -87,19 +110,10 @@ class HeldActionModel:
 
   def _compact(self) -> None:
     """Merges pending decisions into unique outcomes with their counts."""
-    if not self._pending:
-      return
-    columns = {name: np.concatenate([self._outcomes[name]] + [
-        chunk[name] for chunk in self._pending]) for name in _OUTCOME_FIELDS}
-    weights = np.concatenate([self._counts] + [
-        np.ones(chunk["state"].size, np.int64) for chunk in self._pending])
-    self._pending = []
-    table = np.rec.fromarrays([columns[name] for name in _OUTCOME_FIELDS],
-                              names=_OUTCOME_FIELDS)
-    unique, inverse = np.unique(table, return_inverse=True)
-    self._counts = np.bincount(inverse.ravel(), weights=weights,
-                               minlength=unique.size).astype(np.int64)
-    self._outcomes = {name: np.asarray(unique[name]) for name in _OUTCOME_FIELDS}
+    if self._pending:
+      self._outcomes, self._counts = count_outcomes(self._outcomes, self._counts,
+                                                    self._pending)
+      self._pending = []
 
   @property
   def outcomes(self) -> dict[str, np.ndarray]:
@@ -111,9 +125,8 @@ class HeldActionModel:
   def pair_counts(self) -> np.ndarray:
     """(n_states, n_actions) int array: decisions logged for each pair."""
     outcomes = self.outcomes
-    counts = np.zeros((self.n_states, self.n_actions), np.int64)
-    np.add.at(counts, (outcomes["state"], outcomes["action"]), outcomes["count"])
-    return counts
+    return pair_counts(outcomes["state"], outcomes["action"], outcomes["count"],
+                       self.n_states, self.n_actions)
 
   @property
   def n_decisions(self) -> int:

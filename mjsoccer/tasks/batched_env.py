@@ -37,9 +37,7 @@ class BatchedVectorEnv:
 
   def __init__(self, task: str, num_envs: int, *, seed=None, nthread: int = 1,
                enemy_mode: str = "paper", image_width: int = 80, image_height: int = 60,
-               perception_config: perception.PerceptionConfig | None = None,
-               time_limit_steps: int | None = None):
-    del time_limit_steps  # The trial loop ends trials; kept for a uniform signature.
+               perception_config: perception.PerceptionConfig | None = None):
     self._rng = np.random.default_rng(seed)
     enemy_seed = self._rng.integers(2**63)
     self.physics = BatchedSoccerPhysics(task, num_envs, nthread=nthread, enemy_mode=enemy_mode,

@@ -31,7 +31,7 @@ import time
 import numpy as np
 
 from mjsoccer import cli
-from mjsoccer.learners import holding, planning
+from mjsoccer.learners import exploration, holding, planning
 from mjsoccer.perception import states
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.vector import TrialStart
@@ -96,7 +96,6 @@ def collect(args: CeilingArgs, q: np.ndarray | None, steps: int, seed) -> planni
     random_actions = rng.integers(NUM_ACTIONS, size=ids.size)
     if q is None:
       return random_actions
-    from mjsoccer.learners import exploration
     chosen = exploration.greedy_actions(q[decision[ids]], rng)
     return np.where(rng.random(ids.size) < args.epsilon, random_actions, chosen)
 

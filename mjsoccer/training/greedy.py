@@ -43,13 +43,8 @@ class GreedyResult:
 
 def run_greedy(env: VectorEnv, q: np.ndarray, *, key: str, trials: int, seed: int,
                max_hold_steps: int, time_limit_steps: int,
-               mission_distance: float | None = None,
-               epsilon: float = 0.0) -> GreedyResult:
-  """Runs ``trials`` trials acting greedily on ``q`` (eq. 5) in ``env``.
-
-  ``epsilon`` > 0 takes a uniformly random action at that fraction of
-  decisions instead (for collecting data near the greedy policy).
-  """
+               mission_distance: float | None = None) -> GreedyResult:
+  """Runs ``trials`` trials acting greedily on ``q`` (eq. 5) in ``env``."""
   rng = np.random.default_rng([seed, _TIE_SALT])
   assigned = np.full(env.num_envs, -1)
   outcomes: dict[int, loop.TrialOutcome] = {}
@@ -63,11 +58,7 @@ def run_greedy(env: VectorEnv, q: np.ndarray, *, key: str, trials: int, seed: in
     return TrialStart(seed=[seed, trial], mission_distance=mission_distance)
 
   def decide(states, decision, ids):
-    actions = exploration.greedy_actions(q[decision[ids]], rng)
-    if epsilon > 0:
-      explore = rng.random(ids.size) < epsilon
-      actions = np.where(explore, rng.integers(q.shape[1], size=ids.size), actions)
-    return actions
+    return exploration.greedy_actions(q[decision[ids]], rng)
 
   def on_trial_end(index, outcome):
     outcomes[int(assigned[index])] = outcome

@@ -168,8 +168,7 @@ def make_train_env(args: TrainArgs, task: str, seed) -> vector.VectorEnv:
   if args.sim == "batched":
     from mjsoccer.tasks import batched_env
     return batched_env.BatchedVectorEnv(
-        task, args.num_envs, seed=seed, nthread=args.sim_threads,
-        time_limit_steps=args.train_time_limit_steps, enemy_mode=args.enemy_mode,
+        task, args.num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=args.enemy_mode,
         image_width=args.image_width, image_height=args.image_height)
   return vector.DmControlVectorEnv([make_env(args, task, seed, training=True)])
 

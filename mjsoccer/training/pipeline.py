@@ -42,6 +42,11 @@ class Job:
     prefix = "" if self.kind == "table" else f"{self.kind}/"
     return f"{prefix}{self.name}/seed{self.seed}"
 
+  @property
+  def state_source(self) -> str:
+    """Where an eval job's states come from."""
+    return "projected" if self.kind == "eval_projected" else "rendered"
+
 
 def plan(args: TrainArgs) -> list[Job]:
   """Every job of the run, in an order that respects their needs."""
@@ -77,8 +82,7 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
   if job.kind == "table":
     phases.train_table(args, job.name, job.seed, progress)
   else:
-    source = "projected" if job.kind == "eval_projected" else "rendered"
-    phases.evaluate(args, job.name, job.seed, progress, state_source=source)
+    phases.evaluate(args, job.name, job.seed, progress, state_source=job.state_source)
   return job.id
 
 
@@ -86,8 +90,7 @@ def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
     return phases.qtable_path(args.out, job.name, job.seed).exists() and (
         pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
-  source = "projected" if job.kind == "eval_projected" else "rendered"
-  return phases.eval_path(args.out, job.name, job.seed, source).exists()
+  return phases.eval_path(args.out, job.name, job.seed, job.state_source).exists()
 
 
 def _check_resumable(args: TrainArgs) -> None:
