@@ -121,7 +121,7 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
                             np.random.default_rng(seed))
   rng = np.random.default_rng(seed + 1)
   runner = loop.TrialRunner(
-      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
+      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
       next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
       max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
       learner=learner, rewards=loop.REWARDS[job.rewards])

@@ -67,7 +67,7 @@ class _NoPhysics:
 
 @pytest.mark.parametrize("policy", ["state", "state_memoryless"])
 def test_state_policies_decide_from_the_state_alone(policy):
-  _, choose, max_hold = evaluate._decider(evaluate.EvaluateArgs(policy=policy), _NoPhysics())
+  _, choose, max_hold = evaluate.make_decider(policy, _NoPhysics())
   assert max_hold == 30
   for state in range(states.N_STATES_G):
     assert 0 <= choose(None, state) < actions.NUM_ACTIONS

@@ -283,7 +283,7 @@ def test_dyna_sweep_is_the_expected_backup_over_counted_outcomes():
 
 def test_runner_counts_contact_steps_and_contact_onsets():
   class Bumps(ChainEnv):
-    """Contact at steps 2, 3, 4 and 7 of each trial: 4 contact steps, 2 onsets."""
+    """Contact at steps 2, 3, 4, 7 and 10 of each trial: 5 contact steps, 3 onsets."""
     def start_trials(self, ids, starts):
       super().start_trials(ids, starts)
       self.clock = np.zeros(self.num_envs, np.int64)
@@ -291,7 +291,7 @@ def test_runner_counts_contact_steps_and_contact_onsets():
     def step(self, actions, running):
       result = super().step(actions, running)
       self.clock += 1
-      collision = np.isin(self.clock, [2, 3, 4, 7])
+      collision = np.isin(self.clock, [2, 3, 4, 7, 10])
       return VectorStep(result.states, result.goal, collision)
 
   outcomes = []
@@ -300,4 +300,49 @@ def test_runner_counts_contact_steps_and_contact_onsets():
                             on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
                             time_limit_steps=10)
   runner.run()
-  assert (outcomes[0].collisions, outcomes[0].collision_onsets) == (4, 2)
+  assert (outcomes[0].collisions, outcomes[0].collision_onsets) == (5, 3)
+  # The last contact is still going on when the time limit ends the trial.
+  assert outcomes[0].contact_lengths == (3, 1, 1)
+
+
+def test_contact_lengths_survive_a_checkpoint_mid_contact():
+  class Pinned(ChainEnv):
+    """Contact from step 3 to step 8 of the trial."""
+    def start_trials(self, ids, starts):
+      super().start_trials(ids, starts)
+      self.clock = np.zeros(self.num_envs, np.int64)
+
+    def step(self, actions, running):
+      result = super().step(actions, running)
+      self.clock += 1
+      return VectorStep(result.states, result.goal, (self.clock >= 3) & (self.clock <= 8))
+
+  def make(outcomes):
+    return loop.TrialRunner(Pinned(1, length=100), key="g", decide=lambda s, d, ids: np.zeros(1),
+                            next_trial=lambda i: TrialStart() if not outcomes else None,
+                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
+                            time_limit_steps=12)
+  first, second = [], []
+  runner = make(first)
+  runner._start_waiting()
+  for _ in range(5):
+    runner.step()
+  resumed = make(second)
+  resumed.restore(runner.arrays())
+  resumed.env.clock = runner.env.clock.copy()
+  resumed.env.cell = runner.env.cell.copy()
+  resumed.run()
+  assert second[0].contact_lengths == (6,)
+
+
+def test_step_batches_report_the_state_before_the_step():
+  seen = []
+  outcomes = []
+  runner = loop.TrialRunner(ChainEnv(1, length=3), key="g",
+                            decide=lambda s, d, ids: np.full(ids.size, FORWARD),
+                            next_trial=lambda i: TrialStart() if not outcomes else None,
+                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
+                            time_limit_steps=10,
+                            on_step=lambda batch: seen.append(int(batch.decision_state[0])))
+  runner.run()
+  assert seen == [0, 1, 2]  # Cells 0, 1, 2 stepped from; the third step reaches the goal.

@@ -72,23 +72,27 @@ class _TrialLog:
       self.decisions.append((info.step, info.decision_state, info.action))
 
 
-def _decider(args: EvaluateArgs, env):
-  """(reset, choose, max_hold_steps) of the policy named in `args`."""
-  if args.policy == "ground_truth":
+def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS):
+  """(reset, choose, max_hold_steps) of a policy of `POLICIES` in ``env``.
+
+  The ground-truth controller decides every step (holds of 1) from
+  ``env.physics``; the state policies see the decision state S^g only.
+  """
+  if policy_name not in POLICIES:
+    raise ValueError(f"unknown policy {policy_name!r}; choose one of: {', '.join(POLICIES)}")
+  if policy_name == "ground_truth":
     controller = ground_truth.GroundTruthController()
     return (lambda: None), (lambda observation, state: controller(env.physics)), 1
-  policy = (state_policy.OrbitPolicy() if args.policy == "state"
+  policy = (state_policy.OrbitPolicy() if policy_name == "state"
             else state_policy.MemorylessPolicy())
-  # The state policies see the decision state only, never the physics.
-  return policy.reset, (lambda observation, state: policy(state)), (
-      holding.DEFAULT_MAX_HOLD_STEPS)
+  return policy.reset, (lambda observation, state: policy(state)), max_hold_steps
 
 
 def evaluate(args: EvaluateArgs, trace_to=sys.stderr) -> dict:
   """Runs the trials; returns the figures printed as JSON."""
   env = tasks.load(args.task, seed=[args.seed, 0], time_limit_steps=args.time_limit_steps,
                    mission_distance=args.mission_distance, state_source=args.state_source)
-  reset, choose, max_hold_steps = _decider(args, env)
+  reset, choose, max_hold_steps = make_decider(args.policy, env)
   successes, goal_steps = 0, []
   failed_steps = failed_blind_goal = traced = 0
   for trial in range(args.trials):

@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.learners import dyna, exploration, holding, q_learning
+from mjsoccer.learners import dyna, exploration, holding, q_learning, traces
 
 _BUFFER_FIELDS = ("state", "action", "reward", "bootstrap", "next_state", "terminal")
 
@@ -93,6 +93,10 @@ class TabularLearner:
     planning_interval: real decisions between planning rounds.
     planning_sweeps: expected backups over the model per planning round.
     planning_min_count: pairs seen fewer times are not planned.
+    traces: Watkins' Q(lambda) eligibility traces (`mjsoccer.learners.traces`),
+      or None for one-step Q-learning. With traces, ``choose`` must be told
+      the deciding environments (``envs``) and the trainer must call
+      ``end_trials``.
   """
   q: np.ndarray
   alpha: float
@@ -109,6 +113,7 @@ class TabularLearner:
   planning_sweeps: int = 0
   planning_min_count: int = 3
   decisions_since_planning: int = 0
+  traces: traces.EligibilityTraces | None = None
 
   def __post_init__(self):
     q_learning.check_qtable(self.q)
@@ -118,20 +123,37 @@ class TabularLearner:
     if self.backup not in (BACKUP_MAX, BACKUP_MIN):
       raise ValueError(f"unknown backup {self.backup!r}; choose 'max' (eq. 4) or 'min' (eq. 7)")
 
-  def choose(self, states: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Exploring actions (eq. 6) for ``states``; the reflexive learner seeks low Q (eq. 8-9)."""
+  def choose(self, states: np.ndarray, rng: np.random.Generator,
+             envs: np.ndarray | None = None) -> np.ndarray:
+    """Exploring actions (eq. 6) for ``states`` (of environments ``envs``);
+    the reflexive learner seeks low Q (eq. 8-9)."""
     temperature = np.asarray(self.temperature(self.steps), np.float64)
     if temperature.ndim:
       temperature = temperature[states]
     rows = self.q[states]
-    return exploration.boltzmann_actions(-rows if self.backup == BACKUP_MIN else rows,
-                                         temperature, rng)
+    chosen = exploration.boltzmann_actions(-rows if self.backup == BACKUP_MIN else rows,
+                                           temperature, rng)
+    if self.traces is not None:
+      if envs is None:
+        raise ValueError("a learner with eligibility traces must be told the deciding envs")
+      self.traces.note_actions(envs, traces.greedy_mask(rows, chosen, self.backup))
+    return chosen
+
+  def end_trials(self, envs: np.ndarray) -> None:
+    """Trials of ``envs`` ended: their traces are forgotten."""
+    if self.traces is not None:
+      self.traces.end_trials(envs)
 
   def update(self, held: holding.HeldBatch, next_states: np.ndarray,
              terminal: np.ndarray) -> None:
-    """Eq. 4 (max) or eq. 7 (min) for finished holds, then any replays."""
-    q_learning.batch_update(self.q, held.state, held.action, held.hold_return, held.bootstrap,
-                            next_states, terminal, self.alpha, self.backup)
+    """Eq. 4 (max) or eq. 7 (min) for finished holds, along the traces if
+    any, then any replays."""
+    if self.traces is not None:
+      self.traces.update(self.q, held.env, held.state, held.action, held.hold_return,
+                         held.bootstrap, next_states, terminal, self.alpha, self.backup)
+    else:
+      q_learning.batch_update(self.q, held.state, held.action, held.hold_return, held.bootstrap,
+                              next_states, terminal, self.alpha, self.backup)
     if self.model is not None and len(held):
       self.model.add(held.state, held.action, next_states, held.hold_return, held.bootstrap,
                      terminal)

@@ -17,6 +17,8 @@ from mjsoccer.tasks import enemy as enemy_lib
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
 SIMS = ("batched", "rendered")
+EVAL_SOURCES = ("batched", "rendered", "projected")
+REFERENCE_POLICIES = ("ground_truth", "state", "state_memoryless")
 
 
 _arg = cli.arg
@@ -28,14 +30,14 @@ class TrainArgs:
   preset: str = _arg("default", "starting values: 'default' (the reproduction) or 'quick'")
   out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
                                "folder to resume an interrupted run")
-  seeds: tuple[int, ...] = _arg((0, 1), "training seeds: a count N (seeds 0..N-1) or a "
+  seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), "training seeds: a count N (seeds 0..N-1) or a "
                                         "comma list, e.g. 0,1,2")
   methods: tuple[str, ...] = _arg(ALL_METHODS, "coordination methods to evaluate, comma "
                                                f"list of: {', '.join(ALL_METHODS)}")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
                              "mujoco.batch.Batch, states projected from geometry) or 'rendered' "
-                             "(one dm_control env, the rendered camera); tests always render")
+                             "(one dm_control env, the rendered camera)")
   num_envs: int = _arg(128, "simulations per batch with --sim batched")
   sim_threads: int = _arg(1, "physics threads per batch with --sim batched (workers x threads "
                              "should not exceed the CPU cores)")
@@ -62,7 +64,12 @@ class TrainArgs:
                                      "gamma^k ('smdp') or by gamma once ('decision')")
   qg_temperature_start: float = _arg(0.1, "Boltzmann temperature of Q^g at the start")
   qg_temperature_end: float = _arg(0.02, "... and at the end of its steps")
-  mission_start: float = _arg(0.35, "easy missions: first ball-to-goal distance (m)")
+  qg_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of Q^g per held action "
+                              "(times the hold's discount); 0: one-step Q-learning (eq. 4)")
+  qg_initial_value: float = _arg(0.0, "Q^g's initial values; > 0 is optimistic (the goal "
+                                     "reward is 3)")
+  mission_start: float | None = _arg(0.35, "easy missions: first ball-to-goal distance (m); "
+                                           "None: no curriculum, random starts throughout")
   mission_step: float = _arg(0.25, "easy missions: distance added per promotion (m)")
   mission_threshold: float = _arg(0.5, "easy missions: success rate that promotes")
   mission_window: int = _arg(20, "easy missions: trials per promotion decision")
@@ -78,6 +85,7 @@ class TrainArgs:
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
   coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
   coord_alpha: float = _arg(0.25, "learning rate of Q^c")
+  coord_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of learn's and scratch's Q^c")
   coord_missions: bool = _arg(True, "learn and scratch also start from easy missions that "
                                     "move out as they succeed (as Q^g does)")
   learn_normal_temperature: tuple[float, float] = _arg(
@@ -87,11 +95,22 @@ class TrainArgs:
   scratch_temperature: tuple[float, float] = _arg((0.1, 0.02),
                                                   "scratch: temperature start,end")
   # Evaluation and outputs.
-  eval_trials: int = _arg(50, "test trials per method and seed (common placements)")
+  eval_trials: int = _arg(100, "test trials per method and seed (common placements)")
+  eval_sim: str = _arg("batched", "where Table 1's test trials run: 'batched' (the render-free "
+                                  "simulator, states projected from the geometry), 'rendered' "
+                                  "(the camera, ~10x slower) or 'projected' (one env, no render)")
   eval_seed: int = _arg(20260101, "seed of the common test placements")
   eval_mission_distance: float | None = _arg(
       None, "test from easy missions at this ball-to-goal distance (m) instead of "
             "random placements anywhere (None)")
+  easy_eval_distance: float | None = _arg(
+      0.6, "also test every method from easy missions at this ball-to-goal distance (m): a "
+           "second Table 1 (None: only the main test)")
+  gap_trials: int = _arg(100, "trials of the transfer-gap check: greedy only_qg of the first seed "
+                              "with rendered and with projected states, same trials (0: off)")
+  reference_policies: tuple[str, ...] = _arg(
+      REFERENCE_POLICIES, "hand-written reference rows tested on the same trials: ground_truth "
+                          "(true poses), state (S^g + orbit memory), state_memoryless (S^g table)")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   greedy_interval: int = _arg(100_000, "training steps between greedy tests of the table being "
@@ -111,6 +130,15 @@ class TrainArgs:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
     if self.sim not in SIMS:
       raise ValueError(f"unknown sim {self.sim!r}; choose one of: {', '.join(SIMS)}")
+    if self.eval_sim not in EVAL_SOURCES:
+      raise ValueError(f"unknown eval_sim {self.eval_sim!r}; choose one of: "
+                       f"{', '.join(EVAL_SOURCES)}")
+    unknown = [p for p in self.reference_policies if p not in REFERENCE_POLICIES]
+    if unknown:
+      raise ValueError(f"unknown reference policies {unknown}; choose from: "
+                       f"{', '.join(REFERENCE_POLICIES)} (or none: --reference-policies '')")
+    if self.gap_trials < 0:
+      raise ValueError(f"gap_trials={self.gap_trials} must be >= 0")
     for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height", "time_limit_steps", "max_hold_steps",
                  "train_time_limit_steps",
                  "qg_steps", "qr_steps", "coord_steps", "eval_trials", "mission_window",
@@ -137,8 +165,12 @@ class TrainArgs:
     if self.replay_updates < 0 or self.replay_capacity < 1:
       raise ValueError(f"replay_updates={self.replay_updates} must be >= 0 and "
                        f"replay_capacity={self.replay_capacity} >= 1")
-    if self.eval_mission_distance is not None and not self.eval_mission_distance > 0:
-      raise ValueError(f"eval_mission_distance={self.eval_mission_distance} must be > 0 or None")
+    for name in ("eval_mission_distance", "easy_eval_distance"):
+      if getattr(self, name) is not None and not getattr(self, name) > 0:
+        raise ValueError(f"{name}={getattr(self, name)} must be > 0 or None")
+    for name in ("qg_lambda", "coord_lambda"):
+      if not 0.0 <= getattr(self, name) <= 1.0:
+        raise ValueError(f"{name}={getattr(self, name)!r} must be in [0, 1]")
     if not 0 < self.mission_threshold <= 1:
       raise ValueError(f"mission_threshold={self.mission_threshold} must be in (0, 1]")
 
@@ -159,7 +191,7 @@ QUICK_OVERRIDES = dict(
     seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
     time_limit_steps=300, train_time_limit_steps=200, eval_trials=4, n_bootstrap=500, curve_interval=1_000,
     greedy_interval=3_000, greedy_trials=8, num_envs=16,
-    checkpoint_interval=2_000, mission_window=5)
+    checkpoint_interval=2_000, mission_window=5, gap_trials=2)
 PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
 
 

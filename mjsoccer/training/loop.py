@@ -47,6 +47,7 @@ class TrialOutcome:
   collisions: int  # Control steps with robot-enemy contact.
   decisions: int  # Held actions taken.
   collision_onsets: int = 0  # Contacts that began: a contact step after a step without one.
+  contact_lengths: tuple[int, ...] = ()  # Control steps of each contact, in order.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,7 +79,8 @@ class TrialRunner:
     time_limit_steps: a trial without a goal ends after this many steps.
     learner: an object with ``update(held_batch, next_states, terminal)``,
       ``gamma``, ``discounting`` and a ``steps`` attribute (set to the
-      runner's total steps), or None.
+      runner's total steps), optionally ``end_trials(env_ids)`` (told when
+      trials end), or None.
     rewards: the learner's (goal, collision) weights, from `REWARDS`.
     on_step: called after every control step with a `StepBatch`.
   """
@@ -113,6 +115,8 @@ class TrialRunner:
     self.trial_collisions = np.zeros(n, np.int64)
     self.trial_onsets = np.zeros(n, np.int64)
     self.in_contact = np.zeros(n, bool)  # Whether the last step had a contact.
+    self.contact_run = np.zeros(n, np.int64)  # Steps of the contact going on, if any.
+    self.contact_lengths: list[list[int]] = [[] for _ in range(n)]  # This trial's, ended.
     self.trial_decisions = np.zeros(n, np.int64)
     self.states = {space: np.zeros(n, np.int64) for space in env.observe()}
     self.total_steps = 0
@@ -120,14 +124,16 @@ class TrialRunner:
   # --- Checkpoints ------------------------------------------------------------
 
   _ARRAYS = ("running", "waiting", "retired", "trial_steps", "trial_collisions", "trial_onsets",
-             "in_contact",
-             "trial_decisions")
+             "in_contact", "contact_run", "trial_decisions")
 
   def arrays(self) -> dict[str, np.ndarray]:
     """The runner's own state (not the env's or the learner's)."""
     arrays = {f"runner_{name}": getattr(self, name).copy() for name in self._ARRAYS}
     arrays |= {f"runner_state_{space}": values.copy() for space, values in self.states.items()}
     arrays["runner_total_steps"] = np.array([self.total_steps])
+    arrays["runner_contact_counts"] = np.array([len(c) for c in self.contact_lengths], np.int64)
+    arrays["runner_contact_lengths"] = np.array(
+        [length for lengths in self.contact_lengths for length in lengths], np.int64)
     return arrays | self.holds.arrays()
 
   def restore(self, arrays) -> None:
@@ -136,6 +142,10 @@ class TrialRunner:
     for space, values in self.states.items():
       values[:] = arrays[f"runner_state_{space}"]
     self.total_steps = int(arrays["runner_total_steps"][0])
+    ends = np.cumsum(arrays["runner_contact_counts"])
+    flat = arrays["runner_contact_lengths"].tolist()
+    self.contact_lengths = [flat[end - count:end] for end, count in
+                            zip(ends.tolist(), arrays["runner_contact_counts"].tolist())]
     self.holds.restore(arrays)
 
   # --- The loop ----------------------------------------------------------------
@@ -159,8 +169,10 @@ class TrialRunner:
         values[ids] = observed[space][ids]
       self.running[ids] = True
       self.trial_steps[ids] = self.trial_collisions[ids] = self.trial_decisions[ids] = 0
-      self.trial_onsets[ids] = 0
+      self.trial_onsets[ids] = self.contact_run[ids] = 0
       self.in_contact[ids] = False
+      for index in ids.tolist():
+        self.contact_lengths[index] = []
 
   def _end_trials(self, ended: np.ndarray, goal: np.ndarray) -> None:
     held = self.holds.finish(ended & self.holds.active)
@@ -168,18 +180,25 @@ class TrialRunner:
       # A goal ends the trial (no bootstrap); a time limit only truncates it.
       self.learner.update(held, decision_states(self.states, self.key)[held.env],
                           goal[held.env])
+    if self.learner is not None and hasattr(self.learner, "end_trials"):
+      self.learner.end_trials(np.flatnonzero(ended))
     for index in np.flatnonzero(ended).tolist():
+      if self.contact_run[index]:  # A contact going on when the trial ends.
+        self.contact_lengths[index].append(int(self.contact_run[index]))
+        self.contact_run[index] = 0
       self.on_trial_end(index, TrialOutcome(
           success=bool(goal[index]), steps=int(self.trial_steps[index]),
           collisions=int(self.trial_collisions[index]),
           collision_onsets=int(self.trial_onsets[index]),
-          decisions=int(self.trial_decisions[index])))
+          decisions=int(self.trial_decisions[index]),
+          contact_lengths=tuple(self.contact_lengths[index])))
     self.running[ended] = False
     self.waiting[ended] = True
 
   def step(self) -> None:
     """One control step of every running environment."""
-    decision = decision_states(self.states, self.key)
+    # A copy: for one space this is the live state array, updated after the step.
+    decision = decision_states(self.states, self.key).copy()
     deciding = self.running & self.holds.needs_decision(decision)
     held = self.holds.finish(deciding & self.holds.active)
     if self.learner is not None and len(held):
@@ -198,6 +217,11 @@ class TrialRunner:
     self.trial_steps[stepped] += 1
     self.trial_collisions += collision
     self.trial_onsets += collision & ~self.in_contact
+    released = stepped & self.in_contact & ~collision
+    for index in np.flatnonzero(released).tolist():
+      self.contact_lengths[index].append(int(self.contact_run[index]))
+    self.contact_run[released] = 0
+    self.contact_run += collision
     self.in_contact = np.where(stepped, collision, self.in_contact)
     self.total_steps += int(stepped.sum())
     for space, values in self.states.items():

@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer import tasks
-from mjsoccer.learners import coordination, dyna, exploration, qtable_io
+from mjsoccer.learners import coordination, dyna, exploration, qtable_io, traces
 from mjsoccer.perception import states
 from mjsoccer.tasks import vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
@@ -68,13 +68,16 @@ def _budget(args: TrainArgs, name: str) -> int:
 
 def _hyperparameters(args: TrainArgs, name: str) -> dict:
   discounting = args.qr_discounting if name == "qr" else args.qg_discounting
+  trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
   common = dict(max_hold_steps=args.max_hold_steps, discounting=discounting,
+                trace_lambda=trace_lambda,
                 replay_updates=args.replay_updates, replay_capacity=args.replay_capacity,
                 planning=[args.planning_sweeps, args.planning_interval, args.planning_min_count],
                 sim=args.sim, image_size=[args.image_width, args.image_height],
                 time_limit_steps=args.train_time_limit_steps, steps=_budget(args, name))
   if name == "qg":
-    return common | dict(alpha=args.qg_alpha, gamma=args.qg_gamma, temperature=[
+    return common | dict(alpha=args.qg_alpha, gamma=args.qg_gamma,
+                         initial_value=args.qg_initial_value, temperature=[
         args.qg_temperature_start, args.qg_temperature_end], mission_start=args.mission_start,
         mission_step=args.mission_step, mission_threshold=args.mission_threshold,
         mission_window=args.mission_window)
@@ -94,7 +97,8 @@ def _schedule(start_end, steps) -> exploration.TemperatureSchedule:
 
 
 def make_learner(args: TrainArgs, name: str, q: np.ndarray,
-                 replay_rng: np.random.Generator) -> agents.TabularLearner:
+                 replay_rng: np.random.Generator, num_envs: int = 1) -> agents.TabularLearner:
+  """Table ``name``'s learner, for ``num_envs`` environments (traces are per env)."""
   steps = _budget(args, name)
   n_states = q.shape[0]
   replay = dict(replay=agents.ReplayBuffer(args.replay_capacity) if args.replay_updates else None,
@@ -102,6 +106,9 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
                 model=dyna.TransitionModel(n_states, q.shape[1]) if args.planning_sweeps else None,
                 planning_interval=args.planning_interval, planning_sweeps=args.planning_sweeps,
                 planning_min_count=args.planning_min_count)
+  trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
+  if trace_lambda > 0:
+    replay["traces"] = traces.EligibilityTraces(num_envs, n_states, q.shape[1], trace_lambda)
   if name == "qg":
     temperature = agents.schedule_temperature(
         _schedule((args.qg_temperature_start, args.qg_temperature_end), steps))
@@ -127,7 +134,8 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
 
 def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
   if name in ("qg", "qr"):
-    return np.zeros((states.STATE_SPACE_SIZES[TABLE_JOBS[name].space], tasks.NUM_ACTIONS))
+    value = args.qg_initial_value if name == "qg" else 0.0
+    return np.full((states.STATE_SPACE_SIZES[TABLE_JOBS[name].space], tasks.NUM_ACTIONS), value)
   q_g = load_table(args, "qg", seed)
   q_r = load_table(args, "qr", seed)
   return np.array(coordination.get_coordination(name).initial_table(q_g, q_r), dtype=np.float64)
@@ -197,7 +205,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
     with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
     curriculum = _Curriculum(args.mission_start if with_missions else None, [])
-  learner = make_learner(args, name, q, replay_rng)
+  learner = make_learner(args, name, q, replay_rng, num_envs=env.num_envs)
 
   def next_trial(index):
     return vector.TrialStart(seed=None, mission_distance=curriculum.distance)
@@ -210,7 +218,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
               window[3] + outcome.collisions]
 
   runner = loop.TrialRunner(
-      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng),
+      env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
       next_trial=next_trial, on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps, learner=learner,
       rewards=loop.REWARDS[job.rewards])
@@ -225,6 +233,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     if learner.model is not None:
       learner.model.restore(saved)
       learner.decisions_since_planning = meta["decisions_since_planning"]
+    if learner.traces is not None:
+      learner.traces.restore(saved)
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
   next_greedy = (runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
@@ -252,6 +262,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       env_arrays, env_values = env.get_state()
       replay = learner.replay.arrays() if learner.replay is not None else {}
       model = learner.model.arrays() if learner.model is not None else {}
+      model |= learner.traces.arrays() if learner.traces is not None else {}
       files.write_npz_atomic(checkpoint, q=learner.q, **replay, **model, **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
@@ -369,42 +380,153 @@ def decide(policy, rng):
 
 
 TRANSFER_METHOD = "only_qg"
-"""The method also tested with projected states, to measure the transfer gap."""
+"""The method tested with rendered and with projected states: the transfer gap."""
+
+TESTS = ("main", "easy")
+"""Test sets: "main" (Table 1: random starts unless --eval-mission-distance) and
+"easy" (a second Table 1 from easy missions at --easy-eval-distance)."""
 
 
-def eval_path(out, method: str, seed: int, state_source: str = "rendered") -> pathlib.Path:
-  folder = "eval" if state_source == "rendered" else f"eval_{state_source}"
+def test_distance(args: TrainArgs, test: str) -> float | None:
+  """The mission distance of a test set (None: random placements anywhere)."""
+  if test not in TESTS:
+    raise ValueError(f"unknown test set {test!r}; choose one of: {', '.join(TESTS)}")
+  return args.eval_mission_distance if test == "main" else args.easy_eval_distance
+
+
+def tests_run(args: TrainArgs) -> tuple[str, ...]:
+  """The test sets of this run: the main one, and the easy one when it differs."""
+  if args.easy_eval_distance is None or args.easy_eval_distance == args.eval_mission_distance:
+    return ("main",)
+  return TESTS
+
+
+def gap_test(args: TrainArgs) -> str:
+  """Where the transfer gap is measured: the easy set (shots happen there) if any."""
+  return tests_run(args)[-1]
+
+
+def eval_path(out, method: str, seed: int, test: str = "main",
+              source: str | None = None) -> pathlib.Path:
+  """A method's test trials: ``eval[_easy]/<method>/seed<k>.json``; with a
+  ``source``, the transfer-gap copy ``gap_<source>/...``."""
+  folder = "eval" if test == "main" else f"eval_{test}"
+  if source is not None:
+    folder = f"gap_{source}"
   return pathlib.Path(out) / "phases" / folder / method / f"seed{seed}.json"
 
 
+def reference_path(out, policy: str, test: str) -> pathlib.Path:
+  return pathlib.Path(out) / "phases" / "reference" / test / f"{policy}.json"
+
+
 def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None = None,
-             state_source: str = "rendered") -> None:
+             test: str = "main", gap_source: str | None = None) -> None:
   """Tests `method` with seed `seed`'s tables on the common placements.
 
-  Tests use the rendered camera; ``state_source="projected"`` runs the same
-  trials (placements, enemy streams, ties) with states projected from the
-  geometry instead, for the transfer gap between the two.
+  Trial i starts from the placement seeded `trial_seed` for every method and
+  seed. Table 1's trials run where ``args.eval_sim`` says; ``gap_source``
+  ("rendered" or "projected") runs the transfer-gap copy in one dm_control
+  env instead, where the two sources share placements, enemy streams and ties.
   """
-  path = eval_path(args.out, method, seed, state_source)
-  partial = path.with_suffix(".partial.json")
+  source = gap_source or args.eval_sim
+  path = eval_path(args.out, method, seed, test, gap_source)
   if path.exists():
     return
-  trials = files.read_json(partial) if partial.exists() else []
+  trials = args.gap_trials if gap_source else args.eval_trials
   policy = build_policy(args, method, seed)
-  env = make_env(args, "shoot_avoid", seed=0, training=False, state_source=state_source)
-  steps = sum(t["steps"] for t in trials)
-  env.task.mission_distance = args.eval_mission_distance
-  for index in range(len(trials), args.eval_trials):
+  if source == "batched":
+    outcomes = _evaluate_batched(args, method, seed, policy, trials, test_distance(args, test))
+  else:
+    outcomes = _evaluate_single(args, method, seed, policy, trials, test_distance(args, test),
+                                source, path.with_suffix(".partial.json"), progress)
+  files.write_json_atomic(path, outcomes)
+  path.with_suffix(".partial.json").unlink(missing_ok=True)
+  if progress is not None:
+    progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
+
+
+def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: int,
+                      distance: float | None) -> list[dict]:
+  """The trials on the batched simulator; each trial's ties from its own generator.
+
+  Placements are common to every method; the enemy's random stream is the
+  batch's, so it is not (unlike the dm_control tests').
+  """
+  from mjsoccer.tasks import batched_env
+  env = batched_env.BatchedVectorEnv(
+      "shoot_avoid", min(args.num_envs, trials), seed=[args.eval_seed, seed, _TIE_SALT],
+      nthread=args.sim_threads, enemy_mode=args.enemy_mode, image_width=args.image_width,
+      image_height=args.image_height)
+  assigned = np.full(env.num_envs, -1)
+  rngs: list[np.random.Generator | None] = [None] * env.num_envs
+  counter = iter(range(trials))
+  outcomes: dict[int, dict] = {}
+
+  def next_trial(index):
+    trial = next(counter, None)
+    if trial is None:
+      return None
+    assigned[index] = trial
+    rngs[index] = tie_breaking_rng(args, trial, seed)
+    return vector.TrialStart(seed=trial_seed(args, trial), mission_distance=distance)
+
+  def choose(all_states, decision, ids):
+    g, r, c = (all_states[s] for s in ("g", "r", "c"))
+    return np.array([policy.act(int(g[i]), int(r[i]), int(c[i]), rngs[i]) for i in ids.tolist()])
+
+  def on_trial_end(index, outcome):
+    outcomes[int(assigned[index])] = dataclasses.asdict(outcome)
+
+  loop.TrialRunner(env, key=DECISION_SPACES[method], decide=choose, next_trial=next_trial,
+                   on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
+                   time_limit_steps=args.time_limit_steps).run()
+  env.close()
+  return [outcomes[t] for t in range(trials)]
+
+
+def _evaluate_single(args: TrainArgs, method: str, seed: int, policy, trials: int,
+                     distance: float | None, source: str, partial: pathlib.Path,
+                     progress: Progress | None) -> list[dict]:
+  """The trials in one dm_control env (rendered or projected), resumable per trial."""
+  done = files.read_json(partial) if partial.exists() else []
+  env = make_env(args, "shoot_avoid", seed=0, training=False,
+                 state_source="rendered" if source == "rendered" else "projected")
+  steps = sum(t["steps"] for t in done)
+  env.task.mission_distance = distance
+  for index in range(len(done), trials):
     env.task.reseed(trial_seed(args, index))
     rng = tie_breaking_rng(args, index, seed)
     outcome = episodes.run_trial(env, key=DECISION_SPACES[method], choose=decide(policy, rng),
                                  max_hold_steps=args.max_hold_steps)
-    trials.append(dataclasses.asdict(outcome))
+    done.append(dataclasses.asdict(outcome))
     steps += outcome.steps
-    files.write_json_atomic(partial, trials)
+    files.write_json_atomic(partial, done)
     if progress is not None:
-      rate = 100.0 * float(np.mean([t["success"] for t in trials]))
-      progress(steps, {"shoot%": round(rate, 1), "trials": len(trials)})
-  files.write_json_atomic(path, trials)
-  partial.unlink(missing_ok=True)
+      rate = 100.0 * float(np.mean([t["success"] for t in done]))
+      progress(steps, {"shoot%": round(rate, 1), "trials": len(done)})
   env.physics.close_renderers()
+  return done
+
+
+def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
+                       progress: Progress | None = None) -> None:
+  """Tests a hand-written reference policy (`mjsoccer.baselines`) on the
+  common trials of ``test``, in shoot_avoid (it ignores the enemy), with
+  projected states: the same states Table 1's batched tests see."""
+  from mjsoccer.baselines import evaluate as baselines
+  path = reference_path(args.out, policy_name, test)
+  if path.exists():
+    return
+  env = make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
+  env.task.mission_distance = test_distance(args, test)
+  reset, choose, max_hold_steps = baselines.make_decider(policy_name, env, args.max_hold_steps)
+  outcomes = []
+  for index in range(args.eval_trials):
+    env.task.reseed(trial_seed(args, index))
+    reset()
+    outcome = episodes.run_trial(env, key="g", choose=choose, max_hold_steps=max_hold_steps)
+    outcomes.append(dataclasses.asdict(outcome))
+    if progress is not None:
+      progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
+  files.write_json_atomic(path, outcomes)

@@ -20,6 +20,7 @@ import signal
 import sys
 import time
 
+import numpy as np
 from tqdm import tqdm
 
 from mjsoccer.training import files, phases, report, samples, stats, versions
@@ -31,21 +32,22 @@ _RESUMABLE_DIFFERENCES = {"out", "workers"}
 
 @dataclasses.dataclass(frozen=True)
 class Job:
-  kind: str  # "table", "eval" or "eval_projected"
-  name: str  # qg, qr, learn, scratch, or a method
+  kind: str  # "table", "eval", "gap" (the transfer-gap copy) or "reference"
+  name: str  # qg, qr, learn, scratch, a method, or a reference policy
   seed: int
   steps: int
   needs: tuple[tuple[str, int], ...] = ()
+  test: str = "main"  # The test set of an eval, gap or reference job.
+  source: str | None = None  # A gap job's states: "rendered" or "projected".
 
   @property
   def id(self) -> str:
-    prefix = "" if self.kind == "table" else f"{self.kind}/"
-    return f"{prefix}{self.name}/seed{self.seed}"
-
-  @property
-  def state_source(self) -> str:
-    """Where an eval job's states come from."""
-    return "projected" if self.kind == "eval_projected" else "rendered"
+    if self.kind == "table":
+      return f"{self.name}/seed{self.seed}"
+    if self.kind == "reference":
+      return f"reference/{self.test}/{self.name}"
+    kind = self.kind if self.source is None else f"{self.kind}_{self.source}"
+    return f"{kind}/{self.test}/{self.name}/seed{self.seed}"
 
 
 def plan(args: TrainArgs) -> list[Job]:
@@ -58,12 +60,18 @@ def plan(args: TrainArgs) -> list[Job]:
     for method in args.learned_methods:
       jobs.append(Job("table", method, seed, args.coord_steps, needs=(("qg", seed), ("qr", seed))))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
+  for test in phases.tests_run(args):
+    for policy in args.reference_policies:
+      jobs.append(Job("reference", policy, 0, eval_steps, test=test))
   for seed in args.seeds:
     for method in args.methods:
       needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
-      jobs.append(Job("eval", method, seed, eval_steps, needs=needs))
-      if method == phases.TRANSFER_METHOD:
-        jobs.append(Job("eval_projected", method, seed, eval_steps, needs=needs))
+      for test in phases.tests_run(args):
+        jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
+      if method == phases.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
+        for source in ("rendered", "projected"):
+          jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
+                          needs=needs, test=phases.gap_test(args), source=source))
   return jobs
 
 
@@ -81,8 +89,10 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
     updates.put((job.id, steps, figures))
   if job.kind == "table":
     phases.train_table(args, job.name, job.seed, progress)
+  elif job.kind == "reference":
+    phases.evaluate_reference(args, job.name, job.test, progress)
   else:
-    phases.evaluate(args, job.name, job.seed, progress, state_source=job.state_source)
+    phases.evaluate(args, job.name, job.seed, progress, test=job.test, gap_source=job.source)
   return job.id
 
 
@@ -90,7 +100,9 @@ def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
     return phases.qtable_path(args.out, job.name, job.seed).exists() and (
         pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
-  return phases.eval_path(args.out, job.name, job.seed, job.state_source).exists()
+  if job.kind == "reference":
+    return phases.reference_path(args.out, job.name, job.test).exists()
+  return phases.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
 
 
 def _check_resumable(args: TrainArgs) -> None:
@@ -169,46 +181,77 @@ def _drain(updates, progress, figures, bar) -> None:
     figures[job_id] = live
 
 
-def _trials(args: TrainArgs) -> dict:
-  trials = {}
-  for method in args.methods:
-    trials[method] = {
-        seed: [stats.TrialResult(t["success"], t["steps"], t["collisions"])
-               for t in files.read_json(phases.eval_path(args.out, method, seed))]
-        for seed in args.seeds}
-  return trials
+def _read_trials(path) -> list[dict]:
+  return files.read_json(path)
+
+
+def _as_results(trials: list[dict]) -> list[stats.TrialResult]:
+  return [stats.TrialResult(t["success"], t["steps"], t["collisions"]) for t in trials]
+
+
+def _trials(args: TrainArgs, test: str = "main") -> dict:
+  """method -> seed -> that seed's test trials of ``test``."""
+  return {method: {seed: _as_results(_read_trials(phases.eval_path(args.out, method, seed, test)))
+                   for seed in args.seeds}
+          for method in args.methods}
+
+
+def _reference_trials(args: TrainArgs, test: str) -> dict:
+  return {policy: {0: _as_results(_read_trials(phases.reference_path(args.out, policy, test)))}
+          for policy in args.reference_policies}
 
 
 def transfer_gap(args: TrainArgs) -> dict | None:
   """The same greedy policy on the same trials, with projected and rendered states."""
   method = phases.TRANSFER_METHOD
-  if method not in args.methods:
+  if method not in args.methods or not args.gap_trials:
     return None
-  pairs = []
-  for seed in args.seeds:
-    rendered = files.read_json(phases.eval_path(args.out, method, seed))
-    projected = files.read_json(phases.eval_path(args.out, method, seed, "projected"))
-    pairs += [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
+  seed, test = args.seeds[0], phases.gap_test(args)
+  rendered = _read_trials(phases.eval_path(args.out, method, seed, test, "rendered"))
+  projected = _read_trials(phases.eval_path(args.out, method, seed, test, "projected"))
+  pairs = [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
   rendered_rate = 100.0 * sum(r for r, _ in pairs) / len(pairs)
   projected_rate = 100.0 * sum(p for _, p in pairs) / len(pairs)
-  return dict(method=method, trials=len(pairs), rendered_shoot_rate=round(rendered_rate, 2),
+  return dict(method=method, seed=seed, test=test,
+              mission_distance=phases.test_distance(args, test), trials=len(pairs),
+              rendered_shoot_rate=round(rendered_rate, 2),
               projected_shoot_rate=round(projected_rate, 2),
               same_outcome=sum(r == p for r, p in pairs))
 
 
-def collision_measures(args: TrainArgs) -> dict:
-  """Per method: contact steps per step (Table 1's measure), contact onsets per
-  step, and the mean length of a contact (steps), over every test trial."""
+CONTACT_LENGTH_BINS = (1, 2, 6, 16, 31, 101)
+"""Lower edges of the contact-length histogram (control steps): 1, 2-5, 6-15, 16-30,
+31-100, 101+."""
+
+
+def _bin_labels() -> list[str]:
+  edges = CONTACT_LENGTH_BINS
+  labels = [str(lo) if hi - lo == 1 else f"{lo}-{hi - 1}" for lo, hi in zip(edges, edges[1:])]
+  return labels + [f"{edges[-1]}+"]
+
+
+def collision_measures(args: TrainArgs, test: str = "main") -> dict:
+  """Per method, over every test trial of ``test``: contact steps per step
+  (Table 1's measure), contact onsets per step, the mean length of a contact
+  (steps), and how contact lengths are distributed (`CONTACT_LENGTH_BINS`)."""
   measures = {}
   for method in args.methods:
     trials = [t for seed in args.seeds
-              for t in files.read_json(phases.eval_path(args.out, method, seed))]
+              for t in _read_trials(phases.eval_path(args.out, method, seed, test))]
     steps = sum(t["steps"] for t in trials)
     contact = sum(t["collisions"] for t in trials)
     onsets = sum(t.get("collision_onsets", 0) for t in trials)
-    measures[method] = dict(contact_steps_per_step=contact / steps if steps else None,
-                            onsets_per_step=onsets / steps if steps else None,
-                            mean_contact_steps=contact / onsets if onsets else None)
+    lengths = np.array([n for t in trials for n in t.get("contact_lengths", ())], np.int64)
+    counts = np.bincount(np.digitize(lengths, CONTACT_LENGTH_BINS) - 1,
+                         minlength=len(CONTACT_LENGTH_BINS)) if lengths.size else (
+                             np.zeros(len(CONTACT_LENGTH_BINS), np.int64))
+    measures[method] = dict(
+        contact_steps_per_step=contact / steps if steps else None,
+        onsets_per_step=onsets / steps if steps else None,
+        mean_contact_steps=contact / onsets if onsets else None,
+        median_contact_steps=float(np.median(lengths)) if lengths.size else None,
+        longest_contact_steps=int(lengths.max()) if lengths.size else None,
+        contact_length_histogram=dict(zip(_bin_labels(), counts.tolist())))
   return measures
 
 
@@ -218,23 +261,28 @@ def _collision_note(measures: dict) -> list[str]:
     if m["contact_steps_per_step"] is None:
       continue
     length = "no contact" if m["mean_contact_steps"] is None else (
-        f"{m['mean_contact_steps']:.1f} steps a contact")
+        f"contacts last {m['mean_contact_steps']:.1f} steps on average, median "
+        f"{m['median_contact_steps']:.0f}, longest {m['longest_contact_steps']}; by length "
+        + ", ".join(f"{k}: {v}" for k, v in m["contact_length_histogram"].items()))
     parts.append(f"{method} {m['contact_steps_per_step']:.4f} / {m['onsets_per_step']:.4f} "
                  f"({length})")
   if not parts:
     return []
   return ["Collisions per step counted two ways, contact steps / contact onsets (a contact "
-          "that begins), with the mean contact length: " + "; ".join(parts) + "."]
+          "that begins); Table 1 uses contact steps. " + "; ".join(parts) + "."]
 
 
 def _transfer_note(gap: dict | None) -> list[str]:
   if gap is None:
     return []
-  return [f"Transfer gap: on the same {gap['trials']} test trials (placements, enemy, ties), "
-          f"greedy {gap['method']} shot {gap['rendered_shoot_rate']:.1f} % with the rendered "
-          f"camera's states and {gap['projected_shoot_rate']:.1f} % with states projected from "
-          f"the geometry (the training simulator's); {gap['same_outcome']} of "
-          f"{gap['trials']} trials ended the same way."]
+  where = ("random starts" if gap["mission_distance"] is None
+           else f"easy missions at {gap['mission_distance']} m")
+  return [f"Transfer gap: on the same {gap['trials']} test trials ({where}; placements, enemy "
+          f"streams and ties shared), greedy {gap['method']} of seed {gap['seed']} shot "
+          f"{gap['rendered_shoot_rate']:.1f} % with the rendered camera's states and "
+          f"{gap['projected_shoot_rate']:.1f} % with states projected from the geometry (what "
+          f"the batched simulator sees); {gap['same_outcome']} of {gap['trials']} trials ended "
+          "the same way."]
 
 
 GREEDY_SUFFIX = " greedy"
@@ -269,21 +317,35 @@ NOTES = (
 )
 
 
+EVAL_SOURCE_NOTES = {
+    "batched": "Table 1's test trials ran on the batched simulator (projected states, the "
+               "enemy's random stream shared by the batch, so placements but not enemy moves "
+               "are common to the methods); the transfer-gap note checks the rendered camera.",
+    "rendered": "Table 1's test trials used the rendered camera.",
+    "projected": "Table 1's test trials ran in one dm_control env with projected states."}
+
+
+def distribution_text(distance: float | None) -> str:
+  """Where a test's trials start, in words."""
+  if distance is None:
+    return ("random starts: non-overlapping placements of robot, ball and enemy anywhere on "
+            "the field, the robot facing any way")
+  return (f"easy missions: the ball within {distance} m of the goal, the robot behind it, "
+          "the enemy anywhere")
+
+
 def _notes(args: TrainArgs, curves: dict) -> list[str]:
   notes = list(NOTES)
   if args.sim == "batched":
     notes.append(f"The tables were learned on the batched, render-free simulator ({args.num_envs} "
                  "simulations in one mujoco.batch.Batch, states projected from the geometry "
-                 "through the same quantisers); every test trial used the rendered camera.")
+                 "through the same quantisers as the camera's).")
   else:
     notes.append("The tables were learned on the rendered camera (--sim rendered).")
-  if args.eval_mission_distance is None:
-    notes.append("Test trials start from random, non-overlapping placements anywhere on the "
-                 "field, the robot facing any way.")
-  else:
-    notes.append(f"Test trials start from easy missions: the ball within "
-                 f"{args.eval_mission_distance} m of the goal and the robot behind it, not "
-                 "from random placements anywhere.")
+  notes.append(EVAL_SOURCE_NOTES[args.eval_sim])
+  for test in phases.tests_run(args):
+    notes.append(f"Table 1 {'(main)' if test == 'main' else 'again'}: "
+                 f"{distribution_text(phases.test_distance(args, test))}.")
   reached = {seed: [p for p in points if "mission_distance" in p][-1]["mission_distance"]
              for seed, points in curves.get("qg", {}).items()
              if any("mission_distance" in p for p in points)}
@@ -298,39 +360,63 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
   return notes
 
 
+def _test_table(args: TrainArgs, test: str) -> tuple[dict, report.TestTable]:
+  """The trials and the summarised Table 1 of one test set."""
+  trials = _trials(args, test)
+  summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
+  comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
+                                    seed=args.eval_seed)
+                 if "learn" in args.methods and len(args.methods) > 1 else None)
+  references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
+                                seed=args.eval_seed) if args.reference_policies else None)
+  return trials, report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
+                                  comparisons, references)
+
+
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   out = pathlib.Path(args.out)
-  trials = _trials(args)
-  summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
-  learned = "learn" in args.methods
-  comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
-                                    seed=args.eval_seed) if learned and len(args.methods) > 1
-                 else None)
+  tables = {test: _test_table(args, test)[1] for test in phases.tests_run(args)}
+  main = tables["main"]
   curves = _curves(args)
   plots = []
   if args.learned_methods:
     names = [n for m in args.learned_methods for n in (m, m + GREEDY_SUFFIX) if n in curves]
     report.plot_learning_curves(out / "learning_curves.png", curves, names=names)
     plots.append("learning_curves.png")
+  reference_lines = _reference_lines(tables["main"])
   report.plot_behaviour_curves(out / "behaviour_curves.png", curves,
-                               shoot_names=[n for n in ("qg", "qg" + GREEDY_SUFFIX) if n in curves])
+                               shoot_names=[n for n in ("qg", "qg" + GREEDY_SUFFIX) if n in curves],
+                               reference_lines=reference_lines)
   plots.append("behaviour_curves.png")
   recorded = []
   for method in args.methods:
     recorded += samples.record_samples(args, method, args.seeds[0])
   gap = transfer_gap(args)
-  collisions = collision_measures(args)
-  extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=comparisons, plots=plots,
+  collisions = {test: collision_measures(args, test) for test in tables}
+  extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=main.comparisons, plots=plots,
                transfer_gap=gap, collision_measures=collisions,
+               references={t: table.references for t, table in tables.items()},
+               tables={t: dict(distribution=table.distribution, summary=table.summary,
+                               comparisons=table.comparisons)
+                       for t, table in tables.items() if t != "main"},
                recordings=recorded, curves=curves,
                qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
-  report.write_results_json(out / "results.json", summary, args=args.to_json(),
+  report.write_results_json(out / "results.json", main.summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
-  report.write_results_md(out / "results.md", summary, comparisons, args=args.to_json(),
+  report.write_results_md(out / "results.md", main.summary, main.comparisons, args=args.to_json(),
                           wall_time_s=wall_time_s,
                           notes=_notes(args, curves) + _transfer_note(gap)
-                          + _collision_note(collisions))
-  return summary
+                          + _collision_note(collisions["main"]),
+                          distribution=main.distribution, references=main.references,
+                          extra_tables=[t for name, t in tables.items() if name != "main"])
+  return main.summary
+
+
+def _reference_lines(table: report.TestTable) -> dict[str, float]:
+  """Shoot rates of the reference policies in the main test, for the curves' plot."""
+  return {f"{name} (main test)": entry[stats.SHOOT_RATE]["mean"]
+          for name, entry in (table.references or {}).items()
+          if entry[stats.SHOOT_RATE]["mean"] is not None}
 
 
 def run(args: TrainArgs, echo=sys.stderr) -> dict:

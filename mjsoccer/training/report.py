@@ -493,26 +493,73 @@ def _paper_learn_section(summary) -> list[str]:
 
 # results.md.
 
+REFERENCE_LABELS = {
+    "ground_truth": "ground-truth controller: true poses, every step, ignores the enemy",
+    "state": "hand-written on S^g with an orbit and a 2-value memory",
+    "state_memoryless": "hand-written pure S^g table (what a Q-table can express)"}
+
+
+@dataclasses.dataclass(frozen=True)
+class TestTable:
+  """One Table 1 of a run: its trials' start distribution and figures.
+
+  ``references`` summarises the hand-written reference policies on the same
+  trials (one "seed" each), or is None.
+  """
+  distribution: str  # e.g. "random starts anywhere on the field"
+  summary: Mapping[str, Mapping[str, Any]]
+  comparisons: Mapping[str, Any] | None = None
+  references: Mapping[str, Mapping[str, Any]] | None = None
+
+
+def _reference_table(references: Mapping[str, Mapping[str, Any]]) -> list[str]:
+  lines = ["| reference policy | " + " | ".join(METRIC_NAMES[m] for m in stats.METRICS) + " |",
+           "|---|" + "---|" * len(stats.METRICS)]
+  for name, entry in references.items():
+    label = f"`{name}` ({REFERENCE_LABELS.get(name, name)})"
+    lines.append(f"| {label} | " + " | ".join(_mean_and_ci(m, entry) for m in stats.METRICS)
+                 + " |")
+  return lines
+
+
+def _table_section(title: str, table: TestTable) -> list[str]:
+  lines = [f"## {title}", "", f"Trials: {table.distribution}.",
+           "Ours: mean [95% CI]. Paper: Asada et al. 1994, Table 1.", "",
+           *_table(table.summary), ""]
+  if table.references:
+    lines += ["Reference policies, no learning, on the same trials (one run each; the "
+              "interval covers placements only):", "", *_reference_table(table.references), ""]
+  return lines
+
+
 def render_results_md(summary: Mapping[str, Mapping[str, Any]],
                       comparisons: Mapping[str, Any] | None, *,
                       args: Mapping[str, Any], wall_time_s: float,
-                      notes: Sequence[str]) -> str:
-  """The text of results.md (see `write_results_md`)."""
+                      notes: Sequence[str], distribution: str | None = None,
+                      references: Mapping[str, Mapping[str, Any]] | None = None,
+                      extra_tables: Sequence[TestTable] = ()) -> str:
+  """The text of results.md (see `write_results_md`).
+
+  ``summary`` and ``comparisons`` are the main test's Table 1; each of
+  ``extra_tables`` (another start distribution) gets its own table and
+  discussion of the paper's claims.
+  """
   _check_summary(summary)
   counts = sorted({(e["n_trials"], e["n_seeds"]) for e in summary.values()})
   count_text = "; ".join(f"{n} trials over {m} training seed"
                          f"{'s' if m != 1 else ''}" for n, m in counts)
   boot = sorted({(e.get("n_bootstrap"), e.get("bootstrap_seed"))
                  for e in summary.values()}, key=str)
+  main = TestTable(distribution or "as in the notes", summary, comparisons, references)
   lines = ["# Results: coordinating shooting and avoiding (Table 1)", "",
            f"Each method was evaluated on the same initial placements "
-           f"({count_text}); the run took {_format_duration(wall_time_s)}.",
-           "",
-           "## Table 1, ours beside the paper's", "",
-           "Ours: mean [95% CI]. Paper: Asada et al. 1994, Table 1.", "",
-           *_table(summary), "",
-           "## How the intervals were computed", "",
-           METRIC_DEFINITIONS, "", stats.INTERVALS_PARAGRAPH, ""]
+           f"({count_text}); the run took {_format_duration(wall_time_s)}.", ""]
+  if extra_tables:
+    lines += ["Tables in this file: the main test (" + main.distribution + ")"
+              + "".join(f"; then {t.distribution}" for t in extra_tables) + ".", ""]
+  lines += [*_table_section("Table 1, ours beside the paper's", main),
+            "## How the intervals were computed", "",
+            METRIC_DEFINITIONS, "", stats.INTERVALS_PARAGRAPH, ""]
   for n_bootstrap, seed in boot:
     if n_bootstrap is not None:
       lines.append(f"We drew B = {n_bootstrap} resamples with bootstrap seed "
@@ -528,8 +575,16 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
             *_ordering_section(summary, comparisons), "",
             *_best_section(summary, comparisons), "",
             *_scratch_section(summary, comparisons), "",
-            *_paper_learn_section(summary), "",
-            "### (e) Notes: how this run differs from the paper", ""]
+            *_paper_learn_section(summary), ""]
+  for table in extra_tables:
+    _check_summary(table.summary)
+    lines += [*_table_section(f"Table 1 again, from {table.distribution}", table),
+              "### Discussion of this table", "",
+              *_ordering_section(table.summary, table.comparisons), "",
+              *_best_section(table.summary, table.comparisons), "",
+              *_scratch_section(table.summary, table.comparisons), "",
+              *_paper_learn_section(table.summary), ""]
+  lines += ["## Notes: how this run differs from the paper", ""]
   lines += [f"- {note}" for note in notes] or ["- None recorded."]
   lines += ["", "## Per-seed figures", "", *_per_seed_table(summary), "",
             "## Arguments", ""]
@@ -541,10 +596,11 @@ def write_results_md(path: str | os.PathLike,
                      summary: Mapping[str, Mapping[str, Any]],
                      comparisons: Mapping[str, Any] | None, *,
                      args: Mapping[str, Any], wall_time_s: float,
-                     notes: Sequence[str]) -> pathlib.Path:
-  """results.md: Table 1 ours vs the paper's, the intervals, a discussion."""
+                     notes: Sequence[str], **tables) -> pathlib.Path:
+  """results.md: Table 1 ours vs the paper's, the intervals, a discussion
+  (``tables``: `render_results_md`'s distribution, references, extra_tables)."""
   text = render_results_md(summary, comparisons, args=args,
-                           wall_time_s=wall_time_s, notes=notes)
+                           wall_time_s=wall_time_s, notes=notes, **tables)
   return _write_atomic(path, text.encode())
 
 
@@ -559,6 +615,7 @@ class CurvePanel:
   names: tuple[str, ...]  # curve names, one line each
   twin_metric: str | None = None  # drawn dashed on a right-hand axis
   twin_ylabel: str = ""
+  lines: Mapping[str, float] = dataclasses.field(default_factory=dict)  # label -> level
 
 
 def _seed_series(points: CurvePoints,
@@ -624,6 +681,9 @@ def plot_curves(path_png: str | os.PathLike,
         drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
                              f"{name} {panel.twin_ylabel}", _color(name, i),
                              "--")
+    for j, (label, level) in enumerate(panel.lines.items()):
+      axis.axhline(level, color=f"C{(j + 5) % 10}", linestyle=":", linewidth=1.5,
+                   label=f"{label}: {level:.0f}")
     axis.set(title=panel.title, xlabel="training control steps",
              ylabel=panel.ylabel)
     axis.grid(alpha=0.3)
@@ -659,11 +719,13 @@ def plot_learning_curves(path_png: str | os.PathLike,
 def plot_behaviour_curves(path_png: str | os.PathLike,
                           curves: Curves, *,
                           shoot_names: Sequence[str] = ("qg",),
-                          avoid_name: str = "qr") -> pathlib.Path:
-  """Q^g: shooting rate and mission distance (twin axis); Q^r: collisions."""
+                          avoid_name: str = "qr",
+                          reference_lines: Mapping[str, float] | None = None) -> pathlib.Path:
+  """Q^g: shooting rate and mission distance (twin axis), with reference
+  shoot rates as dotted lines; Q^r: collisions."""
   return plot_curves(path_png, curves, [
       CurvePanel("Shooting ($Q^g$)", stats.SHOOT_RATE, "shooting rate (%)",
                  tuple(shoot_names), twin_metric=MISSION_DISTANCE,
-                 twin_ylabel="mission distance"),
+                 twin_ylabel="mission distance", lines=dict(reference_lines or {})),
       CurvePanel("Avoiding ($Q^r$)", stats.COLLISIONS_PER_STEP,
                  "collisions / step", (avoid_name,))])
