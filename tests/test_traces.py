@@ -87,3 +87,36 @@ def test_trial_end_forgets_the_traces():
 def test_bad_lambda_is_refused():
   with pytest.raises(ValueError, match="lambda"):
     traces.EligibilityTraces(1, 2, 9, 1.5)
+
+
+def test_naive_traces_are_not_cut_by_exploration():
+  t = traces.EligibilityTraces(1, 4, q_learning.N_ACTIONS, 1.0, cut=False)
+  q = np.zeros((4, q_learning.N_ACTIONS))
+  one = np.array([0])
+  t.update(q, one, np.array([0]), np.array([FORWARD]), np.zeros(1), np.ones(1), np.array([1]),
+           np.zeros(1, bool), 0.5, "max")
+  t.note_actions(one, np.array([False]))
+  t.update(q, one, np.array([1]), np.array([2]), np.array([3.0]), np.ones(1), np.array([2]),
+           np.array([True]), 0.5, "max")
+  assert q[0, FORWARD] == pytest.approx(1.5)
+
+
+def test_optimistic_values_make_a_greedy_learner_try_every_action_once():
+  """Optimistic initial values (--qg-initial-value): each tried action that leads
+  nowhere falls below the untried ones, so a greedy learner finds FORWARD in at
+  most 9 decisions per cell of the chain."""
+  length = 4
+  q = np.full((8, q_learning.N_ACTIONS), 3.0)
+  learner = agents.TabularLearner(q, alpha=0.5, gamma=0.9, backup=agents.BACKUP_MAX,
+                                  discounting="decision", temperature=lambda steps: 1e-12)
+  outcomes = []
+  rng = np.random.default_rng(1)
+  runner = loop.TrialRunner(ChainEnv(1, length=length), key="g",
+                            decide=lambda s, d, ids: learner.choose(d[ids], rng, envs=ids),
+                            next_trial=lambda i: TrialStart() if not outcomes else None,
+                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=2,
+                            time_limit_steps=1000, learner=learner,
+                            rewards=loop.REWARDS["shoot"])
+  runner.run()
+  assert outcomes[0].success
+  assert outcomes[0].decisions <= q_learning.N_ACTIONS * length

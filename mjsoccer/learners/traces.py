@@ -10,8 +10,12 @@ semi-MDP of held actions: each environment keeps a replacing trace over
 updates every pair in proportion to its trace, not only (s, a). Between
 holds a trace decays by ``B * lambda``; an exploratory (non-greedy) action
 cuts it to zero, so credit only flows back along greedy actions, as
-Watkins' rule requires for an off-policy max backup. With ``lambda = 0``
-this is one-step Q-learning (eq. 4/7) exactly.
+Watkins' rule requires for an off-policy max backup. ``cut=False`` keeps
+the traces through exploratory actions ("naive" Q(lambda), Sutton & Barto
+1998, section 7.6): credit then follows the behaviour actually taken, closer
+to Sarsa(lambda) and Monte-Carlo returns, which is what aliased, non-Markov
+states favour (Loch & Singh 1998). With ``lambda = 0`` either is one-step
+Q-learning (eq. 4/7) exactly.
 
 Updates of one batch (several environments' holds ending at the same step)
 are combined as `q_learning.batch_update` combines repeated pairs: a pair
@@ -35,15 +39,20 @@ def check_lambda(value: float) -> float:
 class EligibilityTraces:
   """One replacing trace per environment over a (n_states, n_actions) table."""
 
-  def __init__(self, num_envs: int, n_states: int, n_actions: int, trace_lambda: float):
+  def __init__(self, num_envs: int, n_states: int, n_actions: int, trace_lambda: float,
+               cut: bool = True):
     self.trace_lambda = check_lambda(trace_lambda)
+    self.cut = bool(cut)
     self.values = np.zeros((num_envs, n_states, n_actions))
     # The decay to apply before an environment's next hold is credited:
     # B * lambda of its last hold, or 0 after a trial end or an exploratory action.
     self.pending_decay = np.zeros(num_envs)
 
   def note_actions(self, envs: np.ndarray, greedy: np.ndarray) -> None:
-    """Records the actions just chosen: a non-greedy one cuts its env's trace."""
+    """Records the actions just chosen: a non-greedy one cuts its env's trace
+    (Watkins; nothing is cut with ``cut=False``)."""
+    if not self.cut:
+      return
     envs = np.asarray(envs, np.int64)
     self.pending_decay[envs[~np.asarray(greedy, bool)]] = 0.0
 

@@ -35,10 +35,19 @@ class Variant:
   overrides: dict
 
 
+OLD_ALPHA = dict(qg_alpha=0.25)
+"""The learning rate of the default run before this ablation; the first rows ran on it."""
+
 VARIANTS = {
-    "default": Variant("none (the default run's Q^g)", "as `python -m mjsoccer.train`", {}),
-    "paper_online": Variant("experience replay", "off: one update per real transition "
-                            "(the paper's online Q-learning)", dict(replay_updates=0)),
+    "default": Variant("none (the default run's Q^g)", "as `python -m mjsoccer.train`: "
+                       "alpha 0.05, 16 replays per update, smdp gamma 0.8, Boltzmann "
+                       "0.1 -> 0.02, easy missions from 0.35 m", {}),
+    "alpha_0.25": Variant("learning rate", "alpha 0.25 (the default before this ablation)",
+                          OLD_ALPHA),
+    "online": Variant("experience replay", "off: one update per real transition (the "
+                      "paper's online Q-learning)", dict(replay_updates=0)),
+    "online_alpha_0.25": Variant("experience replay", "off, alpha 0.25",
+                                 dict(OLD_ALPHA, replay_updates=0)),
     "decision_discount": Variant("discount semantics", "gamma 0.8 per held action "
                                  "(not per control step)",
                                  dict(qg_discounting="decision", qg_gamma=0.8)),
@@ -50,10 +59,18 @@ VARIANTS = {
                           dict(qg_initial_value=3.0)),
     "q_lambda": Variant("eligibility traces", "Watkins' Q(lambda), lambda 0.9",
                         dict(qg_lambda=0.9)),
-    "q_lambda_decision": Variant("eligibility traces", "Q(lambda 0.9) with gamma 0.8 per held "
-                                 "action", dict(qg_lambda=0.9, qg_discounting="decision")),
-    "q_lambda_smdp_0.99": Variant("eligibility traces", "Q(lambda 0.9) with gamma 0.99 per "
-                                  "control step", dict(qg_lambda=0.9, qg_gamma=0.99)),
+    "q_lambda_alpha_0.25": Variant("eligibility traces", "Watkins' Q(lambda 0.9), alpha 0.25",
+                                   dict(OLD_ALPHA, qg_lambda=0.9)),
+    "q_lambda_decision_alpha_0.25": Variant(
+        "eligibility traces", "Watkins' Q(lambda 0.9), gamma 0.8 per held action, alpha 0.25",
+        dict(OLD_ALPHA, qg_lambda=0.9, qg_discounting="decision")),
+    "naive_q_lambda_alpha_0.25": Variant(
+        "eligibility traces", "naive Q(lambda 0.95), traces kept through exploratory "
+        "actions, gamma 0.8 per held action, alpha 0.25",
+        dict(OLD_ALPHA, qg_lambda=0.95, trace_cut=False, qg_discounting="decision")),
+    "naive_q_lambda_smdp_alpha_0.25": Variant(
+        "eligibility traces", "naive Q(lambda 0.95), gamma 0.8 per control step, alpha 0.25",
+        dict(OLD_ALPHA, qg_lambda=0.95, trace_cut=False)),
     "dyna": Variant("Dyna-Q", "30 expected sweeps every 5,000 decisions",
                     dict(planning_sweeps=30, planning_interval=5000)),
     "no_curriculum": Variant("curriculum (LEM)", "off: every training trial from a random start",
@@ -143,7 +160,7 @@ def run(args: AblationArgs, echo=sys.stderr) -> dict:
     for future in concurrent.futures.as_completed(futures):
       result = future.result()
       print(json.dumps(result), file=echo, flush=True)
-      results[result["variant"]].append(result)
+      results[futures[future][0]].append(result)
   for rows in results.values():
     rows.sort(key=lambda r: r["seed"])
   files.write_json_atomic(out / "ablation.json", dict(args=dataclasses.asdict(args),

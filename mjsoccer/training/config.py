@@ -58,7 +58,8 @@ class TrainArgs:
   enemy_mode: str = _arg("paper", f"enemy: {', '.join(enemy_lib.ENEMY_MODES)}")
   # Shooting, Q^g (eq. 4-6) with easy missions.
   qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
-  qg_alpha: float = _arg(0.25, "learning rate of Q^g")
+  qg_alpha: float = _arg(0.05, "learning rate of Q^g (0.25 before the ablation of "
+                               "docs/learning.md: noisier, half the easy-mission shots)")
   qg_gamma: float = _arg(0.8, "discount of Q^g (paper: 0.8)")
   qg_discounting: str = _arg("smdp", "Q^g (and learn, scratch) discount a k-step hold by "
                                      "gamma^k ('smdp') or by gamma once ('decision')")
@@ -66,6 +67,8 @@ class TrainArgs:
   qg_temperature_end: float = _arg(0.02, "... and at the end of its steps")
   qg_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of Q^g per held action "
                               "(times the hold's discount); 0: one-step Q-learning (eq. 4)")
+  trace_cut: bool = _arg(True, "Q(lambda): cut traces at exploratory actions (Watkins) or "
+                               "keep them (naive Q(lambda))")
   qg_initial_value: float = _arg(0.0, "Q^g's initial values; > 0 is optimistic (the goal "
                                      "reward is 3)")
   mission_start: float | None = _arg(0.35, "easy missions: first ball-to-goal distance (m); "
@@ -74,7 +77,7 @@ class TrainArgs:
   mission_threshold: float = _arg(0.5, "easy missions: success rate that promotes")
   mission_window: int = _arg(20, "easy missions: trials per promotion decision")
   # Avoiding, Q^r (eq. 7-9).
-  qr_steps: int = _arg(40_000, "control steps to learn Q^r in the avoid task")
+  qr_steps: int = _arg(100_000, "control steps to learn Q^r in the avoid task")
   qr_alpha: float = _arg(0.25, "learning rate of Q^r")
   qr_gamma: float = _arg(0.1, "discount of Q^r (paper: 0.1)")
   qr_discounting: str = _arg("decision", "Q^r's discounting over a hold: 'decision' or 'smdp'")
@@ -84,7 +87,7 @@ class TrainArgs:
   switch_rule: str = _arg("only_enemy_large",
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
   coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
-  coord_alpha: float = _arg(0.25, "learning rate of Q^c")
+  coord_alpha: float = _arg(0.05, "learning rate of Q^c (as Q^g's)")
   coord_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of learn's and scratch's Q^c")
   coord_missions: bool = _arg(True, "learn and scratch also start from easy missions that "
                                     "move out as they succeed (as Q^g does)")
@@ -104,7 +107,7 @@ class TrainArgs:
       None, "test from easy missions at this ball-to-goal distance (m) instead of "
             "random placements anywhere (None)")
   easy_eval_distance: float | None = _arg(
-      0.6, "also test every method from easy missions at this ball-to-goal distance (m): a "
+      0.4, "also test every method from easy missions at this ball-to-goal distance (m): a "
            "second Table 1 (None: only the main test)")
   gap_trials: int = _arg(100, "trials of the transfer-gap check: greedy only_qg of the first seed "
                               "with rendered and with projected states, same trials (0: off)")

@@ -70,7 +70,7 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
   discounting = args.qr_discounting if name == "qr" else args.qg_discounting
   trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
   common = dict(max_hold_steps=args.max_hold_steps, discounting=discounting,
-                trace_lambda=trace_lambda,
+                trace_lambda=trace_lambda, trace_cut=args.trace_cut,
                 replay_updates=args.replay_updates, replay_capacity=args.replay_capacity,
                 planning=[args.planning_sweeps, args.planning_interval, args.planning_min_count],
                 sim=args.sim, image_size=[args.image_width, args.image_height],
@@ -108,7 +108,8 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
                 planning_min_count=args.planning_min_count)
   trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
   if trace_lambda > 0:
-    replay["traces"] = traces.EligibilityTraces(num_envs, n_states, q.shape[1], trace_lambda)
+    replay["traces"] = traces.EligibilityTraces(num_envs, n_states, q.shape[1], trace_lambda,
+                                                cut=args.trace_cut)
   if name == "qg":
     temperature = agents.schedule_temperature(
         _schedule((args.qg_temperature_start, args.qg_temperature_end), steps))
@@ -147,23 +148,43 @@ def load_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
 
 
 @dataclasses.dataclass
-class _Curriculum:
-  """Learning from easy missions [8]: the start moves out as the robot succeeds."""
-  distance: float | None
-  window: list
+class Curriculum:
+  """Learning from easy missions [8]: the start moves out as the robot succeeds.
 
-  def record(self, success: bool, args: TrainArgs) -> None:
-    if self.distance is None:
+  Promotions are judged on cohorts: the first ``mission_window`` trials
+  started at the current distance, once every one of them has ended. With
+  many environments in parallel, judging trials in the order they end would
+  see the quick successes first and promote on them alone.
+  """
+  distance: float | None
+  started: int = 0  # Cohort trials started at this distance.
+  results: list = dataclasses.field(default_factory=list)  # Outcomes of cohort trials ended.
+  members: list = dataclasses.field(default_factory=list)  # Envs running a cohort trial.
+
+  def start(self, env_index: int, args: TrainArgs) -> float | None:
+    """The distance of ``env_index``'s next trial (None: a random start)."""
+    if self.distance is not None and self.started < args.mission_window:
+      self.started += 1
+      self.members.append(int(env_index))
+    return self.distance
+
+  def record(self, env_index: int, success: bool, args: TrainArgs) -> None:
+    if int(env_index) not in self.members:
+      return  # Not a cohort trial: started at an older distance, or after the cohort.
+    self.members.remove(int(env_index))
+    self.results.append(bool(success))
+    if len(self.results) < args.mission_window:
       return
-    self.window.append(bool(success))
-    if len(self.window) < args.mission_window:
-      return
-    rate = float(np.mean(self.window))
-    self.window = []
+    rate = float(np.mean(self.results))
+    self.started, self.results, self.members = 0, [], []
     if rate >= args.mission_threshold:
       self.distance += args.mission_step
       if self.distance > MISSION_FULL_FIELD:
         self.distance = None  # Graduated: placements anywhere on the field.
+
+  def state(self) -> dict:
+    return dict(distance=self.distance, started=self.started, results=self.results,
+                members=self.members)
 
 
 # Beyond this ball-to-goal distance (m) an easy mission is no easier than a
@@ -197,23 +218,23 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     meta = files.read_json(phase / "checkpoint.json")
     q = np.array(saved["q"])
     trials, curves, window = meta["trials"], meta["curves"], meta["curve_window"]
-    curriculum = _Curriculum(meta["mission_distance"], meta["mission_window"])
+    curriculum = Curriculum(**meta["curriculum"])
   else:
     saved = meta = None
     q = _initial_table(args, name, seed)
     trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
     with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
-    curriculum = _Curriculum(args.mission_start if with_missions else None, [])
+    curriculum = Curriculum(args.mission_start if with_missions else None)
   learner = make_learner(args, name, q, replay_rng, num_envs=env.num_envs)
 
   def next_trial(index):
-    return vector.TrialStart(seed=None, mission_distance=curriculum.distance)
+    return vector.TrialStart(seed=None, mission_distance=curriculum.start(index, args))
 
   def on_trial_end(index, outcome):
     nonlocal trials, window
     trials += 1
-    curriculum.record(outcome.success, args)
+    curriculum.record(index, outcome.success, args)
     window = [window[0] + 1, window[1] + outcome.success, window[2] + outcome.steps,
               window[3] + outcome.collisions]
 
@@ -267,7 +288,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, curves=curves, curve_window=window,
-          mission_distance=curriculum.distance, mission_window=curriculum.window,
+          curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=learner.decisions_since_planning,
           replay_rng=replay_rng.bit_generator.state))
