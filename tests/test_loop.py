@@ -281,53 +281,49 @@ def test_dyna_sweep_is_the_expected_backup_over_counted_outcomes():
   np.testing.assert_array_equal(restored.pair_counts(), model.pair_counts())
 
 
+class ContactEnv(ChainEnv):
+  """The chain, with robot-enemy contact at the trial's steps where ``contact(step)``."""
+
+  def __init__(self, contact, **kwargs):
+    super().__init__(1, **kwargs)
+    self.contact = contact
+
+  def start_trials(self, ids, starts):
+    super().start_trials(ids, starts)
+    self.clock = np.zeros(self.num_envs, np.int64)
+
+  def step(self, actions, running):
+    result = super().step(actions, running)
+    self.clock += 1
+    return VectorStep(result.states, result.goal, self.contact(self.clock))
+
+
+def _contact_runner(env, outcomes, time_limit_steps):
+  return loop.TrialRunner(env, key="g", decide=lambda s, d, ids: np.zeros(1),
+                          next_trial=lambda i: TrialStart() if not outcomes else None,
+                          on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
+                          time_limit_steps=time_limit_steps)
+
+
 def test_runner_counts_contact_steps_and_contact_onsets():
-  class Bumps(ChainEnv):
-    """Contact at steps 2, 3, 4, 7 and 10 of each trial: 5 contact steps, 3 onsets."""
-    def start_trials(self, ids, starts):
-      super().start_trials(ids, starts)
-      self.clock = np.zeros(self.num_envs, np.int64)
-
-    def step(self, actions, running):
-      result = super().step(actions, running)
-      self.clock += 1
-      collision = np.isin(self.clock, [2, 3, 4, 7, 10])
-      return VectorStep(result.states, result.goal, collision)
-
   outcomes = []
-  runner = loop.TrialRunner(Bumps(1, length=100), key="g", decide=lambda s, d, ids: np.zeros(1),
-                            next_trial=lambda i: TrialStart() if not outcomes else None,
-                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
-                            time_limit_steps=10)
-  runner.run()
+  # Contact at steps 2, 3, 4, 7 and 10 of the trial: 5 contact steps, 3 onsets.
+  env = ContactEnv(lambda step: np.isin(step, [2, 3, 4, 7, 10]), length=100)
+  _contact_runner(env, outcomes, time_limit_steps=10).run()
   assert (outcomes[0].collisions, outcomes[0].collision_onsets) == (5, 3)
   # The last contact is still going on when the time limit ends the trial.
   assert outcomes[0].contact_lengths == (3, 1, 1)
 
 
 def test_contact_lengths_survive_a_checkpoint_mid_contact():
-  class Pinned(ChainEnv):
-    """Contact from step 3 to step 8 of the trial."""
-    def start_trials(self, ids, starts):
-      super().start_trials(ids, starts)
-      self.clock = np.zeros(self.num_envs, np.int64)
-
-    def step(self, actions, running):
-      result = super().step(actions, running)
-      self.clock += 1
-      return VectorStep(result.states, result.goal, (self.clock >= 3) & (self.clock <= 8))
-
-  def make(outcomes):
-    return loop.TrialRunner(Pinned(1, length=100), key="g", decide=lambda s, d, ids: np.zeros(1),
-                            next_trial=lambda i: TrialStart() if not outcomes else None,
-                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
-                            time_limit_steps=12)
+  def pinned(step):  # Contact from step 3 to step 8.
+    return (step >= 3) & (step <= 8)
   first, second = [], []
-  runner = make(first)
+  runner = _contact_runner(ContactEnv(pinned, length=100), first, time_limit_steps=12)
   runner._start_waiting()
   for _ in range(5):
     runner.step()
-  resumed = make(second)
+  resumed = _contact_runner(ContactEnv(pinned, length=100), second, time_limit_steps=12)
   resumed.restore(runner.arrays())
   resumed.env.clock = runner.env.clock.copy()
   resumed.env.cell = runner.env.cell.copy()

@@ -37,16 +37,23 @@ def _chain_learner(trace_lambda):
   return learner
 
 
-def _one_trial(learner, length=6):
+def _learn_one_trial(learner, length, *, seed=0, max_hold_steps=30, time_limit_steps=50):
+  """One chain trial with ``learner`` deciding and learning; its outcome."""
   outcomes = []
-  rng = np.random.default_rng(0)
+  rng = np.random.default_rng(seed)
   runner = loop.TrialRunner(ChainEnv(1, length=length), key="g",
                             decide=lambda s, d, ids: learner.choose(d[ids], rng, envs=ids),
                             next_trial=lambda i: TrialStart() if not outcomes else None,
-                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=30,
-                            time_limit_steps=50, learner=learner, rewards=loop.REWARDS["shoot"])
+                            on_trial_end=lambda i, o: outcomes.append(o),
+                            max_hold_steps=max_hold_steps, time_limit_steps=time_limit_steps,
+                            learner=learner, rewards=loop.REWARDS["shoot"])
   runner.run()
   assert outcomes[0].success
+  return outcomes[0]
+
+
+def _one_trial(learner, length=6):
+  _learn_one_trial(learner, length)
   return learner.q[:6, FORWARD]
 
 
@@ -109,14 +116,5 @@ def test_optimistic_values_make_a_greedy_learner_try_every_action_once():
   q = np.full((8, q_learning.N_ACTIONS), 3.0)
   learner = agents.TabularLearner(q, alpha=0.5, gamma=0.9, backup=agents.BACKUP_MAX,
                                   discounting="decision", temperature=lambda steps: 1e-12)
-  outcomes = []
-  rng = np.random.default_rng(1)
-  runner = loop.TrialRunner(ChainEnv(1, length=length), key="g",
-                            decide=lambda s, d, ids: learner.choose(d[ids], rng, envs=ids),
-                            next_trial=lambda i: TrialStart() if not outcomes else None,
-                            on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=2,
-                            time_limit_steps=1000, learner=learner,
-                            rewards=loop.REWARDS["shoot"])
-  runner.run()
-  assert outcomes[0].success
-  assert outcomes[0].decisions <= q_learning.N_ACTIONS * length
+  outcome = _learn_one_trial(learner, length, seed=1, max_hold_steps=2, time_limit_steps=1000)
+  assert outcome.decisions <= q_learning.N_ACTIONS * length

@@ -19,7 +19,6 @@ on the rendered camera, on the same placements.
 
 from __future__ import annotations
 
-import argparse
 import concurrent.futures
 import dataclasses
 import json
@@ -209,15 +208,7 @@ def run(args: CeilingArgs, echo=sys.stderr) -> dict:
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.training.ceiling",
-                                   description=__doc__,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
-  for field in dataclasses.fields(CeilingArgs):
-    parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,
-                        type=type(field.default), default=field.default,
-                        help=cli.help_text(field, field.default))
-  args = CeilingArgs(**vars(parser.parse_args(argv)))
-  run(args)
+  run(cli.parse_scalar_args(CeilingArgs, "python -m mjsoccer.training.ceiling", __doc__, argv))
   return 0
 
 

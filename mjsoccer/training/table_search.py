@@ -17,7 +17,6 @@ placements, batched and rendered.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import pathlib
@@ -181,14 +180,7 @@ def test_table(args: SearchArgs, table: np.ndarray) -> dict:
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.training.table_search",
-                                   description=__doc__,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
-  for field in dataclasses.fields(SearchArgs):
-    parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,
-                        type=type(field.default), default=field.default,
-                        help=cli.help_text(field, field.default))
-  run(SearchArgs(**vars(parser.parse_args(argv))))
+  run(cli.parse_scalar_args(SearchArgs, "python -m mjsoccer.training.table_search", __doc__, argv))
   return 0
 
 
