@@ -88,7 +88,8 @@ class AblationArgs:
   out: str = _arg("runs/ablation", "output folder (rerun to resume: finished variants are kept)")
   variants: tuple[str, ...] = _arg(tuple(VARIANTS), "variants to run, comma list of: "
                                                    + ", ".join(VARIANTS))
-  seeds: tuple[int, ...] = _arg((0,), "training seeds of every variant")
+  seeds: tuple[int, ...] = _arg((0,), "training seeds to run for every variant (the table "
+                                     "pools every seed finished in --out)")
   test_trials: int = _arg(200, "greedy test trials per seed and start distribution")
   easy_distance: float = _arg(0.6, "the easy-mission test's ball-to-goal distance (m)")
   workers: int = _arg(2, "variants trained at once")
@@ -161,8 +162,10 @@ def run(args: AblationArgs, echo=sys.stderr) -> dict:
       result = future.result()
       print(json.dumps(result), file=echo, flush=True)
       results[futures[future][0]].append(result)
-  for rows in results.values():
-    rows.sort(key=lambda r: r["seed"])
+  for name in results:  # Every finished seed of a variant counts, also earlier runs'.
+    results[name] = [files.read_json(path) for path in
+                     sorted((out / name).glob("test_seed*.json"),
+                            key=lambda p: int(p.stem[len("test_seed"):]))]
   files.write_json_atomic(out / "ablation.json", dict(args=dataclasses.asdict(args),
                                                        results=results))
   table = render_table(args, results)

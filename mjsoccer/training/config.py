@@ -118,7 +118,7 @@ class TrainArgs:
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   greedy_interval: int = _arg(100_000, "training steps between greedy tests of the table being "
                                       "learned (learning curves of the greedy policy)")
-  greedy_trials: int = _arg(64, "trials per greedy test: random starts on held-out placements, "
+  greedy_trials: int = _arg(32, "trials per greedy test: random starts on held-out placements, "
                                 "batched simulator; 0 turns the greedy curves off")
   checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
   sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")

@@ -474,13 +474,28 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   Placements are common to every method; the enemy's random stream is the
   batch's, so it is not (unlike the dm_control tests').
   """
+  def chooser(trial):
+    rng = tie_breaking_rng(args, trial, seed)
+    return lambda g, r, c: policy.act(g, r, c, rng)
+  return run_batched_trials(args, DECISION_SPACES[method], chooser, trials, distance,
+                            env_seed=[args.eval_seed, seed, _TIE_SALT])
+
+
+def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
+                       distance: float | None, env_seed) -> list[dict]:
+  """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
+
+  ``chooser(trial)`` gives, at the start of each trial, the function
+  ``(state_g, state_r, state_c) -> action`` that decides for it (a fresh
+  one per trial, so a policy's memory or tie-breaking stream is its own).
+  """
   from mjsoccer.tasks import batched_env
   env = batched_env.BatchedVectorEnv(
-      "shoot_avoid", min(args.num_envs, trials), seed=[args.eval_seed, seed, _TIE_SALT],
+      "shoot_avoid", min(args.num_envs, trials), seed=env_seed,
       nthread=args.sim_threads, enemy_mode=args.enemy_mode, image_width=args.image_width,
       image_height=args.image_height)
   assigned = np.full(env.num_envs, -1)
-  rngs: list[np.random.Generator | None] = [None] * env.num_envs
+  deciders: list = [None] * env.num_envs
   counter = iter(range(trials))
   outcomes: dict[int, dict] = {}
 
@@ -489,17 +504,18 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
     if trial is None:
       return None
     assigned[index] = trial
-    rngs[index] = tie_breaking_rng(args, trial, seed)
+    deciders[index] = chooser(trial)
     return vector.TrialStart(seed=trial_seed(args, trial), mission_distance=distance)
 
   def choose(all_states, decision, ids):
     g, r, c = (all_states[s] for s in ("g", "r", "c"))
-    return np.array([policy.act(int(g[i]), int(r[i]), int(c[i]), rngs[i]) for i in ids.tolist()])
+    return np.array([deciders[i](int(g[i]), int(r[i]), int(c[i])) for i in ids.tolist()],
+                    np.int64)
 
   def on_trial_end(index, outcome):
     outcomes[int(assigned[index])] = dataclasses.asdict(outcome)
 
-  loop.TrialRunner(env, key=DECISION_SPACES[method], decide=choose, next_trial=next_trial,
+  loop.TrialRunner(env, key=key, decide=choose, next_trial=next_trial,
                    on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
                    time_limit_steps=args.time_limit_steps).run()
   env.close()
@@ -534,20 +550,33 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
                        progress: Progress | None = None) -> None:
   """Tests a hand-written reference policy (`mjsoccer.baselines`) on the
   common trials of ``test``, in shoot_avoid (it ignores the enemy), with
-  projected states: the same states Table 1's batched tests see."""
+  projected states: the same states Table 1's batched tests see. The state
+  policies run on the batched simulator (they read S^g only); the
+  ground-truth controller reads the true poses every step, in one env."""
   from mjsoccer.baselines import evaluate as baselines
+  from mjsoccer.baselines import state_policy
   path = reference_path(args.out, policy_name, test)
   if path.exists():
     return
-  env = make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
-  env.task.mission_distance = test_distance(args, test)
-  reset, choose, max_hold_steps = baselines.make_decider(policy_name, env, args.max_hold_steps)
-  outcomes = []
-  for index in range(args.eval_trials):
-    env.task.reseed(trial_seed(args, index))
-    reset()
-    outcome = episodes.run_trial(env, key="g", choose=choose, max_hold_steps=max_hold_steps)
-    outcomes.append(dataclasses.asdict(outcome))
-    if progress is not None:
-      progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
+  distance = test_distance(args, test)
+  if policy_name in ("state", "state_memoryless"):
+    make = state_policy.OrbitPolicy if policy_name == "state" else state_policy.MemorylessPolicy
+
+    def chooser(trial):
+      policy = make()
+      return lambda g, r, c: policy(g)
+    outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
+                                  env_seed=[args.eval_seed, _TIE_SALT])
+  else:
+    env = make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
+    env.task.mission_distance = distance
+    reset, choose, max_hold_steps = baselines.make_decider(policy_name, env, args.max_hold_steps)
+    outcomes = []
+    for index in range(args.eval_trials):
+      env.task.reseed(trial_seed(args, index))
+      reset()
+      outcome = episodes.run_trial(env, key="g", choose=choose, max_hold_steps=max_hold_steps)
+      outcomes.append(dataclasses.asdict(outcome))
+      if progress is not None:
+        progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
   files.write_json_atomic(path, outcomes)
