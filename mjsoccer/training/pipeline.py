@@ -285,7 +285,7 @@ def _transfer_note(gap: dict | None) -> list[str]:
           "the same way."]
 
 
-GREEDY_SUFFIX = " greedy"
+GREEDY_SUFFIX = report.GREEDY_SUFFIX
 """Curve name of a table's greedy tests (random starts), beside its exploring behaviour."""
 
 

@@ -652,6 +652,10 @@ def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
   return True
 
 
+GREEDY_SUFFIX = " greedy"
+"""A table's greedy-test curve: drawn dash-dotted in its table's colour."""
+
+
 def _color(name: str, index: int) -> str:
   return CURVE_COLORS.get(name, f"C{index % 10}")
 
@@ -675,8 +679,10 @@ def plot_curves(path_png: str | os.PathLike,
     drawn = False
     for i, name in enumerate(panel.names):
       by_seed = curves.get(name, {})
+      base, greedy_curve = (name[:-len(GREEDY_SUFFIX)], True) if name.endswith(
+          GREEDY_SUFFIX) else (name, False)
       drawn |= _draw_curve(axis, by_seed, panel.metric, name,
-                           _color(name, i), "-")
+                           _color(base, i), "-." if greedy_curve else "-")
       if twin is not None:
         drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
                              f"{name} {panel.twin_ylabel}", _color(name, i),
