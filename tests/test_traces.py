@@ -8,7 +8,7 @@ from mjsoccer.learners import q_learning, traces
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.training import agents, loop
 
-from tests.test_loop import FORWARD, ChainEnv
+from chain_env import FORWARD, ChainEnv
 
 
 def test_lambda_zero_is_one_step_q_learning_batched():

@@ -4,7 +4,11 @@ The hold cap (how long an action is held while the state does not change) is
 within the paper's specification ([8] holds an action until the state
 changes); it times the blind legs of any manoeuvre round the ball.
 
-  python docs/experiments/hold_cap.py 10,30,60,120 256
+  python docs/experiments/hold_cap.py 10,30,60 256
+
+A deterministic table re-decides the same action when a hold is capped, so
+every cap gives the same trials; measured, 46/256 random-start and 175/256
+easy-mission goals at caps 10, 30 and 60 alike.
 """
 
 import json
