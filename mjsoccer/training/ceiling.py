@@ -134,19 +134,10 @@ def _model_figures(model: planning.HeldActionModel, min_count: int) -> dict:
 
 def test_policy(args: CeilingArgs, q: np.ndarray) -> dict:
   """Greedy shoot rate of ``q`` from random starts, batched and rendered."""
-  from mjsoccer import tasks
-  from mjsoccer.tasks.batched_env import BatchedVectorEnv
-  from mjsoccer.tasks.vector import DmControlVectorEnv
-  test_seed = args.seed + 1_000_003
-  common = dict(key="g", seed=test_seed, max_hold_steps=args.max_hold_steps,
-                time_limit_steps=args.test_time_limit_steps)
-  batched = greedy.run_greedy(BatchedVectorEnv("shoot", args.num_envs, seed=[test_seed, 3]), q,
-                              trials=args.batched_test_trials, **common)
-  rendered_env = DmControlVectorEnv([tasks.load("shoot", seed=0,
-                                                time_limit_steps=args.test_time_limit_steps)])
-  rendered = greedy.run_greedy(rendered_env, q, trials=args.rendered_test_trials, **common)
-  rendered_env.close()
-  return {"batched": batched.summary(), "rendered": rendered.summary()}
+  return greedy.shoot_rates_from_random_starts(
+      q, seed=args.seed + 1_000_003, num_envs=args.num_envs,
+      batched_trials=args.batched_test_trials, rendered_trials=args.rendered_test_trials,
+      max_hold_steps=args.max_hold_steps, time_limit_steps=args.test_time_limit_steps)
 
 
 def run(args: CeilingArgs, echo=sys.stderr) -> dict:

@@ -66,9 +66,14 @@ def _budget(args: TrainArgs, name: str) -> int:
   return {"qg": args.qg_steps, "qr": args.qr_steps}.get(name, args.coord_steps)
 
 
+def _trace_lambda(args: TrainArgs, name: str) -> float:
+  """Table ``name``'s Q(lambda) trace decay (0: one-step Q-learning; Q^r has none)."""
+  return {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
+
+
 def _hyperparameters(args: TrainArgs, name: str) -> dict:
   discounting = args.qr_discounting if name == "qr" else args.qg_discounting
-  trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
+  trace_lambda = _trace_lambda(args, name)
   common = dict(max_hold_steps=args.max_hold_steps, discounting=discounting,
                 trace_lambda=trace_lambda, trace_cut=args.trace_cut,
                 replay_updates=args.replay_updates, replay_capacity=args.replay_capacity,
@@ -106,7 +111,7 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
                 model=dyna.TransitionModel(n_states, q.shape[1]) if args.planning_sweeps else None,
                 planning_interval=args.planning_interval, planning_sweeps=args.planning_sweeps,
                 planning_min_count=args.planning_min_count)
-  trace_lambda = {"qg": args.qg_lambda, "qr": 0.0}.get(name, args.coord_lambda)
+  trace_lambda = _trace_lambda(args, name)
   if trace_lambda > 0:
     replay["traces"] = traces.EligibilityTraces(num_envs, n_states, q.shape[1], trace_lambda,
                                                 cut=args.trace_cut)
@@ -494,32 +499,22 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
       "shoot_avoid", min(args.num_envs, trials), seed=env_seed,
       nthread=args.sim_threads, enemy_mode=args.enemy_mode, image_width=args.image_width,
       image_height=args.image_height)
-  assigned = np.full(env.num_envs, -1)
   deciders: list = [None] * env.num_envs
-  counter = iter(range(trials))
-  outcomes: dict[int, dict] = {}
 
-  def next_trial(index):
-    trial = next(counter, None)
-    if trial is None:
-      return None
-    assigned[index] = trial
+  def on_start(index, trial):
     deciders[index] = chooser(trial)
-    return vector.TrialStart(seed=trial_seed(args, trial), mission_distance=distance)
 
   def choose(all_states, decision, ids):
     g, r, c = (all_states[s] for s in ("g", "r", "c"))
     return np.array([deciders[i](int(g[i]), int(r[i]), int(c[i])) for i in ids.tolist()],
                     np.int64)
 
-  def on_trial_end(index, outcome):
-    outcomes[int(assigned[index])] = dataclasses.asdict(outcome)
-
-  loop.TrialRunner(env, key=key, decide=choose, next_trial=next_trial,
-                   on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
-                   time_limit_steps=args.time_limit_steps).run()
+  outcomes = greedy.run_common_trials(
+      env, key=key, decide=choose, trials=trials, seed=args.eval_seed,
+      max_hold_steps=args.max_hold_steps, time_limit_steps=args.time_limit_steps,
+      mission_distance=distance, on_start=on_start)
   env.close()
-  return [outcomes[t] for t in range(trials)]
+  return [dataclasses.asdict(o) for o in outcomes]
 
 
 def _evaluate_single(args: TrainArgs, method: str, seed: int, policy, trials: int,

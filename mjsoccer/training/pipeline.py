@@ -181,23 +181,25 @@ def _drain(updates, progress, figures, bar) -> None:
     figures[job_id] = live
 
 
-def _read_trials(path) -> list[dict]:
-  return files.read_json(path)
+def _eval_records(args: TrainArgs, test: str) -> dict:
+  """method -> seed -> that seed's test trials of ``test``, as written (read once)."""
+  return {method: {seed: files.read_json(phases.eval_path(args.out, method, seed, test))
+                   for seed in args.seeds}
+          for method in args.methods}
 
 
 def _as_results(trials: list[dict]) -> list[stats.TrialResult]:
   return [stats.TrialResult(t["success"], t["steps"], t["collisions"]) for t in trials]
 
 
-def _trials(args: TrainArgs, test: str = "main") -> dict:
-  """method -> seed -> that seed's test trials of ``test``."""
-  return {method: {seed: _as_results(_read_trials(phases.eval_path(args.out, method, seed, test)))
-                   for seed in args.seeds}
-          for method in args.methods}
+def _trials(records: dict) -> dict:
+  """`_eval_records` as `stats.TrialResult` lists, for the summaries."""
+  return {method: {seed: _as_results(trials) for seed, trials in by_seed.items()}
+          for method, by_seed in records.items()}
 
 
 def _reference_trials(args: TrainArgs, test: str) -> dict:
-  return {policy: {0: _as_results(_read_trials(phases.reference_path(args.out, policy, test)))}
+  return {policy: {0: _as_results(files.read_json(phases.reference_path(args.out, policy, test)))}
           for policy in args.reference_policies}
 
 
@@ -207,8 +209,8 @@ def transfer_gap(args: TrainArgs) -> dict | None:
   if method not in args.methods or not args.gap_trials:
     return None
   seed, test = args.seeds[0], phases.gap_test(args)
-  rendered = _read_trials(phases.eval_path(args.out, method, seed, test, "rendered"))
-  projected = _read_trials(phases.eval_path(args.out, method, seed, test, "projected"))
+  rendered = files.read_json(phases.eval_path(args.out, method, seed, test, "rendered"))
+  projected = files.read_json(phases.eval_path(args.out, method, seed, test, "projected"))
   pairs = [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
   rendered_rate = 100.0 * sum(r for r, _ in pairs) / len(pairs)
   projected_rate = 100.0 * sum(p for _, p in pairs) / len(pairs)
@@ -230,21 +232,19 @@ def _bin_labels() -> list[str]:
   return labels + [f"{edges[-1]}+"]
 
 
-def collision_measures(args: TrainArgs, test: str = "main") -> dict:
-  """Per method, over every test trial of ``test``: contact steps per step
-  (Table 1's measure), contact onsets per step, the mean length of a contact
-  (steps), and how contact lengths are distributed (`CONTACT_LENGTH_BINS`)."""
+def collision_measures(records: dict) -> dict:
+  """Per method, over every test trial of `_eval_records`: contact steps per
+  step (Table 1's measure), contact onsets per step, the mean length of a
+  contact (steps), and how contact lengths are distributed (`CONTACT_LENGTH_BINS`)."""
   measures = {}
-  for method in args.methods:
-    trials = [t for seed in args.seeds
-              for t in _read_trials(phases.eval_path(args.out, method, seed, test))]
+  for method, by_seed in records.items():
+    trials = [t for seed_trials in by_seed.values() for t in seed_trials]
     steps = sum(t["steps"] for t in trials)
     contact = sum(t["collisions"] for t in trials)
     onsets = sum(t.get("collision_onsets", 0) for t in trials)
     lengths = np.array([n for t in trials for n in t.get("contact_lengths", ())], np.int64)
     counts = np.bincount(np.digitize(lengths, CONTACT_LENGTH_BINS) - 1,
-                         minlength=len(CONTACT_LENGTH_BINS)) if lengths.size else (
-                             np.zeros(len(CONTACT_LENGTH_BINS), np.int64))
+                         minlength=len(CONTACT_LENGTH_BINS))
     measures[method] = dict(
         contact_steps_per_step=contact / steps if steps else None,
         onsets_per_step=onsets / steps if steps else None,
@@ -360,22 +360,23 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
   return notes
 
 
-def _test_table(args: TrainArgs, test: str) -> tuple[dict, report.TestTable]:
-  """The trials and the summarised Table 1 of one test set."""
-  trials = _trials(args, test)
+def _test_table(args: TrainArgs, test: str, records: dict) -> report.TestTable:
+  """The summarised Table 1 of one test set, from its `_eval_records`."""
+  trials = _trials(records)
   summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
   comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
                                     seed=args.eval_seed)
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
                                 seed=args.eval_seed) if args.reference_policies else None)
-  return trials, report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
-                                  comparisons, references)
+  return report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
+                          comparisons, references)
 
 
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   out = pathlib.Path(args.out)
-  tables = {test: _test_table(args, test)[1] for test in phases.tests_run(args)}
+  records = {test: _eval_records(args, test) for test in phases.tests_run(args)}
+  tables = {test: _test_table(args, test, records[test]) for test in records}
   main = tables["main"]
   curves = _curves(args)
   plots = []
@@ -392,7 +393,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   for method in args.methods:
     recorded += samples.record_samples(args, method, args.seeds[0])
   gap = transfer_gap(args)
-  collisions = {test: collision_measures(args, test) for test in tables}
+  collisions = {test: collision_measures(records[test]) for test in tables}
   extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=main.comparisons, plots=plots,
                transfer_gap=gap, collision_measures=collisions,
                references={t: table.references for t, table in tables.items()},

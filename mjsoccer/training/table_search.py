@@ -29,8 +29,7 @@ from mjsoccer import cli
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.tasks import NUM_ACTIONS
-from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import files, greedy, loop
+from mjsoccer.training import files, greedy
 
 _arg = cli.arg
 
@@ -64,25 +63,16 @@ def one_hot(table: np.ndarray) -> np.ndarray:
 def judge(env, table: np.ndarray, *, trials: int, seed: int, args: SearchArgs):
   """Goals of ``table`` on trials seeded ``[seed, i]``, and its decision counts per state."""
   visits = np.zeros(states.N_STATES_G, np.int64)
-  counter = iter(range(trials))
-  goals = []
-
-  def next_trial(index):
-    trial = next(counter, None)
-    return None if trial is None else TrialStart(seed=[seed, trial])
 
   def decide(all_states, decision, ids):
     chosen = decision[ids]
     np.add.at(visits, chosen, 1)
     return table[chosen]
 
-  def on_trial_end(index, outcome):
-    goals.append(outcome.success)
-
-  loop.TrialRunner(env, key="g", decide=decide, next_trial=next_trial, on_trial_end=on_trial_end,
-                   max_hold_steps=args.max_hold_steps,
-                   time_limit_steps=args.time_limit_steps).run()
-  return int(sum(goals)), visits
+  outcomes = greedy.run_common_trials(env, key="g", decide=decide, trials=trials, seed=seed,
+                                      max_hold_steps=args.max_hold_steps,
+                                      time_limit_steps=args.time_limit_steps)
+  return int(sum(o.success for o in outcomes)), visits
 
 
 def _start_table(args: SearchArgs) -> np.ndarray:
@@ -160,23 +150,11 @@ def run(args: SearchArgs, echo=sys.stderr) -> dict:
 
 def test_table(args: SearchArgs, table: np.ndarray) -> dict:
   """Greedy shoot rate of ``table`` on held-out placements, batched and rendered."""
-  from mjsoccer import tasks
-  from mjsoccer.tasks.batched_env import BatchedVectorEnv
-  from mjsoccer.tasks.vector import DmControlVectorEnv
-  test_seed = args.seed + 1_000_003
-  common = dict(key="g", seed=test_seed, max_hold_steps=args.max_hold_steps,
-                time_limit_steps=args.time_limit_steps)
-  q = one_hot(table)
-  batched = greedy.run_greedy(BatchedVectorEnv("shoot", min(128, args.test_trials), seed=[test_seed, 3],
-                                               nthread=args.nthread), q,
-                              trials=args.test_trials, **common)
-  result = {"batched": batched.summary()}
-  if args.rendered_test_trials:
-    env = DmControlVectorEnv([tasks.load("shoot", seed=0, time_limit_steps=args.time_limit_steps)])
-    result["rendered"] = greedy.run_greedy(env, q, trials=args.rendered_test_trials,
-                                           **common).summary()
-    env.close()
-  return result
+  return greedy.shoot_rates_from_random_starts(
+      one_hot(table), seed=args.seed + 1_000_003, num_envs=128,
+      batched_trials=args.test_trials, rendered_trials=args.rendered_test_trials,
+      max_hold_steps=args.max_hold_steps, time_limit_steps=args.time_limit_steps,
+      nthread=args.nthread)
 
 
 def main(argv=None) -> int:
