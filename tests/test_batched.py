@@ -289,6 +289,33 @@ def test_place_of_a_subset_starts_those_trials_and_leaves_the_others_untouched()
   assert not data.qacc_warmstart.any()
 
 
+def test_stepping_a_subset_freezes_the_others_and_keeps_the_active_futures():
+  script = _action_script(6, 60, seed=4)
+  script[:, ::2] = actions.FORWARD_ACTION
+  everyone = _placed(enemy_mode="paper", seed=5)
+  everyone.place([0], _stack([COLLISION[0]]))
+  subset = _placed(enemy_mode="paper", seed=5)
+  subset.place([0], _stack([COLLISION[0]]))
+  active = np.array([True, False, True, True, False, True])
+  frozen = subset.batch.bind("qpos").copy()[~active]
+  saw_collision = False
+  for step_actions in script:
+    expected = everyone.step(step_actions)
+    events = subset.step(step_actions, active=active)
+    qpos = subset.batch.bind("qpos")
+    np.testing.assert_array_equal(qpos[active], everyone.batch.bind("qpos")[active])
+    np.testing.assert_array_equal(qpos[~active], frozen)
+    np.testing.assert_array_equal(events.collision, expected.collision & active)
+    np.testing.assert_array_equal(events.goal, expected.goal & active)
+    saw_collision |= bool(events.collision.any())
+  assert saw_collision
+  none = subset.step(script[0], active=np.zeros(6, bool))
+  assert not none.goal.any() and not none.collision.any()
+  np.testing.assert_array_equal(subset.batch.bind("qpos")[~active], frozen)
+  with pytest.raises(ValueError, match="active has shape"):
+    subset.step(script[0], active=np.ones(5, bool))
+
+
 def test_the_batch_keeps_the_tasks_timestep_and_substeps():
   sims = BatchedSoccerPhysics("shoot_avoid", 2)
   assert sims.substeps == soccer.PHYSICS_SUBSTEPS == 10

@@ -185,3 +185,17 @@ def test_killed_command_resumes_to_completion(tmp_path):
   result = _train(out, "--qg-steps", "4000")
   assert result.returncode == 0, result.stderr[-3000:]
   assert json.loads((out / "results.json").read_text())["args"]["qg_steps"] == 4000
+
+
+def test_the_plan_records_samples_in_workers_after_their_tables():
+  from mjsoccer.training import pipeline
+  args = config.TrainArgs(seeds=(3, 4))
+  jobs = pipeline.plan(args)
+  recorded = [job for job in jobs if job.kind == "samples"]
+  assert [job.name for job in recorded] == list(args.methods)
+  assert {job.seed for job in recorded} == {3}
+  tables = {(job.name, job.seed) for job in jobs if job.kind == "table"}
+  for job in recorded:
+    assert job.needs and set(job.needs) <= tables
+  none = pipeline.plan(config.TrainArgs(seeds=(3,), sample_trials=0))
+  assert not [job for job in none if job.kind == "samples"]

@@ -255,15 +255,25 @@ class BatchedSoccerPhysics:
                        f"({self.num_envs}, 2) (left, right) commands in [-1, 1]")
     return enemy_motors
 
-  def step(self, robot_actions, enemy_motors=None) -> StepEvents:
+  def step(self, robot_actions, enemy_motors=None, active=None) -> StepEvents:
     """Advances every simulation one control step (`substeps` physics steps).
 
     `robot_actions`: (N,) integers in [0, 9), `mjsoccer.tasks.actions`. The
     enemy's motors come from its behaviour, or from `enemy_motors` ((N, 2)
     wheel commands in [-1, 1]) where given, which then leaves the behaviour
-    untouched.
+    untouched. `active` ((N,) booleans, None: all) picks the simulations that
+    advance; the others stay as they are and report no events. The enemy's
+    behaviour still decides for every simulation, so the random draws, and
+    with them the active simulations' futures, do not depend on `active`.
     """
     robot_actions = self._check_actions(robot_actions)
+    ids = None
+    if active is not None:
+      active = np.asarray(active, bool)
+      if active.shape != (self.num_envs,):
+        raise ValueError(f"active has shape {active.shape}; use ({self.num_envs},) booleans")
+      if not active.all():
+        ids = np.flatnonzero(active)
     if not self._placed.all():
       unplaced = np.flatnonzero(~self._placed)
       raise ValueError(f"simulations {unplaced[:5].tolist()}{'...' if unplaced.size > 5 else ''} "
@@ -272,21 +282,27 @@ class BatchedSoccerPhysics:
       enemy_motors = self._check_enemy_motors(enemy_motors)
     self._ctrl[:, self._motor_ids[names.ROBOT]] = (
         actions.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
+    if self._enemy is not None and enemy_motors is None:
+      enemy_motors = self._enemy.motors(self.scenes(), self._rng)
+    stepped = np.ones(self.num_envs, bool) if ids is None else active
+    if ids is not None and not ids.size:
+      return StepEvents(goal=self._no_events.copy(), collision=self._no_events.copy())
     if self._enemy is None:
-      self._batch.step(nstep=self.substeps)
+      self._batch.step(ids, nstep=self.substeps)
       collision = self._no_events.copy()
     else:
-      if enemy_motors is None:
-        enemy_motors = self._enemy.motors(self.scenes(), self._rng)
       self._ctrl[:, self._motor_ids[names.ENEMY]] = (
           np.clip(enemy_motors, -1, 1) * names.MOTOR_SPEED)
       # The sensor of each substep: the contacts its mj_step found.
-      found = self._batch.rollout(self.substeps, record=("sensordata",),
-                                  out=self._substep_sensors)["sensordata"]
-      collision = (found[:, :, self._contact_adr] > 0).any(axis=1)
+      out = (self._substep_sensors if ids is None else
+             {"sensordata": self._substep_sensors["sensordata"][:ids.size]})
+      found = self._batch.rollout(self.substeps, record=("sensordata",), ids=ids,
+                                  out=out)["sensordata"]
+      collision = self._no_events.copy()
+      collision[stepped] = (found[:, :, self._contact_adr] > 0).any(axis=1)
     self._state_changed()
     self._check_warnings()
-    return StepEvents(goal=self.ball_in_goal(), collision=collision)
+    return StepEvents(goal=self.ball_in_goal() & stepped, collision=collision)
 
   def _check_warnings(self) -> None:
     warned = self._batch.warning[:, :, 1].any(axis=1)

@@ -94,7 +94,8 @@ class BatchedVectorEnv:
     return {space: values.copy() for space, values in self._states.items()}
 
   def step(self, actions, running) -> VectorStep:
-    events = self.physics.step(np.asarray(actions, np.int64))
+    # Only the running simulations advance: a finished test trial costs nothing.
+    events = self.physics.step(np.asarray(actions, np.int64), active=running)
     self._perceive()
     return VectorStep(self.observe(), events.goal, events.collision)
 

@@ -3,6 +3,7 @@
 Jobs run in worker processes as soon as what they need exists:
 
   qg/seed, qr/seed -> learn/seed, scratch/seed -> eval/method/seed -> report
+                                                  -> samples/method -^
 
 Every job is a resumable function of (args, seed) that writes only under
 `args.out`; a finished job leaves a marker and is skipped on a rerun.
@@ -32,7 +33,7 @@ _RESUMABLE_DIFFERENCES = {"out", "workers"}
 
 @dataclasses.dataclass(frozen=True)
 class Job:
-  kind: str  # "table", "eval", "gap" (the transfer-gap copy) or "reference"
+  kind: str  # "table", "eval", "gap" (the transfer-gap copy), "reference" or "samples"
   name: str  # qg, qr, learn, scratch, a method, or a reference policy
   seed: int
   steps: int
@@ -46,6 +47,8 @@ class Job:
       return f"{self.name}/seed{self.seed}"
     if self.kind == "reference":
       return f"reference/{self.test}/{self.name}"
+    if self.kind == "samples":
+      return f"samples/{self.name}"
     kind = self.kind if self.source is None else f"{self.kind}_{self.source}"
     return f"{kind}/{self.test}/{self.name}/seed{self.seed}"
 
@@ -72,6 +75,12 @@ def plan(args: TrainArgs) -> list[Job]:
         for source in ("rendered", "projected"):
           jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
                           needs=needs, test=phases.gap_test(args), source=source))
+  if args.sample_trials:  # The recordings of the report, in a worker beside the tests.
+    seed = args.seeds[0]
+    for method in args.methods:
+      needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+      jobs.append(Job("samples", method, seed, args.sample_trials * args.time_limit_steps,
+                      needs=needs))
   return jobs
 
 
@@ -91,6 +100,8 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
     phases.train_table(args, job.name, job.seed, progress)
   elif job.kind == "reference":
     phases.evaluate_reference(args, job.name, job.test, progress)
+  elif job.kind == "samples":
+    samples.record_samples(args, job.name, job.seed)
   else:
     phases.evaluate(args, job.name, job.seed, progress, test=job.test, gap_source=job.source)
   return job.id
@@ -102,6 +113,9 @@ def _done(args: TrainArgs, job: Job) -> bool:
         pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
   if job.kind == "reference":
     return phases.reference_path(args.out, job.name, job.test).exists()
+  if job.kind == "samples":
+    return all((pathlib.Path(args.out) / path).exists()
+               for path in samples.sample_paths(args, job.name))
   return phases.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
 
 

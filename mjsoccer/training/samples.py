@@ -50,6 +50,12 @@ def _records(args: TrainArgs, method: str, seed: int, trial: int):
   return records, outcome
 
 
+def sample_paths(args: TrainArgs, method: str) -> list[str]:
+  """The recordings of `method`, relative to the run folder: the .rrd files, then the video."""
+  return ([f"episodes/{method}_trial{trial}.rrd" for trial in range(args.sample_trials)]
+          + ([f"videos/{method}.mp4"] if args.sample_trials else []))
+
+
 def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   """Writes videos/<method>.mp4 and episodes/<method>_trial<k>.rrd; returns their paths."""
   out = pathlib.Path(args.out)
@@ -57,8 +63,8 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   (out / "episodes").mkdir(parents=True, exist_ok=True)
   rrds = [out / "episodes" / f"{method}_trial{trial}.rrd" for trial in range(args.sample_trials)]
   video = out / "videos" / f"{method}.mp4"
-  if args.sample_trials and video.exists() and all(rrd.exists() for rrd in rrds):
-    return [str(path.relative_to(out)) for path in rrds + [video]]  # Recorded before.
+  if args.sample_trials and all((out / path).exists() for path in sample_paths(args, method)):
+    return sample_paths(args, method)  # Recorded before.
   written, all_records = [], []
   for trial in range(args.sample_trials):
     rrd = out / "episodes" / f"{method}_trial{trial}.rrd"
