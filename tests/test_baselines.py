@@ -133,3 +133,17 @@ def test_evaluate_command_prints_the_rate_and_its_interval():
 def test_evaluate_rejects_an_unknown_policy():
   with pytest.raises(ValueError, match="unknown policy 'oracle'"):
     evaluate.EvaluateArgs(policy="oracle")
+
+
+def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
+  from mjsoccer.training import config, files, phases
+  args = config.TrainArgs(out=str(tmp_path), eval_trials=8, easy_eval_distance=0.3,
+                          time_limit_steps=400, num_envs=8)
+  goals = {}
+  for policy in evaluate.POLICIES:
+    phases.evaluate_reference(args, policy, "easy")
+    trials = files.read_json(phases.reference_path(args.out, policy, "easy"))
+    assert len(trials) == 8
+    goals[policy] = sum(t["success"] for t in trials)
+  assert goals["ground_truth"] >= 7  # It reads the true poses every step.
+  assert goals["state"] >= 5

@@ -199,3 +199,11 @@ def test_the_plan_records_samples_in_workers_after_their_tables():
     assert job.needs and set(job.needs) <= tables
   none = pipeline.plan(config.TrainArgs(seeds=(3,), sample_trials=0))
   assert not [job for job in none if job.kind == "samples"]
+
+
+def test_greedy_curves_test_the_chosen_tables_every_interval(tiny_run):
+  qg = json.loads((tiny_run / "phases" / "qg" / "seed0" / "curve.json").read_text())
+  tests = [point["step"] for point in qg if "greedy_shoot_rate" in point]
+  assert tests and tests[0] > 0 and tests[-1] >= 1200  # Every interval, and at the end.
+  learn = json.loads((tiny_run / "phases" / "learn" / "seed0" / "curve.json").read_text())
+  assert not [point for point in learn if "greedy_shoot_rate" in point]  # Not by default.

@@ -105,7 +105,8 @@ class VideoWriter:
       self._stream.width = width
       self._stream.height = height
       self._stream.pix_fmt = PIXEL_FORMAT
-      self._stream.options = {"crf": str(self.crf)}
+      # veryfast: a third of the default's encoding time, for a slightly larger file.
+      self._stream.options = {"crf": str(self.crf), "preset": "veryfast"}
     elif (height, width) != (self._stream.height, self._stream.width):
       raise ValueError(
           f"frame {self.frame_count} is {width}x{height} but the video is "

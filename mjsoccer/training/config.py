@@ -18,6 +18,7 @@ from mjsoccer.tasks import enemy as enemy_lib
 ALL_METHODS = tuple(coordination.COORDINATIONS)
 SIMS = ("batched", "rendered")
 EVAL_SOURCES = ("batched", "rendered", "projected")
+GREEDY_TABLES = ("qg", "learn", "scratch")
 REFERENCE_POLICIES = ("ground_truth", "state", "state_memoryless")
 
 
@@ -109,7 +110,7 @@ class TrainArgs:
   easy_eval_distance: float | None = _arg(
       0.4, "also test every method from easy missions at this ball-to-goal distance (m): a "
            "second Table 1 (None: only the main test)")
-  gap_trials: int = _arg(100, "trials of the transfer-gap check: greedy only_qg of the first seed "
+  gap_trials: int = _arg(50, "trials of the transfer-gap check: greedy only_qg of the first seed "
                               "with rendered and with projected states, same trials (0: off)")
   reference_policies: tuple[str, ...] = _arg(
       REFERENCE_POLICIES, "hand-written reference rows tested on the same trials: ground_truth "
@@ -120,6 +121,9 @@ class TrainArgs:
                                       "learned (learning curves of the greedy policy)")
   greedy_trials: int = _arg(32, "trials per greedy test: random starts on held-out placements, "
                                 "batched simulator; 0 turns the greedy curves off")
+  greedy_tables: tuple[str, ...] = _arg(
+      ("qg",), "tables whose greedy policy is tested every greedy_interval steps: any of qg, "
+               "learn, scratch (each test costs greedy_trials mostly 1000-step trials)")
   checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
   sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")
 
@@ -151,6 +155,10 @@ class TrainArgs:
     if self.greedy_interval < 1 or self.greedy_trials < 0:
       raise ValueError(f"greedy_interval={self.greedy_interval} must be >= 1 and "
                        f"greedy_trials={self.greedy_trials} >= 0")
+    unknown = [t for t in self.greedy_tables if t not in GREEDY_TABLES]
+    if unknown:
+      raise ValueError(f"unknown greedy tables {unknown}; choose from: {', '.join(GREEDY_TABLES)} "
+                       "(or none: --greedy-tables '')")
     if self.sample_trials < 0:
       raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
     if self.switch_rule not in coordination.SWITCH_RULES:

@@ -264,10 +264,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
   next_greedy = (runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
-  with_greedy = args.greedy_trials > 0 and job.task != "avoid"
+  with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
   greedy_env = _greedy_env(args, job) if with_greedy else None
-  if with_greedy and not curves:
-    curves.append(_greedy_point(args, job, greedy_env, learner.q, 0, trials))
   done = False
   while not done:
     done = runner.run(until_steps=min(next_checkpoint, next_curve, next_greedy), budget=budget)
@@ -481,18 +479,21 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   """
   def chooser(trial):
     rng = tie_breaking_rng(args, trial, seed)
-    return lambda g, r, c: policy.act(g, r, c, rng)
+    return lambda g, r, c, poses: policy.act(g, r, c, rng)
   return run_batched_trials(args, DECISION_SPACES[method], chooser, trials, distance,
                             env_seed=[args.eval_seed, seed, _TIE_SALT])
 
 
 def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
-                       distance: float | None, env_seed) -> list[dict]:
+                       distance: float | None, env_seed, *,
+                       max_hold_steps: int | None = None) -> list[dict]:
   """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
 
   ``chooser(trial)`` gives, at the start of each trial, the function
-  ``(state_g, state_r, state_c) -> action`` that decides for it (a fresh
-  one per trial, so a policy's memory or tie-breaking stream is its own).
+  ``(state_g, state_r, state_c, poses) -> action`` that decides for it (a
+  fresh one per trial, so a policy's memory or tie-breaking stream is its
+  own); ``poses()`` gives that simulation's true ``{object: (x, y, yaw)}``,
+  for the ground-truth controller. ``max_hold_steps`` defaults to the args'.
   """
   from mjsoccer.tasks import batched_env
   env = batched_env.BatchedVectorEnv(
@@ -506,13 +507,21 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
 
   def choose(all_states, decision, ids):
     g, r, c = (all_states[s] for s in ("g", "r", "c"))
-    return np.array([deciders[i](int(g[i]), int(r[i]), int(c[i])) for i in ids.tolist()],
-                    np.int64)
+    current: dict = {}
+
+    def poses_of(index):
+      def poses():
+        if not current:
+          current.update(env.physics.poses())
+        return {name: tuple(values[index]) for name, values in current.items()}
+      return poses
+    return np.array([deciders[i](int(g[i]), int(r[i]), int(c[i]), poses_of(i))
+                     for i in ids.tolist()], np.int64)
 
   outcomes = greedy.run_common_trials(
       env, key=key, decide=choose, trials=trials, seed=args.eval_seed,
-      max_hold_steps=args.max_hold_steps, time_limit_steps=args.time_limit_steps,
-      mission_distance=distance, on_start=on_start)
+      max_hold_steps=args.max_hold_steps if max_hold_steps is None else max_hold_steps,
+      time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
   env.close()
   return [dataclasses.asdict(o) for o in outcomes]
 
@@ -544,34 +553,29 @@ def _evaluate_single(args: TrainArgs, method: str, seed: int, policy, trials: in
 def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
                        progress: Progress | None = None) -> None:
   """Tests a hand-written reference policy (`mjsoccer.baselines`) on the
-  common trials of ``test``, in shoot_avoid (it ignores the enemy), with
-  projected states: the same states Table 1's batched tests see. The state
-  policies run on the batched simulator (they read S^g only); the
-  ground-truth controller reads the true poses every step, in one env."""
-  from mjsoccer.baselines import evaluate as baselines
+  common trials of ``test``, in shoot_avoid (it ignores the enemy), on the
+  batched simulator: the state policies read the projected S^g, the states
+  Table 1's batched tests see; the ground-truth controller reads the true
+  poses and decides every step."""
+  from mjsoccer.baselines import ground_truth
   from mjsoccer.baselines import state_policy
   path = reference_path(args.out, policy_name, test)
   if path.exists():
     return
   distance = test_distance(args, test)
-  if policy_name in ("state", "state_memoryless"):
+  hold = None
+  if policy_name == "ground_truth":
+    hold = 1
+
+    def chooser(trial):
+      return lambda g, r, c, poses: ground_truth.ground_truth_action(
+          poses()["robot"], poses()["ball"])
+  else:
     make = state_policy.OrbitPolicy if policy_name == "state" else state_policy.MemorylessPolicy
 
     def chooser(trial):
       policy = make()
-      return lambda g, r, c: policy(g)
-    outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
-                                  env_seed=[args.eval_seed, _TIE_SALT])
-  else:
-    env = make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
-    env.task.mission_distance = distance
-    reset, choose, max_hold_steps = baselines.make_decider(policy_name, env, args.max_hold_steps)
-    outcomes = []
-    for index in range(args.eval_trials):
-      env.task.reseed(trial_seed(args, index))
-      reset()
-      outcome = episodes.run_trial(env, key="g", choose=choose, max_hold_steps=max_hold_steps)
-      outcomes.append(dataclasses.asdict(outcome))
-      if progress is not None:
-        progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
+      return lambda g, r, c, poses: policy(g)
+  outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
+                                env_seed=[args.eval_seed, _TIE_SALT], max_hold_steps=hold)
   files.write_json_atomic(path, outcomes)

@@ -53,8 +53,14 @@ class Job:
     return f"{kind}/{self.test}/{self.name}/seed{self.seed}"
 
 
+def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
+  """The tables a method's policy of `seed` is built from."""
+  return ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+
+
 def plan(args: TrainArgs) -> list[Job]:
-  """Every job of the run, in an order that respects their needs."""
+  """Every job of the run, in an order that respects their needs; the
+  shortest (the tests) come last, so the two workers finish together."""
   jobs = []
   for seed in args.seeds:
     jobs.append(Job("table", "qg", seed, args.qg_steps))
@@ -66,21 +72,19 @@ def plan(args: TrainArgs) -> list[Job]:
   for test in phases.tests_run(args):
     for policy in args.reference_policies:
       jobs.append(Job("reference", policy, 0, eval_steps, test=test))
+  if args.sample_trials:  # The report's recordings, in the workers.
+    for method in args.methods:
+      jobs.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
+                      needs=_method_needs(args, method, args.seeds[0])))
   for seed in args.seeds:
     for method in args.methods:
-      needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+      needs = _method_needs(args, method, seed)
       for test in phases.tests_run(args):
         jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
       if method == phases.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
         for source in ("rendered", "projected"):
           jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
                           needs=needs, test=phases.gap_test(args), source=source))
-  if args.sample_trials:  # The recordings of the report, in a worker beside the tests.
-    seed = args.seeds[0]
-    for method in args.methods:
-      needs = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
-      jobs.append(Job("samples", method, seed, args.sample_trials * args.time_limit_steps,
-                      needs=needs))
   return jobs
 
 
