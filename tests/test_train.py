@@ -207,3 +207,21 @@ def test_greedy_curves_test_the_chosen_tables_every_interval(tiny_run):
   assert tests and tests[0] > 0 and tests[-1] >= 1200  # Every interval, and at the end.
   learn = json.loads((tiny_run / "phases" / "learn" / "seed0" / "curve.json").read_text())
   assert not [point for point in learn if "greedy_shoot_rate" in point]  # Not by default.
+
+
+def test_a_table_without_greedy_tests_trains_past_the_greedy_interval(tmp_path):
+  # A stale greedy deadline once made the training loop spin without stepping.
+  args = config.TrainArgs(out=str(tmp_path), seeds=(0,), qg_steps=1_000, greedy_interval=300,
+                          greedy_tables=(), num_envs=8, curve_interval=400,
+                          checkpoint_interval=400, train_time_limit_steps=100)
+
+  def give_up(signum, frame):
+    raise TimeoutError("train_table made no progress")
+  previous = signal.signal(signal.SIGALRM, give_up)
+  signal.alarm(60)
+  try:
+    phases.train_table(args, "qg", 0)
+  finally:
+    signal.alarm(0)
+    signal.signal(signal.SIGALRM, previous)
+  assert phases.qtable_path(args.out, "qg", 0).exists()

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import pathlib
 from collections.abc import Callable
 
@@ -263,8 +264,9 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       learner.traces.restore(saved)
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
-  next_greedy = (runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
   with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
+  next_greedy = ((runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
+                 if with_greedy else math.inf)
   greedy_env = _greedy_env(args, job) if with_greedy else None
   done = False
   while not done:
