@@ -57,9 +57,10 @@ def _config(variant: str) -> perception.PerceptionConfig:
       quantiser=dataclasses.replace(quantise.QuantiserConfig(), **VARIANTS[variant]))
 
 
-def run_policy(make, config, trials: int, seed: int, counts: np.ndarray | None = None):
+def run_policy(make, config, trials: int, seed: int, counts: np.ndarray | None = None,
+               task: str = "shoot"):
   """Trials of fresh ``make()`` policies; adds won trials' decisions to ``counts``."""
-  env = BatchedVectorEnv("shoot", min(128, trials), seed=[seed, 1], perception_config=config)
+  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], perception_config=config)
   policies = [None] * env.num_envs
   trial_of = np.full(env.num_envs, -1)
   decisions: dict[int, list] = {}
