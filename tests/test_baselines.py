@@ -147,3 +147,31 @@ def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
     goals[policy] = sum(t["success"] for t in trials)
   assert goals["ground_truth"] >= 7  # It reads the true poses every step.
   assert goals["state"] >= 5
+
+
+def test_the_stochastic_shadow_draws_each_state_from_its_row():
+  from mjsoccer.baselines import shadow
+  probabilities = np.eye(9)[state_policy.memoryless_table()]
+  probabilities[7] = 0.0
+  probabilities[7, [2, 5]] = [0.25, 0.75]
+  policy = shadow.ShadowPolicy(probabilities, np.random.default_rng(0))
+  draws = np.array([policy(7) for _ in range(4000)])
+  assert set(draws.tolist()) == {2, 5}
+  assert abs((draws == 5).mean() - 0.75) < 0.03
+  assert all(policy(s) == state_policy.memoryless_table()[s] for s in (0, 50, 318))
+  with pytest.raises(ValueError, match="probabilities"):
+    shadow.ShadowPolicy(np.full((319, 9), 0.5), np.random.default_rng(0))
+
+
+def test_a_shadow_fit_counts_the_orbit_policys_won_trials(tmp_path):
+  from mjsoccer.baselines import shadow
+  probabilities, figures = shadow.fit_shadow(trials=8, seed=3)
+  shadow.check_probabilities(probabilities)
+  assert figures["goals"] >= 1 and figures["decisions"] > 0
+  again, _ = shadow.fit_shadow(trials=8, seed=3)
+  np.testing.assert_array_equal(probabilities, again)  # A pure function of the seed.
+  shipped = shadow.load_shadow()
+  mixed = ((shipped > 0).sum(axis=1) > 1).sum()
+  assert mixed > 10  # The shipped fit is stochastic where the orbit's memory mattered.
+  with pytest.raises(FileNotFoundError, match="fit one"):
+    shadow.load_shadow(tmp_path / "none.npz")

@@ -22,13 +22,14 @@ import numpy as np
 from mjsoccer import cli
 from mjsoccer import tasks
 from mjsoccer.baselines import ground_truth
+from mjsoccer.baselines import shadow
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.realrobot.bench_hil import wilson_interval
 from mjsoccer.training import episodes
 
-POLICIES = ("ground_truth", "state", "state_memoryless")
+POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
 EVALUATED_TASKS = ("shoot", "shoot_avoid")
 _arg = cli.arg
 
@@ -37,7 +38,8 @@ _arg = cli.arg
 class EvaluateArgs:
   """What one evaluation runs."""
   policy: str = _arg("state", "ground_truth (true poses, every step), state (S^g with "
-                              "an orbit memory) or state_memoryless (a pure S^g table)")
+                              "an orbit memory), state_stochastic (the orbit's memoryless "
+                              "stochastic shadow) or state_memoryless (a pure S^g table)")
   task: str = _arg("shoot", "shoot or shoot_avoid (the enemy is ignored)")
   trials: int = _arg(100, "trials, one placement seed each")
   mission_distance: float | None = _arg(None, "easy missions: the ball within this "
@@ -72,19 +74,24 @@ class _TrialLog:
       self.decisions.append((info.step, info.decision_state, info.action))
 
 
-def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS):
+def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS,
+                 rng_seed=0):
   """(reset, choose, max_hold_steps) of a policy of `POLICIES` in ``env``.
 
   The ground-truth controller decides every step (holds of 1) from
-  ``env.physics``; the state policies see the decision state S^g only.
+  ``env.physics``; the state policies see the decision state S^g only (the
+  stochastic one draws from a generator seeded ``rng_seed``).
   """
   if policy_name not in POLICIES:
     raise ValueError(f"unknown policy {policy_name!r}; choose one of: {', '.join(POLICIES)}")
   if policy_name == "ground_truth":
     controller = ground_truth.GroundTruthController()
     return (lambda: None), (lambda observation, state: controller(env.physics)), 1
-  policy = (state_policy.OrbitPolicy() if policy_name == "state"
-            else state_policy.MemorylessPolicy())
+  if policy_name == "state_stochastic":
+    policy = shadow.ShadowPolicy(shadow.load_shadow(), np.random.default_rng(rng_seed))
+  else:
+    policy = (state_policy.OrbitPolicy() if policy_name == "state"
+              else state_policy.MemorylessPolicy())
   return policy.reset, (lambda observation, state: policy(state)), max_hold_steps
 
 
@@ -92,7 +99,7 @@ def evaluate(args: EvaluateArgs, trace_to=sys.stderr) -> dict:
   """Runs the trials; returns the figures printed as JSON."""
   env = tasks.load(args.task, seed=[args.seed, 0], time_limit_steps=args.time_limit_steps,
                    mission_distance=args.mission_distance, state_source=args.state_source)
-  reset, choose, max_hold_steps = make_decider(args.policy, env)
+  reset, choose, max_hold_steps = make_decider(args.policy, env, rng_seed=[args.seed, 9])
   successes, goal_steps = 0, []
   failed_steps = failed_blind_goal = traced = 0
   for trial in range(args.trials):

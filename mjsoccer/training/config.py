@@ -19,7 +19,7 @@ ALL_METHODS = tuple(coordination.COORDINATIONS)
 SIMS = ("batched", "rendered")
 EVAL_SOURCES = ("batched", "rendered", "projected")
 GREEDY_TABLES = ("qg", "learn", "scratch")
-REFERENCE_POLICIES = ("ground_truth", "state", "state_memoryless")
+REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
 
 
 _arg = cli.arg
@@ -114,7 +114,8 @@ class TrainArgs:
                               "with rendered and with projected states, same trials (0: off)")
   reference_policies: tuple[str, ...] = _arg(
       REFERENCE_POLICIES, "hand-written reference rows tested on the same trials: ground_truth "
-                          "(true poses), state (S^g + orbit memory), state_memoryless (S^g table)")
+                          "(true poses), state (S^g + orbit memory), state_stochastic (the "
+                          "orbit's memoryless stochastic shadow), state_memoryless (S^g table)")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   greedy_interval: int = _arg(100_000, "training steps between greedy tests of the table being "

@@ -496,7 +496,9 @@ def _paper_learn_section(summary) -> list[str]:
 REFERENCE_LABELS = {
     "ground_truth": "ground-truth controller: true poses, every step, ignores the enemy",
     "state": "hand-written on S^g with an orbit and a 2-value memory",
-    "state_memoryless": "hand-written pure S^g table (what a Q-table can express)"}
+    "state_stochastic": "the orbit's stochastic shadow: memoryless, each S^g state's action "
+                        "drawn from the orbit's frequencies there (the memoryless ceiling)",
+    "state_memoryless": "hand-written pure S^g table (what a greedy Q-table can express)"}
 
 
 @dataclasses.dataclass(frozen=True)
