@@ -110,7 +110,7 @@ class TrainArgs:
   easy_eval_distance: float | None = _arg(
       0.4, "also test every method from easy missions at this ball-to-goal distance (m): a "
            "second Table 1 (None: only the main test)")
-  gap_trials: int = _arg(50, "trials of the transfer-gap check: greedy only_qg of the first seed "
+  gap_trials: int = _arg(40, "trials of the transfer-gap check: greedy only_qg of the first seed "
                               "with rendered and with projected states, same trials (0: off)")
   reference_policies: tuple[str, ...] = _arg(
       REFERENCE_POLICIES, "hand-written reference rows tested on the same trials: ground_truth "
@@ -120,7 +120,7 @@ class TrainArgs:
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   greedy_interval: int = _arg(100_000, "training steps between greedy tests of the table being "
                                       "learned (learning curves of the greedy policy)")
-  greedy_trials: int = _arg(32, "trials per greedy test: random starts on held-out placements, "
+  greedy_trials: int = _arg(24, "trials per greedy test: random starts on held-out placements, "
                                 "batched simulator; 0 turns the greedy curves off")
   greedy_tables: tuple[str, ...] = _arg(
       ("qg",), "tables whose greedy policy is tested every greedy_interval steps: any of qg, "

@@ -12,7 +12,7 @@ from mjsoccer.tasks import CONTROL_TIMESTEP, action_label
 from mjsoccer.training import episodes, phases
 from mjsoccer.training.config import TrainArgs
 
-OVERHEAD_SIZE = 320
+OVERHEAD_SIZE = 256
 _SPACE_OF_KEY = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c", "scratch": "c"}
 
 
