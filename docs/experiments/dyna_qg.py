@@ -4,7 +4,6 @@
   python docs/experiments/dyna_qg.py dyna 30 runs/dyna30
 """
 import json, sys, time
-import numpy as np
 from mjsoccer.training import config, phases
 from mjsoccer.learners import qtable_io
 from mjsoccer import tasks

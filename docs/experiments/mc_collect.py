@@ -12,10 +12,10 @@ where one-step bootstrapping on the aliased model (the ceiling study) did not.
 import json, sys
 import numpy as np
 from mjsoccer.baselines import state_policy
-from mjsoccer.learners import exploration, holding
+from mjsoccer.learners import holding
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import greedy, loop
+from mjsoccer.training import loop
 
 GAMMA, EPSILON, MIN_COUNT = 0.99, 0.3, 20
 steps, seed, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]

@@ -26,13 +26,10 @@ import sys
 import numpy as np
 
 from mjsoccer import perception
-from mjsoccer.baselines import state_policy
-from mjsoccer.learners import holding
+from mjsoccer.baselines import shadow, state_policy
 from mjsoccer.perception import quantise, states
 from mjsoccer.realrobot.bench_hil import wilson_interval
 from mjsoccer.tasks import NUM_ACTIONS
-from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
 
 FIT_SEED, TEST_SEED = 20261215, 20261216
 _BALL = quantise.BALL_DIAMETER_M
@@ -59,34 +56,11 @@ def _config(variant: str) -> perception.PerceptionConfig:
 
 def run_policy(make, config, trials: int, seed: int, counts: np.ndarray | None = None,
                task: str = "shoot"):
-  """Trials of fresh ``make()`` policies; adds won trials' decisions to ``counts``."""
-  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], perception_config=config)
-  policies = [None] * env.num_envs
-  trial_of = np.full(env.num_envs, -1)
-  decisions: dict[int, list] = {}
-
-  def on_start(index, trial):
-    policies[index] = make()
-    trial_of[index] = trial
-    decisions[trial] = []
-
-  def decide(all_states, decision, ids):
-    chosen = []
-    for index in ids.tolist():
-      state = int(all_states["g"][index])
-      action = policies[index](state)
-      decisions[int(trial_of[index])].append((state, action))
-      chosen.append(action)
-    return np.array(chosen, np.int64)
-
-  outcomes = greedy.run_common_trials(
-      env, key="g", decide=decide, trials=trials, seed=seed,
-      max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS, time_limit_steps=1000, on_start=on_start)
+  """Goals of fresh ``make()`` policies; adds won trials' decisions to ``counts``."""
+  outcomes, decisions = shadow.play(make, trials, seed, task=task, perception_config=config,
+                                    record=counts is not None)
   if counts is not None:
-    for trial, outcome in enumerate(outcomes):
-      if outcome.success:
-        for state, action in decisions[trial]:
-          counts[state, action] += 1
+    counts += shadow.won_decision_counts(outcomes, decisions)
   return sum(o.success for o in outcomes)
 
 

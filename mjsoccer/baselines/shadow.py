@@ -34,19 +34,23 @@ SHIPPED = pathlib.Path(__file__).with_name("orbit_shadow.npz")
 FIT_TIME_LIMIT_STEPS = 1000
 
 
-def fit_shadow(trials: int, seed: int, nthread: int = 1) -> tuple[np.ndarray, dict]:
-  """(319, 9) action probabilities per S^g state, and the fit's figures."""
+def play(make, trials: int, seed: int, *, task: str = "shoot", perception_config=None,
+         nthread: int = 1, record: bool = False):
+  """Trials 0..trials-1 (placed by ``[seed, t]``) of fresh ``make()`` S^g
+  policies on the batched simulator, from random starts; returns the
+  outcomes and, if ``record``, each trial's (state, action) decisions."""
   from mjsoccer.tasks.batched_env import BatchedVectorEnv
   from mjsoccer.training import greedy
   if trials < 1:
     raise ValueError(f"trials={trials} must be >= 1")
-  env = BatchedVectorEnv("shoot", min(128, trials), seed=[seed, 1], nthread=nthread)
+  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,
+                         perception_config=perception_config)
   policies: list = [None] * env.num_envs
   trial_of = np.full(env.num_envs, -1)
   decisions: dict[int, list] = {}
 
   def on_start(index, trial):
-    policies[index] = state_policy.OrbitPolicy()
+    policies[index] = make()
     trial_of[index] = trial
     decisions[trial] = []
 
@@ -55,7 +59,8 @@ def fit_shadow(trials: int, seed: int, nthread: int = 1) -> tuple[np.ndarray, di
     for index in ids.tolist():
       state = int(all_states["g"][index])
       action = policies[index](state)
-      decisions[int(trial_of[index])].append((state, action))
+      if record:
+        decisions[int(trial_of[index])].append((state, action))
       chosen.append(action)
     return np.array(chosen, np.int64)
 
@@ -63,11 +68,25 @@ def fit_shadow(trials: int, seed: int, nthread: int = 1) -> tuple[np.ndarray, di
       env, key="g", decide=decide, trials=trials, seed=seed,
       max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS, time_limit_steps=FIT_TIME_LIMIT_STEPS,
       on_start=on_start)
+  return outcomes, ([decisions[t] for t in range(trials)] if record else None)
+
+
+def won_decision_counts(outcomes, decisions) -> np.ndarray:
+  """(319, 9) counts of the (state, action) decisions of the won trials."""
   counts = np.zeros((states.N_STATES_G, NUM_ACTIONS))
-  for trial, outcome in enumerate(outcomes):
+  for outcome, made in zip(outcomes, decisions):
     if outcome.success:
-      for state, action in decisions[trial]:
+      for state, action in made:
         counts[state, action] += 1
+  return counts
+
+
+def fit_shadow(trials: int, seed: int, nthread: int = 1,
+               perception_config=None) -> tuple[np.ndarray, dict]:
+  """(319, 9) action probabilities per S^g state, and the fit's figures."""
+  outcomes, decisions = play(state_policy.OrbitPolicy, trials, seed, nthread=nthread,
+                             perception_config=perception_config, record=True)
+  counts = won_decision_counts(outcomes, decisions)
   probabilities = np.eye(NUM_ACTIONS)[state_policy.memoryless_table()]
   seen = counts.sum(axis=1) > 0
   probabilities[seen] = counts[seen] / counts[seen].sum(axis=1, keepdims=True)

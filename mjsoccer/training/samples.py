@@ -61,23 +61,19 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   out = pathlib.Path(args.out)
   (out / "videos").mkdir(parents=True, exist_ok=True)
   (out / "episodes").mkdir(parents=True, exist_ok=True)
-  rrds = [out / "episodes" / f"{method}_trial{trial}.rrd" for trial in range(args.sample_trials)]
-  video = out / "videos" / f"{method}.mp4"
-  if args.sample_trials and all((out / path).exists() for path in sample_paths(args, method)):
-    return sample_paths(args, method)  # Recorded before.
-  written, all_records = [], []
-  for trial in range(args.sample_trials):
-    rrd = out / "episodes" / f"{method}_trial{trial}.rrd"
+  paths = sample_paths(args, method)
+  if not args.sample_trials or all((out / path).exists() for path in paths):
+    return paths  # Recorded before (or nothing to record).
+  all_records = []
+  for trial, rrd in enumerate(out / path for path in paths[:-1]):
     records, outcome = _records(args, method, seed, trial)
     if not rrd.exists():
       record_episode(rrd, records, recording_name=f"mjsoccer {method} trial {trial}",
                      metadata=dict(method=method, seed=seed, trial=trial,
                                    success=outcome.success, steps=outcome.steps,
                                    collisions=outcome.collisions))
-    written.append(str(rrd.relative_to(out)))
     all_records.extend(records)
-  if all_records and not video.exists():
+  video = out / paths[-1]
+  if not video.exists():
     write_episode_video(video, all_records, fps=round(1 / CONTROL_TIMESTEP))
-  if all_records:
-    written.append(str(video.relative_to(out)))
-  return written
+  return paths
