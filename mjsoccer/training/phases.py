@@ -588,3 +588,5 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
   outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
                                 env_seed=[args.eval_seed, _TIE_SALT], max_hold_steps=hold)
   files.write_json_atomic(path, outcomes)
+  if progress is not None:
+    progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})

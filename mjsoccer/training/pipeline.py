@@ -118,8 +118,7 @@ def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "reference":
     return phases.reference_path(args.out, job.name, job.test).exists()
   if job.kind == "samples":
-    return all((pathlib.Path(args.out) / path).exists()
-               for path in samples.sample_paths(args, job.name))
+    return samples.recorded(args, job.name)
   return phases.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
 
 
@@ -408,8 +407,8 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                                reference_lines=reference_lines)
   plots.append("behaviour_curves.png")
   recorded = []
-  for method in args.methods:
-    recorded += samples.record_samples(args, method, args.seeds[0])
+  for method in args.methods:  # Written by the samples jobs.
+    recorded += samples.sample_paths(args, method)
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
   extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=main.comparisons, plots=plots,

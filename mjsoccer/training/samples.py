@@ -56,14 +56,19 @@ def sample_paths(args: TrainArgs, method: str) -> list[str]:
           + ([f"videos/{method}.mp4"] if args.sample_trials else []))
 
 
+def recorded(args: TrainArgs, method: str) -> bool:
+  """Whether every recording of `method` exists (trivially so with none asked for)."""
+  return all((pathlib.Path(args.out) / path).exists() for path in sample_paths(args, method))
+
+
 def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   """Writes videos/<method>.mp4 and episodes/<method>_trial<k>.rrd; returns their paths."""
   out = pathlib.Path(args.out)
+  paths = sample_paths(args, method)
+  if recorded(args, method):
+    return paths  # Recorded before (or nothing to record).
   (out / "videos").mkdir(parents=True, exist_ok=True)
   (out / "episodes").mkdir(parents=True, exist_ok=True)
-  paths = sample_paths(args, method)
-  if not args.sample_trials or all((out / path).exists() for path in paths):
-    return paths  # Recorded before (or nothing to record).
   all_records = []
   for trial, rrd in enumerate(out / path for path in paths[:-1]):
     records, outcome = _records(args, method, seed, trial)
