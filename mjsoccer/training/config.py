@@ -118,7 +118,7 @@ class TrainArgs:
                           "orbit's memoryless stochastic shadow), state_memoryless (S^g table)")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
-  greedy_interval: int = _arg(100_000, "training steps between greedy tests of the table being "
+  greedy_interval: int = _arg(150_000, "training steps between greedy tests of the table being "
                                       "learned (learning curves of the greedy policy)")
   greedy_trials: int = _arg(24, "trials per greedy test: random starts on held-out placements, "
                                 "batched simulator; 0 turns the greedy curves off")

@@ -1,0 +1,160 @@
+"""Probe: learn a stochastic memoryless S^g policy by policy gradient with a
+Q critic (`shoot`, batched, random starts).
+
+Each decision's return is credited in time: G_i = R * gamma^(steps from
+decision i to the goal), 0 for a trial that misses. The critic Q(s, a) is
+the every-visit Monte-Carlo estimate of G (eq. 4 with the return as target);
+the policy is eq. 6 over a preference table theta, moved along the
+all-actions policy gradient theta(s, b) += beta * pi(b|s) (Q(s, b) - V(s)),
+V(s) = sum_b pi(b|s) Q(s, b), at every state visited (or, with ``sample``,
+REINFORCE with the baseline V: theta(s, .) += beta (G - V(s)) (e_a - pi)).
+
+  python docs/experiments/policy_gradient.py STEPS EVAL_EVERY ALPHA BETA GAMMA MODE [SEED [STARTS [INIT [WARMUP]]]]
+
+MODE: all, natural or sample; STARTS: lem (easy missions [8]), mix (half random
+starts, half missions at a uniform 0.35-2 m) or random; INIT: zero, hand,
+shadow or a Q-table file (`initial_preferences`); WARMUP: control steps
+of critic-only learning before the policy moves.
+"""
+
+import json
+import sys
+import time
+
+import numpy as np
+
+from mjsoccer.learners import holding
+from mjsoccer.perception import states
+from mjsoccer.tasks import NUM_ACTIONS
+from mjsoccer.tasks.batched_env import BatchedVectorEnv
+from mjsoccer.tasks.vector import TrialStart
+import types
+
+from mjsoccer.training import greedy, loop, phases
+
+N = states.N_STATES_G
+REWARD = 3.0
+
+
+def softmax(theta):
+  z = np.exp(theta - theta.max(axis=-1, keepdims=True))
+  return z / z.sum(axis=-1, keepdims=True)
+
+
+def sample(pi_rows, rng):
+  cumulative = np.cumsum(pi_rows, axis=1)
+  draws = rng.random(len(pi_rows)) * cumulative[:, -1]
+  return np.minimum((cumulative <= draws[:, None]).sum(axis=1), NUM_ACTIONS - 1)
+
+
+def evaluate(theta, trials, seed, rng):
+  env = BatchedVectorEnv("shoot", min(128, trials), seed=[seed, 1], nthread=2)
+
+  def decide(all_states, decision, ids):
+    return sample(softmax(theta[decision[ids]]), rng)
+
+  outcomes = greedy.run_common_trials(env, key="g", decide=decide, trials=trials, seed=seed,
+                                      max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
+                                      time_limit_steps=1000)
+  return 100.0 * np.mean([o.success for o in outcomes])
+
+
+def initial_preferences(init):
+  """Zeros (uniform eq. 6), or log-probabilities of a table with 25 % random
+  actions: the hand-written memoryless table ("hand") or a Q-table's greedy
+  actions (a path to a `qtable_io` file)."""
+  if init == "zero":
+    return np.zeros((N, NUM_ACTIONS))
+  if init == "shadow":
+    from mjsoccer.baselines import shadow
+    return np.log(0.95 * shadow.load_shadow() + 0.05 / NUM_ACTIONS)
+  if init == "hand":
+    from mjsoccer.baselines import state_policy
+    actions = state_policy.memoryless_table()
+  else:
+    from mjsoccer.learners import qtable_io
+    actions = qtable_io.load_qtable(init).values.argmax(axis=1)
+  pi = np.full((N, NUM_ACTIONS), 0.25 / NUM_ACTIONS)
+  pi[np.arange(N), actions] += 0.75
+  return np.log(pi)
+
+
+def main(steps, eval_every, alpha, beta, gamma, mode, seed="0", starts="lem", init="zero",
+         warmup="0", time_limit="600", num_envs="128"):
+  steps, eval_every = int(steps), int(eval_every)
+  alpha, beta, gamma, seed = float(alpha), float(beta), float(gamma), int(seed)
+  rng = np.random.default_rng([seed, 11])
+  theta = initial_preferences(init)
+  q = np.zeros((N, NUM_ACTIONS))
+  env = BatchedVectorEnv("shoot", int(num_envs), seed=[seed, 2], nthread=2)
+  trial_counter = iter(range(10**9))
+  made = [[] for _ in range(env.num_envs)]
+  runner_box = []
+  recent = []
+
+  curriculum = phases.Curriculum(distance=0.35)
+  lem = types.SimpleNamespace(mission_window=20, mission_threshold=0.5, mission_step=0.25)
+
+  def next_trial(index):
+    made[index] = []
+    if starts == "random":
+      distance = None
+    elif starts == "mix":  # Half random starts, half missions at 0.35-2 m.
+      distance = None if rng.random() < 0.5 else float(rng.uniform(0.35, 2.0))
+    else:
+      distance = curriculum.start(index, lem)
+    return TrialStart(seed=[seed, 5, next(trial_counter)], mission_distance=distance)
+
+  def decide(all_states, decision, ids):
+    s = decision[ids]
+    a = sample(softmax(theta[s]), rng)
+    t = runner_box[0].trial_steps[ids]
+    for index, si, ai, ti in zip(ids.tolist(), s.tolist(), a.tolist(), t.tolist()):
+      made[index].append((si, ai, ti))
+    return a
+
+  def on_trial_end(index, outcome):
+    recent.append(outcome.success)
+    curriculum.record(index, outcome.success, lem)
+    if not made[index]:
+      return
+    s, a, t = (np.array(v) for v in zip(*made[index]))
+    g = REWARD * gamma ** (outcome.steps - t) if outcome.success else np.zeros(len(s))
+    pi = softmax(theta[s])
+    v = (pi * q[s]).sum(axis=1)
+    if runner_box[0].total_steps < int(warmup):
+      pass  # Policy evaluation only: the critic first learns the initial policy's Q.
+    elif mode == "sample":
+      advantage = g - v
+      grad = -pi * advantage[:, None]
+      grad[np.arange(len(s)), a] += advantage
+      np.add.at(theta, s, beta * grad)
+    elif mode == "natural":  # The natural gradient of a tabular softmax: the advantage itself.
+      np.add.at(theta, s, beta * (q[s] - v[:, None]))
+    else:  # all-actions
+      np.add.at(theta, s, beta * pi * (q[s] - v[:, None]))
+    np.add.at(q, (s, a), alpha * (g - q[s, a]))
+
+  runner = loop.TrialRunner(env, key="g", decide=decide, next_trial=next_trial,
+                            on_trial_end=on_trial_end,
+                            max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
+                            time_limit_steps=int(time_limit))
+  runner_box.append(runner)
+  start = time.time()
+  done = 0
+  print(json.dumps(dict(steps=0, eval_rate=round(evaluate(theta, 256, 9000, rng), 1))), flush=True)
+  while done < steps:
+    done += eval_every
+    runner.run(until_steps=done)
+    rate = evaluate(theta, 256, 9000 + done // eval_every, rng)
+    pi = softmax(theta)
+    print(json.dumps(dict(steps=runner.total_steps, train_rate=round(100 * np.mean(recent), 1),
+                          trials=len(recent), distance=curriculum.distance, eval_rate=round(rate, 1),
+                          mean_max_pi=round(float(pi.max(1).mean()), 3),
+                          seconds=round(time.time() - start))), flush=True)
+    recent.clear()
+  np.savez(f"/tmp/pg_{mode}_{starts}_{seed}.npz", theta=theta, q=q)
+
+
+if __name__ == "__main__":
+  main(*sys.argv[1:])
