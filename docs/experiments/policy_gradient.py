@@ -9,12 +9,20 @@ all-actions policy gradient theta(s, b) += beta * pi(b|s) (Q(s, b) - V(s)),
 V(s) = sum_b pi(b|s) Q(s, b), at every state visited (or, with ``sample``,
 REINFORCE with the baseline V: theta(s, .) += beta (G - V(s)) (e_a - pi)).
 
-  python docs/experiments/policy_gradient.py STEPS EVAL_EVERY ALPHA BETA GAMMA MODE [SEED [STARTS [INIT [WARMUP]]]]
+  python docs/experiments/policy_gradient.py STEPS EVAL_EVERY ALPHA BETA GAMMA MODE \
+      [SEED [STARTS [INIT [WARMUP [TRAIN_TIME_LIMIT [ENTROPY]]]]]]
+
+Measured (docs/learning.md, section 12): from a uniform policy nothing is
+learned from random starts in 1.6M steps; started at the orbit's shadow
+(39 %), natural-gradient steps of 0.3 or 0.05 destroy it (4-11 %), steps
+of 0.005 or 0.001 keep it (37-49 %).
 
 MODE: all, natural or sample; STARTS: lem (easy missions [8]), mix (half random
 starts, half missions at a uniform 0.35-2 m) or random; INIT: zero, hand,
 shadow or a Q-table file (`initial_preferences`); WARMUP: control steps
-of critic-only learning before the policy moves.
+of critic-only learning before the policy moves; TRAIN_TIME_LIMIT: control
+steps of a training trial (600 by default; test trials have 1000); ENTROPY:
+the weight of an entropy bonus in the natural-gradient step (0: none).
 """
 
 import json
@@ -80,7 +88,7 @@ def initial_preferences(init):
 
 
 def main(steps, eval_every, alpha, beta, gamma, mode, seed="0", starts="lem", init="zero",
-         warmup="0", time_limit="600", num_envs="128"):
+         warmup="0", time_limit="600", entropy="0", num_envs="128"):
   steps, eval_every = int(steps), int(eval_every)
   alpha, beta, gamma, seed = float(alpha), float(beta), float(gamma), int(seed)
   rng = np.random.default_rng([seed, 11])
@@ -129,8 +137,11 @@ def main(steps, eval_every, alpha, beta, gamma, mode, seed="0", starts="lem", in
       grad = -pi * advantage[:, None]
       grad[np.arange(len(s)), a] += advantage
       np.add.at(theta, s, beta * grad)
-    elif mode == "natural":  # The natural gradient of a tabular softmax: the advantage itself.
-      np.add.at(theta, s, beta * (q[s] - v[:, None]))
+    elif mode == "natural":  # The natural gradient of a tabular softmax: the advantage itself,
+      # minus an entropy bonus's (Williams & Peng 1991): c (log pi - E log pi).
+      log_pi = np.log(pi)
+      bonus = float(entropy) * (log_pi - (pi * log_pi).sum(axis=1, keepdims=True))
+      np.add.at(theta, s, beta * (q[s] - v[:, None] - bonus))
     else:  # all-actions
       np.add.at(theta, s, beta * pi * (q[s] - v[:, None]))
     np.add.at(q, (s, a), alpha * (g - q[s, a]))
