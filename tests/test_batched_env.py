@@ -92,3 +92,29 @@ def test_runner_trains_on_the_batch_and_counts_every_step():
   assert runner.total_steps == 2000
   assert sum(o.steps for o in outcomes) == 2000
   assert all(o.steps <= 50 for o in outcomes)
+
+
+def test_perceiving_only_the_running_scenes_changes_no_state_or_memory():
+  """Stepping projects only the running scenes and a trial start only the
+  started ones; perceiving every scene instead would give the same states
+  and the same object memory (perception is idempotent on a still scene)."""
+  lean = BatchedVectorEnv("shoot_avoid", 6, seed=4)
+  full = BatchedVectorEnv("shoot_avoid", 6, seed=4)
+  starts = [TrialStart(seed=[8, i]) for i in range(6)]
+  for env in (lean, full):
+    env.start_trials(np.arange(6), starts)
+  running = np.array([True, False, True, True, False, True])
+  for t, step in enumerate(_random_actions(3, 120, 6)):
+    if t == 60:  # A restart mid-way: scene 1 starts again.
+      for env in (lean, full):
+        env.start_trials(np.array([1]), [TrialStart(seed=[8, 9])])
+      full._perceive()
+      running[1] = True
+    lean.step(step, running)
+    full.step(step, running)
+    full._perceive()  # Every scene, still ones included.
+    for space, states in full.observe().items():
+      np.testing.assert_array_equal(lean.observe()[space], states)
+  for name in ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen"):
+    np.testing.assert_array_equal(getattr(lean._perception.memory, name),
+                                  getattr(full._perception.memory, name))

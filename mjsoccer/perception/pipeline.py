@@ -130,11 +130,17 @@ class BatchPerception:
     (one side, or one a scene in ``ids``)."""
     self._memory.reset(ids, initial_sides)
 
-  def __call__(self, batch: FeatureBatch) -> BatchPercept:
+  def __call__(self, batch: FeatureBatch, ids=None) -> BatchPercept:
+    """The percept of ``batch``: scene i of the batch is scene i of the
+    memory, or, with ``ids`` (an index array), scene ``ids[i]``; the other
+    scenes' memory is left as it is."""
     config = self._config
-    codes = quantise_batch(batch, self._memory, config.quantiser,
+    memory = self._memory if ids is None else self._memory.take(ids)
+    codes = quantise_batch(batch, memory, config.quantiser,
                            config.horizontal_fov_deg)
-    self._memory.update(batch)
+    memory.update(batch)
+    if ids is not None:
+      self._memory.put(ids, memory)
     return BatchPercept(
         ball_code=codes.ball, goal_code=codes.goal, enemy_code=codes.enemy,
         state_g=states.encode_g_batch(codes.ball_g, codes.goal),

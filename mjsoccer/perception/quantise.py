@@ -258,6 +258,20 @@ class ObjectMemory:
               where=batch.ball.visible[:, None])
     self.ball_seen |= batch.ball.visible
 
+  _ARRAYS = ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen")
+
+  def take(self, ids) -> "ObjectMemory":
+    """A copy holding only scenes ``ids`` (an index array), in that order."""
+    part = ObjectMemory.__new__(ObjectMemory)
+    for name in self._ARRAYS:
+      setattr(part, name, getattr(self, name)[ids])
+    return part
+
+  def put(self, ids, part: "ObjectMemory") -> None:
+    """Writes ``part`` (from `take`) back into scenes ``ids``."""
+    for name in self._ARRAYS:
+      getattr(self, name)[ids] = getattr(part, name)
+
   def scene(self, index: int) -> SceneMemory:
     """A copy of scene ``index``'s memory."""
     bbox = (tuple(int(v) for v in self.last_ball_bbox[index])

@@ -72,23 +72,22 @@ class BatchedVectorEnv:
     self._perceive(ids)
 
   def _perceive(self, ids: np.ndarray | None = None) -> None:
-    """Projects every scene and quantises it; stores the states of ``ids`` (all)."""
+    """Projects and quantises scenes ``ids`` (None: all) and stores their states."""
+    if ids is not None and ids.size == 0:
+      return
+    scenes = slice(None) if ids is None else ids
     cam_xpos, cam_xmat = self.physics.camera_poses()
     frames = self.physics.body_frames()
     ball = frames.get("ball")
     enemy = frames.get("enemy")
     features = projected.features_from_poses(
-        self._projector, cam_xpos, cam_xmat,
-        ball_xpos=None if ball is None else ball[0],
-        enemy_xpos=None if enemy is None else enemy[0],
-        enemy_xmat=None if enemy is None else enemy[1])
-    percept = self._perception(features)
+        self._projector, cam_xpos[scenes], cam_xmat[scenes],
+        ball_xpos=None if ball is None else ball[0][scenes],
+        enemy_xpos=None if enemy is None else enemy[0][scenes],
+        enemy_xmat=None if enemy is None else enemy[1][scenes])
+    percept = self._perception(features, ids)
     for space, values in self._states.items():
-      source = getattr(percept, f"state_{space}")
-      if ids is None:
-        values[:] = source
-      else:
-        values[ids] = source[ids]
+      values[scenes] = getattr(percept, f"state_{space}")
 
   def observe(self) -> dict[str, np.ndarray]:
     return {space: values.copy() for space, values in self._states.items()}
@@ -96,7 +95,10 @@ class BatchedVectorEnv:
   def step(self, actions, running) -> VectorStep:
     # Only the running simulations advance: a finished test trial costs nothing.
     events = self.physics.step(np.asarray(actions, np.int64), active=running)
-    self._perceive()
+    running = np.asarray(running, bool)
+    # A scene that did not move would be perceived the same again (perception
+    # is idempotent on one image), so only the running ones are projected.
+    self._perceive(None if running.all() else np.flatnonzero(running))
     return VectorStep(self.observe(), events.goal, events.collision)
 
   # --- Checkpoints ----------------------------------------------------------------
