@@ -115,6 +115,6 @@ def test_perceiving_only_the_running_scenes_changes_no_state_or_memory():
     full._perceive()  # Every scene, still ones included.
     for space, states in full.observe().items():
       np.testing.assert_array_equal(lean.observe()[space], states)
-  for name in ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen"):
+  for name in lean._perception.memory.FIELDS:
     np.testing.assert_array_equal(getattr(lean._perception.memory, name),
                                   getattr(full._perception.memory, name))

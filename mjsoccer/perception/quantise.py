@@ -219,6 +219,9 @@ class ObjectMemory:
   ``ball_seen`` (whether ``last_ball_bbox`` holds a sighting).
   """
 
+  FIELDS = ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen")
+  """The memory's arrays, one entry a scene."""
+
   def __init__(self, n_scenes: int = 1, initial_side: int = states.SIDE_LEFT):
     if n_scenes < 1:
       raise ValueError(f"n_scenes must be >= 1; got {n_scenes}")
@@ -258,18 +261,16 @@ class ObjectMemory:
               where=batch.ball.visible[:, None])
     self.ball_seen |= batch.ball.visible
 
-  _ARRAYS = ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen")
-
   def take(self, ids) -> "ObjectMemory":
     """A copy holding only scenes ``ids`` (an index array), in that order."""
     part = ObjectMemory.__new__(ObjectMemory)
-    for name in self._ARRAYS:
+    for name in self.FIELDS:
       setattr(part, name, getattr(self, name)[ids])
     return part
 
   def put(self, ids, part: "ObjectMemory") -> None:
     """Writes ``part`` (from `take`) back into scenes ``ids``."""
-    for name in self._ARRAYS:
+    for name in self.FIELDS:
       getattr(self, name)[ids] = getattr(part, name)
 
   def scene(self, index: int) -> SceneMemory:

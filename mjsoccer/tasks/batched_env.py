@@ -18,7 +18,6 @@ from mjsoccer.tasks import placement, projected
 from mjsoccer.tasks.batched import BatchedSoccerPhysics
 from mjsoccer.tasks.vector import VectorStep
 
-_MEMORY_FIELDS = ("ball_side", "goal_side", "enemy_side", "last_ball_bbox", "ball_seen")
 _SPACES = {"shoot": ("g",), "avoid": ("r",), "shoot_avoid": ("g", "r", "c")}
 
 
@@ -109,7 +108,7 @@ class BatchedVectorEnv:
   def get_state(self):
     arrays = {f"physics_{k}": v for k, v in self.physics.get_state().items()}
     memory = self._perception.memory
-    arrays |= {f"perception_{k}": getattr(memory, k).copy() for k in _MEMORY_FIELDS}
+    arrays |= {f"perception_{k}": getattr(memory, k).copy() for k in memory.FIELDS}
     arrays |= {f"states_{k}": v.copy() for k, v in self._states.items()}
     return arrays, {"rng": self._rng.bit_generator.state}
 
@@ -117,7 +116,7 @@ class BatchedVectorEnv:
     self.physics.set_state({k[len("physics_"):]: np.asarray(v) for k, v in arrays.items()
                             if k.startswith("physics_")})
     memory = self._perception.memory
-    for name in _MEMORY_FIELDS:
+    for name in memory.FIELDS:
       getattr(memory, name)[:] = arrays[f"perception_{name}"]
     for space, states in self._states.items():
       states[:] = arrays[f"states_{space}"]
