@@ -74,6 +74,18 @@ class _TrialLog:
       self.decisions.append((info.step, info.decision_state, info.action))
 
 
+def state_policy_maker(policy_name: str):
+  """rng -> a fresh policy on S^g: "state" (the orbit policy), "state_stochastic"
+  (its shadow, drawing from rng; the shipped table is loaded once here) or
+  "state_memoryless"."""
+  if policy_name == "state_stochastic":
+    probabilities = shadow.load_shadow()
+    return lambda rng: shadow.ShadowPolicy(probabilities, rng)
+  make = {"state": state_policy.OrbitPolicy,
+          "state_memoryless": state_policy.MemorylessPolicy}[policy_name]
+  return lambda rng: make()
+
+
 def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS,
                  rng_seed=0):
   """(reset, choose, max_hold_steps) of a policy of `POLICIES` in ``env``.
@@ -87,11 +99,7 @@ def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MA
   if policy_name == "ground_truth":
     controller = ground_truth.GroundTruthController()
     return (lambda: None), (lambda observation, state: controller(env.physics)), 1
-  if policy_name == "state_stochastic":
-    policy = shadow.ShadowPolicy(shadow.load_shadow(), np.random.default_rng(rng_seed))
-  else:
-    policy = (state_policy.OrbitPolicy() if policy_name == "state"
-              else state_policy.MemorylessPolicy())
+  policy = state_policy_maker(policy_name)(np.random.default_rng(rng_seed))
   return policy.reset, (lambda observation, state: policy(state)), max_hold_steps
 
 

@@ -559,9 +559,8 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
   batched simulator: the state policies read the projected S^g, the states
   Table 1's batched tests see; the ground-truth controller reads the true
   poses and decides every step."""
+  from mjsoccer.baselines import evaluate as baselines
   from mjsoccer.baselines import ground_truth
-  from mjsoccer.baselines import shadow
-  from mjsoccer.baselines import state_policy
   path = reference_path(args.out, policy_name, test)
   if path.exists():
     return
@@ -573,17 +572,11 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
     def chooser(trial):
       return lambda g, r, c, poses: ground_truth.ground_truth_action(
           poses()["robot"], poses()["ball"])
-  elif policy_name == "state_stochastic":
-    probabilities = shadow.load_shadow()
-
-    def chooser(trial):
-      policy = shadow.ShadowPolicy(probabilities, tie_breaking_rng(args, trial, 0))
-      return lambda g, r, c, poses: policy(g)
   else:
-    make = state_policy.OrbitPolicy if policy_name == "state" else state_policy.MemorylessPolicy
+    make = baselines.state_policy_maker(policy_name)
 
     def chooser(trial):
-      policy = make()
+      policy = make(tie_breaking_rng(args, trial, 0))
       return lambda g, r, c, poses: policy(g)
   outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
                                 env_seed=[args.eval_seed, _TIE_SALT], max_hold_steps=hold)
