@@ -16,7 +16,8 @@ def _tables():
 
 def test_registry_lists_the_methods():
   assert list(coordination.COORDINATIONS) == [
-      "only_qg", "sum", "switch", "learn", "scratch"]
+      "only_qg", "sum", "switch", "learn", "scratch", "top_q", "min_worst"]
+  assert coordination.PAPER_METHODS == ("only_qg", "sum", "switch", "learn", "scratch")
   for name, spec in coordination.COORDINATIONS.items():
     assert spec.name == name and spec.description
     assert spec.learns == (name in ("learn", "scratch"))
@@ -25,12 +26,90 @@ def test_registry_lists_the_methods():
     assert (spec.initial_table is None) != spec.learns
 
 
+@pytest.mark.parametrize("name, decision_key, tables, record_space", [
+    ("only_qg", "g", ("qg",), "g"),
+    ("sum", "gr", ("qg", "qr"), "c"),
+    ("switch", "gr", ("qg", "qr"), "c"),
+    ("top_q", "gr", ("qg", "qr"), "c"),
+    ("min_worst", "gr", ("qg", "qr"), "c"),
+    ("learn", "c", ("learn",), "c"),
+    ("scratch", "c", ("scratch",), "c"),
+])
+def test_each_method_says_what_it_reads_and_holds_for(name, decision_key, tables,
+                                                      record_space):
+  spec = coordination.get_coordination(name)
+  assert (spec.decision_key, spec.tables, spec.record_space) == (
+      decision_key, tables, record_space)
+
+
+def test_a_spec_whose_decision_state_it_cannot_read_is_refused():
+  with pytest.raises(ValueError, match="decision_key must be one of"):
+    coordination.CoordinationSpec("x", "x", learns=False, state_space="g",
+                                  decision_key="c")
+
+
 def test_unknown_method_error_names_the_choices():
   with pytest.raises(ValueError) as error:
     coordination.get_coordination("x")
   assert str(error.value) == (
       "unknown coordination method 'x'; choose one of: only_qg, sum, switch, "
-      "learn, scratch")
+      "learn, scratch, top_q, min_worst")
+
+
+def test_top_q_lets_the_module_with_the_greatest_best_value_choose():
+  q_g, q_r = _tables()
+  g, r = 7, 2
+  q_g[g, :] = 0.1
+  q_g[g, 4] = 0.6  # Q^g's best: 0.6 at action 4
+  q_r[r, :] = -1.0
+  q_r[r, 8] = 0.0  # Q^r's best: 0.0 at action 8
+  policy = coordination.get_coordination("top_q").build(q_g, q_r, None)
+  rng = np.random.default_rng(0)
+  assert policy.chooser(g, r) == "g" and policy.act(g, r, None, rng) == 4
+  q_g[g, :] = -2.0  # now Q^g's best (-2) is below Q^r's (0)
+  policy = coordination.TopQPolicy(q_g, q_r)
+  assert policy.chooser(g, r) == "r" and policy.act(g, r, None, rng) == 8
+  np.testing.assert_array_equal(policy.action_values(g, r, None), q_r[r])
+
+
+def test_top_q_breaks_a_tie_of_best_values_for_q_g():
+  q_g, q_r = _tables()
+  q_g[3, 1] = 0.5
+  q_r[5, 6] = 0.5
+  assert coordination.TopQPolicy(q_g, q_r).chooser(3, 5) == "g"
+
+
+def test_min_worst_minimises_the_largest_loss_of_any_module():
+  q_g, q_r = _tables()
+  g, r = 9, 1
+  # Q^g: best 1.0 at a0; Q^r: best 0.0 at a2. Losses (g, r) per action:
+  # a0 (0, 1.0) -> 1.0; a1 (0.3, 0.2) -> 0.3; a2 (0.9, 0) -> 0.9;
+  # a3..a8 (1.0, 0.5) -> 1.0. The least worst loss is a1's, an action
+  # neither module prefers.
+  q_g[g, :3] = [1.0, 0.7, 0.1]
+  q_r[r, :] = -0.5
+  q_r[r, :3] = [-1.0, -0.2, 0.0]
+  policy = coordination.get_coordination("min_worst").build(q_g, q_r, None)
+  np.testing.assert_allclose(policy.action_values(g, r, None)[:4],
+                             [-1.0, -0.3, -0.9, -1.0])
+  assert policy.act(g, r, None, np.random.default_rng(0)) == 1
+  # A module that is indifferent (all equal) never limits the choice:
+  q_r[r, :] = -0.3
+  policy = coordination.MinWorstPolicy(q_g, q_r)
+  assert policy.act(g, r, None, np.random.default_rng(0)) == 0
+
+
+def test_min_worst_differs_from_the_sum_where_one_module_would_lose_much():
+  q_g, q_r = _tables()
+  g, r = 0, 0
+  # a0: Q^g 1.0, Q^r -0.6 (sum 0.4, worst loss 0.6);
+  # a1: Q^g 0.5, Q^r -0.2 (sum 0.3, worst loss 0.5); a2..a8: Q^g 0, Q^r 0
+  # (sum 0, worst loss 1.0).
+  q_g[g, :2] = [1.0, 0.5]
+  q_r[r, :2] = [-0.6, -0.2]
+  rng = np.random.default_rng(0)
+  assert coordination.SumPolicy(q_g, q_r).act(g, r, None, rng) == 0
+  assert coordination.MinWorstPolicy(q_g, q_r).act(g, r, None, rng) == 1
 
 
 def test_only_qg_ignores_the_enemy():

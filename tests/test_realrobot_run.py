@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pathlib
 import threading
 import time
 
@@ -102,6 +103,16 @@ def test_a_run_folder_gives_the_tables_of_a_seed(tables):
     policy_lib.load_policy(run_dir=tables["run"], method="learn", seed=3)
   with pytest.raises(policy_lib.PolicyMismatchError, match="--run needs --method"):
     policy_lib.load_policy(run_dir=tables["run"])
+
+
+@pytest.mark.parametrize("method", ["top_q", "min_worst"])
+def test_methods_beyond_the_paper_load_both_modules_like_sum(tables, method):
+  loaded = policy_lib.load_policy(run_dir=tables["run"], method=method, seed=3)
+  assert [pathlib.Path(t).name for t in loaded.tables] == ["qg_seed3.npz", "qr_seed3.npz"]
+  assert loaded.record_space == "c"
+  with pytest.raises(policy_lib.PolicyMismatchError,
+                     match=f"--method {method} combines Q\\^g with Q\\^r"):
+    policy_lib.load_policy(method=method, policy=tables["qg"])
 
 
 @pytest.mark.parametrize("kwargs,message", [

@@ -12,7 +12,7 @@ import av
 import numpy as np
 import pytest
 
-from mjsoccer.learners import qtable_io
+from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.recording import read_rrd_summary
 from mjsoccer.training import config, phases
 
@@ -20,6 +20,7 @@ TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
         "--curve-interval", "400", "--checkpoint-interval", "400", "--n-bootstrap", "200"]
 METRICS = ("shoot_rate", "collisions_per_step", "steps_to_shoot")
+EVERY_METHOD = ("--method", ",".join(config.ALL_METHODS))  # The tiny run tests them all.
 
 
 def _train(out, *extra, timeout=300):
@@ -31,9 +32,14 @@ def _train(out, *extra, timeout=300):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
   out = tmp_path_factory.mktemp("run")
-  result = _train(out)
+  result = _train(out, *EVERY_METHOD)
   assert result.returncode == 0, result.stderr[-3000:]
   return out
+
+
+def test_the_default_run_compares_the_papers_methods():
+  assert config.TrainArgs().methods == coordination.PAPER_METHODS
+  assert set(coordination.PAPER_METHODS) < set(config.ALL_METHODS)
 
 
 def test_results_json_has_every_method_with_intervals(tiny_run):
@@ -67,13 +73,13 @@ def test_outputs_are_readable(tiny_run):
 
 def test_a_rerun_of_a_finished_run_redoes_nothing(tiny_run):
   before = (tiny_run / "qtables" / "qg_seed0.npz").stat().st_mtime_ns
-  result = _train(tiny_run)
+  result = _train(tiny_run, *EVERY_METHOD)
   assert result.returncode == 0, result.stderr[-2000:]
   assert (tiny_run / "qtables" / "qg_seed0.npz").stat().st_mtime_ns == before
 
 
 def test_changed_arguments_are_refused_for_an_existing_run(tiny_run):
-  result = _train(tiny_run, "--qg-alpha", "0.5")
+  result = _train(tiny_run, *EVERY_METHOD, "--qg-alpha", "0.5")
   assert result.returncode == 2
   assert "holds a run with other arguments" in result.stderr and "qg_alpha" in result.stderr
 

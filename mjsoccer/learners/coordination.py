@@ -2,19 +2,26 @@
 
 Every method is one entry of `COORDINATIONS`:
 
-===========  ======  ====================================================
-name         learns  action values
-===========  ======  ====================================================
-``only_qg``  no      Q^g(s^g, a); ignores the enemy (Table 1's baseline)
-``sum``      no      eq. 10: Q^g(s^g, a) + Q^r(s^r, a)
-``switch``   no      eq. 11: Q^r(s^r, a) when a `SwitchRule` holds, else Q^g
-``learn``    yes     Q^c on S^c, initialised by eq. 12 from Q^g + Q^r
-``scratch``  yes     Q^c on S^c from zeros (ablation of ``learn``)
-===========  ======  ====================================================
+=============  ======  ==================================================
+name           learns  action values
+=============  ======  ==================================================
+``only_qg``    no      Q^g(s^g, a); ignores the enemy (Table 1's baseline)
+``sum``        no      eq. 10: Q^g(s^g, a) + Q^r(s^r, a)
+``switch``     no      eq. 11: Q^r(s^r, a) when a `SwitchRule` holds, else Q^g
+``learn``      yes     Q^c on S^c, initialised by eq. 12 from Q^g + Q^r
+``scratch``    yes     Q^c on S^c from zeros (ablation of ``learn``)
+``top_q``      no      the module with the greatest max_a Q_i chooses
+                       (Humphrys 1996, "maximize the best happiness")
+``min_worst``  no      -max_i [Q_i(s_i, a_i*) - Q_i(s_i, a)]: the action whose
+                       worst loss to any module is least (Humphrys 1996,
+                       "minimize the worst unhappiness")
+=============  ======  ==================================================
 
-Fixed methods read plain perception, the pair (s^g, s^r) (``state_space``
-"g"); learned methods read the S^c index with occluded substates
-(``state_space`` "c"). A policy acts greedily by eq. 5 with random ties.
+The paper's methods are `PAPER_METHODS`; the others go beyond it. Fixed
+methods read plain perception, the pair (s^g, s^r) (``state_space`` "g");
+learned methods read the S^c index with occluded substates (``state_space``
+"c"). A policy acts greedily by eq. 5 with random ties. Each method's
+``decision_key`` names the state whose change ends a held action.
 
 Learning a coordinated behaviour is assumed to use eq. 4 (max backup,
 gamma 0.8) on the reward of both tasks, 3 per goal plus -1 per collision, the
@@ -36,6 +43,10 @@ from mjsoccer.perception import states
 
 STATE_SPACE_PLAIN = "g"  # reads (s^g, s^r)
 STATE_SPACE_COMBINED = "c"  # reads s^c
+
+DECISION_G = "g"  # a hold lasts while s^g stays
+DECISION_GR = "gr"  # ... while the pair (s^g, s^r) stays
+DECISION_C = "c"  # ... while s^c stays
 
 # Section 6(c): low (conservative) temperature at normal states, which start
 # from the already good Q^g + Q^r, and high (random) at the new substates,
@@ -191,6 +202,43 @@ class SwitchPolicy(CoordinatedPolicy):
     return self.q_g[g]  # eq. 11, "otherwise"
 
 
+class TopQPolicy(CoordinatedPolicy):
+  """Humphrys' "maximize the best happiness": the module whose best action
+  value max_a Q_i(s_i, a) is greatest acts alone (ties: Q^g)."""
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+
+  def chooser(self, state_g, state_r) -> str:
+    """Which module acts here: "g" or "r"."""
+    g = _check_state("state_g", state_g, states.N_STATES_G)
+    r = _check_state("state_r", state_r, states.N_STATES_R)
+    return "r" if self.q_r[r].max() > self.q_g[g].max() else "g"
+
+  def action_values(self, state_g, state_r, state_c):
+    if self.chooser(state_g, state_r) == "r":
+      return self.q_r[int(state_r)]
+    return self.q_g[int(state_g)]
+
+
+class MinWorstPolicy(CoordinatedPolicy):
+  """Humphrys' "minimize the worst unhappiness": the action whose largest
+  loss max_i [Q_i(s_i, a_i*) - Q_i(s_i, a)] over the modules is smallest.
+
+  Its action values are minus that loss, so eq. 5 picks the rule's action.
+  """
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+
+  def action_values(self, state_g, state_r, state_c):
+    g = self.q_g[_check_state("state_g", state_g, states.N_STATES_G)]
+    r = self.q_r[_check_state("state_r", state_r, states.N_STATES_R)]
+    return -np.maximum(g.max() - g, r.max() - r)
+
+
 class TablePolicy(CoordinatedPolicy):
   """Greedy on a learned Q^c over S^c (after ``learn`` or ``scratch``)."""
   state_space = STATE_SPACE_COMBINED
@@ -327,6 +375,16 @@ def _build_switch(q_g, q_r, config=None) -> CoordinatedPolicy:
                       config)
 
 
+def _build_top_q(q_g, q_r, config=None) -> CoordinatedPolicy:
+  _no_config("top_q", config)
+  return TopQPolicy(q_g, q_r)
+
+
+def _build_min_worst(q_g, q_r, config=None) -> CoordinatedPolicy:
+  _no_config("min_worst", config)
+  return MinWorstPolicy(q_g, q_r)
+
+
 def _no_config(name: str, config: Any) -> None:
   if config is not None:
     raise ValueError(f"coordination {name!r} takes no configuration, got "
@@ -342,6 +400,8 @@ class CoordinationSpec:
     description: one line for help texts and reports.
     learns: whether the method learns a new table on S^c.
     state_space: "g" (reads s^g, s^r) or "c" (reads s^c).
+    decision_key: the state whose change ends a held action: "g" (s^g),
+      "gr" (the pair s^g, s^r) or "c" (s^c).
     config_type: its configuration dataclass (None if it takes none).
     build: fixed methods: ``build(q_g, q_r, config) -> CoordinatedPolicy``.
     initial_table: learning methods: ``initial_table(q_g, q_r)``, a
@@ -351,9 +411,30 @@ class CoordinationSpec:
   description: str
   learns: bool
   state_space: str
+  decision_key: str
   config_type: type | None = None
   build: Callable[..., CoordinatedPolicy] | None = None
   initial_table: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+
+  def __post_init__(self):
+    expected = {STATE_SPACE_PLAIN: (DECISION_G, DECISION_GR),
+                STATE_SPACE_COMBINED: (DECISION_C,)}[self.state_space]
+    if self.decision_key not in expected:
+      raise ValueError(f"coordination {self.name!r} reads state space "
+                       f"{self.state_space!r}, so its decision_key must be one "
+                       f"of {expected}, not {self.decision_key!r}")
+
+  @property
+  def tables(self) -> tuple[str, ...]:
+    """The tables its policy acts on: ("qg",), ("qg", "qr") or its own."""
+    if self.learns:
+      return (self.name,)
+    return ("qg",) if self.decision_key == DECISION_G else ("qg", "qr")
+
+  @property
+  def record_space(self) -> str:
+    """The state recorded and shown for it: "g" (Q^g alone) or "c"."""
+    return STATE_SPACE_PLAIN if self.decision_key == DECISION_G else STATE_SPACE_COMBINED
 
   def policy_from_table(self, q_c: np.ndarray) -> CoordinatedPolicy:
     """The policy after learning: greedy on the learned Q^c."""
@@ -367,24 +448,40 @@ COORDINATIONS: dict[str, CoordinationSpec] = {
     spec.name: spec for spec in (
         CoordinationSpec(
             "only_qg", "Q^g alone, ignoring the enemy", learns=False,
-            state_space=STATE_SPACE_PLAIN, build=_build_only_qg),
+            state_space=STATE_SPACE_PLAIN, decision_key=DECISION_G,
+            build=_build_only_qg),
         CoordinationSpec(
             "sum", "eq. 10: Q^g + Q^r", learns=False,
-            state_space=STATE_SPACE_PLAIN, build=_build_sum),
+            state_space=STATE_SPACE_PLAIN, decision_key=DECISION_GR,
+            build=_build_sum),
         CoordinationSpec(
             "switch", "eq. 11: Q^r when a switch rule holds, else Q^g",
             learns=False, state_space=STATE_SPACE_PLAIN,
-            config_type=SwitchRule, build=_build_switch),
+            decision_key=DECISION_GR, config_type=SwitchRule,
+            build=_build_switch),
         CoordinationSpec(
             "learn", "section 3(c): learn Q^c on S^c from eq. 12",
             learns=True, state_space=STATE_SPACE_COMBINED,
-            config_type=LearnConfig, initial_table=learn_initial_table),
+            decision_key=DECISION_C, config_type=LearnConfig,
+            initial_table=learn_initial_table),
         CoordinationSpec(
             "scratch", "ablation: learn Q^c on S^c from zeros", learns=True,
-            state_space=STATE_SPACE_COMBINED, config_type=ScratchConfig,
-            initial_table=scratch_initial_table),
+            state_space=STATE_SPACE_COMBINED, decision_key=DECISION_C,
+            config_type=ScratchConfig, initial_table=scratch_initial_table),
+        CoordinationSpec(
+            "top_q", "Humphrys: the module with the greatest max_a Q_i "
+            "chooses", learns=False, state_space=STATE_SPACE_PLAIN,
+            decision_key=DECISION_GR, build=_build_top_q),
+        CoordinationSpec(
+            "min_worst", "Humphrys: argmin_a max_i [Q_i(s, a_i*) - "
+            "Q_i(s, a)]", learns=False, state_space=STATE_SPACE_PLAIN,
+            decision_key=DECISION_GR, build=_build_min_worst),
     )
 }
+
+PAPER_METHODS = ("only_qg", "sum", "switch", "learn", "scratch")
+"""The paper's three coordinations, its only-Q^g baseline, and the
+from-zeros ablation of its learning: the default run's methods."""
 
 
 def get_coordination(name: str) -> CoordinationSpec:

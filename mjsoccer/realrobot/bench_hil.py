@@ -440,8 +440,8 @@ def text(result: dict[str, Any]) -> str:
 def quick_tables(out: str, method: str) -> None:
   """Trains the quick preset's tables that ``method`` needs, if missing."""
   args = TrainArgs(preset="quick", out=out, **QUICK_OVERRIDES)
-  names = (["qg"] if method == "only_qg" else ["qg", "qr"] if method in (
-      "sum", "switch") else ["qg", "qr", method])
+  spec = coordination.get_coordination(method)
+  names = ["qg", "qr", method] if spec.learns else list(spec.tables)
   for name in names:
     if not phases.qtable_path(out, name, 0).is_file():
       print(f"training quick {name} table in {out} ...", flush=True)
@@ -454,7 +454,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
       description="Runs a policy in the simulator and through the real-robot "
                   "loop (emulator) from the same placements; compares them.")
   parser.add_argument("--policy", help="Q^g or Q^c table .npz")
-  parser.add_argument("--reflexive", help="Q^r table for sum/switch")
+  parser.add_argument("--reflexive", help="Q^r table for "
+                      + "/".join(policy_lib.COMBINING_METHODS))
   parser.add_argument("--run", help="training run folder (with --method)")
   parser.add_argument("--quick-train", metavar="DIR",
                       help="train quick tables into DIR first and use them")

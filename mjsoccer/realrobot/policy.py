@@ -3,15 +3,19 @@
 Which tables a method needs, given as files or found in a training run's
 folder (``python -m mjsoccer.train`` writes ``<run>/qtables/<name>_seed<k>.npz``):
 
-===========  ======================  ==================  ===================
-method       ``policy`` (space)      ``reflexive``       from ``run_dir``
-===========  ======================  ==================  ===================
-``only_qg``  Q^g (``"g"``)           none                ``qg_seed<k>``
-``sum``      Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
-``switch``   Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
-``learn``    Q^c (``"c"``)           none                ``learn_seed<k>``
-``scratch``  Q^c (``"c"``)           none                ``scratch_seed<k>``
-===========  ======================  ==================  ===================
+=============  ======================  ==================  ===================
+method         ``policy`` (space)      ``reflexive``       from ``run_dir``
+=============  ======================  ==================  ===================
+``only_qg``    Q^g (``"g"``)           none                ``qg_seed<k>``
+``sum``        Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``switch``     Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``top_q``      Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``min_worst``  Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``learn``      Q^c (``"c"``)           none                ``learn_seed<k>``
+``scratch``    Q^c (``"c"``)           none                ``scratch_seed<k>``
+=============  ======================  ==================  ===================
+
+(Each method's tables are `coordination.CoordinationSpec.tables`.)
 
 Without a method it is inferred from the policy table: a Q^c table is
 ``learn``, a Q^g table ``sum`` with a reflexive table and ``only_qg``
@@ -48,16 +52,16 @@ PathLike = str | os.PathLike
 RUN_ARGS_FILE = "args.json"
 IMAGE_SIZE_KEY = "image_size"
 MAX_HOLD_KEY = "max_hold_steps"
-# The state recorded and shown per method (as mjsoccer.training.samples).
-RECORD_SPACES = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c",
-                 "scratch": "c"}
-PLAIN_METHODS = ("only_qg", "sum", "switch")
+COMBINING_METHODS = tuple(name for name, spec in coordination.COORDINATIONS.items()
+                          if spec.tables == ("qg", "qr"))
+"""The methods that act on Q^g and Q^r together."""
+_COMBINING = " or ".join(COMBINING_METHODS)
 # What to do with a table of each space, for error messages.
 SPACE_HINTS = {
-    "g": "a Q^g (shooting) table: use --method only_qg, or --method sum or "
-         "switch with a Q^r table as --reflexive",
+    "g": "a Q^g (shooting) table: use --method only_qg, or --method "
+         f"{_COMBINING} with a Q^r table as --reflexive",
     "r": "a Q^r (avoiding) table: it cannot shoot alone; give it as "
-         "--reflexive next to a Q^g --policy (--method sum or switch)",
+         f"--reflexive next to a Q^g --policy (--method {_COMBINING})",
     "c": "a Q^c (coordinated) table: use --method learn (or scratch)",
 }
 
@@ -114,12 +118,9 @@ def _table_paths(method: str | None, policy: PathLike | None,
     if method is None:
       raise PolicyMismatchError(
           "--run needs --method: one of " + ", ".join(coordination.COORDINATIONS))
-    coordination.get_coordination(method)
-    if method in PLAIN_METHODS:
-      primary = phases.qtable_path(run_dir, "qg", seed)
-      second = phases.qtable_path(run_dir, "qr", seed) if method != "only_qg" else None
-    else:
-      primary, second = phases.qtable_path(run_dir, method, seed), None
+    names = coordination.get_coordination(method).tables
+    primary = phases.qtable_path(run_dir, names[0], seed)
+    second = phases.qtable_path(run_dir, names[1], seed) if len(names) > 1 else None
     for path in (primary, second):
       if path is not None and not path.is_file():
         raise PolicyMismatchError(
@@ -130,7 +131,7 @@ def _table_paths(method: str | None, policy: PathLike | None,
   if policy is None:
     raise PolicyMismatchError(
         "no policy given: pass --policy TABLE.npz (and --reflexive QR.npz for "
-        "sum/switch), or --run RUN_DIR --method NAME [--seed K]")
+        f"{'/'.join(COMBINING_METHODS)}), or --run RUN_DIR --method NAME [--seed K]")
   if method is not None:
     coordination.get_coordination(method)
   return method, pathlib.Path(policy), (
@@ -192,7 +193,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
     method = _infer_method(qtable_io.load_qtable(primary_path).space,
                            reflexive_path is not None, primary_path)
   spec = coordination.get_coordination(method)
-  wants_reflexive = method in ("sum", "switch")
+  wants_reflexive = "qr" in spec.tables
   if wants_reflexive and reflexive_path is None:
     raise PolicyMismatchError(
         f"--method {method} combines Q^g with Q^r: give the Q^r table as "
@@ -200,7 +201,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   if not wants_reflexive and reflexive_path is not None:
     raise PolicyMismatchError(
         f"--method {method} takes no --reflexive table; drop it, or use "
-        "--method sum or switch to combine Q^g with Q^r")
+        f"--method {_COMBINING} to combine Q^g with Q^r")
   primary_space = "c" if spec.learns else "g"
   tables = [_load(primary_path, "--policy", primary_space, method)]
   paths = [str(primary_path)]
@@ -225,7 +226,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
                        tables[1].values if len(tables) > 1 else None, None)
   return LoadedPolicy(
       method=method, policy=built, decision_key=phases.DECISION_KEYS[method],
-      record_space=RECORD_SPACES[method], max_hold_steps=int(hold),
+      record_space=spec.record_space, max_hold_steps=int(hold),
       image_size=None if image_size is None else tuple(int(v) for v in image_size),
       tables=tuple(paths), switch_rule=rule)
 

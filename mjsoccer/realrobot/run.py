@@ -39,6 +39,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mjsoccer import cli
+from mjsoccer.learners import coordination
 from mjsoccer.perception import Perception
 from mjsoccer.perception import PerceptionConfig
 from mjsoccer.perception import load_thresholds
@@ -383,14 +384,16 @@ class RunArgs:
   port: str | None = _arg(None, "serial port of the robot (/dev/ttyUSB0, COM3, "
                                 "an emulator's /dev/pts/N); not needed with "
                                 "--dry-run")
-  policy: str | None = _arg(None, "Q-table .npz: Q^g (only_qg, sum, switch) or "
+  policy: str | None = _arg(None, "Q-table .npz: Q^g (only_qg, "
+                                  f"{', '.join(policy_lib.COMBINING_METHODS)}) or "
                                   "Q^c (learn, scratch)")
-  reflexive: str | None = _arg(None, "Q^r table .npz for --method sum or switch")
+  reflexive: str | None = _arg(None, "Q^r table .npz for --method "
+                                     + " or ".join(policy_lib.COMBINING_METHODS))
   run: str | None = _arg(None, "training run folder instead of table files "
                                "(needs --method; reads qtables/<name>_seed<k>.npz)")
   seed: int = _arg(0, "training seed of the tables in --run")
-  method: str | None = _arg(None, "only_qg, sum, switch, learn or scratch "
-                                  "(default: from the table's state space)")
+  method: str | None = _arg(None, ", ".join(coordination.COORDINATIONS)
+                                  + " (default: from the table's state space)")
   switch_rule: str | None = _arg(None, "rule of --method switch (default: the "
                                        "run's, else only_enemy_large)")
   max_hold_steps: int | None = _arg(None, "cap on a held action in frames "

@@ -33,8 +33,9 @@ class TrainArgs:
                                "folder to resume an interrupted run")
   seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), "training seeds: a count N (seeds 0..N-1) or a "
                                         "comma list, e.g. 0,1,2")
-  methods: tuple[str, ...] = _arg(ALL_METHODS, "coordination methods to evaluate, comma "
-                                               f"list of: {', '.join(ALL_METHODS)}")
+  methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
+                                  "coordination methods to evaluate, comma list of: "
+                                  f"{', '.join(ALL_METHODS)} (default: the paper's)")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
                              "mujoco.batch.Batch, states projected from geometry) or 'rendered' "

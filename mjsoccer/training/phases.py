@@ -361,7 +361,7 @@ def _live_figures(curves, curriculum) -> dict:
 
 # --- Evaluation -------------------------------------------------------------
 
-DECISION_SPACES = {"only_qg": "g", "sum": "gr", "switch": "gr", "learn": "c", "scratch": "c"}
+DECISION_SPACES = {name: spec.decision_key for name, spec in coordination.COORDINATIONS.items()}
 """Each method's decision state (`loop.DECISION_KEYS`): its held action ends
 when this changes."""
 

@@ -23,6 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from mjsoccer import atomic
+from mjsoccer.learners import coordination
 from mjsoccer.training import stats
 
 # Table 1: (shoot rate %, collisions / step, steps to shoot).
@@ -33,7 +34,7 @@ PAPER_TABLE_1 = {"only_qg": (46.7, 0.0232, 286.9),
 PAPER_LABELS = {"only_qg": "only Q^g", "sum": "simple sum",
                 "switch": "switching", "learn": "learning",
                 "scratch": "ablation: learning from zeros"}
-METHOD_ORDER = ("only_qg", "sum", "switch", "learn", "scratch")
+METHOD_ORDER = tuple(coordination.COORDINATIONS)  # The registry's order: the paper's first.
 REFERENCE = "learn"
 ABLATION = "scratch"
 RESULTS_FORMAT = "mjsoccer-results"

@@ -6,6 +6,7 @@ import pathlib
 
 import numpy as np
 
+from mjsoccer.learners import coordination
 from mjsoccer.perception import states
 from mjsoccer.recording import StepRecord, record_episode, write_episode_video
 from mjsoccer.tasks import CONTROL_TIMESTEP, action_label
@@ -13,7 +14,6 @@ from mjsoccer.training import episodes, phases
 from mjsoccer.training.config import TrainArgs
 
 OVERHEAD_SIZE = 256
-_SPACE_OF_KEY = {"only_qg": "g", "sum": "c", "switch": "c", "learn": "c", "scratch": "c"}
 
 
 def _records(args: TrainArgs, method: str, seed: int, trial: int):
@@ -22,7 +22,7 @@ def _records(args: TrainArgs, method: str, seed: int, trial: int):
   env.task.mission_distance = args.eval_mission_distance
   env.task.reseed(phases.trial_seed(args, trial))
   rng = phases.tie_breaking_rng(args, trial, seed)
-  space = _SPACE_OF_KEY[method]
+  space = coordination.get_coordination(method).record_space
   records = []
 
   def on_step(info: episodes.StepInfo):
