@@ -21,6 +21,9 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
   the same model, N and threads, and ``trainer_over_bare`` their ratio of
   rates; ``single_mjdata_steps_per_s`` is one MjData for reference.
 
+``--sweep`` measures instead the throughput of a small sweep (`mjsoccer.sweep`)
+with 1 and 2 local workers and on a local Ray with 2 CPUs, and the ratios.
+
 Targets on the 2-core CPU machine: ``env_over_bare <= 1.3``,
 ``env_steps_per_s >= 500``, ``trainer_steps_per_s >= 5000`` and
 ``trainer_over_bare >= 0.8``.
@@ -204,7 +207,16 @@ def main(argv=None) -> int:
                       help="control steps to time the batched trainer")
   parser.add_argument("--num-envs", type=int, default=128, help="simulations per batch")
   parser.add_argument("--threads", type=int, default=2, help="physics threads of the batch")
+  parser.add_argument("--sweep", action="store_true",
+                      help="measure sweep throughput (1, 2 local workers; Ray on 2 CPUs)")
+  parser.add_argument("--sweep-runs", type=int, default=4, help="runs of the --sweep sweep")
   args = parser.parse_args(argv)
+  if args.sweep:
+    if args.sweep_runs < 1:
+      parser.error(f"--sweep-runs {args.sweep_runs} must be positive")
+    from mjsoccer.sweep import bench as sweep_bench
+    print(json.dumps(sweep_bench.bench_sweep(args.sweep_runs), indent=2))
+    return 0
   if args.steps < 10:
     parser.error(f"--steps {args.steps} is too few to time; use at least 10")
   if args.batched_steps < 10 * args.num_envs or args.num_envs < 1 or args.threads < 1:

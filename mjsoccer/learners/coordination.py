@@ -406,6 +406,8 @@ class CoordinationSpec:
     build: fixed methods: ``build(q_g, q_r, config) -> CoordinatedPolicy``.
     initial_table: learning methods: ``initial_table(q_g, q_r)``, a
       (3770, 9) table to learn from; act with `TablePolicy` afterwards.
+    starts_from_modules: a learning method whose initial table is built
+      from the learned Q^g and Q^r (so their learning is part of its cost).
   """
   name: str
   description: str
@@ -415,6 +417,7 @@ class CoordinationSpec:
   config_type: type | None = None
   build: Callable[..., CoordinatedPolicy] | None = None
   initial_table: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+  starts_from_modules: bool = False
 
   def __post_init__(self):
     expected = {STATE_SPACE_PLAIN: (DECISION_G, DECISION_GR),
@@ -463,7 +466,7 @@ COORDINATIONS: dict[str, CoordinationSpec] = {
             "learn", "section 3(c): learn Q^c on S^c from eq. 12",
             learns=True, state_space=STATE_SPACE_COMBINED,
             decision_key=DECISION_C, config_type=LearnConfig,
-            initial_table=learn_initial_table),
+            initial_table=learn_initial_table, starts_from_modules=True),
         CoordinationSpec(
             "scratch", "ablation: learn Q^c on S^c from zeros", learns=True,
             state_space=STATE_SPACE_COMBINED, decision_key=DECISION_C,

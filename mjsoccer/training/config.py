@@ -199,6 +199,16 @@ class TrainArgs:
     return {f.name: (list(v) if isinstance(v, tuple) else v)
             for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
 
+  @classmethod
+  def from_json(cls, values: dict) -> "TrainArgs":
+    """The inverse of `to_json`; unknown fields are refused."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+      raise ValueError(f"unknown TrainArgs fields {unknown}; is the file from another "
+                       "version of mjsoccer?")
+    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
 
 QUICK_OVERRIDES = dict(
     seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
@@ -206,6 +216,15 @@ QUICK_OVERRIDES = dict(
     greedy_interval=3_000, greedy_trials=8, num_envs=16,
     checkpoint_interval=2_000, mission_window=5, gap_trials=2)
 PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
+
+
+def parse_field(name: str, text: str):
+  """The value of TrainArgs field ``name`` written as on the command line."""
+  hints = typing.get_type_hints(TrainArgs)
+  if name not in hints:
+    raise ValueError(f"{name!r} is not an argument of python -m mjsoccer.train "
+                     "(see its --help)")
+  return _parse_value(hints[name], text, name)
 
 
 def _parse_value(kind, text: str, name: str):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -61,6 +62,11 @@ def qtable_path(out, name: str, seed: int) -> pathlib.Path:
 
 def _phase_dir(out, name: str, seed: int) -> pathlib.Path:
   return pathlib.Path(out) / "phases" / name / f"seed{seed}"
+
+
+def done_path(out, name: str, seed: int) -> pathlib.Path:
+  """Written when table ``name`` of ``seed`` is learned: its steps, trials, wall seconds."""
+  return _phase_dir(out, name, seed) / "done.json"
 
 
 def _budget(args: TrainArgs, name: str) -> int:
@@ -212,9 +218,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
   job = TABLE_JOBS[name]
   phase = _phase_dir(args.out, name, seed)
-  if (phase / "done.json").exists():
+  if done_path(args.out, name, seed).exists():
     return
   budget = _budget(args, name)
+  started = time.monotonic()
   env = make_train_env(args, job.task, seed=[seed, _JOB_SALT[name]])
   rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
   replay_rng = np.random.default_rng([seed, _JOB_SALT[name], 2])
@@ -225,6 +232,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     q = np.array(saved["q"])
     trials, curves, window = meta["trials"], meta["curves"], meta["curve_window"]
     curriculum = Curriculum(**meta["curriculum"])
+    started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
     q = _initial_table(args, name, seed)
@@ -296,7 +304,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=learner.decisions_since_planning,
-          replay_rng=replay_rng.bit_generator.state))
+          replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started))
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
   qtable_io.save_qtable(qtable_path(args.out, name, seed), learner.q, space=job.space,
@@ -304,7 +312,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                         extra=dict(trials=trials, steps=runner.total_steps,
                                    final_mission_distance=curriculum.distance))
   files.write_json_atomic(phase / "curve.json", curves)
-  files.write_json_atomic(phase / "done.json", dict(steps=runner.total_steps, trials=trials))
+  files.write_json_atomic(done_path(args.out, name, seed), dict(steps=runner.total_steps, trials=trials,
+                                                   wall_s=time.monotonic() - started))
   env.close()
 
 

@@ -24,6 +24,7 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from mjsoccer.learners import coordination
 from mjsoccer.training import files, phases, report, samples, stats, versions
 from mjsoccer.training.config import TrainArgs
 
@@ -88,7 +89,7 @@ def plan(args: TrainArgs) -> list[Job]:
   return jobs
 
 
-def _die_with_parent() -> None:
+def die_with_parent() -> None:
   """Worker initialiser: a worker must not outlive a killed parent (Linux)."""
   try:
     ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
@@ -113,8 +114,8 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
 
 def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
-    return phases.qtable_path(args.out, job.name, job.seed).exists() and (
-        pathlib.Path(args.out) / "phases" / job.name / f"seed{job.seed}" / "done.json").exists()
+    return (phases.qtable_path(args.out, job.name, job.seed).exists()
+            and phases.done_path(args.out, job.name, job.seed).exists())
   if job.kind == "reference":
     return phases.reference_path(args.out, job.name, job.test).exists()
   if job.kind == "samples":
@@ -152,7 +153,7 @@ def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
   figures: dict[str, dict] = {}
   running: dict[concurrent.futures.Future, Job] = {}
   pool = concurrent.futures.ProcessPoolExecutor(
-      max_workers=args.workers, mp_context=context, initializer=_die_with_parent)
+      max_workers=args.workers, mp_context=context, initializer=die_with_parent)
   try:
     while pending or running:
       for job in list(pending):
@@ -173,7 +174,7 @@ def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
         progress[job.id] = job.steps
         if job.kind == "table":
           finished.add((job.name, job.seed))
-        bar.write(f"done: {job.id} {figures.get(job.id, '')}")
+        bar.write(f"done: {job.id} {figures.get(job.id, '')}", file=echo)
       live = {job.id: figures.get(job.id, {}) for job in running.values()}
       bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
   except BaseException:
@@ -390,6 +391,31 @@ def _test_table(args: TrainArgs, test: str, records: dict) -> report.TestTable:
                           comparisons, references)
 
 
+def method_tables(args: TrainArgs, method: str) -> tuple[str, ...]:
+  """The tables whose learning a method's policy costs: its own for a learned
+  method (and Q^g, Q^r when it starts from them), else the modules it reads."""
+  spec = coordination.get_coordination(method)
+  if not spec.learns:
+    return spec.tables
+  return (("qg", "qr") if spec.starts_from_modules else ()) + spec.tables
+
+
+def training_cost(args: TrainArgs) -> dict:
+  """Per method and seed: the control steps and wall seconds of learning its
+  tables (wall None if a table's time was not recorded)."""
+  cost: dict = {}
+  for method in args.methods:
+    for seed in args.seeds:
+      steps, wall = 0, 0.0
+      for name in method_tables(args, method):
+        record = files.read_json(phases.done_path(args.out, name, seed))
+        steps += int(record["steps"])
+        wall = None if wall is None or "wall_s" not in record else wall + record["wall_s"]
+      cost.setdefault(method, {})[str(seed)] = dict(
+          steps=steps, wall_s=None if wall is None else round(wall, 1))
+  return cost
+
+
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   out = pathlib.Path(args.out)
   records = {test: _eval_records(args, test) for test in phases.tests_run(args)}
@@ -411,7 +437,8 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
     recorded += samples.sample_paths(args, method)
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
-  extra = dict(wall_time_s=round(wall_time_s, 1), comparisons=main.comparisons, plots=plots,
+  extra = dict(wall_time_s=round(wall_time_s, 1), training_cost=training_cost(args),
+               comparisons=main.comparisons, plots=plots,
                transfer_gap=gap, collision_measures=collisions,
                references={t: table.references for t, table in tables.items()},
                tables={t: dict(distribution=table.distribution, summary=table.summary,

@@ -1,0 +1,157 @@
+"""A sweep's configuration: methods x enemies x seeds x a grid of run arguments."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import typing
+
+from mjsoccer import cli
+from mjsoccer.learners import coordination
+from mjsoccer.tasks import enemy as enemy_lib
+from mjsoccer.training import config as train_config
+
+EXECUTORS = ("local", "ray")
+_arg = cli.arg
+
+
+def parse_grid(text: str) -> dict[str, tuple]:
+  """``"qg_alpha=0.05,0.1;coord_steps=100000"`` -> {field: values}: one
+  `python -m mjsoccer.train` argument per ``;``-separated entry; an entry
+  with one value sets it for every run, one with several sweeps it."""
+  grid: dict[str, tuple] = {}
+  for entry in (e.strip() for e in text.split(";")):
+    if not entry:
+      continue
+    name, sep, values = entry.partition("=")
+    name = name.strip().replace("-", "_")
+    kind = typing.get_type_hints(train_config.TrainArgs).get(name)
+    is_list = typing.get_origin(kind) is tuple  # one value: the whole comma list
+    if not sep or not (values.strip() or is_list):
+      raise ValueError(f"grid entry {entry!r} is not FIELD=VALUE[,VALUE...]; for example "
+                       "'qg_alpha=0.05,0.1;coord_steps=100000'")
+    if name in SweepArgs.FIXED_BY_SWEEP:
+      raise ValueError(f"grid entry {name!r} is set by the sweep itself; use --"
+                       f"{SweepArgs.FIXED_BY_SWEEP[name]} instead")
+    if name in grid:
+      raise ValueError(f"grid names {name!r} twice; give its values in one entry")
+    parts = [values] if is_list else values.split(",")
+    grid[name] = tuple(train_config.parse_field(name, p.strip()) for p in parts)
+  return grid
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepArgs:
+  """Everything a sweep depends on; each of its runs is a `TrainArgs`."""
+  preset: str = _arg("default", "starting values: 'default', 'compare' (every method "
+                                "against every enemy, 5 seeds) or 'tiny' (a smoke sweep)")
+  out: str | None = _arg(None, "sweep folder; default sweeps/<name>. Rerun with the same "
+                               "folder to resume: finished runs are never redone")
+  methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
+                                  "coordination methods of every run, comma list of: "
+                                  f"{', '.join(coordination.COORDINATIONS)}")
+  enemies: tuple[str, ...] = _arg(("paper",), "enemies, comma list of: "
+                                              f"{', '.join(enemy_lib.ENEMY_MODES)}")
+  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, one run each: a count N or a "
+                                           "comma list")
+  grid: str = _arg("", "run arguments, ';'-separated FIELD=VALUE[,VALUE...] (any argument "
+                       "of python -m mjsoccer.train); several values are swept, except "
+                       "for list arguments, whose one value is the comma list")
+  run_preset: str = _arg("default", "the mjsoccer.train preset each run starts from")
+  executor: str = _arg("local", "'local' (worker processes here) or 'ray' (Ray tasks; "
+                                "pip install -e '.[ray]')")
+  address: str | None = _arg(None, "Ray cluster address for --executor ray (default: start "
+                                   "a local Ray)")
+  workers: int = _arg(2, "runs at once: local worker processes, or CPUs of a local Ray "
+                         "(one per run)")
+
+  FIXED_BY_SWEEP: typing.ClassVar[dict[str, str]] = {
+      "seeds": "seeds", "methods": "methods", "enemy_mode": "enemies", "out": "out",
+      "workers": "workers", "preset": "run-preset"}
+
+  def __post_init__(self):
+    if self.preset not in PRESETS:
+      raise ValueError(f"unknown preset {self.preset!r}; choose one of: {', '.join(PRESETS)}")
+    unknown = [m for m in self.methods if m not in coordination.COORDINATIONS]
+    if unknown or not self.methods:
+      raise ValueError(f"unknown method(s) {unknown}; choose from: "
+                       f"{', '.join(coordination.COORDINATIONS)}")
+    unknown = [e for e in self.enemies if e not in enemy_lib.ENEMY_MODES]
+    if unknown or not self.enemies:
+      raise ValueError(f"unknown enemies {unknown}; choose from: "
+                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+    if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+      raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    if self.run_preset not in train_config.PRESETS:
+      raise ValueError(f"unknown run_preset {self.run_preset!r}; choose one of: "
+                       f"{', '.join(train_config.PRESETS)}")
+    if self.executor not in EXECUTORS:
+      raise ValueError(f"unknown executor {self.executor!r}; choose one of: "
+                       f"{', '.join(EXECUTORS)}")
+    if self.workers < 1:
+      raise ValueError(f"workers={self.workers} must be a positive integer")
+    parse_grid(self.grid)  # Refuses a bad grid before anything runs.
+
+  def sweep_name(self) -> str:
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return f"sweep-{self.preset}-{stamp}"
+
+  def to_json(self) -> dict:
+    return {f.name: (list(v) if isinstance(v, tuple) else v)
+            for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+
+
+# A smoke sweep: quick runs shrunk further (seconds each).
+TINY_GRID = ("qg_steps=1200;qr_steps=600;coord_steps=800;eval_trials=2;time_limit_steps=80;"
+             "train_time_limit_steps=80;curve_interval=400;checkpoint_interval=400;"
+             "n_bootstrap=200;greedy_trials=0;gap_trials=0;sample_trials=0;"
+             "reference_policies=;easy_eval_distance=0.4")
+PRESETS = {
+    "default": {},
+    "compare": dict(methods=tuple(coordination.COORDINATIONS),
+                    enemies=("paper", "goalkeeper"), seeds=(0, 1, 2, 3, 4)),
+    "tiny": dict(methods=("only_qg", "sum"), seeds=(0, 1), run_preset="quick", grid=TINY_GRID),
+}
+
+
+_ALIASES = {"methods": ["--method"], "enemies": ["--enemy"]}
+
+
+def parse_args(argv=None) -> SweepArgs:
+  """SweepArgs from the command line: a preset, then any field overridden."""
+  parser = argparse.ArgumentParser(
+      prog="python -m mjsoccer.sweep",
+      description="Run a grid of training runs (methods x enemies x seeds x run "
+                  "arguments), each in its own folder, and tabulate them with 95% CIs "
+                  "across seeds.")
+  hints = typing.get_type_hints(SweepArgs)
+  for field in dataclasses.fields(SweepArgs):
+    default = field.default
+    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+    aliases = ["--" + field.name.replace("_", "-")] + _ALIASES.get(field.name, [])
+    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS,
+                        metavar=field.name.upper(), help=cli.help_text(field, shown))
+  given = vars(parser.parse_args(argv))
+  preset = given.pop("preset", "default")
+  if preset not in PRESETS:
+    parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
+  values = dict(PRESETS[preset])
+  for name, text in given.items():
+    kind = hints[name]
+    try:
+      if typing.get_origin(kind) is tuple:
+        item = typing.get_args(kind)[0]
+        parts = [p.strip() for p in text.split(",") if p.strip()]
+        values[name] = (tuple(range(int(parts[0]))) if name == "seeds" and len(parts) == 1
+                        else tuple(item(p) for p in parts))
+      elif kind is int:
+        values[name] = int(text)
+      else:
+        values[name] = text
+    except ValueError as error:
+      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
+  try:
+    return SweepArgs(preset=preset, **values)
+  except ValueError as error:
+    parser.error(str(error))

@@ -1,0 +1,115 @@
+"""Where a sweep's runs execute: local worker processes, or Ray tasks.
+
+Both call `execute_run` on a run's `TrainArgs` (as JSON) in a fresh process
+that builds its own simulators; the run writes only into its own folder, so
+executors differ in where and how many at once, never in what a run computes.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import pathlib
+from collections.abc import Callable, Sequence
+
+from mjsoccer.sweep.grid import RunSpec
+from mjsoccer.training import config as train_config
+
+RUN_LOG = "run.log"
+
+OnDone = Callable[[RunSpec, dict], None]
+
+
+def execute_run(args_json: dict) -> dict:
+  """Runs (or resumes) one training run; returns what the sweep records of it.
+
+  Its progress goes to ``<out>/run.log``. A pure function of ``args_json``:
+  everything it writes is under ``args_json["out"]``.
+  """
+  from mjsoccer.training import pipeline  # In the worker: MuJoCo loads there.
+  args = train_config.TrainArgs.from_json(args_json)
+  out = pathlib.Path(args.out)
+  out.mkdir(parents=True, exist_ok=True)
+  with open(out / RUN_LOG, "a", encoding="utf-8") as log:
+    pipeline.run(args, echo=log)
+  return dict(out=args.out)
+
+
+def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
+  """Runs ``specs`` in ``workers`` spawned processes; ``on_done`` as each ends.
+
+  A failed run raises here after the others already running have ended; an
+  interruption stops them all (each resumes from its last checkpoint).
+  """
+  if not specs:
+    return
+  from mjsoccer.training import pipeline
+  context = multiprocessing.get_context("spawn")
+  pool = concurrent.futures.ProcessPoolExecutor(
+      max_workers=workers, mp_context=context, initializer=pipeline.die_with_parent)
+  futures = {pool.submit(execute_run, spec.args.to_json()): spec for spec in specs}
+  try:
+    errors = []
+    for future in concurrent.futures.as_completed(futures):
+      spec = futures[future]
+      try:
+        on_done(spec, future.result())
+      except Exception as error:  # Report it with its run; let the rest finish.
+        errors.append(f"{spec.run_id}: {error} (its log: {pathlib.Path(spec.args.out) / RUN_LOG})")
+    if errors:
+      raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
+  except BaseException:
+    for process in list(getattr(pool, "_processes", {}).values()):
+      process.terminate()
+    raise
+  finally:
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def import_ray():
+  """Ray, or an error that says how to install it."""
+  try:
+    import ray
+  except ImportError as error:
+    raise RuntimeError("--executor ray needs Ray, an optional extra: pip install -e "
+                       "'.[ray]' (or run with --executor local)") from error
+  return ray
+
+
+def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
+            address: str | None = None) -> None:
+  """Runs ``specs`` as Ray tasks of one CPU each, on the cluster at
+  ``address`` or on a local Ray with ``workers`` CPUs.
+
+  On a cluster the sweep folder must be one every node writes to (a shared
+  filesystem): each task writes its run's folder where it runs.
+  """
+  if not specs:
+    return
+  ray = import_ray()
+  started_here = not ray.is_initialized()
+  if started_here:
+    if address:
+      ray.init(address=address, log_to_driver=False)
+    else:
+      ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+  try:
+    remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
+    pending = {remote.remote(spec.args.to_json()): spec for spec in specs}
+    errors = []
+    while pending:
+      (ready,), _ = ray.wait(list(pending), num_returns=1)
+      spec = pending.pop(ready)
+      try:
+        on_done(spec, ray.get(ready))
+      except Exception as error:
+        errors.append(f"{spec.run_id}: {error} (its log: {pathlib.Path(spec.args.out) / RUN_LOG})")
+    if errors:
+      raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
+  except BaseException:
+    for ref in list(locals().get("pending", {})):
+      ray.cancel(ref, force=True)
+    raise
+  finally:
+    if started_here:
+      ray.shutdown()

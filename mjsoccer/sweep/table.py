@@ -1,0 +1,199 @@
+"""A sweep's results: per enemy, grid point and method, 95% CIs across seeds."""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import pathlib
+from collections.abc import Sequence
+
+import numpy as np
+from scipy import stats as scipy_stats
+
+from mjsoccer import atomic
+from mjsoccer.sweep.grid import RunSpec
+from mjsoccer.training import files, report
+from mjsoccer.training import stats as train_stats
+
+TESTS = ("main", "easy")
+METRICS = train_stats.METRICS
+
+
+RANGES = {train_stats.SHOOT_RATE: (0.0, 100.0), train_stats.COLLISIONS_PER_STEP: (0.0, None),
+          train_stats.STEPS_TO_SHOOT: (0.0, None)}
+"""Where each metric can lie: an interval is clipped to it."""
+
+
+def seed_interval(values: Sequence[float], bounds=(None, None)) -> dict:
+  """Mean and Student-t 95% interval of per-seed values (None without two),
+  clipped to ``bounds``; ``n`` counts the seeds with a value."""
+  values = [float(v) for v in values if v is not None]
+  if not values:
+    return dict(mean=None, ci95=[None, None], n=0)
+  mean = float(np.mean(values))
+  if len(values) < 2:
+    return dict(mean=mean, ci95=[None, None], n=1)
+  half = float(scipy_stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1)
+               / math.sqrt(len(values)))
+  low, high = bounds
+  return dict(mean=mean, ci95=[mean - half if low is None else max(low, mean - half),
+                               mean + half if high is None else min(high, mean + half)],
+              n=len(values))
+
+
+def _per_seed(results: dict, test: str, method: str, seed: int) -> dict | None:
+  if test == "main":
+    entry = results["methods"].get(method)
+  else:
+    entry = results["extra"]["tables"].get(test, {}).get("summary", {}).get(method)
+  return None if entry is None else entry["per_seed"].get(str(seed))
+
+
+def _distribution(results: dict, test: str) -> str | None:
+  if test == "main":
+    from mjsoccer.training import pipeline
+    return pipeline.distribution_text(results["args"].get("eval_mission_distance"))
+  return results["extra"]["tables"].get(test, {}).get("distribution")
+
+
+@dataclasses.dataclass(frozen=True)
+class Row:
+  """One method at one enemy and grid point, pooled over the seeds that ran."""
+  test: str
+  enemy: str
+  point: tuple
+  method: str
+  metrics: dict  # metric -> seed_interval
+  training_steps: float | None  # Mean over seeds.
+  training_wall_s: float | None
+
+  def to_json(self) -> dict:
+    return dict(test=self.test, enemy=self.enemy, point=dict(self.point), method=self.method,
+                metrics=self.metrics, training_steps=self.training_steps,
+                training_wall_s=self.training_wall_s)
+
+
+def rows(specs: Sequence[RunSpec], methods: Sequence[str]) -> tuple[list[Row], dict]:
+  """The table's rows from the finished runs among ``specs``, and each test's
+  start distribution."""
+  finished = {}
+  for spec in specs:
+    path = pathlib.Path(spec.args.out) / "results.json"
+    if path.exists():
+      finished[spec] = files.read_json(path)
+  groups: dict = {}
+  for spec in finished:
+    groups.setdefault(spec.group, []).append(spec)
+  out, distributions = [], {}
+  for test in TESTS:
+    for (enemy, point), members in groups.items():
+      for method in methods:
+        per_seed = [(s, _per_seed(finished[s], test, method, s.seed)) for s in members]
+        per_seed = [(s, v) for s, v in per_seed if v is not None]
+        if not per_seed:
+          continue
+        distributions.setdefault(test, _distribution(finished[per_seed[0][0]], test))
+        costs = [finished[s]["extra"].get("training_cost", {}).get(method, {}).get(str(s.seed))
+                 for s, _ in per_seed]
+        steps = [c["steps"] for c in costs if c]
+        walls = [c["wall_s"] for c in costs if c and c.get("wall_s") is not None]
+        out.append(Row(test, enemy, point, method,
+                       {m: seed_interval([v[m] for _, v in per_seed], RANGES[m])
+                        for m in METRICS},
+                       float(np.mean(steps)) if steps else None,
+                       float(np.mean(walls)) if walls else None))
+  return out, distributions
+
+
+_DIGITS = {train_stats.SHOOT_RATE: 1, train_stats.COLLISIONS_PER_STEP: 4,
+           train_stats.STEPS_TO_SHOOT: 1}
+
+
+def _cell(interval: dict, metric: str) -> str:
+  if interval["mean"] is None:
+    return "—"
+  digits = _DIGITS[metric]
+  low, high = interval["ci95"]
+  span = "" if low is None else f" [{low:.{digits}f}, {high:.{digits}f}]"
+  return f"{interval['mean']:.{digits}f}{span}"
+
+
+def _point_text(point: tuple) -> str:
+  return ", ".join(f"{k}={v}" for k, v in point) or "—"
+
+
+def markdown(sweep_json: dict, table_rows: Sequence[Row], distributions: dict,
+             n_runs: int, n_finished: int) -> str:
+  """results.md of a sweep."""
+  lines = ["# Sweep results", "",
+           f"{n_finished} of {n_runs} runs finished. Each run trains one seed and tests "
+           "every method on the same placements; a cell is the mean over seeds with a "
+           "Student-t 95% interval across seeds (none with one seed; clipped to the "
+           "metric's range). Training cost: the "
+           "control steps and wall seconds of learning the tables a method uses (its own, "
+           "and Q^g and Q^r where it is built or started from them), mean per seed.", ""]
+  swept = any(row.point for row in table_rows)
+  for test in TESTS:
+    mine = [r for r in table_rows if r.test == test]
+    if not mine:
+      continue
+    lines += [f"## {'The main test' if test == 'main' else 'The easy-mission test'}", "",
+              f"Trials: {distributions.get(test)}.", ""]
+    header = ["enemy"] + (["grid point"] if swept else []) + [
+        "method", "seeds", "shoot rate (%)", "collisions / step", "steps to shoot",
+        "training steps", "training wall (s)"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    order = {m: i for i, m in enumerate(report.METHOD_ORDER)}
+    for row in sorted(mine, key=lambda r: (r.enemy, r.point, order.get(r.method, 99))):
+      cells = [row.enemy] + ([_point_text(row.point)] if swept else []) + [
+          f"`{row.method}`", str(row.metrics[train_stats.SHOOT_RATE]["n"])] + [
+          _cell(row.metrics[m], m) for m in METRICS] + [
+          "—" if row.training_steps is None else f"{row.training_steps:,.0f}",
+          "—" if row.training_wall_s is None else f"{row.training_wall_s:,.0f}"]
+      lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+  lines += ["## Sweep arguments", "", "```json", json.dumps(sweep_json, indent=2), "```", ""]
+  return "\n".join(lines)
+
+
+def plot(path, table_rows: Sequence[Row], test: str) -> bool:
+  """Shooting rate against collisions per step, one point per method and
+  (enemy, grid point), with the seeds' 95% intervals; False if nothing to plot."""
+  from matplotlib.figure import Figure
+  mine = [r for r in table_rows if r.test == test
+          and r.metrics[train_stats.SHOOT_RATE]["mean"] is not None
+          and r.metrics[train_stats.COLLISIONS_PER_STEP]["mean"] is not None]
+  if not mine:
+    return False
+  figure = Figure(figsize=(7, 5))
+  axes = figure.add_subplot()
+  groups = sorted({(r.enemy, r.point) for r in mine})
+  markers = "osD^vP*X"
+  methods = [m for m in report.METHOD_ORDER if any(r.method == m for r in mine)]
+  for g, group in enumerate(groups):
+    for k, method in enumerate(methods):
+      row = next((r for r in mine if (r.enemy, r.point) == group and r.method == method), None)
+      if row is None:
+        continue
+      shoot, coll = (row.metrics[m] for m in (train_stats.SHOOT_RATE,
+                                             train_stats.COLLISIONS_PER_STEP))
+
+      def error(interval):
+        low, high = interval["ci95"]
+        return None if low is None else [[interval["mean"] - low], [high - interval["mean"]]]
+      label = f"{method}, {group[0]}" + (f", {_point_text(group[1])}" if group[1] else "")
+      axes.errorbar(coll["mean"], shoot["mean"], xerr=error(coll), yerr=error(shoot),
+                    fmt=markers[g % len(markers)], color=f"C{k % 10}", capsize=3, label=label)
+  axes.set_xlabel("collisions per step (contact steps)")
+  axes.set_ylabel("shoot rate (%)")
+  axes.set_title("Shooting against collisions: " + ("the main test" if test == "main"
+                                                     else "the easy-mission test"))
+  axes.grid(alpha=0.3)
+  axes.legend(fontsize=7, loc="best")
+  figure.tight_layout()
+  buffer = io.BytesIO()
+  figure.savefig(buffer, format="png", dpi=120)
+  atomic.write_bytes(path, buffer.getvalue())
+  return True
