@@ -26,3 +26,35 @@ def parse_scalar_args(cls, prog: str, description: str, argv=None):
                         type=type(field.default), default=field.default,
                         help=help_text(field, field.default))
   return cls(**vars(parser.parse_args(argv)))
+
+
+def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description: str,
+                      aliases: dict[str, list[str]] | None = None, argv=None):
+  """``cls`` (a dataclass with a ``preset`` field and `arg` help on every
+  field) from the command line: the preset's values, then each given
+  ``--field-name`` parsed by ``parse_value(type, text, name)``. Bad values
+  exit through argparse with a message naming the flag."""
+  import argparse
+  import typing
+  parser = argparse.ArgumentParser(prog=prog, description=description)
+  hints = typing.get_type_hints(cls)
+  for field in dataclasses.fields(cls):
+    default = field.default
+    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+    flags = ["--" + field.name.replace("_", "-")] + (aliases or {}).get(field.name, [])
+    parser.add_argument(*flags, dest=field.name, default=argparse.SUPPRESS,
+                        metavar=field.name.upper(), help=help_text(field, shown))
+  given = vars(parser.parse_args(argv))
+  preset = given.pop("preset", "default")
+  if preset not in presets:
+    parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(presets)}")
+  values = dict(presets[preset])
+  for name, text in given.items():
+    try:
+      values[name] = parse_value(hints[name], text, name)
+    except ValueError as error:
+      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
+  try:
+    return cls(preset=preset, **values)
+  except ValueError as error:
+    parser.error(str(error))

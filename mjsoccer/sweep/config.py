@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import typing
@@ -115,43 +114,11 @@ PRESETS = {
 }
 
 
-_ALIASES = {"methods": ["--method"], "enemies": ["--enemy"]}
-
-
 def parse_args(argv=None) -> SweepArgs:
   """SweepArgs from the command line: a preset, then any field overridden."""
-  parser = argparse.ArgumentParser(
-      prog="python -m mjsoccer.sweep",
+  return cli.parse_preset_args(
+      SweepArgs, PRESETS, train_config.parse_value, prog="python -m mjsoccer.sweep",
       description="Run a grid of training runs (methods x enemies x seeds x run "
                   "arguments), each in its own folder, and tabulate them with 95% CIs "
-                  "across seeds.")
-  hints = typing.get_type_hints(SweepArgs)
-  for field in dataclasses.fields(SweepArgs):
-    default = field.default
-    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-    aliases = ["--" + field.name.replace("_", "-")] + _ALIASES.get(field.name, [])
-    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS,
-                        metavar=field.name.upper(), help=cli.help_text(field, shown))
-  given = vars(parser.parse_args(argv))
-  preset = given.pop("preset", "default")
-  if preset not in PRESETS:
-    parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
-  values = dict(PRESETS[preset])
-  for name, text in given.items():
-    kind = hints[name]
-    try:
-      if typing.get_origin(kind) is tuple:
-        item = typing.get_args(kind)[0]
-        parts = [p.strip() for p in text.split(",") if p.strip()]
-        values[name] = (tuple(range(int(parts[0]))) if name == "seeds" and len(parts) == 1
-                        else tuple(item(p) for p in parts))
-      elif kind is int:
-        values[name] = int(text)
-      else:
-        values[name] = text
-    except ValueError as error:
-      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
-  try:
-    return SweepArgs(preset=preset, **values)
-  except ValueError as error:
-    parser.error(str(error))
+                  "across seeds.",
+      aliases={"methods": ["--method"], "enemies": ["--enemy"]}, argv=argv)

@@ -59,8 +59,7 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
     if errors:
       raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
   except BaseException:
-    for process in list(getattr(pool, "_processes", {}).values()):
-      process.terminate()
+    pipeline.stop_workers(pool)  # Each run resumes from its last checkpoint.
     raise
   finally:
     pool.shutdown(wait=True, cancel_futures=True)

@@ -24,18 +24,8 @@ def finished(spec: grid.RunSpec) -> bool:
 
 
 def _check_resumable(sweep: SweepArgs) -> None:
-  path = pathlib.Path(sweep.out) / SWEEP_FILE
-  current = sweep.to_json()
-  if path.exists():
-    saved = files.read_json(path)
-    differing = sorted(k for k in set(saved) | set(current)
-                       if k not in _RESUMABLE_DIFFERENCES and saved.get(k) != current.get(k))
-    if differing:
-      details = ", ".join(f"{k}: {saved.get(k)!r} -> {current.get(k)!r}" for k in differing)
-      raise ValueError(f"{sweep.out} holds a sweep with other arguments ({details}); rerun "
-                       "with the same arguments to resume it, or choose another --out")
-  else:
-    files.write_json_atomic(path, current)
+  files.check_resumable(pathlib.Path(sweep.out) / SWEEP_FILE, sweep.to_json(),
+                        _RESUMABLE_DIFFERENCES, "a sweep")
 
 
 def write_tables(sweep: SweepArgs, specs) -> dict:

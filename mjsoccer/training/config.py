@@ -6,7 +6,6 @@ generators seeded from them, and everything it writes goes under `out`.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import typing
@@ -224,10 +223,11 @@ def parse_field(name: str, text: str):
   if name not in hints:
     raise ValueError(f"{name!r} is not an argument of python -m mjsoccer.train "
                      "(see its --help)")
-  return _parse_value(hints[name], text, name)
+  return parse_value(hints[name], text, name)
 
 
-def _parse_value(kind, text: str, name: str):
+def parse_value(kind, text: str, name: str):
+  """A field of type ``kind`` written as on the command line (``name`` for errors)."""
   origin = typing.get_origin(kind)
   if kind is bool:
     if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
@@ -250,31 +250,8 @@ def _parse_value(kind, text: str, name: str):
 
 def parse_args(argv=None) -> TrainArgs:
   """TrainArgs from the command line: a preset, then any field overridden."""
-  parser = argparse.ArgumentParser(
-      prog="python -m mjsoccer.train",
+  return cli.parse_preset_args(
+      TrainArgs, PRESETS, parse_value, prog="python -m mjsoccer.train",
       description="Learn Q^g and Q^r, coordinate them every way the paper does, and "
-                  "write Table 1 with learning curves, videos and Rerun replays.")
-  hints = typing.get_type_hints(TrainArgs)
-  for field in dataclasses.fields(TrainArgs):
-    flag = "--" + field.name.replace("_", "-")
-    aliases = [flag]
-    if field.name == "methods":
-      aliases.append("--method")
-    default = field.default
-    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-    parser.add_argument(*aliases, dest=field.name, default=argparse.SUPPRESS,
-                        metavar=field.name.upper(), help=cli.help_text(field, shown))
-  given = vars(parser.parse_args(argv))
-  preset = given.pop("preset", "default")
-  if preset not in PRESETS:
-    parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(PRESETS)}")
-  values = dict(PRESETS[preset])
-  for name, text in given.items():
-    try:
-      values[name] = _parse_value(hints[name], text, name)
-    except ValueError as error:
-      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
-  try:
-    return TrainArgs(preset=preset, **values)
-  except ValueError as error:
-    parser.error(str(error))
+                  "write Table 1 with learning curves, videos and Rerun replays.",
+      aliases={"methods": ["--method"]}, argv=argv)

@@ -29,6 +29,25 @@ def read_json(path):
     return json.load(file)
 
 
+def check_resumable(path, current: dict, may_differ, what: str) -> None:
+  """Refuses to resume a folder whose saved arguments (``path``) differ from
+  ``current`` outside ``may_differ``; saves ``current`` in a new folder.
+
+  ``what`` names the folder's content in the error ("a run", "a sweep").
+  """
+  path = pathlib.Path(path)
+  if not path.exists():
+    write_json_atomic(path, current)
+    return
+  saved = read_json(path)
+  differing = sorted(k for k in set(saved) | set(current)
+                     if k not in may_differ and saved.get(k) != current.get(k))
+  if differing:
+    details = ", ".join(f"{k}: {saved.get(k)!r} -> {current.get(k)!r}" for k in differing)
+    raise ValueError(f"{path.parent} holds {what} with other arguments ({details}); rerun "
+                     "with the same arguments to resume it, or choose another --out")
+
+
 def write_npz_atomic(path, **arrays) -> pathlib.Path:
   buffer = io.BytesIO()
   np.savez(buffer, **arrays)

@@ -124,18 +124,14 @@ def _done(args: TrainArgs, job: Job) -> bool:
 
 
 def _check_resumable(args: TrainArgs) -> None:
-  path = pathlib.Path(args.out) / "args.json"
-  current = args.to_json()
-  if path.exists():
-    saved = files.read_json(path)
-    differing = sorted(k for k in set(saved) | set(current)
-                       if k not in _RESUMABLE_DIFFERENCES and saved.get(k) != current.get(k))
-    if differing:
-      details = ", ".join(f"{k}: {saved.get(k)!r} -> {current.get(k)!r}" for k in differing)
-      raise ValueError(f"{args.out} holds a run with other arguments ({details}); rerun with "
-                       "the same arguments to resume it, or choose another --out")
-  else:
-    files.write_json_atomic(path, current)
+  files.check_resumable(pathlib.Path(args.out) / "args.json", args.to_json(),
+                        _RESUMABLE_DIFFERENCES, "a run")
+
+
+def stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+  """Terminates a pool's worker processes now (their checkpoints stay)."""
+  for process in list(getattr(pool, "_processes", {}).values()):
+    process.terminate()
 
 
 def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
@@ -178,9 +174,7 @@ def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
       live = {job.id: figures.get(job.id, {}) for job in running.values()}
       bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
   except BaseException:
-    # Stop the other workers now; their last checkpoints stay for a resume.
-    for process in list(getattr(pool, "_processes", {}).values()):
-      process.terminate()
+    stop_workers(pool)  # The others' last checkpoints stay for a resume.
     raise
   finally:
     pool.shutdown(wait=True, cancel_futures=True)
