@@ -146,6 +146,7 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
     (["--enemies", "dragon"], "unknown enemies ['dragon']"),
     (["--executor", "slurm"], "unknown executor 'slurm'"),
     (["--grid", "seeds=3"], "set by the sweep itself"),
+    (["--address", "10.0.0.1:6379"], "add --executor ray"),
 ])
 def test_bad_options_exit_with_a_clear_message(tmp_path, argv, message):
   result = subprocess.run([sys.executable, "-m", "mjsoccer.sweep", "--out", str(tmp_path / "s"),
@@ -163,3 +164,10 @@ def test_the_ray_executor_runs_a_tiny_sweep_on_a_local_ray(tmp_path):
   assert summary["finished"] == 2 and summary["sweep"]["executor"] == "ray"
   local = _tiny(out=str(tmp_path / "unused"))
   assert {s.run_id for s in grid.expand(local)} == set(summary["run_folders"])
+
+
+def test_the_ray_executor_without_ray_says_how_to_install_it(monkeypatch):
+  monkeypatch.setitem(sys.modules, "ray", None)  # import ray now raises ImportError
+  from mjsoccer.sweep import executors
+  with pytest.raises(RuntimeError, match=r"needs Ray, an optional extra: pip install -e '\.\[ray\]'"):
+    executors.import_ray()

@@ -90,6 +90,9 @@ class SweepArgs:
                        f"{', '.join(EXECUTORS)}")
     if self.workers < 1:
       raise ValueError(f"workers={self.workers} must be a positive integer")
+    if self.address and self.executor != "ray":
+      raise ValueError(f"--address {self.address} is a Ray cluster's: add --executor ray, "
+                       "or drop --address to run here")
     parse_grid(self.grid)  # Refuses a bad grid before anything runs.
 
   def sweep_name(self) -> str:

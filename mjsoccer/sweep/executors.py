@@ -92,6 +92,7 @@ def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
       ray.init(address=address, log_to_driver=False)
     else:
       ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+  pending: dict = {}
   try:
     remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
     pending = {remote.remote(spec.args.to_json()): spec for spec in specs}
@@ -106,7 +107,7 @@ def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
     if errors:
       raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
   except BaseException:
-    for ref in list(locals().get("pending", {})):
+    for ref in pending:  # Each run resumes from its last checkpoint.
       ray.cancel(ref, force=True)
     raise
   finally:
