@@ -44,7 +44,8 @@ def parse_grid(text: str) -> dict[str, tuple]:
 class SweepArgs:
   """Everything a sweep depends on; each of its runs is a `TrainArgs`."""
   preset: str = _arg("default", "starting values: 'default', 'compare' (every method "
-                                "against every enemy, 5 seeds) or 'tiny' (a smoke sweep)")
+                                "against the paper's enemy and the goalkeeper, 5 seeds) or "
+                                "'tiny' (a smoke sweep)")
   out: str | None = _arg(None, "sweep folder; default sweeps/<name>. Rerun with the same "
                                "folder to resume: finished runs are never redone")
   methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,

@@ -312,8 +312,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                         extra=dict(trials=trials, steps=runner.total_steps,
                                    final_mission_distance=curriculum.distance))
   files.write_json_atomic(phase / "curve.json", curves)
-  files.write_json_atomic(done_path(args.out, name, seed), dict(steps=runner.total_steps, trials=trials,
-                                                   wall_s=time.monotonic() - started))
+  files.write_json_atomic(done_path(args.out, name, seed), dict(
+      steps=runner.total_steps, trials=trials, wall_s=time.monotonic() - started))
   env.close()
 
 
