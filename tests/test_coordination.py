@@ -16,7 +16,7 @@ def _tables():
 
 def test_registry_lists_the_methods():
   assert list(coordination.COORDINATIONS) == [
-      "only_qg", "sum", "switch", "learn", "scratch", "top_q", "min_worst"]
+      "only_qg", "sum", "switch", "learn", "scratch", "top_q", "min_worst", "soft_sum"]
   assert coordination.PAPER_METHODS == ("only_qg", "sum", "switch", "learn", "scratch")
   for name, spec in coordination.COORDINATIONS.items():
     assert spec.name == name and spec.description
@@ -32,6 +32,7 @@ def test_registry_lists_the_methods():
     ("switch", "gr", ("qg", "qr"), "c"),
     ("top_q", "gr", ("qg", "qr"), "c"),
     ("min_worst", "gr", ("qg", "qr"), "c"),
+    ("soft_sum", "gr", ("qg", "qr"), "c"),
     ("learn", "c", ("learn",), "c"),
     ("scratch", "c", ("scratch",), "c"),
 ])
@@ -53,7 +54,7 @@ def test_unknown_method_error_names_the_choices():
     coordination.get_coordination("x")
   assert str(error.value) == (
       "unknown coordination method 'x'; choose one of: only_qg, sum, switch, "
-      "learn, scratch, top_q, min_worst")
+      "learn, scratch, top_q, min_worst, soft_sum")
 
 
 def test_top_q_lets_the_module_with_the_greatest_best_value_choose():
@@ -284,3 +285,31 @@ def test_policies_copy_their_tables():
   policy = coordination.OnlyQgPolicy(q_g)
   q_g[0, 4] = 9.0
   assert policy.action_values(0, None, None)[4] == 0.0
+
+
+def test_soft_sum_draws_actions_by_eq6_over_the_summed_values():
+  q_g, q_r = _tables()
+  g, r = 4, 6
+  q_g[g, :3] = [0.3, 0.2, 0.0]
+  q_r[r, :3] = [-0.2, 0.0, 0.0]  # sums: 0.1, 0.2, 0.0, then 0.0 for a3..a8
+  config = coordination.SoftSumConfig(temperature=0.1)
+  policy = coordination.get_coordination("soft_sum").build(q_g, q_r, config)
+  np.testing.assert_allclose(policy.action_values(g, r, None)[:3], [0.1, 0.2, 0.0])
+  rng = np.random.default_rng(0)
+  draws = np.bincount([policy.act(g, r, None, rng) for _ in range(20000)], minlength=9)
+  expected = np.exp(policy.action_values(g, r, None) / 0.1)
+  np.testing.assert_allclose(draws / draws.sum(), expected / expected.sum(), atol=0.01)
+  cold = coordination.SoftSumPolicy(q_g, q_r, coordination.SoftSumConfig(1e-4))
+  assert {cold.act(g, r, None, rng) for _ in range(200)} == {1}  # the greedy sum's action
+
+
+def test_soft_sum_is_reproducible_through_its_generator_and_refuses_bad_temperatures():
+  q_g, q_r = _tables()
+  policy = coordination.SoftSumPolicy(q_g, q_r)
+  assert policy.config.temperature == coordination.DEFAULT_SOFT_SUM_TEMPERATURE
+  first = [policy.act(0, 0, None, np.random.default_rng(5)) for _ in range(3)]
+  again = [policy.act(0, 0, None, np.random.default_rng(5)) for _ in range(3)]
+  assert first == again
+  for bad in (0.0, -1.0, float("inf")):
+    with pytest.raises(ValueError, match="soft_sum temperature"):
+      coordination.SoftSumConfig(bad)

@@ -105,7 +105,7 @@ def test_a_run_folder_gives_the_tables_of_a_seed(tables):
     policy_lib.load_policy(run_dir=tables["run"])
 
 
-@pytest.mark.parametrize("method", ["top_q", "min_worst"])
+@pytest.mark.parametrize("method", ["top_q", "min_worst", "soft_sum"])
 def test_methods_beyond_the_paper_load_both_modules_like_sum(tables, method):
   loaded = policy_lib.load_policy(run_dir=tables["run"], method=method, seed=3)
   assert [pathlib.Path(t).name for t in loaded.tables] == ["qg_seed3.npz", "qr_seed3.npz"]
@@ -368,3 +368,19 @@ def test_a_vanished_port_stops_the_run_within_half_a_second(tables, robot):
   # Not a STOP (the port was gone): the watchdog, counted from the last
   # command, at most a frame before the pull.
   assert zero - pulled >= WATCHDOG_S - 1 / LIVE_FPS - 0.01
+
+
+def test_soft_sum_takes_the_runs_temperature(tables):
+  args_path = pathlib.Path(tables["run"]) / "args.json"
+  saved = args_path.read_text() if args_path.exists() else None
+  try:
+    args_path.write_text(json.dumps({"soft_sum_temperature": 0.25}))
+    loaded = policy_lib.load_policy(run_dir=tables["run"], method="soft_sum", seed=3)
+    assert loaded.policy.config.temperature == 0.25
+  finally:
+    if saved is None:
+      args_path.unlink()
+    else:
+      args_path.write_text(saved)
+  loaded = policy_lib.load_policy(method="soft_sum", policy=tables["qg"], reflexive=tables["qr"])
+  assert loaded.policy.config.temperature == 0.1

@@ -15,12 +15,16 @@ name           learns  action values
 ``min_worst``  no      -max_i [Q_i(s_i, a_i*) - Q_i(s_i, a)]: the action whose
                        worst loss to any module is least (Humphrys 1996,
                        "minimize the worst unhappiness")
+``soft_sum``   no      eq. 10's Q^g + Q^r, acted on by eq. 6 at a tuned
+                       temperature instead of eq. 5 (after Haarnoja et al.
+                       2018's composed soft Q-functions)
 =============  ======  ==================================================
 
 The paper's methods are `PAPER_METHODS`; the others go beyond it. Fixed
 methods read plain perception, the pair (s^g, s^r) (``state_space`` "g");
 learned methods read the S^c index with occluded substates (``state_space``
-"c"). A policy acts greedily by eq. 5 with random ties. Each method's
+"c"). A policy acts greedily by eq. 5 with random ties (``soft_sum`` by
+eq. 6). Each method's
 ``decision_key`` names the state whose change ends a held action.
 
 Learning a coordinated behaviour is assumed to use eq. 4 (max backup,
@@ -239,6 +243,35 @@ class MinWorstPolicy(CoordinatedPolicy):
     return -np.maximum(g.max() - g, r.max() - r)
 
 
+DEFAULT_SOFT_SUM_TEMPERATURE = 0.1
+"""Chosen on held-out placements (docs/experiments/soft_sum_temperature.py)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SoftSumConfig:
+  """``soft_sum``'s eq. 6 temperature at test."""
+  temperature: float = DEFAULT_SOFT_SUM_TEMPERATURE
+
+  def __post_init__(self):
+    if not (np.isfinite(self.temperature) and self.temperature > 0):
+      raise ValueError(f"soft_sum temperature={self.temperature} must be finite and > 0 "
+                       "(the greedy sum is the method 'sum')")
+
+
+class SoftSumPolicy(SumPolicy):
+  """Eq. 10's summed values, acted on by eq. 6 at ``temperature``: a
+  stochastic policy, random through the generator it is given."""
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray,
+               config: SoftSumConfig = SoftSumConfig()):
+    super().__init__(q_g, q_r)
+    self.config = config
+
+  def act(self, state_g, state_r, state_c, rng: np.random.Generator) -> int:
+    return exploration.boltzmann_action(self.action_values(state_g, state_r, state_c),
+                                        self.config.temperature, rng)
+
+
 class TablePolicy(CoordinatedPolicy):
   """Greedy on a learned Q^c over S^c (after ``learn`` or ``scratch``)."""
   state_space = STATE_SPACE_COMBINED
@@ -385,6 +418,10 @@ def _build_min_worst(q_g, q_r, config=None) -> CoordinatedPolicy:
   return MinWorstPolicy(q_g, q_r)
 
 
+def _build_soft_sum(q_g, q_r, config=None) -> CoordinatedPolicy:
+  return SoftSumPolicy(q_g, q_r, SoftSumConfig() if config is None else config)
+
+
 def _no_config(name: str, config: Any) -> None:
   if config is not None:
     raise ValueError(f"coordination {name!r} takes no configuration, got "
@@ -479,6 +516,10 @@ COORDINATIONS: dict[str, CoordinationSpec] = {
             "min_worst", "Humphrys: argmin_a max_i [Q_i(s, a_i*) - "
             "Q_i(s, a)]", learns=False, state_space=STATE_SPACE_PLAIN,
             decision_key=DECISION_GR, build=_build_min_worst),
+        CoordinationSpec(
+            "soft_sum", "eq. 6 at a tuned temperature over eq. 10's Q^g + Q^r",
+            learns=False, state_space=STATE_SPACE_PLAIN, decision_key=DECISION_GR,
+            config_type=SoftSumConfig, build=_build_soft_sum),
     )
 }
 

@@ -11,6 +11,7 @@ method         ``policy`` (space)      ``reflexive``       from ``run_dir``
 ``switch``     Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
 ``top_q``      Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
 ``min_worst``  Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
+``soft_sum``   Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
 ``learn``      Q^c (``"c"``)           none                ``learn_seed<k>``
 ``scratch``    Q^c (``"c"``)           none                ``scratch_seed<k>``
 =============  ======================  ==================  ===================
@@ -168,13 +169,14 @@ def _shared_hyperparameter(tables, key: str, paths) -> Any:
   return tables[0].hyperparameters.get(key)
 
 
-def _run_switch_rule(run_dir: PathLike | None) -> str | None:
+def _run_arg(run_dir: PathLike | None, key: str):
+  """Argument ``key`` of the training run in ``run_dir`` (None if unknown)."""
   if run_dir is None:
     return None
   path = pathlib.Path(run_dir) / RUN_ARGS_FILE
   if not path.is_file():
     return None
-  return json.loads(path.read_text(encoding="utf-8")).get("switch_rule")
+  return json.loads(path.read_text(encoding="utf-8")).get(key)
 
 
 def load_policy(*, method: str | None = None, policy: PathLike | None = None,
@@ -217,10 +219,15 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   if spec.learns:
     built = spec.policy_from_table(tables[0].values)
   elif method == "switch":
-    rule = (switch_rule or _run_switch_rule(run_dir)
+    rule = (switch_rule or _run_arg(run_dir, "switch_rule")
             or coordination.DEFAULT_SWITCH_RULE)
     built = spec.build(tables[0].values, tables[1].values,
                        coordination.get_switch_rule(rule))
+  elif method == "soft_sum":  # The run's temperature, else the default.
+    temperature = (_run_arg(run_dir, "soft_sum_temperature")
+                   or coordination.DEFAULT_SOFT_SUM_TEMPERATURE)
+    built = spec.build(tables[0].values, tables[1].values,
+                       coordination.SoftSumConfig(temperature))
   else:
     built = spec.build(tables[0].values,
                        tables[1].values if len(tables) > 1 else None, None)

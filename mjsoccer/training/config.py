@@ -85,6 +85,9 @@ class TrainArgs:
   qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
   qr_temperature_end: float = _arg(0.05, "... and at the end")
   # Coordination.
+  soft_sum_temperature: float = _arg(coordination.DEFAULT_SOFT_SUM_TEMPERATURE,
+                                     "soft_sum's eq. 6 temperature at test (chosen on "
+                                     "held-out placements)")
   switch_rule: str = _arg("only_enemy_large",
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
   coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
@@ -162,6 +165,7 @@ class TrainArgs:
                        "(or none: --greedy-tables '')")
     if self.sample_trials < 0:
       raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
+    coordination.SoftSumConfig(self.soft_sum_temperature)  # Validates it.
     if self.switch_rule not in coordination.SWITCH_RULES:
       raise ValueError(f"unknown switch_rule {self.switch_rule!r}; choose one of: "
                        f"{', '.join(coordination.SWITCH_RULES)}")

@@ -391,8 +391,17 @@ def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.Coordi
   spec = coordination.get_coordination(method)
   if spec.learns:
     return spec.policy_from_table(load_table(args, method, seed))
-  config = coordination.get_switch_rule(args.switch_rule) if method == "switch" else None
-  return spec.build(load_table(args, "qg", seed), load_table(args, "qr", seed), config)
+  return spec.build(load_table(args, "qg", seed), load_table(args, "qr", seed),
+                    method_config(args, method))
+
+
+def method_config(args: TrainArgs, method: str):
+  """A fixed method's configuration from the run's arguments (None: it has none)."""
+  if method == "switch":
+    return coordination.get_switch_rule(args.switch_rule)
+  if method == "soft_sum":
+    return coordination.SoftSumConfig(args.soft_sum_temperature)
+  return None
 
 
 def trial_seed(args: TrainArgs, trial: int) -> list[int]:
