@@ -17,6 +17,7 @@ BENCH_GRID = dict(qg_steps=20_000, qr_steps=10_000, coord_steps=10_000, eval_tri
                   time_limit_steps=200, train_time_limit_steps=200, curve_interval=5_000,
                   checkpoint_interval=5_000, n_bootstrap=200, greedy_trials=0, gap_trials=0,
                   sample_trials=0, reference_policies="", easy_eval_distance=0.4)
+BENCH_METHODS = ("only_qg", "sum", "learn")
 SETUPS = (("local_1_worker", "local", 1), ("local_2_workers", "local", 2),
           ("ray_2_cpus", "ray", 2))
 
@@ -25,13 +26,13 @@ def bench_sweep(runs: int = 4, folder: str | None = None, setups=SETUPS) -> dict
   """Runs per minute of a ``runs``-seed sweep under each setup, and the
   ratios to one local worker. Ray setups are skipped without Ray."""
   grid = ";".join(f"{k}={v}" for k, v in BENCH_GRID.items())
-  results: dict = {"runs": runs, "methods": ["only_qg", "sum", "learn"], "grid": grid}
+  results: dict = {"runs": runs, "methods": list(BENCH_METHODS), "grid": grid}
   with tempfile.TemporaryDirectory(dir=folder) as scratch:
     for name, executor, workers in setups:
       if executor == "ray" and importlib.util.find_spec("ray") is None:
         results[name] = "skipped: Ray is not installed (pip install -e '.[ray]')"
         continue
-      sweep = config.SweepArgs(preset="tiny", methods=("only_qg", "sum", "learn"),
+      sweep = config.SweepArgs(preset="tiny", methods=BENCH_METHODS,
                                seeds=tuple(range(runs)), run_preset="quick", grid=grid,
                                executor=executor, workers=workers,
                                out=str(pathlib.Path(scratch) / name))

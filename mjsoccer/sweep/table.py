@@ -107,17 +107,10 @@ def rows(specs: Sequence[RunSpec], methods: Sequence[str]) -> tuple[list[Row], d
   return out, distributions
 
 
-_DIGITS = {train_stats.SHOOT_RATE: 1, train_stats.COLLISIONS_PER_STEP: 4,
-           train_stats.STEPS_TO_SHOOT: 1}
-
-
 def _cell(interval: dict, metric: str) -> str:
-  if interval["mean"] is None:
-    return "—"
-  digits = _DIGITS[metric]
-  low, high = interval["ci95"]
-  span = "" if low is None else f" [{low:.{digits}f}, {high:.{digits}f}]"
-  return f"{interval['mean']:.{digits}f}{span}"
+  """Mean [interval], written as Table 1's reports write them."""
+  return (f"{report.format_value(metric, interval['mean'])} "
+          f"{report.format_interval(metric, interval['ci95'])}").strip()
 
 
 def _point_text(point: tuple) -> str:

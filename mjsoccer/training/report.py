@@ -156,7 +156,8 @@ def comparisons(trials_by_method: Mapping[str, stats.TrialsBySeed],
 
 # Formatting.
 
-def _format_value(metric: str, value: float | None) -> str:
+def format_value(metric: str, value: float | None) -> str:
+  """A metric's value as the reports write it (collisions to 4 places)."""
   if value is None:
     return NO_VALUE
   if metric == stats.COLLISIONS_PER_STEP:
@@ -174,15 +175,16 @@ def _format_difference(metric: str, value: float | None) -> str:
   return f"{value:+.1f}{unit}"
 
 
-def _format_interval(metric: str, ci95: Sequence[float | None],
-                     signed: bool = False) -> str:
+def format_interval(metric: str, ci95: Sequence[float | None],
+                    signed: bool = False) -> str:
+  """``[low, high]`` as the reports write it; empty without an interval."""
   low, high = ci95
   if low is None or high is None:
     return ""
   if signed:
     text = [_format_difference(metric, v).split(" ")[0] for v in (low, high)]
   else:
-    text = [_format_value(metric, v) for v in (low, high)]
+    text = [format_value(metric, v) for v in (low, high)]
   return f"[{text[0]}, {text[1]}]"
 
 
@@ -194,8 +196,8 @@ def _mean_and_ci(metric: str, entry: Mapping[str, Any]) -> str:
   mean = entry[metric]["mean"]
   if mean is None:
     return f"{NO_VALUE} (no goal)"
-  interval = _format_interval(metric, entry[metric]["ci95"])
-  return f"{_format_value(metric, mean)} {interval}".strip()
+  interval = format_interval(metric, entry[metric]["ci95"])
+  return f"{format_value(metric, mean)} {interval}".strip()
 
 
 def _metric_title(metric: str) -> str:
@@ -233,7 +235,7 @@ def _table(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
     paper = PAPER_TABLE_1.get(method)
     for i, metric in enumerate(stats.METRICS):
       row.append(_mean_and_ci(metric, summary[method]))
-      row.append(_format_value(metric, paper[i]) if paper else NO_VALUE)
+      row.append(format_value(metric, paper[i]) if paper else NO_VALUE)
     lines.append("| " + " | ".join(row) + " |")
   return lines
 
@@ -244,7 +246,7 @@ def _per_seed_table(summary: Mapping[str, Mapping[str, Any]]) -> list[str]:
            "|---|---|" + "---|" * len(stats.METRICS)]
   for method in _ordered_methods(summary):
     for seed, values in summary[method].get("per_seed", {}).items():
-      cells = [_format_value(m, values[m]) for m in stats.METRICS]
+      cells = [format_value(m, values[m]) for m in stats.METRICS]
       lines.append(f"| `{method}` | {seed} | " + " | ".join(cells) + " |")
   return lines
 
@@ -270,7 +272,7 @@ def _ordering_text(tiers: list[list[str]], metric: str,
   def name(m):
     if values is None:
       return m
-    return f"{m} ({_with_unit(metric, _format_value(metric, values[m]))})"
+    return f"{m} ({_with_unit(metric, format_value(metric, values[m]))})"
   return relation.join(" = ".join(name(m) for m in tier) for tier in tiers)
 
 
@@ -367,7 +369,7 @@ def _ordering_section(summary, comparisons_) -> list[str]:
 
 def _difference_text(metric: str, entry: Mapping[str, Any]) -> str:
   return (f"{_format_difference(metric, entry['difference'])} "
-          f"{_format_interval(metric, entry['ci95'], signed=True)}").strip()
+          f"{format_interval(metric, entry['ci95'], signed=True)}").strip()
 
 
 def _outcome(metric: str, entry: Mapping[str, Any]) -> str:
@@ -423,8 +425,8 @@ def _scratch_section(summary, comparisons_) -> list[str]:
     entry = versus[ABLATION][metric]
     ours = summary[REFERENCE][metric]["mean"]
     theirs = summary.get(ABLATION, {}).get(metric, {}).get("mean")
-    means = (f"{_with_unit(metric, _format_value(metric, ours))} vs "
-             f"{_with_unit(metric, _format_value(metric, theirs))}")
+    means = (f"{_with_unit(metric, format_value(metric, ours))} vs "
+             f"{_with_unit(metric, format_value(metric, theirs))}")
     outcome = _outcome(metric, entry)
     if outcome == "better":
       verdict = "the prior knowledge helps"
@@ -463,15 +465,15 @@ def _paper_learn_section(summary) -> list[str]:
     paper = PAPER_TABLE_1[REFERENCE][column]
     entry = summary[REFERENCE][metric]
     mean, (low, high) = entry["mean"], entry["ci95"]
-    paper_text = _with_unit(metric, _format_value(metric, paper))
+    paper_text = _with_unit(metric, format_value(metric, paper))
     title = _metric_title(metric)
     if mean is None:
       lines.append(f"- {title}: undefined in our runs (no goal), so the "
                    f"paper's {paper_text} is not beaten.")
       continue
-    ours = f"{_with_unit(metric, _format_value(metric, mean))}"
+    ours = f"{_with_unit(metric, format_value(metric, mean))}"
     if low is not None:
-      ours += f" {_format_interval(metric, entry['ci95'])}"
+      ours += f" {format_interval(metric, entry['ci95'])}"
     better = _score(metric, mean) > _score(metric, paper)
     if _score(metric, mean) == _score(metric, paper):
       verdict = "matched"
