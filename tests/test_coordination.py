@@ -313,3 +313,14 @@ def test_soft_sum_is_reproducible_through_its_generator_and_refuses_bad_temperat
   for bad in (0.0, -1.0, float("inf")):
     with pytest.raises(ValueError, match="soft_sum temperature"):
       coordination.SoftSumConfig(bad)
+
+
+def test_fixed_method_config_gives_each_method_the_configuration_it_takes():
+  assert coordination.fixed_method_config("switch", switch_rule="enemy_seen") == (
+      coordination.SWITCH_RULES["enemy_seen"])
+  assert coordination.fixed_method_config("soft_sum", soft_sum_temperature=0.3) == (
+      coordination.SoftSumConfig(0.3))
+  for name in ("only_qg", "sum", "top_q", "min_worst"):
+    assert coordination.fixed_method_config(name, switch_rule="enemy_seen") is None
+  with pytest.raises(ValueError, match="unknown switch rule"):
+    coordination.fixed_method_config("switch", switch_rule="nope")

@@ -528,6 +528,18 @@ PAPER_METHODS = ("only_qg", "sum", "switch", "learn", "scratch")
 from-zeros ablation of its learning: the default run's methods."""
 
 
+def fixed_method_config(name: str, *, switch_rule: str = DEFAULT_SWITCH_RULE,
+                        soft_sum_temperature: float = DEFAULT_SOFT_SUM_TEMPERATURE):
+  """The configuration ``build`` takes for fixed method ``name`` from the
+  run's settings: a `SwitchRule`, a `SoftSumConfig`, or None (it takes none)."""
+  config_type = get_coordination(name).config_type
+  if config_type is SwitchRule:
+    return get_switch_rule(switch_rule)
+  if config_type is SoftSumConfig:
+    return SoftSumConfig(soft_sum_temperature)
+  return None
+
+
 def get_coordination(name: str) -> CoordinationSpec:
   """The registered coordination method ``name``."""
   if name not in COORDINATIONS:

@@ -218,19 +218,17 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   rule = None
   if spec.learns:
     built = spec.policy_from_table(tables[0].values)
-  elif method == "switch":
+  else:  # Settings: given here, else the run's, else the defaults.
     rule = (switch_rule or _run_arg(run_dir, "switch_rule")
             or coordination.DEFAULT_SWITCH_RULE)
-    built = spec.build(tables[0].values, tables[1].values,
-                       coordination.get_switch_rule(rule))
-  elif method == "soft_sum":  # The run's temperature, else the default.
-    temperature = (_run_arg(run_dir, "soft_sum_temperature")
-                   or coordination.DEFAULT_SOFT_SUM_TEMPERATURE)
-    built = spec.build(tables[0].values, tables[1].values,
-                       coordination.SoftSumConfig(temperature))
-  else:
+    config = coordination.fixed_method_config(
+        method, switch_rule=rule, soft_sum_temperature=(
+            _run_arg(run_dir, "soft_sum_temperature")
+            or coordination.DEFAULT_SOFT_SUM_TEMPERATURE))
     built = spec.build(tables[0].values,
-                       tables[1].values if len(tables) > 1 else None, None)
+                       tables[1].values if len(tables) > 1 else None, config)
+    if method != "switch":
+      rule = None  # Only switch has a rule to report.
   return LoadedPolicy(
       method=method, policy=built, decision_key=phases.DECISION_KEYS[method],
       record_space=spec.record_space, max_hold_steps=int(hold),

@@ -35,6 +35,25 @@ def execute_run(args_json: dict) -> dict:
   return dict(out=args.out)
 
 
+class _Failures:
+  """The runs that failed, reported together once the others have ended."""
+
+  def __init__(self):
+    self.lines: list[str] = []
+
+  def done(self, spec: RunSpec, result_of: Callable[[], dict], on_done: OnDone) -> None:
+    """``on_done`` with the run's result, or the run noted as failed."""
+    try:
+      on_done(spec, result_of())
+    except Exception as error:  # Report it with its run; let the rest finish.
+      self.lines.append(
+          f"{spec.run_id}: {error} (its log: {pathlib.Path(spec.args.out) / RUN_LOG})")
+
+  def raise_any(self) -> None:
+    if self.lines:
+      raise RuntimeError("runs failed:\n  " + "\n  ".join(self.lines))
+
+
 def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
   """Runs ``specs`` in ``workers`` spawned processes; ``on_done`` as each ends.
 
@@ -49,15 +68,10 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
       max_workers=workers, mp_context=context, initializer=pipeline.die_with_parent)
   futures = {pool.submit(execute_run, spec.args.to_json()): spec for spec in specs}
   try:
-    errors = []
+    failures = _Failures()
     for future in concurrent.futures.as_completed(futures):
-      spec = futures[future]
-      try:
-        on_done(spec, future.result())
-      except Exception as error:  # Report it with its run; let the rest finish.
-        errors.append(f"{spec.run_id}: {error} (its log: {pathlib.Path(spec.args.out) / RUN_LOG})")
-    if errors:
-      raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
+      failures.done(futures[future], future.result, on_done)
+    failures.raise_any()
   except BaseException:
     pipeline.stop_workers(pool)  # Each run resumes from its last checkpoint.
     raise
@@ -96,16 +110,11 @@ def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
   try:
     remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
     pending = {remote.remote(spec.args.to_json()): spec for spec in specs}
-    errors = []
+    failures = _Failures()
     while pending:
       (ready,), _ = ray.wait(list(pending), num_returns=1)
-      spec = pending.pop(ready)
-      try:
-        on_done(spec, ray.get(ready))
-      except Exception as error:
-        errors.append(f"{spec.run_id}: {error} (its log: {pathlib.Path(spec.args.out) / RUN_LOG})")
-    if errors:
-      raise RuntimeError("runs failed:\n  " + "\n  ".join(errors))
+      failures.done(pending.pop(ready), lambda: ray.get(ready), on_done)
+    failures.raise_any()
   except BaseException:
     for ref in pending:  # Each run resumes from its last checkpoint.
       ray.cancel(ref, force=True)

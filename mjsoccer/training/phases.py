@@ -397,11 +397,8 @@ def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.Coordi
 
 def method_config(args: TrainArgs, method: str):
   """A fixed method's configuration from the run's arguments (None: it has none)."""
-  if method == "switch":
-    return coordination.get_switch_rule(args.switch_rule)
-  if method == "soft_sum":
-    return coordination.SoftSumConfig(args.soft_sum_temperature)
-  return None
+  return coordination.fixed_method_config(method, switch_rule=args.switch_rule,
+                                          soft_sum_temperature=args.soft_sum_temperature)
 
 
 def trial_seed(args: TrainArgs, trial: int) -> list[int]:
