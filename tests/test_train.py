@@ -14,7 +14,7 @@ import pytest
 
 from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.recording import read_rrd_summary
-from mjsoccer.training import config, phases, pipeline
+from mjsoccer.training import config, phases
 
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
@@ -57,12 +57,13 @@ def test_results_json_has_every_method_with_intervals(tiny_run):
 
 
 def test_each_methods_training_cost_counts_the_tables_it_is_built_or_started_from(tiny_run):
-  args = config.TrainArgs()
-  assert pipeline.method_tables(args, "only_qg") == ("qg",)
+  def cost_tables(method):
+    return coordination.get_coordination(method).cost_tables
+  assert cost_tables("only_qg") == ("qg",)
   for method in ("sum", "switch", "top_q", "min_worst"):
-    assert pipeline.method_tables(args, method) == ("qg", "qr")
-  assert pipeline.method_tables(args, "learn") == ("qg", "qr", "learn")  # eq. 12 starts from both
-  assert pipeline.method_tables(args, "scratch") == ("scratch",)  # from zeros
+    assert cost_tables(method) == ("qg", "qr")
+  assert cost_tables("learn") == ("qg", "qr", "learn")  # eq. 12 starts from both
+  assert cost_tables("scratch") == ("scratch",)  # from zeros
   cost = json.loads((tiny_run / "results.json").read_text())["extra"]["training_cost"]
   done = {name: json.loads(phases.done_path(tiny_run, name, 0).read_text())
           for name in ("qg", "qr", "learn", "scratch")}

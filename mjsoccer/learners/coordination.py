@@ -472,6 +472,14 @@ class CoordinationSpec:
     return ("qg",) if self.decision_key == DECISION_G else ("qg", "qr")
 
   @property
+  def cost_tables(self) -> tuple[str, ...]:
+    """The tables whose learning its policy costs: its own for a learning
+    method (and Q^g, Q^r when it starts from them), else the modules it reads."""
+    if self.learns and self.starts_from_modules:
+      return ("qg", "qr") + self.tables
+    return self.tables
+
+  @property
   def record_space(self) -> str:
     """The state recorded and shown for it: "g" (Q^g alone) or "c"."""
     return STATE_SPACE_PLAIN if self.decision_key == DECISION_G else STATE_SPACE_COMBINED

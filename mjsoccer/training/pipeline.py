@@ -385,15 +385,6 @@ def _test_table(args: TrainArgs, test: str, records: dict) -> report.TestTable:
                           comparisons, references)
 
 
-def method_tables(args: TrainArgs, method: str) -> tuple[str, ...]:
-  """The tables whose learning a method's policy costs: its own for a learned
-  method (and Q^g, Q^r when it starts from them), else the modules it reads."""
-  spec = coordination.get_coordination(method)
-  if not spec.learns:
-    return spec.tables
-  return (("qg", "qr") if spec.starts_from_modules else ()) + spec.tables
-
-
 def training_cost(args: TrainArgs) -> dict:
   """Per method and seed: the control steps and wall seconds of learning its
   tables (wall None if a table's time was not recorded)."""
@@ -401,7 +392,7 @@ def training_cost(args: TrainArgs) -> dict:
   for method in args.methods:
     for seed in args.seeds:
       steps, wall = 0, 0.0
-      for name in method_tables(args, method):
+      for name in coordination.get_coordination(method).cost_tables:
         record = files.read_json(phases.done_path(args.out, name, seed))
         steps += int(record["steps"])
         wall = None if wall is None or "wall_s" not in record else wall + record["wall_s"]
