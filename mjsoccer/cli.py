@@ -10,6 +10,12 @@ def arg(default, help: str):
   return dataclasses.field(default=default, metadata={"help": help})
 
 
+def to_json(config) -> dict:
+  """A dataclass of plain fields as JSON values (tuples as lists)."""
+  return {f.name: (list(v) if isinstance(v, tuple) else v)
+          for f in dataclasses.fields(config) for v in [getattr(config, f.name)]}
+
+
 def help_text(field: dataclasses.Field, shown_default) -> str:
   """A field's help with its default, escaped for argparse's % formatting."""
   return f"{field.metadata['help']} (default: {shown_default})".replace("%", "%%")

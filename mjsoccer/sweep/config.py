@@ -101,8 +101,7 @@ class SweepArgs:
     return f"sweep-{self.preset}-{stamp}"
 
   def to_json(self) -> dict:
-    return {f.name: (list(v) if isinstance(v, tuple) else v)
-            for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+    return cli.to_json(self)
 
 
 # A smoke sweep: quick runs shrunk further (seconds each).

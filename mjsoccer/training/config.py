@@ -199,8 +199,7 @@ class TrainArgs:
     return f"table1-{self.preset}-seeds{len(self.seeds)}-{stamp}"
 
   def to_json(self) -> dict:
-    return {f.name: (list(v) if isinstance(v, tuple) else v)
-            for f in dataclasses.fields(self) for v in [getattr(self, f.name)]}
+    return cli.to_json(self)
 
   @classmethod
   def from_json(cls, values: dict) -> "TrainArgs":
