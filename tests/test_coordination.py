@@ -16,14 +16,16 @@ def _tables():
 
 def test_registry_lists_the_methods():
   assert list(coordination.COORDINATIONS) == [
-      "only_qg", "sum", "switch", "learn", "scratch", "top_q", "min_worst", "soft_sum"]
+      "only_qg", "sum", "switch", "learn", "scratch", "top_q", "min_worst", "soft_sum",
+      "w_learning", "gm_sarsa"]
   assert coordination.PAPER_METHODS == ("only_qg", "sum", "switch", "learn", "scratch")
   for name, spec in coordination.COORDINATIONS.items():
     assert spec.name == name and spec.description
-    assert spec.learns == (name in ("learn", "scratch"))
-    assert spec.state_space == ("c" if spec.learns else "g")
+    assert spec.learns == (name in ("learn", "scratch", "w_learning", "gm_sarsa"))
+    assert spec.state_space == ("c" if name in ("learn", "scratch") else "g")
     assert (spec.build is None) == spec.learns
-    assert (spec.initial_table is None) != spec.learns
+    assert (spec.initial_table is None) != (name in ("learn", "scratch"))
+    assert spec.learns == bool(spec.learned)
 
 
 @pytest.mark.parametrize("name, decision_key, tables, record_space", [
@@ -35,6 +37,8 @@ def test_registry_lists_the_methods():
     ("soft_sum", "gr", ("qg", "qr"), "c"),
     ("learn", "c", ("learn",), "c"),
     ("scratch", "c", ("scratch",), "c"),
+    ("w_learning", "gr", ("qg", "qr", "w_learning_wg", "w_learning_wr"), "c"),
+    ("gm_sarsa", "gr", ("gm_sarsa_qg", "gm_sarsa_qr"), "c"),
 ])
 def test_each_method_says_what_it_reads_and_holds_for(name, decision_key, tables,
                                                       record_space):
@@ -54,7 +58,7 @@ def test_unknown_method_error_names_the_choices():
     coordination.get_coordination("x")
   assert str(error.value) == (
       "unknown coordination method 'x'; choose one of: only_qg, sum, switch, "
-      "learn, scratch, top_q, min_worst, soft_sum")
+      "learn, scratch, top_q, min_worst, soft_sum, w_learning, gm_sarsa")
 
 
 def test_top_q_lets_the_module_with_the_greatest_best_value_choose():
@@ -258,7 +262,7 @@ def test_scratch_has_one_temperature():
 def test_learned_policy_is_greedy_on_the_learned_table():
   q_c = np.zeros((N_C, 9))
   q_c[3600, 7] = 1.0
-  policy = coordination.get_coordination("learn").policy_from_table(q_c)
+  policy = coordination.get_coordination("learn").policy_from_tables({"learn": q_c})
   assert policy.state_space == "c"
   assert policy.act(None, None, 3600, np.random.default_rng(0)) == 7
   with pytest.raises(ValueError, match="state_c is None"):

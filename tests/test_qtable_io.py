@@ -227,3 +227,22 @@ def test_errors_are_value_errors():
                 qtable_io.QTableSpaceError):
     assert issubclass(error, qtable_io.QTableError)
     assert issubclass(error, ValueError)
+
+
+def test_a_w_table_round_trips_and_is_never_read_as_a_q_table(tmp_path):
+  w = np.linspace(-0.5, 1.5, 319)[:, None]
+  path = qtable_io.save_qtable(tmp_path / "w.npz", w, space="g", kind="w",
+                               hyperparameters={}, seed=0)
+  loaded = qtable_io.load_qtable(path, expected_space="g", expected_kind="w")
+  np.testing.assert_array_equal(loaded.values, w)
+  assert loaded.kind == "w"
+  with pytest.raises(qtable_io.QTableSpaceError, match="holds a W-table, expected a Q-table"):
+    qtable_io.load_qtable(path)
+  q = qtable_io.save_qtable(tmp_path / "q.npz", np.zeros((319, 9)), space="g",
+                            hyperparameters={}, seed=0)
+  assert qtable_io.load_qtable(q).kind == "q"
+  with pytest.raises(qtable_io.QTableSpaceError, match="holds a Q-table, expected a W-table"):
+    qtable_io.load_qtable(q, expected_kind="w")
+  with pytest.raises(qtable_io.QTableShapeError, match="one W"):
+    qtable_io.save_qtable(tmp_path / "bad.npz", np.zeros((319, 9)), space="g", kind="w",
+                          hyperparameters={}, seed=0)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from mjsoccer import tasks
-from mjsoccer.learners import qtable_io
+from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.perception import Perception
 from mjsoccer.perception import states
 from mjsoccer.perception.bench_perception import representative_frame
@@ -77,6 +77,12 @@ def tables(tmp_path_factory):
   (run / "qtables").mkdir(parents=True)
   _save(run / "qtables" / "qg_seed3.npz", "g", seed=3)
   _save(run / "qtables" / "qr_seed3.npz", "r", seed=3)
+  _save(run / "qtables" / "gm_sarsa_qg_seed3.npz", "g", seed=3)
+  _save(run / "qtables" / "gm_sarsa_qr_seed3.npz", "r", seed=3)
+  for name, space in (("w_learning_wg", "g"), ("w_learning_wr", "r")):
+    qtable_io.save_qtable(run / "qtables" / f"{name}_seed3.npz",
+                          np.full((states.STATE_SPACE_SIZES[space], 1), 0.5 if space == "r" else 0.2),
+                          space=space, kind="w", hyperparameters=HYPER, seed=3)
   paths["run"] = str(run)
   return paths
 
@@ -113,6 +119,22 @@ def test_methods_beyond_the_paper_load_both_modules_like_sum(tables, method):
   with pytest.raises(policy_lib.PolicyMismatchError,
                      match=f"--method {method} combines Q\\^g with Q\\^r"):
     policy_lib.load_policy(method=method, policy=tables["qg"])
+
+
+def test_learned_modular_methods_load_their_own_tables(tables):
+  gm = policy_lib.load_policy(run_dir=tables["run"], method="gm_sarsa", seed=3)
+  assert [pathlib.Path(t).name for t in gm.tables] == ["gm_sarsa_qg_seed3.npz",
+                                                       "gm_sarsa_qr_seed3.npz"]
+  assert isinstance(gm.policy, coordination.SumPolicy)
+  from_files = policy_lib.load_policy(method="gm_sarsa", policy=tables["qg"],
+                                      reflexive=tables["qr"])
+  assert from_files.method == "gm_sarsa"
+  w = policy_lib.load_policy(run_dir=tables["run"], method="w_learning", seed=3)
+  assert [pathlib.Path(t).name for t in w.tables] == [
+      "qg_seed3.npz", "qr_seed3.npz", "w_learning_wg_seed3.npz", "w_learning_wr_seed3.npz"]
+  assert w.policy.chooser(0, 0) == "r"  # W^r = 0.5 > W^g = 0.2 everywhere.
+  with pytest.raises(policy_lib.PolicyMismatchError, match="from its training run: --run"):
+    policy_lib.load_policy(method="w_learning", policy=tables["qg"], reflexive=tables["qr"])
 
 
 @pytest.mark.parametrize("kwargs,message", [

@@ -3,6 +3,7 @@
 import json
 import os
 import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -64,10 +65,14 @@ def test_each_methods_training_cost_counts_the_tables_it_is_built_or_started_fro
     assert cost_tables(method) == ("qg", "qr")
   assert cost_tables("learn") == ("qg", "qr", "learn")  # eq. 12 starts from both
   assert cost_tables("scratch") == ("scratch",)  # from zeros
+  for method in ("w_learning", "gm_sarsa"):  # learned in shoot_avoid over Q^g and Q^r
+    assert cost_tables(method) == ("qg", "qr", method)
   cost = json.loads((tiny_run / "results.json").read_text())["extra"]["training_cost"]
   done = {name: json.loads(phases.done_path(tiny_run, name, 0).read_text())
-          for name in ("qg", "qr", "learn", "scratch")}
+          for name in ("qg", "qr", "learn", "scratch", "w_learning")}
   assert cost["learn"]["0"]["steps"] == sum(done[n]["steps"] for n in ("qg", "qr", "learn"))
+  assert cost["w_learning"]["0"]["steps"] == sum(
+      done[n]["steps"] for n in ("qg", "qr", "w_learning"))
   assert cost["only_qg"]["0"]["steps"] == done["qg"]["steps"] == 1200
   assert cost["learn"]["0"]["wall_s"] == pytest.approx(
       sum(done[n]["wall_s"] for n in ("qg", "qr", "learn")), abs=0.15)
@@ -157,8 +162,27 @@ import json, sys
 from mjsoccer.training import config, phases
 values = dict(config.QUICK_OVERRIDES, train_time_limit_steps=150, curve_interval=500,
               out=sys.argv[1], **json.loads(sys.argv[2]))
-phases.train_table(config.TrainArgs(preset="quick", **values), "qg", 0)
+phases.train_table(config.TrainArgs(preset="quick", **values), sys.argv[3], 0)
 """
+# A modular learner's job (its held actions wait on the next decision) resumes as well.
+MODULAR_BUDGET = dict(sim="batched", num_envs=32, qg_steps=4_000, qr_steps=2_000,
+                      coord_steps=40_000, checkpoint_interval=4_000, greedy_trials=0)
+
+
+def _kill_at_a_checkpoint(args, name: str, budget: dict, total: int) -> None:
+  checkpoint = pathlib.Path(args.out) / "phases" / name / "seed0" / "checkpoint.json"
+  process = subprocess.Popen([sys.executable, "-c", KILLABLE, args.out, json.dumps(budget), name],
+                             env=dict(os.environ, MUJOCO_GL="egl"))
+  deadline = time.monotonic() + 120
+  while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
+    time.sleep(0.05)
+  assert process.poll() is None, "finished before a checkpoint could be interrupted"
+  time.sleep(0.3)
+  process.send_signal(signal.SIGKILL)
+  process.wait()
+  assert not phases.table_job_done(args.out, name, 0)
+  steps_at_kill = json.loads(checkpoint.read_text())["steps"]
+  assert 0 < steps_at_kill < total
 
 
 @pytest.mark.parametrize("sim", list(SIM_BUDGETS))
@@ -169,22 +193,27 @@ def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
   expected = qtable_io.load_qtable(phases.qtable_path(reference.out, "qg", 0)).values
 
   killed = _args(tmp_path / "killed", **budget)
-  checkpoint = pathlib.Path(killed.out) / "phases" / "qg" / "seed0" / "checkpoint.json"
-  process = subprocess.Popen([sys.executable, "-c", KILLABLE, killed.out, json.dumps(budget)],
-                             env=dict(os.environ, MUJOCO_GL="egl"))
-  deadline = time.monotonic() + 120
-  while not checkpoint.exists() and process.poll() is None and time.monotonic() < deadline:
-    time.sleep(0.05)
-  assert process.poll() is None, "finished before a checkpoint could be interrupted"
-  time.sleep(0.3)
-  process.send_signal(signal.SIGKILL)
-  process.wait()
-  assert not phases.qtable_path(killed.out, "qg", 0).exists()
-  steps_at_kill = json.loads(checkpoint.read_text())["steps"]
-  assert 0 < steps_at_kill < budget["qg_steps"]
+  _kill_at_a_checkpoint(killed, "qg", budget, budget["qg_steps"])
   phases.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
   resumed = qtable_io.load_qtable(phases.qtable_path(killed.out, "qg", 0)).values
   np.testing.assert_array_equal(resumed, expected)
+
+
+def test_a_modular_learner_resumes_after_kill_9_to_the_same_tables(tmp_path):
+  reference = _args(tmp_path / "reference", **MODULAR_BUDGET)
+  for name in ("qg", "qr", "gm_sarsa"):
+    phases.train_table(reference, name, 0)
+  killed = _args(tmp_path / "killed", **MODULAR_BUDGET)
+  shutil.copytree(pathlib.Path(reference.out) / "qtables", pathlib.Path(killed.out) / "qtables",
+                  ignore=shutil.ignore_patterns("gm_sarsa*"))
+  _kill_at_a_checkpoint(killed, "gm_sarsa", MODULAR_BUDGET, MODULAR_BUDGET["coord_steps"])
+  phases.train_table(killed, "gm_sarsa", 0)
+  for table in ("gm_sarsa_qg", "gm_sarsa_qr"):
+    expected, resumed = (qtable_io.load_qtable(phases.qtable_path(a.out, table, 0)).values
+                         for a in (reference, killed))
+    np.testing.assert_array_equal(resumed, expected)
+  learned = qtable_io.load_qtable(phases.qtable_path(killed.out, "gm_sarsa_qr", 0)).values
+  assert not np.array_equal(learned, phases.load_table(killed, "qr", 0))  # It relearned Q^r.
 
 
 def test_unknown_simulator_is_refused():

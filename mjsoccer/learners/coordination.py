@@ -18,12 +18,17 @@ name           learns  action values
 ``soft_sum``   no      eq. 10's Q^g + Q^r, acted on by eq. 6 at a tuned
                        temperature instead of eq. 5 (after Haarnoja et al.
                        2018's composed soft Q-functions)
+``w_learning`` yes     Q_k of the module k whose learned W_k(s_k) is
+                       greatest (Humphrys 1996, W-learning)
+``gm_sarsa``   yes     eq. 10 over Q^g and Q^r relearned by Sarsa on the
+                       arbiter's actions (Russell & Zimdars 2003)
 =============  ======  ==================================================
 
 The paper's methods are `PAPER_METHODS`; the others go beyond it. Fixed
 methods read plain perception, the pair (s^g, s^r) (``state_space`` "g");
-learned methods read the S^c index with occluded substates (``state_space``
-"c"). A policy acts greedily by eq. 5 with random ties (``soft_sum`` by
+``learn`` and ``scratch`` read the S^c index with occluded substates
+(``state_space`` "c"); ``w_learning`` and ``gm_sarsa`` learn in shoot_avoid
+on the pair, each module with its own reward (`mjsoccer.learners.modular`). A policy acts greedily by eq. 5 with random ties (``soft_sum`` by
 eq. 6). Each method's
 ``decision_key`` names the state whose change ends a held action.
 
@@ -40,9 +45,13 @@ from typing import Any
 
 import numpy as np
 
+from collections.abc import Mapping
+
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
+from mjsoccer.learners import modular
 from mjsoccer.learners import q_learning
+from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
 
 STATE_SPACE_PLAIN = "g"  # reads (s^g, s^r)
@@ -272,6 +281,40 @@ class SoftSumPolicy(SumPolicy):
                                         self.config.temperature, rng)
 
 
+class WLearningPolicy(CoordinatedPolicy):
+  """W-learning at test: the module with the greatest W_i(s_i) chooses its
+  best action (ties: Q^g)."""
+
+  def __init__(self, q_g: np.ndarray, q_r: np.ndarray, w_g: np.ndarray, w_r: np.ndarray):
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.w_g = _check_weights("W^g", w_g, states.N_STATES_G)
+    self.w_r = _check_weights("W^r", w_r, states.N_STATES_R)
+
+  def chooser(self, state_g, state_r) -> str:
+    """Which module acts here: "g" or "r"."""
+    g = _check_state("state_g", state_g, states.N_STATES_G)
+    r = _check_state("state_r", state_r, states.N_STATES_R)
+    return "r" if self.w_r[r] > self.w_g[g] else "g"
+
+  def action_values(self, state_g, state_r, state_c):
+    if self.chooser(state_g, state_r) == "r":
+      return self.q_r[int(state_r)]
+    return self.q_g[int(state_g)]
+
+
+def _check_weights(name: str, w: np.ndarray, n_states: int) -> np.ndarray:
+  """A W-table, (n_states,) or as saved (n_states, 1), as a read-only vector."""
+  w = np.asarray(w)
+  if w.shape not in ((n_states,), (n_states, 1)):
+    raise ValueError(f"{name} has shape {w.shape}, expected ({n_states},) or ({n_states}, 1)")
+  if not np.isfinite(w).all():
+    raise ValueError(f"{name} holds NaN or infinite values; retrain it")
+  vector = np.array(w, dtype=np.float64).reshape(n_states)
+  vector.flags.writeable = False
+  return vector
+
+
 class TablePolicy(CoordinatedPolicy):
   """Greedy on a learned Q^c over S^c (after ``learn`` or ``scratch``)."""
   state_space = STATE_SPACE_COMBINED
@@ -429,22 +472,39 @@ def _no_config(name: str, config: Any) -> None:
 
 
 @dataclasses.dataclass(frozen=True)
+class TableSpec:
+  """One saved table: ``qtables/<name>_seed<k>.npz`` of state space ``space``,
+  a Q-table (kind "q") or a W-table ("w")."""
+  name: str
+  space: str
+  kind: str = qtable_io.KIND_Q
+
+
+MODULE_TABLES = (TableSpec("qg", "g"), TableSpec("qr", "r"))
+"""Q^g, learned in shoot, and Q^r, learned in avoid."""
+
+
+@dataclasses.dataclass(frozen=True)
 class CoordinationSpec:
   """One coordination method.
 
   Attributes:
     name: registry key.
     description: one line for help texts and reports.
-    learns: whether the method learns a new table on S^c.
+    learns: whether the method learns tables of its own in shoot_avoid.
     state_space: "g" (reads s^g, s^r) or "c" (reads s^c).
     decision_key: the state whose change ends a held action: "g" (s^g),
       "gr" (the pair s^g, s^r) or "c" (s^c).
     config_type: its configuration dataclass (None if it takes none).
     build: fixed methods: ``build(q_g, q_r, config) -> CoordinatedPolicy``.
-    initial_table: learning methods: ``initial_table(q_g, q_r)``, a
-      (3770, 9) table to learn from; act with `TablePolicy` afterwards.
-    starts_from_modules: a learning method whose initial table is built
-      from the learned Q^g and Q^r (so their learning is part of its cost).
+    learned: learning methods: the tables it learns (its job is its name).
+    from_tables: learning methods: ``from_tables(tables)``, the policy after
+      learning from {table name: values} of `tables`.
+    initial_table: ``learn`` and ``scratch``: ``initial_table(q_g, q_r)``, a
+      (3770, 9) table to learn from.
+    starts_from_modules: a learning method whose learning starts from the
+      learned Q^g and Q^r (so their learning is part of its cost).
+    acts_on_modules: a learning method whose policy also reads Q^g and Q^r.
   """
   name: str
   description: str
@@ -453,8 +513,11 @@ class CoordinationSpec:
   decision_key: str
   config_type: type | None = None
   build: Callable[..., CoordinatedPolicy] | None = None
+  learned: tuple[TableSpec, ...] = ()
+  from_tables: Callable[[Mapping[str, np.ndarray]], CoordinatedPolicy] | None = None
   initial_table: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
   starts_from_modules: bool = False
+  acts_on_modules: bool = False
 
   def __post_init__(self):
     expected = {STATE_SPACE_PLAIN: (DECISION_G, DECISION_GR),
@@ -463,20 +526,25 @@ class CoordinationSpec:
       raise ValueError(f"coordination {self.name!r} reads state space "
                        f"{self.state_space!r}, so its decision_key must be one "
                        f"of {expected}, not {self.decision_key!r}")
+    if self.learns != bool(self.learned) or self.learns != (self.from_tables is not None):
+      raise ValueError(f"coordination {self.name!r}: a learning method names the tables it "
+                       "learns and how its policy is built from them; a fixed one neither")
 
   @property
   def tables(self) -> tuple[str, ...]:
-    """The tables its policy acts on: ("qg",), ("qg", "qr") or its own."""
+    """The tables its policy acts on: ("qg",), ("qg", "qr"), or its own
+    (after Q^g and Q^r if it also reads them)."""
     if self.learns:
-      return (self.name,)
+      own = tuple(t.name for t in self.learned)
+      return ("qg", "qr") + own if self.acts_on_modules else own
     return ("qg",) if self.decision_key == DECISION_G else ("qg", "qr")
 
   @property
   def cost_tables(self) -> tuple[str, ...]:
-    """The tables whose learning its policy costs: its own for a learning
-    method (and Q^g, Q^r when it starts from them), else the modules it reads."""
-    if self.learns and self.starts_from_modules:
-      return ("qg", "qr") + self.tables
+    """The learning jobs its policy costs: its own for a learning method (and
+    Q^g's, Q^r's when it starts from them), else those of the modules it reads."""
+    if self.learns:
+      return ("qg", "qr", self.name) if self.starts_from_modules else (self.name,)
     return self.tables
 
   @property
@@ -484,12 +552,31 @@ class CoordinationSpec:
     """The state recorded and shown for it: "g" (Q^g alone) or "c"."""
     return STATE_SPACE_PLAIN if self.decision_key == DECISION_G else STATE_SPACE_COMBINED
 
-  def policy_from_table(self, q_c: np.ndarray) -> CoordinatedPolicy:
-    """The policy after learning: greedy on the learned Q^c."""
-    if not self.learns:
-      raise ValueError(f"coordination {self.name!r} does not learn; use "
-                       "build(q_g, q_r, config)")
-    return TablePolicy(q_c)
+  def policy_from_tables(self, tables: Mapping[str, np.ndarray],
+                         config: Any = None) -> CoordinatedPolicy:
+    """The policy acting on {name: values} of `tables` (``config`` for a fixed
+    method's ``build``)."""
+    missing = [name for name in self.tables if name not in tables]
+    if missing:
+      raise ValueError(f"coordination {self.name!r} acts on tables {list(self.tables)}; "
+                       f"{missing} not given")
+    if self.learns:
+      _no_config(self.name, config)
+      return self.from_tables(tables)
+    return self.build(tables["qg"], tables.get("qr"), config)
+
+
+def _own_table(name: str) -> Callable[[Mapping[str, np.ndarray]], CoordinatedPolicy]:
+  return lambda tables: TablePolicy(tables[name])
+
+
+def _w_learning_policy(tables) -> CoordinatedPolicy:
+  return WLearningPolicy(tables["qg"], tables["qr"], tables["w_learning_wg"],
+                         tables["w_learning_wr"])
+
+
+def _gm_sarsa_policy(tables) -> CoordinatedPolicy:
+  return SumPolicy(tables["gm_sarsa_qg"], tables["gm_sarsa_qr"])
 
 
 COORDINATIONS: dict[str, CoordinationSpec] = {
@@ -511,11 +598,13 @@ COORDINATIONS: dict[str, CoordinationSpec] = {
             "learn", "section 3(c): learn Q^c on S^c from eq. 12",
             learns=True, state_space=STATE_SPACE_COMBINED,
             decision_key=DECISION_C, config_type=LearnConfig,
+            learned=(TableSpec("learn", "c"),), from_tables=_own_table("learn"),
             initial_table=learn_initial_table, starts_from_modules=True),
         CoordinationSpec(
             "scratch", "ablation: learn Q^c on S^c from zeros", learns=True,
             state_space=STATE_SPACE_COMBINED, decision_key=DECISION_C,
-            config_type=ScratchConfig, initial_table=scratch_initial_table),
+            config_type=ScratchConfig, learned=(TableSpec("scratch", "c"),),
+            from_tables=_own_table("scratch"), initial_table=scratch_initial_table),
         CoordinationSpec(
             "top_q", "Humphrys: the module with the greatest max_a Q_i "
             "chooses", learns=False, state_space=STATE_SPACE_PLAIN,
@@ -528,6 +617,19 @@ COORDINATIONS: dict[str, CoordinationSpec] = {
             "soft_sum", "eq. 6 at a tuned temperature over eq. 10's Q^g + Q^r",
             learns=False, state_space=STATE_SPACE_PLAIN, decision_key=DECISION_GR,
             config_type=SoftSumConfig, build=_build_soft_sum),
+        CoordinationSpec(
+            "w_learning", "Humphrys: W-learning; the module with the greatest learned "
+            "W_i(s_i) chooses", learns=True, state_space=STATE_SPACE_PLAIN,
+            decision_key=DECISION_GR, config_type=modular.WLearningConfig,
+            learned=(TableSpec("w_learning_wg", "g", qtable_io.KIND_W),
+                     TableSpec("w_learning_wr", "r", qtable_io.KIND_W)),
+            from_tables=_w_learning_policy, starts_from_modules=True, acts_on_modules=True),
+        CoordinationSpec(
+            "gm_sarsa", "Russell & Zimdars: eq. 10 with Q^g, Q^r relearned by Sarsa on "
+            "the arbiter's actions", learns=True, state_space=STATE_SPACE_PLAIN,
+            decision_key=DECISION_GR, config_type=modular.GMSarsaConfig,
+            learned=(TableSpec("gm_sarsa_qg", "g"), TableSpec("gm_sarsa_qr", "r")),
+            from_tables=_gm_sarsa_policy, starts_from_modules=True),
     )
 }
 
@@ -546,6 +648,15 @@ def fixed_method_config(name: str, *, switch_rule: str = DEFAULT_SWITCH_RULE,
   if config_type is SoftSumConfig:
     return SoftSumConfig(soft_sum_temperature)
   return None
+
+
+def table_spec(name: str) -> TableSpec:
+  """The saved table ``name``: Q^g, Q^r, or one a learning method learns."""
+  known = {t.name: t for t in MODULE_TABLES} | {
+      t.name: t for spec in COORDINATIONS.values() for t in spec.learned}
+  if name not in known:
+    raise ValueError(f"unknown table {name!r}; choose one of: {', '.join(known)}")
+  return known[name]
 
 
 def get_coordination(name: str) -> CoordinationSpec:

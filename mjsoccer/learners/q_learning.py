@@ -210,9 +210,19 @@ def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.nd
     return
   next_values = q[s_next].max(axis=1) if backup == "max" else q[s_next].min(axis=1)
   target = hold_return + np.where(terminal, 0.0, bootstrap * next_values)  # eq. 4 / eq. 7
-  flat = s * N_ACTIONS + a
-  pairs, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
-  mean_target = np.bincount(inverse, weights=target, minlength=pairs.size) / counts
+  grouped_update(q.reshape(-1), s * N_ACTIONS + a, target, alpha)
+
+
+def grouped_update(values: np.ndarray, index: np.ndarray, target: np.ndarray,
+                   alpha: float) -> None:
+  """``values[index[i]]`` moves towards ``target[i]`` at rate ``alpha``, in place.
+
+  An entry indexed ``c`` times gets ``c`` updates towards its targets' mean:
+  ``v <- (1-alpha)^c v + (1 - (1-alpha)^c) mean(target)``.
+  """
+  if index.size == 0:
+    return
+  entries, inverse, counts = np.unique(index, return_inverse=True, return_counts=True)
+  mean_target = np.bincount(inverse, weights=target, minlength=entries.size) / counts
   keep = (1.0 - alpha) ** counts
-  table = q.reshape(-1)
-  table[pairs] = keep * table[pairs] + (1.0 - keep) * mean_target
+  values[entries] = keep * values[entries] + (1.0 - keep) * mean_target

@@ -9,6 +9,10 @@ A file holds two arrays: ``values``, the float64 ``(n_states, 9)`` table, and
    "hyperparameters": {...}, "seed": 0, "package_version": "0.1.0",
    "extra": {...}}
 
+A W-table (W-learning's per-state weights, Humphrys 1996) is the same file
+with ``"kind": "w"`` and one column, ``(n_states, 1)``; a file without
+``kind`` is a Q-table (``"q"``, 9 columns).
+
 ``layout`` names the state indexing of `mjsoccer.perception.states`; bump
 `STATE_LAYOUT_VERSION` whenever that indexing changes so that old tables are
 refused instead of being read with the wrong meaning.
@@ -40,6 +44,9 @@ METADATA_KEY = "metadata"
 _UNKNOWN_VERSION = "unknown"
 _METADATA_KEYS = ("format", "format_version", "state_space", "hyperparameters",
                   "seed", "package_version", "extra")
+KIND_Q = "q"  # Action values: 9 columns.
+KIND_W = "w"  # W-learning's weight of a state: 1 column.
+COLUMNS = {KIND_Q: N_ACTIONS, KIND_W: 1}
 
 
 class QTableError(ValueError):
@@ -90,6 +97,11 @@ class LoadedQTable:
     return self.metadata["state_space"]["name"]
 
   @property
+  def kind(self) -> str:
+    """"q" (a Q-table) or "w" (a W-table)."""
+    return self.metadata.get("kind", KIND_Q)
+
+  @property
   def hyperparameters(self) -> dict[str, Any]:
     return self.metadata["hyperparameters"]
 
@@ -113,18 +125,25 @@ def _check_space(space: str, where: str) -> int:
   return states.STATE_SPACE_SIZES[space]
 
 
-def _check_values(values: Any, space: str, where: str) -> None:
+def _check_kind(kind: str, where: str) -> int:
+  if kind not in COLUMNS:
+    raise QTableMetadataError(f"{where}: unknown table kind {kind!r}; choose one of: "
+                              f"{', '.join(COLUMNS)}")
+  return COLUMNS[kind]
+
+
+def _check_values(values: Any, space: str, where: str, kind: str = KIND_Q) -> None:
   if not isinstance(values, np.ndarray) or values.dtype != np.float64:
     raise QTableDTypeError(
         f"{where}: Q-table dtype is {getattr(values, 'dtype', type(values))}, "
         "expected float64; tables are learned in float64, so re-save the "
         "original (do not cast from a lower precision)")
-  expected = (states.STATE_SPACE_SIZES[space], N_ACTIONS)
+  expected = (states.STATE_SPACE_SIZES[space], COLUMNS[kind])
   if values.shape != expected:
     raise QTableShapeError(
-        f"{where}: Q-table has shape {values.shape}, but space {space!r} has "
-        f"shape {expected} (n_states, n_actions); check that the table and "
-        "the space name belong together")
+        f"{where}: {kind.upper()}-table has shape {values.shape}, but space {space!r} has "
+        f"shape {expected} (n_states, {'n_actions' if kind == KIND_Q else 'one W'}); "
+        "check that the table and the space name belong together")
   if not np.isfinite(values).all():
     bad = int(np.size(values) - np.isfinite(values).sum())
     raise QTableNonFiniteError(
@@ -143,9 +162,10 @@ def _json_default(value: Any) -> Any:
 
 def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
                 hyperparameters: dict[str, Any], seed: int | None,
-                extra: dict[str, Any] | None = None) -> pathlib.Path:
+                extra: dict[str, Any] | None = None, kind: str = KIND_Q) -> pathlib.Path:
   """Atomically writes ``values`` and its metadata to the ``.npz`` ``path``.
 
+  ``kind`` is "q" for a (n_states, 9) Q-table, "w" for a (n_states, 1) W-table.
   ``hyperparameters`` and ``extra`` must be JSON-serialisable (numpy scalars
   and dataclasses are converted). The file is written to a temporary file in
   the same directory and renamed over ``path``, so readers never see a partial
@@ -154,7 +174,8 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
   path = pathlib.Path(path)
   where = f"cannot save Q-table {str(path)!r}"
   _check_space(space, where)
-  _check_values(values, space, where)
+  _check_kind(kind, where)
+  _check_values(values, space, where, kind)
   if seed is not None and (isinstance(seed, bool) or
                            not isinstance(seed, (int, np.integer))):
     raise QTableMetadataError(f"{where}: seed {seed!r} must be an int or None")
@@ -165,12 +186,14 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
       "format": FORMAT_NAME,
       "format_version": FORMAT_VERSION,
       "state_space": {"name": space, "n_states": int(values.shape[0]),
-                      "n_actions": N_ACTIONS, "layout": STATE_LAYOUT_VERSION},
+                      "n_actions": COLUMNS[kind], "layout": STATE_LAYOUT_VERSION},
       "hyperparameters": dict(hyperparameters),
       "seed": None if seed is None else int(seed),
       "package_version": package_version(),
       "extra": dict(extra) if extra is not None else {},
   }
+  if kind != KIND_Q:
+    metadata["kind"] = kind
   try:
     metadata_json = json.dumps(metadata, default=_json_default, sort_keys=True,
                                allow_nan=False)
@@ -248,7 +271,7 @@ def _parse_metadata(text: str, where: str) -> dict[str, Any]:
 
 
 def _check_saved_space(metadata: dict[str, Any], expected_space: str | None,
-                       where: str) -> str:
+                       where: str, columns: int = N_ACTIONS) -> str:
   space = metadata["state_space"]
   name = space["name"]
   n_states = _check_space(name, where)
@@ -261,17 +284,17 @@ def _check_saved_space(metadata: dict[str, Any], expected_space: str | None,
         f"{where}: table uses state layout {space['layout']!r}, this mjsoccer "
         f"uses {STATE_LAYOUT_VERSION!r}; its state indices mean other states, "
         "retrain it")
-  if space["n_states"] != n_states or space["n_actions"] != N_ACTIONS:
+  if space["n_states"] != n_states or space["n_actions"] != columns:
     raise QTableSpaceError(
         f"{where}: table declares {space['n_states']} states x "
-        f"{space['n_actions']} actions but space {name!r} has {n_states} x "
-        f"{N_ACTIONS} in mjsoccer.perception.states; retrain it")
+        f"{space['n_actions']} columns but space {name!r} has {n_states} x "
+        f"{columns} in mjsoccer.perception.states; retrain it")
   return name
 
 
-def load_qtable(path: str | os.PathLike, *,
-                expected_space: str | None = None) -> LoadedQTable:
-  """Reads and validates a table written by `save_qtable`.
+def load_qtable(path: str | os.PathLike, *, expected_space: str | None = None,
+                expected_kind: str = KIND_Q) -> LoadedQTable:
+  """Reads and validates a table written by `save_qtable`, of kind ``expected_kind``.
 
   Raises a `QTableError` subclass naming the file, the problem and the fix if
   anything is wrong; never returns a partly valid table.
@@ -285,6 +308,12 @@ def load_qtable(path: str | os.PathLike, *,
                               "train and save the table first")
   values, metadata_text = _read_arrays(path, where)
   metadata = _parse_metadata(metadata_text, where)
-  space = _check_saved_space(metadata, expected_space, where)
-  _check_values(values, space, where)
+  kind = metadata.get("kind", KIND_Q)
+  _check_kind(kind, where)
+  if kind != expected_kind:
+    raise QTableSpaceError(
+        f"{where}: it holds a {kind.upper()}-table, expected a {expected_kind.upper()}-table; "
+        "load the table this method reads (see CoordinationSpec.tables)")
+  space = _check_saved_space(metadata, expected_space, where, COLUMNS[kind])
+  _check_values(values, space, where, kind)
   return LoadedQTable(values=values, metadata=metadata)

@@ -443,7 +443,7 @@ def quick_tables(out: str, method: str) -> None:
   spec = coordination.get_coordination(method)
   names = ["qg", "qr", method] if spec.learns else list(spec.tables)
   for name in names:
-    if not phases.qtable_path(out, name, 0).is_file():
+    if not phases.table_job_done(out, name, 0):
       print(f"training quick {name} table in {out} ...", flush=True)
       phases.train_table(args, name, 0)
 

@@ -14,6 +14,11 @@ method         ``policy`` (space)      ``reflexive``       from ``run_dir``
 ``soft_sum``   Q^g (``"g"``)           Q^r (``"r"``)       ``qg``, ``qr``
 ``learn``      Q^c (``"c"``)           none                ``learn_seed<k>``
 ``scratch``    Q^c (``"c"``)           none                ``scratch_seed<k>``
+``gm_sarsa``   its Q^g (``"g"``)       its Q^r (``"r"``)   ``gm_sarsa_qg``,
+                                                           ``gm_sarsa_qr``
+``w_learning`` (only from a run)                           ``qg``, ``qr``,
+                                                           ``w_learning_wg``,
+                                                           ``w_learning_wr``
 =============  ======================  ==================  ===================
 
 (Each method's tables are `coordination.CoordinationSpec.tables`.)
@@ -109,8 +114,9 @@ class LoadedPolicy:
 
 def _table_paths(method: str | None, policy: PathLike | None,
                  reflexive: PathLike | None, run_dir: PathLike | None,
-                 seed: int) -> tuple[str, pathlib.Path, pathlib.Path | None]:
-  """(method, policy path, reflexive path or None); method may be inferred."""
+                 seed: int) -> tuple[str | None, list[pathlib.Path]]:
+  """(method, the paths of its tables in `CoordinationSpec.tables` order);
+  the method may be inferred later from the policy table."""
   if run_dir is not None:
     if policy is not None or reflexive is not None:
       raise PolicyMismatchError(
@@ -119,28 +125,31 @@ def _table_paths(method: str | None, policy: PathLike | None,
     if method is None:
       raise PolicyMismatchError(
           "--run needs --method: one of " + ", ".join(coordination.COORDINATIONS))
-    names = coordination.get_coordination(method).tables
-    primary = phases.qtable_path(run_dir, names[0], seed)
-    second = phases.qtable_path(run_dir, names[1], seed) if len(names) > 1 else None
-    for path in (primary, second):
-      if path is not None and not path.is_file():
+    paths = [phases.qtable_path(run_dir, name, seed)
+             for name in coordination.get_coordination(method).tables]
+    for path in paths:
+      if not path.is_file():
         raise PolicyMismatchError(
             f"run folder {str(run_dir)!r} has no {path.name} (looked for "
             f"{str(path)!r}); check the folder and --seed, or train it with "
             "`python -m mjsoccer.train`")
-    return method, primary, second
+    return method, paths
   if policy is None:
     raise PolicyMismatchError(
         "no policy given: pass --policy TABLE.npz (and --reflexive QR.npz for "
         f"{'/'.join(COMBINING_METHODS)}), or --run RUN_DIR --method NAME [--seed K]")
-  if method is not None:
-    coordination.get_coordination(method)
-  return method, pathlib.Path(policy), (
-      None if reflexive is None else pathlib.Path(reflexive))
+  if method is not None and len(coordination.get_coordination(method).tables) > 2:
+    raise PolicyMismatchError(
+        f"--method {method} acts on {len(coordination.get_coordination(method).tables)} "
+        f"tables ({', '.join(coordination.get_coordination(method).tables)}); load it "
+        "from its training run: --run RUN_DIR --method " + method)
+  paths = [pathlib.Path(policy)] + ([] if reflexive is None else [pathlib.Path(reflexive)])
+  return method, paths
 
 
-def _load(path: pathlib.Path, role: str, expected: str, method: str | None):
-  table = qtable_io.load_qtable(path)  # Checks the layout and n_states.
+def _load(path: pathlib.Path, role: str, expected: str, method: str | None,
+          kind: str = qtable_io.KIND_Q):
+  table = qtable_io.load_qtable(path, expected_kind=kind)  # Checks the layout and n_states.
   if table.space != expected:
     wanted = f"--method {method}" if method else "this policy"
     raise PolicyMismatchError(
@@ -189,35 +198,35 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   ``max_hold_steps`` overrides the tables' own hold cap (default: the one
   they were trained with, else `holding.DEFAULT_MAX_HOLD_STEPS`).
   """
-  method, primary_path, reflexive_path = _table_paths(
-      method, policy, reflexive, run_dir, seed)
+  method, table_paths = _table_paths(method, policy, reflexive, run_dir, seed)
   if method is None:
-    method = _infer_method(qtable_io.load_qtable(primary_path).space,
-                           reflexive_path is not None, primary_path)
+    method = _infer_method(qtable_io.load_qtable(table_paths[0]).space,
+                           len(table_paths) > 1, table_paths[0])
   spec = coordination.get_coordination(method)
-  wants_reflexive = "qr" in spec.tables
-  if wants_reflexive and reflexive_path is None:
+  wants_reflexive = len(spec.tables) > 1
+  if wants_reflexive and len(table_paths) == 1:
     raise PolicyMismatchError(
         f"--method {method} combines Q^g with Q^r: give the Q^r table as "
         "--reflexive QR.npz (or use --run RUN_DIR)")
-  if not wants_reflexive and reflexive_path is not None:
+  if not wants_reflexive and len(table_paths) > 1:
     raise PolicyMismatchError(
         f"--method {method} takes no --reflexive table; drop it, or use "
         f"--method {_COMBINING} to combine Q^g with Q^r")
-  primary_space = "c" if spec.learns else "g"
-  tables = [_load(primary_path, "--policy", primary_space, method)]
-  paths = [str(primary_path)]
-  if reflexive_path is not None:
-    tables.append(_load(reflexive_path, "--reflexive", "r", method))
-    paths.append(str(reflexive_path))
+  roles = ["--policy", "--reflexive"] if run_dir is None else ["--run"] * len(table_paths)
+  tables = []
+  for name, path, role in zip(spec.tables, table_paths, roles):
+    table = coordination.table_spec(name)
+    tables.append(_load(path, role, table.space, method, table.kind))
+  paths = [str(path) for path in table_paths]
   image_size = _shared_hyperparameter(tables, IMAGE_SIZE_KEY, paths)
   trained_hold = _shared_hyperparameter(tables, MAX_HOLD_KEY, paths)
   hold = max_hold_steps if max_hold_steps is not None else (
       trained_hold or holding.DEFAULT_MAX_HOLD_STEPS)
   holding.ActionHold(hold)  # Validates it.
   rule = None
+  values = {name: table.values for name, table in zip(spec.tables, tables)}
   if spec.learns:
-    built = spec.policy_from_table(tables[0].values)
+    built = spec.policy_from_tables(values)
   else:  # Settings: given here, else the run's, else the defaults.
     rule = (switch_rule or _run_arg(run_dir, "switch_rule")
             or coordination.DEFAULT_SWITCH_RULE)
@@ -225,8 +234,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
         method, switch_rule=rule, soft_sum_temperature=(
             _run_arg(run_dir, "soft_sum_temperature")
             or coordination.DEFAULT_SOFT_SUM_TEMPERATURE))
-    built = spec.build(tables[0].values,
-                       tables[1].values if len(tables) > 1 else None, config)
+    built = spec.policy_from_tables(values, config)
     if method != "switch":
       rule = None  # Only switch has a rule to report.
   return LoadedPolicy(

@@ -90,8 +90,10 @@ class TrainArgs:
                                      "held-out placements)")
   switch_rule: str = _arg("only_enemy_large",
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
-  coord_steps: int = _arg(200_000, "control steps of learning for 'learn' and 'scratch'")
-  coord_alpha: float = _arg(0.05, "learning rate of Q^c (as Q^g's)")
+  coord_steps: int = _arg(200_000, "control steps of learning for each learning method "
+                                   "(learn, scratch, w_learning, gm_sarsa)")
+  coord_alpha: float = _arg(0.05, "learning rate of Q^c (as Q^g's), of w_learning's W and "
+                                  "of gm_sarsa's Q^g, Q^r")
   coord_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of learn's and scratch's Q^c")
   coord_missions: bool = _arg(True, "learn and scratch also start from easy missions that "
                                     "move out as they succeed (as Q^g does)")
@@ -101,6 +103,11 @@ class TrainArgs:
       (1.0, 0.05), "learn: temperature start,end at the new occluded substates (high)")
   scratch_temperature: tuple[float, float] = _arg((0.1, 0.02),
                                                   "scratch: temperature start,end")
+  w_temperature: tuple[float, float] = _arg(
+      (0.3, 0.01), "w_learning: start,end temperature of eq. 6 over the modules' W "
+                   "(which module chooses) while learning")
+  gm_sarsa_temperature: tuple[float, float] = _arg(
+      (0.1, 0.02), "gm_sarsa: start,end temperature of eq. 6 over Q^g + Q^r while learning")
   # Evaluation and outputs.
   eval_trials: int = _arg(100, "test trials per method and seed (common placements)")
   eval_sim: str = _arg("batched", "where Table 1's test trials run: 'batched' (the render-free "
@@ -174,6 +181,11 @@ class TrainArgs:
                        f"{', '.join(enemy_lib.ENEMY_MODES)}")
     holding.check_discounting(self.qg_discounting)
     holding.check_discounting(self.qr_discounting)
+    modular_methods = [m for m in self.methods if m in ("w_learning", "gm_sarsa")]
+    if modular_methods and self.qr_discounting != holding.DISCOUNTING_DECISION:
+      raise ValueError(f"{', '.join(modular_methods)} learn Q^r's reward per hold from its "
+                       "collision count, which needs qr_discounting='decision' (got "
+                       f"{self.qr_discounting!r}); drop --qr-discounting or those methods")
     if self.planning_sweeps < 0 or self.planning_interval < 1 or self.planning_min_count < 1:
       raise ValueError(f"planning_sweeps={self.planning_sweeps} must be >= 0, planning_interval="
                        f"{self.planning_interval} and planning_min_count="

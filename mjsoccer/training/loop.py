@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.learners import holding
+from mjsoccer.learners import holding, modular
 from mjsoccer.perception import states as state_spaces
 from mjsoccer.tasks import REWARD_COLLISION, REWARD_GOAL
 from mjsoccer.tasks.vector import TrialStart, VectorEnv, VectorStep
@@ -28,8 +28,10 @@ from mjsoccer.tasks.vector import TrialStart, VectorEnv, VectorStep
 DECISION_KEYS = ("g", "r", "c", "gr")
 """Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""
 REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
-           "combined": (REWARD_GOAL, REWARD_COLLISION)}
-"""A learner's (goal, collision) reward weights: Q^g, Q^r, and Q^c."""
+           "combined": (REWARD_GOAL, REWARD_COLLISION),
+           "collision_count": modular.COLLISION_COUNT}
+"""A learner's (goal, collision) reward weights: Q^g, Q^r, Q^c, and the
+modular learners' raw counts (each module weighs them itself)."""
 
 
 def decision_states(states: dict[str, np.ndarray], key: str) -> np.ndarray:

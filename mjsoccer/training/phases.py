@@ -1,7 +1,9 @@
 """The run's phases, each a resumable function of (args, seed) writing under `out`.
 
 * `train_table`: learns one Q-table: Q^g in shoot (with easy missions), Q^r in
-  avoid, or Q^c for `learn` / `scratch` in shoot_avoid. It checkpoints every
+  avoid, or Q^c for `learn` / `scratch` in shoot_avoid; or the tables of a
+  modular learner in shoot_avoid (`w_learning`'s W^g and W^r, `gm_sarsa`'s
+  relearned Q^g and Q^r: `mjsoccer.learners.modular`). It checkpoints every
   `checkpoint_interval` steps at a trial boundary; a rerun resumes from the
   last checkpoint and, because every generator's state is saved with it,
   reaches the same table bit for bit.
@@ -21,7 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer import tasks
-from mjsoccer.learners import coordination, dyna, exploration, qtable_io, traces
+from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_io, traces
 from mjsoccer.perception import states
 from mjsoccer.tasks import vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
@@ -32,20 +34,23 @@ Progress = Callable[[int, dict], None]  # (steps done, live figures)
 
 @dataclasses.dataclass(frozen=True)
 class TableJob:
-  """How one Q-table is learned."""
-  name: str  # qg, qr, learn, scratch
+  """How one Q-table (or one modular learner's tables) is learned."""
+  name: str  # qg, qr, or a learning method
   task: str
-  space: str  # Its state space, also the decision key.
+  space: str  # Its decision key (`loop.DECISION_KEYS`): a table's state space, or "gr".
   rewards: str  # A key of loop.REWARDS.
-  backup: str
 
 
 TABLE_JOBS = {
-    "qg": TableJob("qg", "shoot", "g", "shoot", agents.BACKUP_MAX),
-    "qr": TableJob("qr", "avoid", "r", "avoid", agents.BACKUP_MIN),
-    "learn": TableJob("learn", "shoot_avoid", "c", "combined", agents.BACKUP_MAX),
-    "scratch": TableJob("scratch", "shoot_avoid", "c", "combined", agents.BACKUP_MAX),
+    "qg": TableJob("qg", "shoot", "g", "shoot"),
+    "qr": TableJob("qr", "avoid", "r", "avoid"),
+    "learn": TableJob("learn", "shoot_avoid", "c", "combined"),
+    "scratch": TableJob("scratch", "shoot_avoid", "c", "combined"),
+    "w_learning": TableJob("w_learning", "shoot_avoid", "gr", "collision_count"),
+    "gm_sarsa": TableJob("gm_sarsa", "shoot_avoid", "gr", "collision_count"),
 }
+MODULAR_JOBS = ("w_learning", "gm_sarsa")
+"""Jobs of `mjsoccer.learners.modular` learners: fixed or relearned Q^g, Q^r."""
 
 
 def make_env(args: TrainArgs, task: str, seed, *, training: bool,
@@ -67,6 +72,19 @@ def _phase_dir(out, name: str, seed: int) -> pathlib.Path:
 def done_path(out, name: str, seed: int) -> pathlib.Path:
   """Written when table ``name`` of ``seed`` is learned: its steps, trials, wall seconds."""
   return _phase_dir(out, name, seed) / "done.json"
+
+
+def job_tables(name: str) -> tuple[str, ...]:
+  """The tables that learning job ``name`` writes."""
+  if name in ("qg", "qr"):
+    return (name,)
+  return tuple(t.name for t in coordination.get_coordination(name).learned)
+
+
+def table_job_done(out, name: str, seed: int) -> bool:
+  """Whether learning job ``name`` of ``seed`` has finished and written its tables."""
+  return done_path(out, name, seed).exists() and all(
+      qtable_path(out, table, seed).exists() for table in job_tables(name))
 
 
 def _budget(args: TrainArgs, name: str) -> int:
@@ -96,6 +114,11 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
   if name == "qr":
     return common | dict(alpha=args.qr_alpha, gamma=args.qr_gamma, temperature=[
         args.qr_temperature_start, args.qr_temperature_end])
+  if name in MODULAR_JOBS:
+    temperature = args.w_temperature if name == "w_learning" else args.gm_sarsa_temperature
+    return common | dict(alpha=args.coord_alpha, temperature=list(temperature),
+                         enemy_mode=args.enemy_mode, missions=args.coord_missions,
+                         modules=[dataclasses.asdict(m) for m in _modules(args)])
   temperature = (dict(normal_temperature=list(args.learn_normal_temperature),
                       substate_temperature=list(args.learn_substate_temperature))
                  if name == "learn" else dict(temperature=list(args.scratch_temperature)))
@@ -145,6 +168,22 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
                                config.discounting, config.temperatures, **replay)
 
 
+def _modules(args: TrainArgs) -> tuple[modular.Module, modular.Module]:
+  return modular.paper_modules(gamma_g=args.qg_gamma, discounting_g=args.qg_discounting,
+                               gamma_r=args.qr_gamma, discounting_r=args.qr_discounting)
+
+
+def make_modular_learner(args: TrainArgs, name: str, seed: int, num_envs: int):
+  """A `w_learning` or `gm_sarsa` learner over this seed's learned Q^g and Q^r."""
+  steps = _budget(args, name)
+  q_g, q_r = load_table(args, "qg", seed), load_table(args, "qr", seed)
+  if name == "w_learning":
+    config = modular.WLearningConfig(args.coord_alpha, _schedule(args.w_temperature, steps))
+    return modular.WLearner(q_g, q_r, _modules(args), config, num_envs)
+  config = modular.GMSarsaConfig(args.coord_alpha, _schedule(args.gm_sarsa_temperature, steps))
+  return modular.GMSarsaLearner(q_g, q_r, _modules(args), config, num_envs)
+
+
 def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
   if name in ("qg", "qr"):
     value = args.qg_initial_value if name == "qg" else 0.0
@@ -155,8 +194,10 @@ def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
 
 
 def load_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
-  space = TABLE_JOBS[name].space
-  return qtable_io.load_qtable(qtable_path(args.out, name, seed), expected_space=space).values
+  """Table ``name`` of ``seed`` (`coordination.table_spec`), validated."""
+  table = coordination.table_spec(name)
+  return qtable_io.load_qtable(qtable_path(args.out, name, seed), expected_space=table.space,
+                               expected_kind=table.kind).values
 
 
 @dataclasses.dataclass
@@ -220,6 +261,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   phase = _phase_dir(args.out, name, seed)
   if done_path(args.out, name, seed).exists():
     return
+  with_modules = name in MODULAR_JOBS
   budget = _budget(args, name)
   started = time.monotonic()
   env = make_train_env(args, job.task, seed=[seed, _JOB_SALT[name]])
@@ -229,18 +271,21 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   if checkpoint.exists():
     saved = np.load(checkpoint, allow_pickle=False)
     meta = files.read_json(phase / "checkpoint.json")
-    q = np.array(saved["q"])
+    q = None if with_modules else np.array(saved["q"])
     trials, curves, window = meta["trials"], meta["curves"], meta["curve_window"]
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
-    q = _initial_table(args, name, seed)
+    q = None if with_modules else _initial_table(args, name, seed)
     trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
-    with_missions = name == "qg" or (args.coord_missions and name in ("learn", "scratch"))
+    with_missions = name == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
-  learner = make_learner(args, name, q, replay_rng, num_envs=env.num_envs)
+  if with_modules:
+    learner = make_modular_learner(args, name, seed, env.num_envs)
+  else:
+    learner = make_learner(args, name, q, replay_rng, num_envs=env.num_envs)
 
   def next_trial(index):
     return vector.TrialStart(seed=None, mission_distance=curriculum.start(index, args))
@@ -263,12 +308,15 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                   meta["env"])
     rng.bit_generator.state = meta["agent_rng"]
     replay_rng.bit_generator.state = meta["replay_rng"]
-    if learner.replay is not None:
+    if with_modules:
+      learner.restore({k[len("learner_"):]: saved[k] for k in saved.files
+                       if k.startswith("learner_")})
+    elif learner.replay is not None:
       learner.replay.restore(saved)
-    if learner.model is not None:
+    if not with_modules and learner.model is not None:
       learner.model.restore(saved)
       learner.decisions_since_planning = meta["decisions_since_planning"]
-    if learner.traces is not None:
+    if not with_modules and learner.traces is not None:
       learner.traces.restore(saved)
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
@@ -294,27 +342,41 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       progress(min(steps, budget), _live_figures(curves, curriculum))
     if steps >= next_checkpoint and not done:
       env_arrays, env_values = env.get_state()
-      replay = learner.replay.arrays() if learner.replay is not None else {}
-      model = learner.model.arrays() if learner.model is not None else {}
-      model |= learner.traces.arrays() if learner.traces is not None else {}
-      files.write_npz_atomic(checkpoint, q=learner.q, **replay, **model, **runner.arrays(),
+      files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, curves=curves, curve_window=window,
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
-          decisions_since_planning=learner.decisions_since_planning,
+          decisions_since_planning=getattr(learner, "decisions_since_planning", 0),
           replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started))
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
-  qtable_io.save_qtable(qtable_path(args.out, name, seed), learner.q, space=job.space,
-                        hyperparameters=_hyperparameters(args, name), seed=seed,
-                        extra=dict(trials=trials, steps=runner.total_steps,
-                                   final_mission_distance=curriculum.distance))
+  learned = ({f"{name}_{k}": v for k, v in learner.tables().items()} if with_modules
+             else {name: learner.q})
+  for table_name, values in learned.items():
+    table = coordination.table_spec(table_name) if with_modules else None
+    qtable_io.save_qtable(qtable_path(args.out, table_name, seed), values,
+                          space=table.space if table else job.space,
+                          kind=table.kind if table else qtable_io.KIND_Q,
+                          hyperparameters=_hyperparameters(args, name), seed=seed,
+                          extra=dict(trials=trials, steps=runner.total_steps,
+                                     final_mission_distance=curriculum.distance))
   files.write_json_atomic(phase / "curve.json", curves)
   files.write_json_atomic(done_path(args.out, name, seed), dict(
       steps=runner.total_steps, trials=trials, wall_s=time.monotonic() - started))
   env.close()
+
+
+def _learner_arrays(learner) -> dict[str, np.ndarray]:
+  """What a checkpoint keeps of the learner: its tables and any replay,
+  model or traces (a modular learner's own `arrays`, prefixed "learner_")."""
+  if not isinstance(learner, agents.TabularLearner):
+    return {f"learner_{k}": v for k, v in learner.arrays().items()}
+  arrays = {"q": learner.q}
+  arrays |= learner.replay.arrays() if learner.replay is not None else {}
+  arrays |= learner.model.arrays() if learner.model is not None else {}
+  return arrays | (learner.traces.arrays() if learner.traces is not None else {})
 
 
 GREEDY_SEED_OFFSET = 1
@@ -348,7 +410,7 @@ def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.n
               greedy_steps_to_shoot=result.steps_to_shoot)
 
 
-_JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14}
+_JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14, "w_learning": 15, "gm_sarsa": 16}
 
 
 def _live_figures(curves, curriculum) -> dict:
@@ -389,10 +451,8 @@ DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_S
 
 def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.CoordinatedPolicy:
   spec = coordination.get_coordination(method)
-  if spec.learns:
-    return spec.policy_from_table(load_table(args, method, seed))
-  return spec.build(load_table(args, "qg", seed), load_table(args, "qr", seed),
-                    method_config(args, method))
+  tables = {name: load_table(args, name, seed) for name in spec.tables}
+  return spec.policy_from_tables(tables, None if spec.learns else method_config(args, method))
 
 
 def method_config(args: TrainArgs, method: str):

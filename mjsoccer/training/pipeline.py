@@ -114,8 +114,7 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
 
 def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
-    return (phases.qtable_path(args.out, job.name, job.seed).exists()
-            and phases.done_path(args.out, job.name, job.seed).exists())
+    return phases.table_job_done(args.out, job.name, job.seed)
   if job.kind == "reference":
     return phases.reference_path(args.out, job.name, job.test).exists()
   if job.kind == "samples":
