@@ -482,6 +482,9 @@ class TableSpec:
 
 MODULE_TABLES = (TableSpec("qg", "g"), TableSpec("qr", "r"))
 """Q^g, learned in shoot, and Q^r, learned in avoid."""
+SELFPLAY_TABLES = (TableSpec("enemy", "c"), TableSpec("selfplay_robot", "c"))
+"""Self-play's (`mjsoccer.training.selfplay`): the learned enemy's Q^e over its
+own camera's S^c, and the robot's last Q^c."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -652,7 +655,7 @@ def fixed_method_config(name: str, *, switch_rule: str = DEFAULT_SWITCH_RULE,
 
 def table_spec(name: str) -> TableSpec:
   """The saved table ``name``: Q^g, Q^r, or one a learning method learns."""
-  known = {t.name: t for t in MODULE_TABLES} | {
+  known = {t.name: t for t in MODULE_TABLES + SELFPLAY_TABLES} | {
       t.name: t for spec in COORDINATIONS.values() for t in spec.learned}
   if name not in known:
     raise ValueError(f"unknown table {name!r}; choose one of: {', '.join(known)}")

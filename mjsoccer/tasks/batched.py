@@ -159,6 +159,10 @@ class BatchedSoccerPhysics:
     camera = find(mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA)
     self._camera = rigid_frame(model.cam_bodyid[camera], model.cam_pos[camera],
                                model.cam_quat[camera])
+    enemy_camera = find(mujoco.mjtObj.mjOBJ_CAMERA, names.ENEMY_CAMERA)
+    self._enemy_camera = None if enemy_camera < 0 else rigid_frame(
+        model.cam_bodyid[enemy_camera], model.cam_pos[enemy_camera],
+        model.cam_quat[enemy_camera])
     # Robots: the chassis, which holds every geom; the ball: its own body.
     frame_bodies = {**names.CHASSIS_NAMES, names.BALL: names.BODY_NAMES[names.BALL]}
     self._frames = {name: rigid_frame(find(mujoco.mjtObj.mjOBJ_BODY, body))
@@ -361,6 +365,13 @@ class BatchedSoccerPhysics:
     columns are the camera's x right, y up and z backward axes) of the robot
     camera "robot/eye", at the current state."""
     return self._world(self._camera)
+
+  def enemy_camera_poses(self) -> tuple[np.ndarray, np.ndarray]:
+    """As `camera_poses`, of the enemy's camera "enemy/eye" (the same camera
+    as the robot's): what a learning enemy sees from."""
+    if self._enemy_camera is None:
+      raise ValueError(f"task {self.task!r} has no enemy, so no enemy camera")
+    return self._world(self._enemy_camera)
 
   def body_frames(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """{object: ((N, 3) xpos, (N, 3, 3) xmat)} at the current state.

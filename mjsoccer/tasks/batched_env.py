@@ -7,6 +7,16 @@ and the same quantisers and lost/occluded memory as the rendered path
 (`mjsoccer.perception`). Nothing is rendered. Trials are placed by
 `mjsoccer.tasks.placement`, from the environment's own generator or, for a
 `TrialStart` with a seed, from that trial's own generator.
+
+Two enemy modes are tables rather than scripts (self-play,
+`mjsoccer.training.selfplay`); both project the enemy's own camera, which
+sees the ball, the goal and the robot (its "enemy", the same shape), into
+S^c through a perception of its own:
+
+* ``"learned"``: the enemy acts greedily on ``enemy_table`` over its view;
+* ``"learner"``: the enemy is the one that learns. `step`'s actions are the
+  enemy's and `observe` gives its view as "c"; the robot acts greedily on
+  ``robot_table`` over its own S^c.
 """
 
 from __future__ import annotations
@@ -14,11 +24,20 @@ from __future__ import annotations
 import numpy as np
 
 from mjsoccer import perception
-from mjsoccer.tasks import placement, projected
+from mjsoccer.learners import holding
+from mjsoccer.perception import states as state_spaces
+from mjsoccer.tasks import actions as action_lib
+from mjsoccer.tasks import enemy as enemy_lib
+from mjsoccer.tasks import opponent, placement, projected
 from mjsoccer.tasks.batched import BatchedSoccerPhysics
 from mjsoccer.tasks.vector import VectorStep
 
 _SPACES = {"shoot": ("g",), "avoid": ("r",), "shoot_avoid": ("g", "r", "c")}
+ENEMY_LEARNED = "learned"  # The enemy acts by a learned table.
+ENEMY_LEARNER = "learner"  # The enemy learns; the robot acts by a table.
+TABLE_ENEMY_MODES = (ENEMY_LEARNED, ENEMY_LEARNER)
+ENEMY_MODES = tuple(enemy_lib.ENEMY_MODES) + TABLE_ENEMY_MODES
+"""Every enemy of the batched simulator: the scripted ones and the tables."""
 
 
 class BatchedVectorEnv:
@@ -29,18 +48,28 @@ class BatchedVectorEnv:
     num_envs: simulations in the batch.
     seed: seeds the placements, the enemy and the initial lost sides.
     nthread: physics threads.
-    enemy_mode: as `mjsoccer.tasks.TaskOptions.enemy_mode`.
+    enemy_mode: as `mjsoccer.tasks.TaskOptions.enemy_mode`, or one of
+      `TABLE_ENEMY_MODES` (shoot_avoid only).
     image_width, image_height: the camera image the states are projected into.
     perception_config: thresholds and quantiser settings (None: defaults).
+    enemy_table: "learned": the enemy's (3770, 9) Q-table over its S^c.
+    robot_table: "learner": the robot's (3770, 9) Q^c.
+    max_hold_steps: the table player's hold cap.
   """
 
   def __init__(self, task: str, num_envs: int, *, seed=None, nthread: int = 1,
                enemy_mode: str = "paper", image_width: int = 80, image_height: int = 60,
-               perception_config: perception.PerceptionConfig | None = None):
+               perception_config: perception.PerceptionConfig | None = None,
+               enemy_table: np.ndarray | None = None, robot_table: np.ndarray | None = None,
+               max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS):
     self._rng = np.random.default_rng(seed)
     enemy_seed = self._rng.integers(2**63)
-    self.physics = BatchedSoccerPhysics(task, num_envs, nthread=nthread, enemy_mode=enemy_mode,
-                                        seed=enemy_seed)
+    self.enemy_mode = enemy_mode
+    self._player = self._table_player(task, enemy_mode, enemy_table, robot_table, num_envs,
+                                      max_hold_steps)
+    self.physics = BatchedSoccerPhysics(
+        task, num_envs, nthread=nthread, seed=enemy_seed,
+        enemy_mode="static" if self._player is not None else enemy_mode)
     self.task = task
     self.num_envs = int(num_envs)
     from mjsoccer.tasks import soccer
@@ -51,6 +80,32 @@ class BatchedVectorEnv:
     self._perception = perception.BatchPerception(perception_config, n_scenes=num_envs)
     self._states = {space: np.zeros(self.num_envs, np.int64) for space in _SPACES[task]}
     self._kind = self.physics.kind
+    self._enemy_perception = (None if self._player is None else
+                              perception.BatchPerception(perception_config, n_scenes=num_envs))
+    self._enemy_view = np.zeros(self.num_envs, np.int64)  # The enemy's S^c.
+
+  def _table_player(self, task, mode, enemy_table, robot_table, num_envs, max_hold_steps):
+    """The side that acts by a table in a table enemy mode, else None."""
+    if mode not in ENEMY_MODES:
+      raise ValueError(f"unknown enemy_mode {mode!r}; choose one of: {', '.join(ENEMY_MODES)}")
+    tables = {ENEMY_LEARNED: ("enemy_table", enemy_table), ENEMY_LEARNER: ("robot_table",
+                                                                           robot_table)}
+    for other_mode, (name, table) in tables.items():
+      if table is not None and mode != other_mode:
+        raise ValueError(f"{name} is for enemy_mode={other_mode!r}, not {mode!r}")
+    if mode not in TABLE_ENEMY_MODES:
+      return None
+    if task != "shoot_avoid":
+      raise ValueError(f"enemy_mode={mode!r} plays shoot_avoid (the enemy blocks shots), "
+                       f"not {task!r}; use a scripted enemy there")
+    name, table = tables[mode]
+    if table is None:
+      raise ValueError(f"enemy_mode={mode!r} needs {name}, a (3770, 9) Q-table over S^c")
+    if np.shape(table) != (state_spaces.N_STATES_C, action_lib.NUM_ACTIONS):
+      raise ValueError(f"{name} has shape {np.shape(table)}, expected "
+                       f"({state_spaces.N_STATES_C}, {action_lib.NUM_ACTIONS}) (S^c)")
+    return opponent.HeldTablePolicy(table, num_envs, max_hold_steps,
+                                    seed=self._rng.integers(2**63))
 
   # --- Trials -------------------------------------------------------------------
 
@@ -68,6 +123,9 @@ class BatchedVectorEnv:
       sides[row] = rng.integers(2)  # The robot's "lost" memory starts on a random side.
     self.physics.place(ids, poses)
     self._perception.reset(ids, sides)
+    if self._player is not None:
+      self._enemy_perception.reset(ids, 1 - sides)
+      self._player.reset(ids)
     self._perceive(ids)
 
   def _perceive(self, ids: np.ndarray | None = None) -> None:
@@ -87,14 +145,41 @@ class BatchedVectorEnv:
     percept = self._perception(features, ids)
     for space, values in self._states.items():
       values[scenes] = getattr(percept, f"state_{space}")
+    if self._player is not None:  # The enemy's camera sees the robot as its enemy.
+      cam_xpos, cam_xmat = self.physics.enemy_camera_poses()
+      robot = frames["robot"]
+      features = projected.features_from_poses(
+          self._projector, cam_xpos[scenes], cam_xmat[scenes], ball_xpos=ball[0][scenes],
+          enemy_xpos=robot[0][scenes], enemy_xmat=robot[1][scenes])
+      self._enemy_view[scenes] = self._enemy_perception(features, ids).state_c
 
   def observe(self) -> dict[str, np.ndarray]:
+    """The learner's states: the robot's, or with enemy_mode "learner" the
+    enemy's view as "c"."""
+    if self.enemy_mode == ENEMY_LEARNER:
+      return {"c": self._enemy_view.copy()}
     return {space: values.copy() for space, values in self._states.items()}
+
+  def enemy_view(self) -> np.ndarray:
+    """The enemy's S^c of every simulation (table enemy modes only)."""
+    if self._player is None:
+      raise ValueError(f"enemy_mode={self.enemy_mode!r} does not project the enemy's view")
+    return self._enemy_view.copy()
 
   def step(self, actions, running) -> VectorStep:
     # Only the running simulations advance: a finished test trial costs nothing.
-    events = self.physics.step(np.asarray(actions, np.int64), active=running)
     running = np.asarray(running, bool)
+    actions = np.asarray(actions, np.int64)
+    if self.enemy_mode == ENEMY_LEARNED:
+      enemy = self._player.act(self._enemy_view, running)
+      events = self.physics.step(actions, enemy_motors=action_lib.MOTOR_SIGNS[enemy],
+                                 active=running)
+    elif self.enemy_mode == ENEMY_LEARNER:
+      robot = self._player.act(self._states["c"], running)
+      events = self.physics.step(robot, enemy_motors=action_lib.MOTOR_SIGNS[actions],
+                                 active=running)
+    else:
+      events = self.physics.step(actions, active=running)
     # A scene that did not move would be perceived the same again (perception
     # is idempotent on one image), so only the running ones are projected.
     self._perceive(None if running.all() else np.flatnonzero(running))
@@ -110,7 +195,14 @@ class BatchedVectorEnv:
     memory = self._perception.memory
     arrays |= {f"perception_{k}": getattr(memory, k).copy() for k in memory.FIELDS}
     arrays |= {f"states_{k}": v.copy() for k, v in self._states.items()}
-    return arrays, {"rng": self._rng.bit_generator.state}
+    values = {"rng": self._rng.bit_generator.state}
+    if self._player is not None:
+      memory = self._enemy_perception.memory
+      arrays |= {f"enemy_perception_{k}": getattr(memory, k).copy() for k in memory.FIELDS}
+      player_arrays, values["player"] = self._player.get_state()
+      arrays |= {f"player_{k}": v for k, v in player_arrays.items()}
+      arrays["enemy_view"] = self._enemy_view.copy()
+    return arrays, values
 
   def set_state(self, arrays, values) -> None:
     self.physics.set_state({k[len("physics_"):]: np.asarray(v) for k, v in arrays.items()
@@ -121,6 +213,13 @@ class BatchedVectorEnv:
     for space, states in self._states.items():
       states[:] = arrays[f"states_{space}"]
     self._rng.bit_generator.state = values["rng"]
+    if self._player is not None:
+      memory = self._enemy_perception.memory
+      for name in memory.FIELDS:
+        getattr(memory, name)[:] = arrays[f"enemy_perception_{name}"]
+      self._player.set_state({k[len("player_"):]: v for k, v in arrays.items()
+                              if k.startswith("player_")}, values["player"])
+      self._enemy_view[:] = arrays["enemy_view"]
 
   def close(self) -> None:
     pass

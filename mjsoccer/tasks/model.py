@@ -20,6 +20,7 @@ BALL = "ball"
 BODY_NAMES = {ROBOT: "robot/", ENEMY: "enemy/", BALL: "ball"}
 FREE_JOINT_NAMES = {ROBOT: "robot/root/", ENEMY: "enemy/root/", BALL: "ball_joint"}
 ROBOT_CAMERA = "robot/eye"
+ENEMY_CAMERA = "enemy/eye"
 OVERHEAD_CAMERA = "overhead"
 MOTORS = {ROBOT: ("robot/left_motor", "robot/right_motor"),
           ENEMY: ("enemy/left_motor", "enemy/right_motor")}

@@ -16,6 +16,9 @@ from mjsoccer.tasks import enemy as enemy_lib
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
 SIMS = ("batched", "rendered")
+LEARNED_ENEMY = "learned"
+ENEMY_MODES = tuple(enemy_lib.ENEMY_MODES) + (LEARNED_ENEMY,)
+"""The scripted enemies, and the one learned by self-play (`mjsoccer.training.selfplay`)."""
 EVAL_SOURCES = ("batched", "rendered", "projected")
 GREEDY_TABLES = ("qg", "learn", "scratch")
 REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
@@ -56,7 +59,9 @@ class TrainArgs:
                                  "per planning round (Sutton 1990); 0 is no planning")
   planning_interval: int = _arg(2000, "Dyna-Q: real decisions between planning rounds")
   planning_min_count: int = _arg(3, "Dyna-Q: (s, a) pairs seen fewer times are not planned")
-  enemy_mode: str = _arg("paper", f"enemy: {', '.join(enemy_lib.ENEMY_MODES)}")
+  enemy_mode: str = _arg("paper", f"enemy: {', '.join(ENEMY_MODES)} ('learned': learned by "
+                                  "self-play first, then every learning in shoot_avoid and "
+                                  "every test plays it)")
   # Shooting, Q^g (eq. 4-6) with easy missions.
   qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
   qg_alpha: float = _arg(0.05, "learning rate of Q^g (0.25 before the ablation of "
@@ -108,6 +113,13 @@ class TrainArgs:
                    "(which module chooses) while learning")
   gm_sarsa_temperature: tuple[float, float] = _arg(
       (0.1, 0.02), "gm_sarsa: start,end temperature of eq. 6 over Q^g + Q^r while learning")
+  selfplay_rounds: int = _arg(3, "learned enemy: self-play rounds (the enemy learns, then "
+                                 "the robot's Q^c)")
+  selfplay_steps: int = _arg(100_000, "learned enemy: control steps each side learns per round")
+  selfplay_eval_trials: int = _arg(50, "learned enemy: held-out trials where both greedy "
+                                       "tables meet after each half-round (learning curves)")
+  enemy_temperature: tuple[float, float] = _arg(
+      (1.0, 0.05), "learned enemy: start,end temperature of its eq. 6 in each half-round")
   # Evaluation and outputs.
   eval_trials: int = _arg(100, "test trials per method and seed (common placements)")
   eval_sim: str = _arg("batched", "where Table 1's test trials run: 'batched' (the render-free "
@@ -176,9 +188,11 @@ class TrainArgs:
     if self.switch_rule not in coordination.SWITCH_RULES:
       raise ValueError(f"unknown switch_rule {self.switch_rule!r}; choose one of: "
                        f"{', '.join(coordination.SWITCH_RULES)}")
-    if self.enemy_mode not in enemy_lib.ENEMY_MODES:
+    if self.enemy_mode not in ENEMY_MODES:
       raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
-                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+                       f"{', '.join(ENEMY_MODES)}")
+    if self.enemy_mode == LEARNED_ENEMY:
+      self._check_learned_enemy()
     holding.check_discounting(self.qg_discounting)
     holding.check_discounting(self.qr_discounting)
     modular_methods = [m for m in self.methods if m in ("w_learning", "gm_sarsa")]
@@ -201,6 +215,23 @@ class TrainArgs:
         raise ValueError(f"{name}={getattr(self, name)!r} must be in [0, 1]")
     if not 0 < self.mission_threshold <= 1:
       raise ValueError(f"mission_threshold={self.mission_threshold} must be in (0, 1]")
+
+  def _check_learned_enemy(self) -> None:
+    rendered = [f"{name}={getattr(self, name)!r}" for name in ("sim", "eval_sim")
+                if getattr(self, name) != "batched"]
+    rendered += [f"{name}={getattr(self, name)}" for name in ("gap_trials", "sample_trials")
+                 if getattr(self, name)]
+    if rendered:
+      raise ValueError(f"enemy_mode='learned' plays on the batched simulator only (its enemy "
+                       f"sees through a projected camera); got {', '.join(rendered)}: use "
+                       "--sim batched --eval-sim batched --gap-trials 0 --sample-trials 0")
+    if self.easy_eval_distance is None:
+      raise ValueError("enemy_mode='learned' self-plays from easy missions at "
+                       "easy_eval_distance; give it a distance (default 0.4)")
+    if self.selfplay_rounds < 1 or self.selfplay_steps < 1 or self.selfplay_eval_trials < 1:
+      raise ValueError(f"selfplay_rounds={self.selfplay_rounds}, selfplay_steps="
+                       f"{self.selfplay_steps} and selfplay_eval_trials="
+                       f"{self.selfplay_eval_trials} must be positive integers")
 
   @property
   def learned_methods(self) -> tuple[str, ...]:
@@ -228,7 +259,8 @@ QUICK_OVERRIDES = dict(
     seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
     time_limit_steps=300, train_time_limit_steps=200, eval_trials=4, n_bootstrap=500, curve_interval=1_000,
     greedy_interval=3_000, greedy_trials=8, num_envs=16,
-    checkpoint_interval=2_000, mission_window=5, gap_trials=2)
+    checkpoint_interval=2_000, mission_window=5, gap_trials=2, selfplay_rounds=2,
+    selfplay_steps=2_000, selfplay_eval_trials=4)
 PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
 
 

@@ -29,9 +29,11 @@ DECISION_KEYS = ("g", "r", "c", "gr")
 """Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""
 REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
            "combined": (REWARD_GOAL, REWARD_COLLISION),
-           "collision_count": modular.COLLISION_COUNT}
-"""A learner's (goal, collision) reward weights: Q^g, Q^r, Q^c, and the
-modular learners' raw counts (each module weighs them itself)."""
+           "collision_count": modular.COLLISION_COUNT,
+           "enemy": (-REWARD_GOAL, -REWARD_COLLISION)}
+"""A learner's (goal, collision) reward weights: Q^g, Q^r, Q^c, the modular
+learners' raw counts (each module weighs them itself), and the learning
+enemy's (it is paid for contact and for the goals it prevents)."""
 
 
 def decision_states(states: dict[str, np.ndarray], key: str) -> np.ndarray:

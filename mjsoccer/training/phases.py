@@ -27,7 +27,7 @@ from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_i
 from mjsoccer.perception import states
 from mjsoccer.tasks import vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
-from mjsoccer.training.config import TrainArgs
+from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
 
@@ -49,6 +49,8 @@ TABLE_JOBS = {
     "w_learning": TableJob("w_learning", "shoot_avoid", "gr", "collision_count"),
     "gm_sarsa": TableJob("gm_sarsa", "shoot_avoid", "gr", "collision_count"),
 }
+SELFPLAY_JOB = "selfplay"
+"""Learns the enemy of ``--enemy-mode learned`` (`mjsoccer.training.selfplay`)."""
 MODULAR_JOBS = ("w_learning", "gm_sarsa")
 """Jobs of `mjsoccer.learners.modular` learners: fixed or relearned Q^g, Q^r."""
 
@@ -78,6 +80,8 @@ def job_tables(name: str) -> tuple[str, ...]:
   """The tables that learning job ``name`` writes."""
   if name in ("qg", "qr"):
     return (name,)
+  if name == SELFPLAY_JOB:
+    return tuple(t.name for t in coordination.SELFPLAY_TABLES)
   return tuple(t.name for t in coordination.get_coordination(name).learned)
 
 
@@ -245,14 +249,30 @@ class Curriculum:
 MISSION_FULL_FIELD = 2.0
 
 
-def make_train_env(args: TrainArgs, task: str, seed) -> vector.VectorEnv:
-  """The environments a table learns in: `--sim batched` or `--sim rendered`."""
+def make_train_env(args: TrainArgs, task: str, seed, table_seed: int) -> vector.VectorEnv:
+  """The environments a table of ``table_seed`` learns in: `--sim batched` or
+  `--sim rendered`."""
   if args.sim == "batched":
-    from mjsoccer.tasks import batched_env
-    return batched_env.BatchedVectorEnv(
-        task, args.num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=args.enemy_mode,
-        image_width=args.image_width, image_height=args.image_height)
+    return batched_env_for(args, task, args.num_envs, seed, table_seed)
   return vector.DmControlVectorEnv([make_env(args, task, seed, training=True)])
+
+
+def batched_env_for(args: TrainArgs, task: str, num_envs: int, seed, table_seed: int):
+  """A batched simulator of ``task`` with the run's enemy; the learned enemy
+  (``--enemy-mode learned``) is ``table_seed``'s, and plays shoot_avoid only:
+  Q^r learns to avoid in avoid, where there is no ball to guard, against the
+  paper's enemy."""
+  from mjsoccer.tasks import batched_env
+  mode, table = args.enemy_mode, None
+  if mode == LEARNED_ENEMY:
+    if task == "shoot_avoid":
+      table = load_table(args, "enemy", table_seed)
+    else:
+      mode = "paper"
+  return batched_env.BatchedVectorEnv(
+      task, num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=mode,
+      image_width=args.image_width, image_height=args.image_height, enemy_table=table,
+      max_hold_steps=args.max_hold_steps)
 
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
@@ -264,7 +284,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   with_modules = name in MODULAR_JOBS
   budget = _budget(args, name)
   started = time.monotonic()
-  env = make_train_env(args, job.task, seed=[seed, _JOB_SALT[name]])
+  env = make_train_env(args, job.task, [seed, _JOB_SALT[name]], seed)
   rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
   replay_rng = np.random.default_rng([seed, _JOB_SALT[name], 2])
   checkpoint = phase / "checkpoint.npz"
@@ -323,7 +343,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
   next_greedy = ((runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
                  if with_greedy else math.inf)
-  greedy_env = _greedy_env(args, job) if with_greedy else None
+  greedy_env = _greedy_env(args, job, seed) if with_greedy else None
   done = False
   while not done:
     done = runner.run(until_steps=min(next_checkpoint, next_curve, next_greedy), budget=budget)
@@ -383,13 +403,9 @@ GREEDY_SEED_OFFSET = 1
 """Greedy curves test on placements seeded eval_seed + this: held out from the test's."""
 
 
-def _greedy_env(args: TrainArgs, job: TableJob) -> vector.VectorEnv:
-  """The batched simulator that greedy curves are tested in."""
-  from mjsoccer.tasks import batched_env
-  return batched_env.BatchedVectorEnv(job.task, min(args.num_envs, args.greedy_trials), seed=0,
-                                      nthread=args.sim_threads, enemy_mode=args.enemy_mode,
-                                      image_width=args.image_width,
-                                      image_height=args.image_height)
+def _greedy_env(args: TrainArgs, job: TableJob, seed: int) -> vector.VectorEnv:
+  """The batched simulator that greedy curves of ``seed``'s table are tested in."""
+  return batched_env_for(args, job.task, min(args.num_envs, args.greedy_trials), 0, seed)
 
 
 def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.ndarray,
@@ -558,12 +574,13 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
     rng = tie_breaking_rng(args, trial, seed)
     return lambda g, r, c, poses: policy.act(g, r, c, rng)
   return run_batched_trials(args, DECISION_SPACES[method], chooser, trials, distance,
-                            env_seed=[args.eval_seed, seed, _TIE_SALT])
+                            env_seed=[args.eval_seed, seed, _TIE_SALT], table_seed=seed)
 
 
 def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
                        distance: float | None, env_seed, *,
-                       max_hold_steps: int | None = None) -> list[dict]:
+                       max_hold_steps: int | None = None,
+                       table_seed: int | None = None) -> list[dict]:
   """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
 
   ``chooser(trial)`` gives, at the start of each trial, the function
@@ -571,12 +588,10 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
   fresh one per trial, so a policy's memory or tie-breaking stream is its
   own); ``poses()`` gives that simulation's true ``{object: (x, y, yaw)}``,
   for the ground-truth controller. ``max_hold_steps`` defaults to the args'.
+  The learned enemy is ``table_seed``'s (default: the first seed's).
   """
-  from mjsoccer.tasks import batched_env
-  env = batched_env.BatchedVectorEnv(
-      "shoot_avoid", min(args.num_envs, trials), seed=env_seed,
-      nthread=args.sim_threads, enemy_mode=args.enemy_mode, image_width=args.image_width,
-      image_height=args.image_height)
+  env = batched_env_for(args, "shoot_avoid", min(args.num_envs, trials), env_seed,
+                        args.seeds[0] if table_seed is None else table_seed)
   deciders: list = [None] * env.num_envs
 
   def on_start(index, trial):

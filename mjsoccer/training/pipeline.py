@@ -25,8 +25,8 @@ import numpy as np
 from tqdm import tqdm
 
 from mjsoccer.learners import coordination
-from mjsoccer.training import files, phases, report, samples, stats, versions
-from mjsoccer.training.config import TrainArgs
+from mjsoccer.training import files, phases, report, samples, selfplay, stats, versions
+from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 # Arguments that may differ between a run and its resumption.
 _RESUMABLE_DIFFERENCES = {"out", "workers"}
@@ -54,9 +54,15 @@ class Job:
     return f"{kind}/{self.test}/{self.name}/seed{self.seed}"
 
 
+def _enemy_needs(args: TrainArgs, seed: int) -> tuple[tuple[str, int], ...]:
+  """The learned enemy's self-play, where the run's enemy is learned."""
+  return ((phases.SELFPLAY_JOB, seed),) if args.enemy_mode == LEARNED_ENEMY else ()
+
+
 def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
-  """The tables a method's policy of `seed` is built from."""
-  return ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+  """The tables a method's policy of `seed` is built from, and the enemy it plays."""
+  tables = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+  return tables + _enemy_needs(args, seed)
 
 
 def plan(args: TrainArgs) -> list[Job]:
@@ -66,13 +72,20 @@ def plan(args: TrainArgs) -> list[Job]:
   for seed in args.seeds:
     jobs.append(Job("table", "qg", seed, args.qg_steps))
     jobs.append(Job("table", "qr", seed, args.qr_steps))
+  if args.enemy_mode == LEARNED_ENEMY:
+    for seed in args.seeds:
+      jobs.append(Job("table", phases.SELFPLAY_JOB, seed,
+                      2 * args.selfplay_rounds * args.selfplay_steps,
+                      needs=(("qg", seed), ("qr", seed))))
   for seed in args.seeds:
     for method in args.learned_methods:
-      jobs.append(Job("table", method, seed, args.coord_steps, needs=(("qg", seed), ("qr", seed))))
+      jobs.append(Job("table", method, seed, args.coord_steps,
+                      needs=(("qg", seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for test in phases.tests_run(args):
     for policy in args.reference_policies:
-      jobs.append(Job("reference", policy, 0, eval_steps, test=test))
+      jobs.append(Job("reference", policy, 0, eval_steps, test=test,
+                      needs=_enemy_needs(args, args.seeds[0])))
   if args.sample_trials:  # The report's recordings, in the workers.
     for method in args.methods:
       jobs.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
@@ -101,7 +114,9 @@ def die_with_parent() -> None:
 def _run_job(args: TrainArgs, job: Job, updates) -> str:
   def progress(steps, figures):
     updates.put((job.id, steps, figures))
-  if job.kind == "table":
+  if job.kind == "table" and job.name == phases.SELFPLAY_JOB:
+    selfplay.train_selfplay(args, job.seed, progress)
+  elif job.kind == "table":
     phases.train_table(args, job.name, job.seed, progress)
   elif job.kind == "reference":
     phases.evaluate_reference(args, job.name, job.test, progress)
@@ -419,6 +434,10 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   recorded = []
   for method in args.methods:  # Written by the samples jobs.
     recorded += samples.sample_paths(args, method)
+  selfplay_curves = selfplay.read_curves(args) if args.enemy_mode == LEARNED_ENEMY else {}
+  if selfplay_curves:
+    selfplay.plot_curves(out / "selfplay_curves.png", selfplay_curves)
+    plots.append("selfplay_curves.png")
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
   extra = dict(wall_time_s=round(wall_time_s, 1), training_cost=training_cost(args),
@@ -428,13 +447,14 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                tables={t: dict(distribution=table.distribution, summary=table.summary,
                                comparisons=table.comparisons)
                        for t, table in tables.items() if t != "main"},
-               recordings=recorded, curves=curves,
+               recordings=recorded, curves=curves, selfplay=selfplay_curves or None,
                qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
   report.write_results_json(out / "results.json", main.summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   report.write_results_md(out / "results.md", main.summary, main.comparisons, args=args.to_json(),
                           wall_time_s=wall_time_s,
                           notes=_notes(args, curves) + _transfer_note(gap)
+                          + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]),
                           distribution=main.distribution, references=main.references,
                           extra_tables=[t for name, t in tables.items() if name != "main"])
