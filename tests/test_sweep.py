@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from mjsoccer.learners import coordination
 from mjsoccer.sweep import config, grid, table
 from mjsoccer.training import stats
 
@@ -171,3 +172,16 @@ def test_the_ray_executor_without_ray_says_how_to_install_it(monkeypatch):
   from mjsoccer.sweep import executors
   with pytest.raises(RuntimeError, match=r"needs Ray, an optional extra: pip install -e '\.\[ray\]'"):
     executors.import_ray()
+
+
+def test_the_compare_preset_plays_every_method_against_three_enemies_over_five_seeds(tmp_path):
+  sweep = config.SweepArgs(**(config.PRESETS["compare"] | dict(preset="compare",
+                                                               out=str(tmp_path))))
+  assert sweep.methods == tuple(coordination.COORDINATIONS)
+  assert sweep.enemies == ("paper", "goalkeeper", "learned") and len(sweep.seeds) >= 5
+  specs = grid.expand(sweep)
+  assert len(specs) == 3 * len(sweep.seeds)
+  learned = [s for s in specs if s.enemy == "learned"]
+  # The learned enemy's camera is projected: its runs render nothing.
+  assert all(s.args.gap_trials == 0 and s.args.sample_trials == 0 for s in learned)
+  assert all(s.args.sample_trials == 1 for s in specs if s.enemy != "learned")

@@ -8,7 +8,6 @@ import typing
 
 from mjsoccer import cli
 from mjsoccer.learners import coordination
-from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.training import config as train_config
 
 EXECUTORS = ("local", "ray")
@@ -44,15 +43,15 @@ def parse_grid(text: str) -> dict[str, tuple]:
 class SweepArgs:
   """Everything a sweep depends on; each of its runs is a `TrainArgs`."""
   preset: str = _arg("default", "starting values: 'default', 'compare' (every method "
-                                "against the paper's enemy and the goalkeeper, 5 seeds) or "
-                                "'tiny' (a smoke sweep)")
+                                "against the paper's enemy, the goalkeeper and the learned "
+                                "enemy, 5 seeds) or 'tiny' (a smoke sweep)")
   out: str | None = _arg(None, "sweep folder; default sweeps/<name>. Rerun with the same "
                                "folder to resume: finished runs are never redone")
   methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
                                   "coordination methods of every run, comma list of: "
                                   f"{', '.join(coordination.COORDINATIONS)}")
   enemies: tuple[str, ...] = _arg(("paper",), "enemies, comma list of: "
-                                              f"{', '.join(enemy_lib.ENEMY_MODES)}")
+                                              f"{', '.join(train_config.ENEMY_MODES)}")
   seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, one run each: a count N or a "
                                            "comma list")
   grid: str = _arg("", "run arguments, ';'-separated FIELD=VALUE[,VALUE...] (any argument "
@@ -77,10 +76,10 @@ class SweepArgs:
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: "
                        f"{', '.join(coordination.COORDINATIONS)}")
-    unknown = [e for e in self.enemies if e not in enemy_lib.ENEMY_MODES]
+    unknown = [e for e in self.enemies if e not in train_config.ENEMY_MODES]
     if unknown or not self.enemies:
       raise ValueError(f"unknown enemies {unknown}; choose from: "
-                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+                       f"{', '.join(train_config.ENEMY_MODES)}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
     if self.run_preset not in train_config.PRESETS:
@@ -112,7 +111,8 @@ TINY_GRID = ("qg_steps=1200;qr_steps=600;coord_steps=800;eval_trials=2;time_limi
 PRESETS = {
     "default": {},
     "compare": dict(methods=tuple(coordination.COORDINATIONS),
-                    enemies=("paper", "goalkeeper"), seeds=(0, 1, 2, 3, 4)),
+                    enemies=("paper", "goalkeeper", train_config.LEARNED_ENEMY),
+                    seeds=(0, 1, 2, 3, 4)),
     "tiny": dict(methods=("only_qg", "sum"), seeds=(0, 1), run_preset="quick", grid=TINY_GRID),
 }
 

@@ -37,6 +37,11 @@ class RunSpec:
     return (self.enemy, self.point)
 
 
+ENEMY_SETTINGS = {train_config.LEARNED_ENEMY: dict(gap_trials=0, sample_trials=0)}
+"""What an enemy's runs must set: the learned enemy sees through a projected
+camera, so its runs record no rendered videos and no transfer gap."""
+
+
 def runs_dir(out) -> pathlib.Path:
   return pathlib.Path(out) / "runs"
 
@@ -53,7 +58,7 @@ def expand(sweep: SweepArgs) -> list[RunSpec]:
       point = tuple(zip(swept, values))
       for seed in sweep.seeds:
         spec = RunSpec(enemy, seed, point, args=None)  # type: ignore[arg-type]
-        args = train_config.TrainArgs(**(base | fixed | dict(point) | dict(
+        args = train_config.TrainArgs(**(base | ENEMY_SETTINGS.get(enemy, {}) | fixed | dict(point) | dict(
             preset=sweep.run_preset, seeds=(seed,), methods=sweep.methods, enemy_mode=enemy,
             workers=1, out=str(runs_dir(sweep.out) / spec.run_id))))
         specs.append(dataclasses.replace(spec, args=args))
