@@ -185,3 +185,6 @@ def test_the_compare_preset_plays_every_method_against_three_enemies_over_five_s
   # The learned enemy's camera is projected: its runs render nothing.
   assert all(s.args.gap_trials == 0 and s.args.sample_trials == 0 for s in learned)
   assert all(s.args.sample_trials == 1 for s in specs if s.enemy != "learned")
+  # It tests where the learned methods shoot: easy missions, one test set.
+  assert all(s.args.eval_mission_distance == 0.4 and s.args.easy_eval_distance is None
+             and s.args.gap_trials == 0 for s in specs)

@@ -108,11 +108,15 @@ TINY_GRID = ("qg_steps=1200;qr_steps=600;coord_steps=800;eval_trials=2;time_limi
              "train_time_limit_steps=80;curve_interval=400;checkpoint_interval=400;"
              "n_bootstrap=200;greedy_trials=0;gap_trials=0;sample_trials=0;"
              "reference_policies=;easy_eval_distance=0.4")
+# The comparison tests where the learned methods shoot: easy missions at
+# 0.4 m (from random starts none does, so there is nothing to compare), and
+# leaves out the rendered transfer-gap check (the default run measures it).
+COMPARE_GRID = "eval_mission_distance=0.4;easy_eval_distance=none;gap_trials=0"
 PRESETS = {
     "default": {},
     "compare": dict(methods=tuple(coordination.COORDINATIONS),
                     enemies=("paper", "goalkeeper", train_config.LEARNED_ENEMY),
-                    seeds=(0, 1, 2, 3, 4)),
+                    seeds=(0, 1, 2, 3, 4), grid=COMPARE_GRID),
     "tiny": dict(methods=("only_qg", "sum"), seeds=(0, 1), run_preset="quick", grid=TINY_GRID),
 }
 

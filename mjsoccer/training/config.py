@@ -225,9 +225,10 @@ class TrainArgs:
       raise ValueError(f"enemy_mode='learned' plays on the batched simulator only (its enemy "
                        f"sees through a projected camera); got {', '.join(rendered)}: use "
                        "--sim batched --eval-sim batched --gap-trials 0 --sample-trials 0")
-    if self.easy_eval_distance is None:
+    if self.easy_eval_distance is None and self.eval_mission_distance is None:
       raise ValueError("enemy_mode='learned' self-plays from easy missions at "
-                       "easy_eval_distance; give it a distance (default 0.4)")
+                       "easy_eval_distance (else eval_mission_distance); give one a "
+                       "distance (default easy_eval_distance 0.4)")
     if self.selfplay_rounds < 1 or self.selfplay_steps < 1 or self.selfplay_eval_trials < 1:
       raise ValueError(f"selfplay_rounds={self.selfplay_rounds}, selfplay_steps="
                        f"{self.selfplay_steps} and selfplay_eval_trials="

@@ -16,10 +16,13 @@ from mjsoccer.training.config import TrainArgs
 OVERHEAD_SIZE = 256
 
 
-def _records(args: TrainArgs, method: str, seed: int, trial: int):
+def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str = "main"):
+  """Test trial ``trial`` of ``test`` by ``method`` with ``seed``'s tables, in the
+  rendered env: its `StepRecord`s (camera, masks, overhead, state, Q-values)
+  and its `TrialOutcome`."""
   policy = phases.build_policy(args, method, seed)
   env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
-  env.task.mission_distance = args.eval_mission_distance
+  env.task.mission_distance = phases.test_distance(args, test)
   env.task.reseed(phases.trial_seed(args, trial))
   rng = phases.tie_breaking_rng(args, trial, seed)
   space = coordination.get_coordination(method).record_space
@@ -71,7 +74,7 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   (out / "episodes").mkdir(parents=True, exist_ok=True)
   all_records = []
   for trial, rrd in enumerate(out / path for path in paths[:-1]):
-    records, outcome = _records(args, method, seed, trial)
+    records, outcome = trial_records(args, method, seed, trial)
     if not rrd.exists():
       record_episode(rrd, records, recording_name=f"mjsoccer {method} trial {trial}",
                      metadata=dict(method=method, seed=seed, trial=trial,

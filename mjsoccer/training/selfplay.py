@@ -16,8 +16,9 @@ control steps while the other acts greedily by its current table:
    eq. 12's Q^g + Q^r in round 1, section 6(c)'s two temperatures, restarted
    each round) against the enemy's current Q^e.
 
-Trials start from easy missions at ``easy_eval_distance`` (the start
-distribution the learning issue calibrated; from random starts no learned
+Trials start from easy missions at `mission_distance` (the easy test's
+distance, else the main test's: the start distribution the learning issue
+calibrated; from random starts no learned
 robot shoots, so there would be no shot to block). After each half both
 greedy tables meet on `selfplay_eval_trials` held-out trials: one point of
 each side's learning curve (the robot's shoot rate, collisions per step,
@@ -37,10 +38,10 @@ import time
 
 import numpy as np
 
-from mjsoccer.learners import coordination, qtable_io
+from mjsoccer.learners import coordination, exploration, qtable_io
 from mjsoccer.perception import states
 from mjsoccer.tasks import batched_env, vector
-from mjsoccer.training import agents, files, greedy, loop
+from mjsoccer.training import agents, files, greedy, loop, phases
 from mjsoccer.training.config import TrainArgs
 
 JOB = "selfplay"
@@ -67,9 +68,15 @@ def _half_path(out, seed: int) -> pathlib.Path:
   return _folder(out, seed) / "halves.npz"
 
 
+def mission_distance(args: TrainArgs) -> float:
+  """Where self-play's trials start: the easy test's mission distance, else
+  the main test's (`TrainArgs` refuses a learned enemy with neither)."""
+  return args.easy_eval_distance if args.easy_eval_distance is not None else (
+      args.eval_mission_distance)
+
+
 def _enemy_learner(args: TrainArgs, q: np.ndarray, steps: int) -> agents.TabularLearner:
-  from mjsoccer.training import phases
-  schedule = phases._schedule(args.enemy_temperature, steps)
+  schedule = exploration.TemperatureSchedule(*args.enemy_temperature, steps)
   return agents.TabularLearner(q, args.coord_alpha, args.qg_gamma, agents.BACKUP_MAX,
                                args.qg_discounting, agents.schedule_temperature(schedule))
 
@@ -77,7 +84,6 @@ def _enemy_learner(args: TrainArgs, q: np.ndarray, steps: int) -> agents.Tabular
 def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.ndarray,
                 seed: int, round_index: int) -> dict:
   """One side learns ``selfplay_steps`` steps against the other's greedy table, in place."""
-  from mjsoccer.training import phases
   env_seed = [seed, _SALT, round_index, SIDES.index(side)]
   rng = np.random.default_rng(env_seed + [1])
   steps = args.selfplay_steps
@@ -109,7 +115,7 @@ def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.nda
   runner = loop.TrialRunner(
       env, key="c", decide=lambda all_states, decision, ids: learner.choose(decision[ids], rng,
                                                                             envs=ids),
-      next_trial=lambda index: vector.TrialStart(mission_distance=args.easy_eval_distance),
+      next_trial=lambda index: vector.TrialStart(mission_distance=mission_distance(args)),
       on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps, learner=learner, rewards=rewards)
   runner.run(budget=steps)
@@ -142,7 +148,6 @@ def meet(args: TrainArgs, q_robot: np.ndarray, q_enemy: np.ndarray, trials: int,
 def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
   """Self-play for ``seed`` from its Q^g and Q^r; writes the enemy's and the
   robot's last tables, the curve, and done.json. Resumes at the last half."""
-  from mjsoccer.training import phases
   if phases.table_job_done(args.out, JOB, seed):
     return
   started = time.monotonic()
@@ -160,7 +165,7 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
     q_enemy = np.zeros((states.N_STATES_C, q_robot.shape[1]))
     curve = [dict(round=0, side=None, step=0, wall_s=0.0,
                   **meet(args, q_robot, q_enemy, args.selfplay_eval_trials,
-                         args.eval_seed + EVAL_SEED_OFFSET, args.easy_eval_distance))]
+                         args.eval_seed + EVAL_SEED_OFFSET, mission_distance(args)))]
   total = 0
   for point in curve[1:]:
     total += point["learner_steps"]
@@ -171,7 +176,7 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
       learned = _learn_half(args, side, q_robot, q_enemy, seed, round_index)
       total += learned["learner_steps"]
       met = meet(args, q_robot, q_enemy, args.selfplay_eval_trials,
-                 args.eval_seed + EVAL_SEED_OFFSET, args.easy_eval_distance)
+                 args.eval_seed + EVAL_SEED_OFFSET, mission_distance(args))
       curve.append(dict(round=round_index, side=side, step=total,
                         wall_s=time.monotonic() - started, **learned, **met))
       files.write_npz_atomic(halves, q_robot=q_robot, q_enemy=q_enemy)
@@ -183,7 +188,7 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
                          alpha=args.coord_alpha, gamma=args.qg_gamma,
                          discounting=args.qg_discounting,
                          enemy_temperature=list(args.enemy_temperature),
-                         mission_distance=args.easy_eval_distance,
+                         mission_distance=mission_distance(args),
                          image_size=[args.image_width, args.image_height],
                          max_hold_steps=args.max_hold_steps)
   phases.qtable_path(args.out, ENEMY_TABLE, seed).parent.mkdir(parents=True, exist_ok=True)
@@ -225,7 +230,7 @@ def notes(args: TrainArgs, curves: dict[int, list[dict]]) -> list[str]:
   lines = [f"The enemy was learned by self-play (mjsoccer.training.selfplay): "
            f"{args.selfplay_rounds} rounds, each side learning {args.selfplay_steps} control "
            f"steps per round against the other's greedy table, from easy missions at "
-           f"{args.easy_eval_distance} m; after each half both greedy tables met on "
+           f"{mission_distance(args)} m; after each half both greedy tables met on "
            f"{args.selfplay_eval_trials} held-out trials (selfplay_curves.png):"]
   for seed, points in sorted(curves.items()):
     cells = [f"{_half_label(p)}: {p['shoot_rate']:.0f} % / {p['collisions_per_step']:.3f} / "
