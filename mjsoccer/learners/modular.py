@@ -112,21 +112,8 @@ def _check_table(name: str, values: np.ndarray, shape: tuple[int, ...]) -> np.nd
 
 
 @dataclasses.dataclass(frozen=True)
-class WLearningConfig:
-  """W-learning's rate, and the eq. 6 temperature over the modules' W
-  (which module wins) while learning; at test the greatest W wins."""
-  alpha: float = 0.05
-  temperature: exploration.TemperatureSchedule = dataclasses.field(
-      default_factory=lambda: exploration.TemperatureSchedule(
-          0.3, 0.01, exploration.DEFAULT_DECAY_STEPS))
-
-  def __post_init__(self):
-    q_learning.check_alpha(self.alpha)
-
-
-@dataclasses.dataclass(frozen=True)
-class GMSarsaConfig:
-  """GM-Sarsa's rate, and the eq. 6 temperature over sum_i Q_i while learning."""
+class _ArbiterConfig:
+  """A learning rate, and the eq. 6 temperature of the arbiter while learning."""
   alpha: float = 0.05
   temperature: exploration.TemperatureSchedule = dataclasses.field(
       default_factory=lambda: exploration.TemperatureSchedule(
@@ -134,6 +121,20 @@ class GMSarsaConfig:
 
   def __post_init__(self):
     q_learning.check_alpha(self.alpha)
+
+
+@dataclasses.dataclass(frozen=True)
+class WLearningConfig(_ArbiterConfig):
+  """W-learning's rate, and the eq. 6 temperature over the modules' W
+  (which module wins) while learning; at test the greatest W wins."""
+  temperature: exploration.TemperatureSchedule = dataclasses.field(
+      default_factory=lambda: exploration.TemperatureSchedule(
+          0.3, 0.01, exploration.DEFAULT_DECAY_STEPS))
+
+
+@dataclasses.dataclass(frozen=True)
+class GMSarsaConfig(_ArbiterConfig):
+  """GM-Sarsa's rate, and the eq. 6 temperature over sum_i Q_i while learning."""
 
 
 class WLearner:

@@ -138,11 +138,11 @@ def _table_paths(method: str | None, policy: PathLike | None,
     raise PolicyMismatchError(
         "no policy given: pass --policy TABLE.npz (and --reflexive QR.npz for "
         f"{'/'.join(COMBINING_METHODS)}), or --run RUN_DIR --method NAME [--seed K]")
-  if method is not None and len(coordination.get_coordination(method).tables) > 2:
+  names = () if method is None else coordination.get_coordination(method).tables
+  if len(names) > 2:  # More than --policy and --reflexive can give.
     raise PolicyMismatchError(
-        f"--method {method} acts on {len(coordination.get_coordination(method).tables)} "
-        f"tables ({', '.join(coordination.get_coordination(method).tables)}); load it "
-        "from its training run: --run RUN_DIR --method " + method)
+        f"--method {method} acts on {len(names)} tables ({', '.join(names)}); load it "
+        f"from its training run: --run RUN_DIR --method {method}")
   paths = [pathlib.Path(policy)] + ([] if reflexive is None else [pathlib.Path(reflexive)])
   return method, paths
 
