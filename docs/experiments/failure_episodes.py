@@ -3,22 +3,27 @@
     python docs/experiments/failure_episodes.py RUN_DIR OUT_DIR [--per-method 2]
 
 RUN_DIR is a finished `python -m mjsoccer.train` run with `sum`, `switch`
-and `only_qg` among its methods (and the easy-mission test). From its easy
-test trials (the batched simulator), a method's candidates are the trials it
-failed while `only_qg` with the same seed's Q^g shot from the same placement,
-longest contact first. Each candidate is replayed from the same placement in
-the rendered env (the camera, as `mjsoccer.training.samples` records); the
-first ``--per-method`` whose rendered replay also fails are written, with
-`only_qg`'s replay of the same trial beside them, as
-``OUT_DIR/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (view a .rrd with
+and `only_qg` among its methods (and the easy-mission test). Its test
+trials ran on the batched simulator, whose enemy moves by another random
+stream than the rendered env's, so a trial replayed with the camera is
+another episode. Trials are therefore screened in the dm_control env with
+projected states, which shares the rendered env's placements, enemy stream
+and ties (as the transfer-gap check does): a method's candidates are the
+easy trials it fails while `only_qg` with the same seed's Q^g shoots, longest
+contact first. Each candidate is then replayed with the camera; the first
+``--per-method`` whose rendered replays agree (the method fails, `only_qg`
+shoots) are written with `only_qg`'s replay beside them, as
+``OUT_DIR/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (15 s from shortly
+before the longest contact, or from the start; view a .rrd with
 ``python -m mjsoccer.replay FILE``), and ``OUT_DIR/episodes.json`` says what
 happened in each: steps, goal, collision steps, the longest contact, and the
-batched test's outcome.
+projected screening's outcome.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import pathlib
@@ -27,39 +32,72 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from mjsoccer.recording import record_episode, write_episode_video  # noqa: E402
 from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
-from mjsoccer.training import files, phases, samples  # noqa: E402
+from mjsoccer.training import episodes, phases, samples  # noqa: E402
 from mjsoccer.training.config import TrainArgs  # noqa: E402
 
 TEST = "easy"
 METHODS = ("sum", "switch")
 CONTRAST = "only_qg"
 MAX_CANDIDATES = 8  # Rendered replays tried per method.
+WINDOW_STEPS = 450  # Recorded: 15 s around the longest contact (the whole trial if shorter).
+LEAD_STEPS = 150  # ... starting this long before it.
 
 
 def _longest_contact(trial: dict) -> int:
   return max(trial.get("contact_lengths") or [0])
 
 
-def candidates(args: TrainArgs, method: str) -> list[tuple[int, int, dict]]:
-  """(seed, trial, record) the method failed and only_qg shot, longest contact first."""
+def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dict:
+  """Test trial ``trial`` in the dm_control env with projected states."""
+  env = phases.make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
+  env.task.mission_distance = phases.test_distance(args, TEST)
+  env.task.reseed(phases.trial_seed(args, trial))
+  outcome = episodes.run_trial(
+      env, key=phases.DECISION_SPACES[method],
+      choose=phases.decide(phases.build_policy(args, method, seed),
+                           phases.tie_breaking_rng(args, trial, seed)),
+      max_hold_steps=args.max_hold_steps)
+  return dataclasses.asdict(outcome)
+
+
+def candidates(args: TrainArgs, method: str, seeds, trials: int) -> list[tuple[int, int, dict]]:
+  """(seed, trial, projected record): the method failed and only_qg shot, longest contact first."""
   found = []
-  for seed in args.seeds:
-    mine = files.read_json(phases.eval_path(args.out, method, seed, TEST))
-    contrast = files.read_json(phases.eval_path(args.out, CONTRAST, seed, TEST))
-    for index, (a, b) in enumerate(zip(mine, contrast)):
-      if not a["success"] and b["success"]:
-        found.append((seed, index, a))
+  for seed in seeds:
+    for trial in range(trials):
+      mine = _projected_trial(args, method, seed, trial)
+      if not mine["success"] and _projected_trial(args, CONTRAST, seed, trial)["success"]:
+        found.append((seed, trial, mine))
   return sorted(found, key=lambda c: (-_longest_contact(c[2]), c[0], c[1]))
 
 
-def _write(out: pathlib.Path, name: str, method: str, seed: int, trial: int):
+def _window(records) -> tuple[int, int]:
+  """The recorded steps [start, end): WINDOW_STEPS from LEAD_STEPS before the
+  longest contact begins (the trial's start if that is sooner)."""
+  contact = [r.events["collision"] for r in records]
+  best, best_start, run_start = 0, 0, None
+  for index, touching in enumerate(contact + [False]):
+    if touching and run_start is None:
+      run_start = index
+    elif not touching and run_start is not None:
+      if index - run_start > best:
+        best, best_start = index - run_start, run_start
+      run_start = None
+  start = max(0, best_start - LEAD_STEPS) if best else 0
+  return start, min(len(records), start + WINDOW_STEPS)
+
+
+def _write(out: pathlib.Path, name: str, method: str, seed: int, trial: int,
+           window: tuple[int, int] | None = None):
   records, outcome = samples.trial_records(ARGS, method, seed, trial, test=TEST)
+  start, end = _window(records) if window is None else window
   summary = dict(method=method, seed=seed, trial=trial, success=outcome.success,
                  steps=outcome.steps, collisions=outcome.collisions,
-                 longest_contact=max(outcome.contact_lengths or (0,)))
-  record_episode(out / f"{name}.rrd", records, recording_name=f"mjsoccer {name}",
+                 longest_contact=max(outcome.contact_lengths or (0,)),
+                 recorded_steps=[start, min(end, len(records))])
+  record_episode(out / f"{name}.rrd", records[start:end], recording_name=f"mjsoccer {name}",
                  metadata=summary)
-  write_episode_video(out / f"{name}.mp4", records, fps=round(1 / CONTROL_TIMESTEP))
+  write_episode_video(out / f"{name}.mp4", records[start:end], fps=round(1 / CONTROL_TIMESTEP))
   return summary
 
 
@@ -69,35 +107,39 @@ def main(argv=None) -> None:
   parser.add_argument("run_dir")
   parser.add_argument("out_dir")
   parser.add_argument("--per-method", type=int, default=2)
+  parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
+  parser.add_argument("--trials", type=int, default=60, help="easy trials screened per seed")
   options = parser.parse_args(argv)
   ARGS = TrainArgs.from_json(json.loads((pathlib.Path(options.run_dir) / "args.json").read_text()))
   ARGS = TrainArgs.from_json(ARGS.to_json() | dict(out=options.run_dir))
   missing = [m for m in METHODS + (CONTRAST,) if m not in ARGS.methods]
-  if missing or TEST not in phases.tests_run(ARGS):
-    raise SystemExit(f"{options.run_dir} lacks methods {missing} or the easy test; train it "
-                     "with --method only_qg,sum,switch,...")
+  seeds = [int(s) for s in options.seeds.split(",")]
+  if missing or TEST not in phases.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
+    raise SystemExit(f"{options.run_dir} lacks methods {missing}, the easy test or seeds "
+                     f"{seeds}; train it with --method only_qg,sum,switch,...")
   out = pathlib.Path(options.out_dir)
   out.mkdir(parents=True, exist_ok=True)
-  episodes = []
+  recorded = []
   for method in METHODS:
     kept = 0
-    for seed, trial, batched in candidates(ARGS, method)[:MAX_CANDIDATES]:
-      name = f"{method}_seed{seed}_trial{trial}"
-      summary = _write(out, name, method, seed, trial)
-      if summary["success"]:  # The rendered replay shot: not this failure.
-        for suffix in (".rrd", ".mp4"):
-          (out / f"{name}{suffix}").unlink()
+    for seed, trial, projected in candidates(ARGS, method, seeds, options.trials)[:MAX_CANDIDATES]:
+      names = [f"{m}_seed{seed}_trial{trial}" for m in (method, CONTRAST)]
+      summary = _write(out, names[0], method, seed, trial)
+      contrast = _write(out, names[1], CONTRAST, seed, trial, window=(0, WINDOW_STEPS))
+      if summary["success"] or not contrast["success"]:  # The camera saw it otherwise.
+        for name in names:
+          for suffix in (".rrd", ".mp4"):
+            (out / f"{name}{suffix}").unlink()
         continue
-      contrast = _write(out, f"{CONTRAST}_seed{seed}_trial{trial}", CONTRAST, seed, trial)
-      episodes.append(dict(summary, batched=dict(
-          success=batched["success"], steps=batched["steps"],
-          collisions=batched["collisions"], longest_contact=_longest_contact(batched)),
+      recorded.append(dict(summary, projected=dict(
+          success=projected["success"], steps=projected["steps"],
+          collisions=projected["collisions"], longest_contact=_longest_contact(projected)),
           contrast=contrast))
-      print(json.dumps(episodes[-1]), flush=True)
+      print(json.dumps(recorded[-1]), flush=True)
       kept += 1
       if kept == options.per_method:
         break
-  (out / "episodes.json").write_text(json.dumps(episodes, indent=1) + "\n")
+  (out / "episodes.json").write_text(json.dumps(recorded, indent=1) + "\n")
 
 
 if __name__ == "__main__":
