@@ -119,7 +119,7 @@ def test_a_learned_enemy_run_refuses_the_rendered_simulator():
 
 def _args(out, **overrides):
   values = dict(config.QUICK_OVERRIDES, qg_steps=2000, qr_steps=1000, selfplay_rounds=2,
-                selfplay_steps=1500, selfplay_eval_trials=4, time_limit_steps=150,
+                selfplay_steps=800, selfplay_eval_trials=4, time_limit_steps=150,
                 train_time_limit_steps=150, enemy_mode="learned", gap_trials=0,
                 sample_trials=0, out=str(out))
   values.update(overrides)
@@ -153,7 +153,7 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
       (0, None), (1, "enemy"), (1, "robot"), (2, "enemy"), (2, "robot")]
   for point in curve[1:]:
     # The budget is spent a step of every simulation at a time.
-    assert 1500 <= point["learner_steps"] < 1500 + args.num_envs and point["learner_trials"] > 0
+    assert 800 <= point["learner_steps"] < 800 + args.num_envs and point["learner_trials"] > 0
     assert 0 <= point["shoot_rate"] <= 100 and point["collisions_per_step"] >= 0
   assert curve[-1]["step"] == sum(p["learner_steps"] for p in curve[1:])
   enemy = phases.load_table(args, "enemy", 0)

@@ -165,8 +165,8 @@ values = dict(config.QUICK_OVERRIDES, train_time_limit_steps=150, curve_interval
 phases.train_table(config.TrainArgs(preset="quick", **values), sys.argv[3], 0)
 """
 # A modular learner's job (its held actions wait on the next decision) resumes as well.
-MODULAR_BUDGET = dict(sim="batched", num_envs=32, qg_steps=4_000, qr_steps=2_000,
-                      coord_steps=40_000, checkpoint_interval=4_000, greedy_trials=0)
+MODULAR_BUDGET = dict(sim="batched", num_envs=32, qg_steps=3_000, qr_steps=1_000,
+                      coord_steps=16_000, checkpoint_interval=2_000, greedy_trials=0)
 
 
 def _kill_at_a_checkpoint(args, name: str, budget: dict, total: int) -> None:

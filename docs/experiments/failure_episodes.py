@@ -1,6 +1,7 @@
 """Recorded episodes of the situations where `sum` and `switch` fail.
 
     python docs/experiments/failure_episodes.py RUN_DIR OUT_DIR [--per-method 2]
+        [--methods sum,switch] [--contrast only_qg] [--seeds 0] [--trials 60]
 
 RUN_DIR is a finished `python -m mjsoccer.train` run with `sum`, `switch`
 and `only_qg` among its methods (and the easy-mission test). Its test
@@ -9,10 +10,10 @@ stream than the rendered env's, so a trial replayed with the camera is
 another episode. Trials are therefore screened in the dm_control env with
 projected states, which shares the rendered env's placements, enemy stream
 and ties (as the transfer-gap check does): a method's candidates are the
-easy trials it fails while `only_qg` with the same seed's Q^g shoots, longest
-contact first. Each candidate is then replayed with the camera; the first
-``--per-method`` whose rendered replays agree (the method fails, `only_qg`
-shoots) are written with `only_qg`'s replay beside them, as
+easy trials it fails while the contrast (`--contrast`, default `only_qg`)
+shoots, longest contact first. Each candidate is then replayed with the camera; the first
+``--per-method`` whose rendered replays agree (the method fails, the
+contrast shoots) are written with the contrast's replay beside them, as
 ``OUT_DIR/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (15 s from shortly
 before the longest contact, or from the start; view a .rrd with
 ``python -m mjsoccer.replay FILE``), and ``OUT_DIR/episodes.json`` says what
@@ -36,8 +37,6 @@ from mjsoccer.training import episodes, phases, samples  # noqa: E402
 from mjsoccer.training.config import TrainArgs  # noqa: E402
 
 TEST = "easy"
-METHODS = ("sum", "switch")
-CONTRAST = "only_qg"
 MAX_CANDIDATES = 8  # Rendered replays tried per method.
 WINDOW_STEPS = 450  # Recorded: 15 s around the longest contact (the whole trial if shorter).
 LEAD_STEPS = 150  # ... starting this long before it.
@@ -60,13 +59,15 @@ def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dic
   return dataclasses.asdict(outcome)
 
 
-def candidates(args: TrainArgs, method: str, seeds, trials: int) -> list[tuple[int, int, dict]]:
-  """(seed, trial, projected record): the method failed and only_qg shot, longest contact first."""
+def candidates(args: TrainArgs, method: str, contrast: str, seeds,
+               trials: int) -> list[tuple[int, int, dict]]:
+  """(seed, trial, projected record): ``method`` failed and ``contrast`` shot,
+  longest contact first."""
   found = []
   for seed in seeds:
     for trial in range(trials):
       mine = _projected_trial(args, method, seed, trial)
-      if not mine["success"] and _projected_trial(args, CONTRAST, seed, trial)["success"]:
+      if not mine["success"] and _projected_trial(args, contrast, seed, trial)["success"]:
         found.append((seed, trial, mine))
   return sorted(found, key=lambda c: (-_longest_contact(c[2]), c[0], c[1]))
 
@@ -109,10 +110,14 @@ def main(argv=None) -> None:
   parser.add_argument("--per-method", type=int, default=2)
   parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
   parser.add_argument("--trials", type=int, default=60, help="easy trials screened per seed")
+  parser.add_argument("--methods", default="sum,switch", help="the methods whose failures to find")
+  parser.add_argument("--contrast", default="only_qg",
+                      help="the method that must shoot in the same trial")
   options = parser.parse_args(argv)
   ARGS = TrainArgs.from_json(json.loads((pathlib.Path(options.run_dir) / "args.json").read_text()))
   ARGS = TrainArgs.from_json(ARGS.to_json() | dict(out=options.run_dir))
-  missing = [m for m in METHODS + (CONTRAST,) if m not in ARGS.methods]
+  methods, contrast_method = options.methods.split(","), options.contrast
+  missing = [m for m in methods + [contrast_method] if m not in ARGS.methods]
   seeds = [int(s) for s in options.seeds.split(",")]
   if missing or TEST not in phases.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
     raise SystemExit(f"{options.run_dir} lacks methods {missing}, the easy test or seeds "
@@ -120,12 +125,13 @@ def main(argv=None) -> None:
   out = pathlib.Path(options.out_dir)
   out.mkdir(parents=True, exist_ok=True)
   recorded = []
-  for method in METHODS:
+  for method in methods:
     kept = 0
-    for seed, trial, projected in candidates(ARGS, method, seeds, options.trials)[:MAX_CANDIDATES]:
-      names = [f"{m}_seed{seed}_trial{trial}" for m in (method, CONTRAST)]
+    found = candidates(ARGS, method, contrast_method, seeds, options.trials)
+    for seed, trial, projected in found[:MAX_CANDIDATES]:
+      names = [f"{m}_seed{seed}_trial{trial}" for m in (method, contrast_method)]
       summary = _write(out, names[0], method, seed, trial)
-      contrast = _write(out, names[1], CONTRAST, seed, trial, window=(0, WINDOW_STEPS))
+      contrast = _write(out, names[1], contrast_method, seed, trial, window=(0, WINDOW_STEPS))
       if summary["success"] or not contrast["success"]:  # The camera saw it otherwise.
         for name in names:
           for suffix in (".rrd", ".mp4"):
@@ -139,7 +145,11 @@ def main(argv=None) -> None:
       kept += 1
       if kept == options.per_method:
         break
-  (out / "episodes.json").write_text(json.dumps(recorded, indent=1) + "\n")
+  index = out / "episodes.json"  # Kept across invocations for other methods.
+  earlier = json.loads(index.read_text()) if index.exists() else []
+  keys = {(e["method"], e["seed"], e["trial"]) for e in recorded}
+  recorded = [e for e in earlier if (e["method"], e["seed"], e["trial"]) not in keys] + recorded
+  index.write_text(json.dumps(recorded, indent=1) + "\n")
 
 
 if __name__ == "__main__":
