@@ -15,7 +15,7 @@ import pytest
 
 from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.recording import read_rrd_summary
-from mjsoccer.training import config, phases
+from mjsoccer.training import config, phases, pipeline
 
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
@@ -277,3 +277,23 @@ def test_a_table_without_greedy_tests_trains_past_the_greedy_interval(tmp_path):
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)
   assert phases.qtable_path(args.out, "qg", 0).exists()
+
+
+ORPHAN = """
+import os, sys
+from mjsoccer.training import pipeline
+pipeline.die_with_parent(parent_pid=int(sys.argv[1]))
+print("working")
+"""
+
+
+def test_a_worker_whose_parent_died_before_it_started_exits():
+  # A spawned worker imports mjsoccer before its initialiser can tie it to its
+  # parent; one started for a parent that is already gone must not stay.
+  parent = os.getpid()
+  alive = subprocess.run([sys.executable, "-c", ORPHAN, str(parent)], capture_output=True,
+                         text=True, timeout=120)
+  assert alive.returncode == 0 and alive.stdout.strip() == "working"
+  orphan = subprocess.run([sys.executable, "-c", ORPHAN, str(parent + 1_000_000)],
+                          capture_output=True, text=True, timeout=120)
+  assert orphan.returncode == pipeline.ORPHANED_EXIT and "working" not in orphan.stdout

@@ -8,7 +8,6 @@ executors differ in where and how many at once, never in what a run computes.
 from __future__ import annotations
 
 import concurrent.futures
-import multiprocessing
 import pathlib
 from collections.abc import Callable, Sequence
 
@@ -63,9 +62,7 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
   if not specs:
     return
   from mjsoccer.training import pipeline
-  context = multiprocessing.get_context("spawn")
-  pool = concurrent.futures.ProcessPoolExecutor(
-      max_workers=workers, mp_context=context, initializer=pipeline.die_with_parent)
+  pool = pipeline.worker_pool(workers)
   futures = {pool.submit(execute_run, spec.args.to_json()): spec for spec in specs}
   try:
     failures = _Failures()

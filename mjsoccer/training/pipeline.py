@@ -15,6 +15,8 @@ import concurrent.futures
 import ctypes
 import dataclasses
 import multiprocessing
+import multiprocessing.managers
+import os
 import pathlib
 import queue
 import signal
@@ -102,13 +104,31 @@ def plan(args: TrainArgs) -> list[Job]:
   return jobs
 
 
-def die_with_parent() -> None:
-  """Worker initialiser: a worker must not outlive a killed parent (Linux)."""
+def die_with_parent(parent_pid: int | None = None) -> None:
+  """Worker initialiser: a worker must not outlive a killed parent (Linux).
+
+  A spawned worker runs this only after starting Python and importing
+  mjsoccer, seconds in which its parent may already have been killed;
+  given the parent's pid, a worker that finds itself orphaned exits.
+  """
   try:
     ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
   except OSError:
     pass
+  if parent_pid is not None and os.getppid() != parent_pid:
+    os._exit(ORPHANED_EXIT)  # The parent died before the line above could guard it.
   signal.signal(signal.SIGINT, signal.SIG_IGN)  # The parent handles Ctrl-C.
+
+
+ORPHANED_EXIT = 3
+"""Exit status of a worker whose parent died before it started."""
+
+
+def worker_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+  """``workers`` spawned processes that die with this one (`die_with_parent`)."""
+  return concurrent.futures.ProcessPoolExecutor(
+      max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+      initializer=die_with_parent, initargs=(os.getpid(),))
 
 
 def _run_job(args: TrainArgs, job: Job, updates) -> str:
@@ -153,8 +173,9 @@ def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
   finished = {(job.name, job.seed) for job in jobs if job.kind == "table" and _done(args, job)}
   if not pending:
     return
-  context = multiprocessing.get_context("spawn")
-  manager = context.Manager()
+  # The progress queue's server process, which must die with this one too.
+  manager = multiprocessing.managers.SyncManager(ctx=multiprocessing.get_context("spawn"))
+  manager.start(die_with_parent, (os.getpid(),))
   updates = manager.Queue()
   total = sum(job.steps for job in pending)
   bar = tqdm(total=total, desc="training and testing", unit="step", dynamic_ncols=True,
@@ -162,8 +183,7 @@ def _run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
   progress: dict[str, int] = {}
   figures: dict[str, dict] = {}
   running: dict[concurrent.futures.Future, Job] = {}
-  pool = concurrent.futures.ProcessPoolExecutor(
-      max_workers=args.workers, mp_context=context, initializer=die_with_parent)
+  pool = worker_pool(args.workers)
   try:
     while pending or running:
       for job in list(pending):
