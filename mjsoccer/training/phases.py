@@ -328,16 +328,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                   meta["env"])
     rng.bit_generator.state = meta["agent_rng"]
     replay_rng.bit_generator.state = meta["replay_rng"]
-    if with_modules:
-      learner.restore({k[len("learner_"):]: saved[k] for k in saved.files
-                       if k.startswith("learner_")})
-    elif learner.replay is not None:
-      learner.replay.restore(saved)
-    if not with_modules and learner.model is not None:
-      learner.model.restore(saved)
-      learner.decisions_since_planning = meta["decisions_since_planning"]
-    if not with_modules and learner.traces is not None:
-      learner.traces.restore(saved)
+    _restore_learner(learner, saved, meta)
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
   with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
@@ -397,6 +388,21 @@ def _learner_arrays(learner) -> dict[str, np.ndarray]:
   arrays |= learner.replay.arrays() if learner.replay is not None else {}
   arrays |= learner.model.arrays() if learner.model is not None else {}
   return arrays | (learner.traces.arrays() if learner.traces is not None else {})
+
+
+def _restore_learner(learner, saved, meta: dict) -> None:
+  """The inverse of `_learner_arrays` (with the checkpoint's JSON ``meta``)."""
+  if not isinstance(learner, agents.TabularLearner):
+    learner.restore({k[len("learner_"):]: saved[k] for k in saved.files
+                     if k.startswith("learner_")})
+    return
+  if learner.replay is not None:
+    learner.replay.restore(saved)
+  if learner.model is not None:
+    learner.model.restore(saved)
+    learner.decisions_since_planning = meta["decisions_since_planning"]
+  if learner.traces is not None:
+    learner.traces.restore(saved)
 
 
 GREEDY_SEED_OFFSET = 1
