@@ -118,6 +118,7 @@ class BatchedVectorEnv:
       drawn = placement.random_placement(
           rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
           mission_distance=start.mission_distance if self._kind.with_ball else None)
+      drawn = enemy_lib.start_poses(self.enemy_mode, drawn)
       for name, pose in drawn.items():
         poses[name][row] = pose
       sides[row] = rng.integers(2)  # The robot's "lost" memory starts on a random side.

@@ -8,7 +8,8 @@ learner, so it may read them) to wheel commands in [-1, 1]:
   random for the decision; tails, it chases the robot while the robot is in
   its own 30 degree view, and moves at random otherwise.
 * `StaticEnemy`: stands still.
-* `Goalkeeper`: stays between the ball and the goal (the paper's future work).
+* `Goalkeeper`: starts in its goal and stays between the ball and the goal
+  (the paper's future work), going round the ball, never through it.
 
 Each behaviour is written once, vectorised over N scenes (`BatchedPaperEnemy`,
 `BatchedStaticEnemy`, `BatchedGoalkeeper`: per-scene state arrays, one
@@ -36,9 +37,23 @@ CHASE_PROBABILITY = 0.5  # Section 5.2.
 DECISION_STEPS = 15  # 0.5 s at the 1/30 s control period.
 # Chasing: drive straight when the robot is this close to dead ahead, else arc.
 CHASE_STRAIGHT_DEG = 5.0
-# Goalkeeper: guard this far in front of the goal line, on the ball's side.
+# Goalkeeper: guard this far from the goal's centre, towards the ball, but no
+# nearer the ball than KEEPER_BALL_CLEARANCE (centre to centre, metres: its
+# front just clear of the ball). Off the ball's goal side, a way that would pass
+# the ball nearer than KEEPER_PASS_CLEARANCE goes round it instead, by waypoints
+# KEEPER_DETOUR_STEP_DEG further round a circle of KEEPER_DETOUR_RADIUS.
+# Within KEEPER_HOLD of its guard point it faces the ball, and drives at it
+# (pushes it back out) when the ball is within KEEPER_PUSH_DISTANCE.
 KEEPER_GUARD_DISTANCE = 0.25
-KEEPER_ARRIVED = 0.04  # metres
+KEEPER_BALL_CLEARANCE = names.BALL_RADIUS + names.ROBOT_HALF_LENGTH + 0.02
+KEEPER_PASS_CLEARANCE = 0.17  # > ROBOT_RADIUS + BALL_RADIUS = 0.158: no touch
+KEEPER_DETOUR_RADIUS = 0.24
+KEEPER_DETOUR_STEP_DEG = 45.0
+KEEPER_GOAL_SIDE_DEG = 22.5
+KEEPER_HOLD = 0.08
+KEEPER_PUSH_DISTANCE = KEEPER_BALL_CLEARANCE + 0.02
+KEEPER_START_CLEARANCE = 2 * names.ROBOT_RADIUS + 0.02  # No overlap with the robot.
+KEEPER_START_POINTS = 23  # Start candidates along the keeper's goal line.
 KEEPER_TURN_IN_PLACE_DEG = 25.0
 
 _STRAIGHT = (1.0, 1.0)
@@ -178,31 +193,112 @@ class BatchedStaticEnemy(_Stateless):
 
 
 def guard_points(ball_xy: np.ndarray) -> np.ndarray:
-  """(N, 2) goalkeeper targets: on the line from the goal's centre to each ball."""
+  """(N, 2) goalkeeper targets: on the line from the goal's centre to each ball,
+  KEEPER_GUARD_DISTANCE from the centre or KEEPER_BALL_CLEARANCE short of the
+  ball, whichever is nearer the goal, inside the field."""
   goal = np.array([0.0, names.GOAL_LINE_Y])
   offset = ball_xy - goal
   norm = np.hypot(offset[:, 0], offset[:, 1])
   norm = np.where(norm == 0, 1.0, norm)
-  point = goal + KEEPER_GUARD_DISTANCE * offset / norm[:, None]
+  depth = np.clip(np.minimum(KEEPER_GUARD_DISTANCE, norm - KEEPER_BALL_CLEARANCE), 0.0, None)
+  point = goal + depth[:, None] * offset / norm[:, None]
   limit = names.GOAL_HALF_WIDTH + names.ROBOT_HALF_WIDTH
   return np.stack([np.clip(point[:, 0], -limit, limit),
                    np.minimum(point[:, 1], names.GOAL_LINE_Y - names.ROBOT_RADIUS)], axis=1)
+
+
+def distances_to_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+  """(N,) distance from each point (N, 2) to the segment from start to end."""
+  span = ends - starts
+  length2 = np.maximum(np.sum(span * span, axis=1), 1e-12)
+  t = np.clip(np.sum((points - starts) * span, axis=1) / length2, 0.0, 1.0)
+  nearest = starts + t[:, None] * span
+  return np.hypot(*(points - nearest).T)
+
+
+def _unit(vectors: np.ndarray) -> np.ndarray:
+  return vectors / np.maximum(np.hypot(*vectors.T), 1e-9)[:, None]
+
+
+def keeper_targets(keeper_xy: np.ndarray, ball_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+  """Where each of N goalkeepers heads now, (N, 2), and whether it is on its
+  ball's goal side, (N,) bool.
+
+  A keeper on the goal side (within KEEPER_GOAL_SIDE_DEG of the line from the
+  ball to the goal's centre, seen from the ball) heads for its guard point.
+  Elsewhere it heads there straight while the way passes the ball no nearer
+  than KEEPER_PASS_CLEARANCE, and otherwise for the next waypoint round the
+  ball on its own side: it never pushes the ball towards its own goal on the
+  way.
+  """
+  guard = guard_points(ball_xy)
+  goal = np.array([0.0, names.GOAL_LINE_Y])
+  away = _unit(ball_xy - goal)  # The ball's frame: from the goal through the ball ...
+  across = np.stack([-away[:, 1], away[:, 0]], axis=1)  # ... and to its left.
+  rel = keeper_xy - ball_xy
+  around = np.arctan2(np.sum(rel * across, axis=1), np.sum(rel * away, axis=1))
+  goal_side = np.abs(around) >= math.pi - math.radians(KEEPER_GOAL_SIDE_DEG)
+  # The guard point may lie within the pass clearance: judge the way to the
+  # point on the same ray from the ball just outside it.
+  ray = guard - ball_xy
+  reach = np.maximum(np.hypot(*ray.T), KEEPER_PASS_CLEARANCE + 0.01)
+  beyond = ball_xy + _unit(ray) * reach[:, None]
+  blocked = ~goal_side & (distances_to_segments(ball_xy, keeper_xy, beyond)
+                          < KEEPER_PASS_CLEARANCE)
+  step = math.radians(KEEPER_DETOUR_STEP_DEG)
+  onward = np.where(around >= 0, np.minimum(around + step, math.pi),
+                    np.maximum(around - step, -math.pi))
+  waypoint = ball_xy + KEEPER_DETOUR_RADIUS * (np.cos(onward)[:, None] * away
+                                               + np.sin(onward)[:, None] * across)
+  return np.where(blocked[:, None], waypoint, guard), goal_side
 
 
 class BatchedGoalkeeper(_Stateless):
   """`Goalkeeper` for N scenes."""
 
   def motors(self, scenes: Scenes, rng: np.random.Generator) -> np.ndarray:
-    enemy_xy = scenes.enemy[:, :2]
-    ball = np.zeros_like(enemy_xy) if scenes.ball is None else scenes.ball[:, :2]
-    target = guard_points(ball)
-    distance = np.hypot(target[:, 0] - enemy_xy[:, 0], target[:, 1] - enemy_xy[:, 1])
-    arrived = distance <= KEEPER_ARRIVED
-    angle = bearings(scenes.enemy, np.where(arrived[:, None], ball, target))
-    motors = np.where(arrived[:, None], 0.0, steer_towards(angle, CHASE_STRAIGHT_DEG))
+    keeper = scenes.enemy[:, :2]
+    ball = np.zeros_like(keeper) if scenes.ball is None else scenes.ball[:, :2]
+    target, goal_side = keeper_targets(keeper, ball)
+    distance = np.hypot(*(target - keeper).T)
+    holding = goal_side & (distance <= KEEPER_HOLD)
+    to_ball = bearings(scenes.enemy, ball)
+    angle = np.where(holding, to_ball, bearings(scenes.enemy, target))
+    # Holding: face the ball, and push it back out when it comes within reach.
+    push = holding & (np.hypot(*(ball - keeper).T) <= KEEPER_PUSH_DISTANCE)
+    hold = np.where(push[:, None], _STRAIGHT, 0.0)
+    motors = np.where(holding[:, None], hold, steer_towards(angle, CHASE_STRAIGHT_DEG))
     spin = np.where((angle > 0)[:, None], _SPIN_LEFT, _SPIN_RIGHT)
     turn = np.abs(angle) > math.radians(KEEPER_TURN_IN_PLACE_DEG)
-    return np.where(turn[:, None], spin, motors)
+    # A turn in place this near the ball would sweep it with a corner: hold still.
+    cramped = holding & (np.hypot(*(ball - keeper).T) < KEEPER_PASS_CLEARANCE)
+    return np.where(turn[:, None], np.where(cramped[:, None], 0.0, spin), motors)
+
+
+def keeper_start(poses: dict[str, Pose]) -> dict[str, Pose]:
+  """A goalkeeper's start: in its goal, facing the ball, on its guard point or
+  else the nearest point of its goal line (KEEPER_START_POINTS) that overlaps
+  neither robot nor ball; the drawn pose when none is free."""
+  if names.ENEMY not in poses or names.BALL not in poses:
+    return poses
+  ball, robot = np.array(poses[names.BALL][:2]), np.array(poses[names.ROBOT][:2])
+  guard = guard_points(ball[None])[0]
+  limit = names.GOAL_HALF_WIDTH + names.ROBOT_HALF_WIDTH
+  line = np.stack([np.linspace(-limit, limit, KEEPER_START_POINTS),
+                   np.full(KEEPER_START_POINTS, names.GOAL_LINE_Y - names.ROBOT_RADIUS)], axis=1)
+  line = line[np.argsort(np.hypot(*(line - guard).T), kind="stable")]
+  for x, y in np.concatenate([guard[None], line]):
+    if (math.hypot(robot[0] - x, robot[1] - y) >= KEEPER_START_CLEARANCE
+        and math.hypot(ball[0] - x, ball[1] - y) >= KEEPER_BALL_CLEARANCE):
+      yaw = math.atan2(ball[1] - y, ball[0] - x)
+      return poses | {names.ENEMY: (float(x), float(y), yaw)}
+  return poses
+
+
+def start_poses(mode: str, poses: dict[str, Pose]) -> dict[str, Pose]:
+  """A drawn placement as the enemy of `mode` starts it (only the goalkeeper
+  moves its own start: into its goal)."""
+  return keeper_start(poses) if mode == "goalkeeper" else poses
 
 
 class EnemyBehaviour(Protocol):
@@ -247,7 +343,8 @@ class StaticEnemy(_OneScene):
 
 
 class Goalkeeper(_OneScene):
-  """Stays on the line from the goal's centre to the ball, facing the ball."""
+  """Starts in its goal and stays on the line from the goal's centre to the ball,
+  facing it; goes round the ball, never through it; pushes it back out."""
 
   def __init__(self):
     super().__init__(BatchedGoalkeeper(1))

@@ -174,6 +174,7 @@ class SoccerTask(base.Task):
     poses = placement.random_placement(
         self._rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
         mission_distance=self.mission_distance if self._kind.with_ball else None)
+    poses = enemy_lib.start_poses(self._options.enemy_mode, poses)
     if self.next_placement is not None:  # A scripted start, used once.
       poses, self.next_placement = dict(self.next_placement), None
     for name, (x, y, yaw) in poses.items():

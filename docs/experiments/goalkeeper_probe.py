@@ -1,0 +1,103 @@
+"""How strong is the goalkeeper? One run's methods against each scripted enemy.
+
+    python docs/experiments/goalkeeper_probe.py RUN_DIR [METHOD ...]
+
+RUN_DIR is a finished run (its args.json and qtables/). Each method
+(default: only_qg, sum, soft_sum, gm_sarsa; ``still`` is a robot that always
+stops, a control for goals the enemy scores itself) is tested with the run's tables on
+the run's own easy-mission placements (the same trials, the same ties) against
+the goalkeeper, the paper's enemy and a static enemy: only the enemy changes,
+so the shoot rates compare the enemies. For the goalkeeper it also reads the
+true poses at every decision: the share of decisions at which the keeper
+stands within `IN_PLACE` of its guard point (on the line from the goal's
+centre to the ball), and, for the goals, where the keeper was at the robot's
+last decision before the ball went in. Prints one JSON line per (seed,
+method, enemy).
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+
+import numpy as np
+
+from mjsoccer.tasks import actions
+from mjsoccer.tasks import enemy as enemy_lib
+from mjsoccer.tasks import model as names
+from mjsoccer.training import config, phases
+
+ENEMIES = ("goalkeeper", "paper", "static")
+DEFAULT_METHODS = ("still", "only_qg", "sum", "soft_sum", "gm_sarsa")
+STILL = "still"
+
+
+class _Still:
+  """Always stops: what the enemy does to the ball on its own."""
+
+  def act(self, g, r, c, rng) -> int:
+    return actions.STOP_ACTION
+IN_PLACE = 0.10  # metres from the guard point
+
+
+def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
+  policy = _Still() if method == STILL else phases.build_policy(args, method, seed)
+  decisions: dict[int, list] = {}
+
+  def chooser(trial):
+    rng = phases.tie_breaking_rng(args, trial, seed)
+    seen = decisions.setdefault(trial, [])
+
+    def act(g, r, c, poses):
+      now = poses()
+      if names.ENEMY in now and names.BALL in now:
+        guard = enemy_lib.guard_points(np.array([now[names.BALL][:2]]))[0]
+        keeper = np.array(now[names.ENEMY][:2])
+        seen.append((float(np.hypot(*(keeper - guard))),
+                     float(np.hypot(*(keeper - np.array(now[names.BALL][:2])))),
+                     float(keeper[1])))
+      return policy.act(g, r, c, rng)
+    return act
+
+  outcomes = phases.run_batched_trials(
+      args, phases.DECISION_SPACES["only_qg" if method == STILL else method], chooser, args.eval_trials,
+      phases.test_distance(args, "main"), env_seed=[args.eval_seed, seed, phases._TIE_SALT],
+      table_seed=seed)
+  goals = [t for t, o in enumerate(outcomes) if o["success"]]
+  steps = sum(o["steps"] for o in outcomes)
+  record = dict(seed=seed, method=method, enemy=args.enemy_mode, trials=len(outcomes),
+                shoot_rate=round(100 * len(goals) / len(outcomes), 1),
+                collisions_per_step=round(sum(o["collisions"] for o in outcomes) / steps, 4),
+                steps_to_shoot=round(float(np.mean([outcomes[t]["steps"] for t in goals])), 1)
+                if goals else None)
+  if args.enemy_mode == "goalkeeper":
+    everything = np.array([d for t in decisions.values() for d in t])
+    last = np.array([decisions[t][-1] for t in goals if decisions[t]])
+    record |= dict(
+        keeper_in_place_share=round(float(np.mean(everything[:, 0] <= IN_PLACE)), 3),
+        goals_with_keeper_in_place=round(float(np.mean(last[:, 0] <= IN_PLACE)), 3)
+        if len(last) else None,
+        keeper_to_guard_at_goal_median=round(float(np.median(last[:, 0])), 3)
+        if len(last) else None,
+        keeper_to_ball_at_goal_median=round(float(np.median(last[:, 1])), 3)
+        if len(last) else None)
+  return record
+
+
+def main(argv: list[str]) -> None:
+  if not argv:
+    raise SystemExit(__doc__)
+  run_dir = pathlib.Path(argv[0])
+  methods = tuple(argv[1:]) or DEFAULT_METHODS
+  args = config.TrainArgs.from_json(json.loads((run_dir / "args.json").read_text()))
+  for seed in args.seeds:
+    for method in methods:
+      for enemy in ENEMIES:
+        probed = config.TrainArgs.from_json(args.to_json() | dict(out=str(run_dir),
+                                                                  enemy_mode=enemy))
+        print(json.dumps(probe(probed, method, seed)), flush=True)
+
+
+if __name__ == "__main__":
+  main(sys.argv[1:])
