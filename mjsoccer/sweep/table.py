@@ -152,20 +152,21 @@ def markdown(sweep_json: dict, table_rows: Sequence[Row], distributions: dict,
 
 
 def plot(path, table_rows: Sequence[Row], test: str) -> bool:
-  """Shooting rate against collisions per step, one point per method and
-  (enemy, grid point), with the seeds' 95% intervals; False if nothing to plot."""
+  """Shooting rate against collisions per step: one panel per (enemy, grid
+  point), one point per method with the seeds' 95% intervals, the methods'
+  legend outside the panels; False if nothing to plot."""
   from matplotlib.figure import Figure
   mine = [r for r in table_rows if r.test == test
           and r.metrics[train_stats.SHOOT_RATE]["mean"] is not None
           and r.metrics[train_stats.COLLISIONS_PER_STEP]["mean"] is not None]
   if not mine:
     return False
-  figure = Figure(figsize=(7, 5))
-  axes = figure.add_subplot()
   groups = sorted({(r.enemy, r.point) for r in mine})
-  markers = "osD^vP*X"
   methods = [m for m in report.METHOD_ORDER if any(r.method == m for r in mine)]
-  for g, group in enumerate(groups):
+  markers = "osD^vP*Xph"
+  figure = Figure(figsize=(3.6 * len(groups) + 1.8, 4.2))
+  panels = figure.subplots(1, len(groups), sharey=True, squeeze=False)[0]
+  for panel, group in zip(panels, groups):
     for k, method in enumerate(methods):
       row = next((r for r in mine if (r.enemy, r.point) == group and r.method == method), None)
       if row is None:
@@ -176,16 +177,24 @@ def plot(path, table_rows: Sequence[Row], test: str) -> bool:
       def error(interval):
         low, high = interval["ci95"]
         return None if low is None else [[interval["mean"] - low], [high - interval["mean"]]]
-      label = f"{method}, {group[0]}" + (f", {_point_text(group[1])}" if group[1] else "")
-      axes.errorbar(coll["mean"], shoot["mean"], xerr=error(coll), yerr=error(shoot),
-                    fmt=markers[g % len(markers)], color=f"C{k % 10}", capsize=3, label=label)
-  axes.set_xlabel("collisions per step (contact steps)")
-  axes.set_ylabel("shoot rate (%)")
-  axes.set_title("Shooting against collisions: " + ("the main test" if test == "main"
-                                                     else "the easy-mission test"))
-  axes.grid(alpha=0.3)
-  axes.legend(fontsize=7, loc="best")
-  figure.tight_layout()
+      panel.errorbar(coll["mean"], shoot["mean"], xerr=error(coll), yerr=error(shoot),
+                     fmt=markers[k % len(markers)], color=f"C{k % 10}", capsize=3,
+                     label=method)
+    panel.set_title(f"enemy: {group[0]}" + (f"\n{_point_text(group[1])}" if group[1] else ""),
+                    fontsize=9)
+    panel.set_xlabel("collisions per step (contact steps)", fontsize=8)
+    panel.grid(alpha=0.3)
+  panels[0].set_ylabel("shoot rate (%)")
+  handles: dict = {}
+  for panel in panels:
+    for handle, label in zip(*panel.get_legend_handles_labels()):
+      handles.setdefault(label, handle)
+  figure.legend([handles[m] for m in methods if m in handles],
+                [m for m in methods if m in handles], loc="center right", fontsize=8,
+                frameon=False)
+  figure.suptitle("Shooting against collisions: " + ("the main test" if test == "main"
+                                                      else "the easy-mission test"), fontsize=10)
+  figure.tight_layout(rect=(0, 0, 1 - 1.4 / (3.6 * len(groups) + 1.8), 1))
   buffer = io.BytesIO()
   figure.savefig(buffer, format="png", dpi=120)
   atomic.write_bytes(path, buffer.getvalue())
