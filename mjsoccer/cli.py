@@ -64,3 +64,20 @@ def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description
     return cls(preset=preset, **values)
   except ValueError as error:
     parser.error(str(error))
+
+
+def run_resumable(prog: str, job, resume_note: str = "") -> int:
+  """Runs ``job()`` for a command whose work resumes from its --out folder; its
+  exit status: 0, 130 when interrupted (saying how to resume), 2 on bad input
+  (ValueError, RuntimeError: the message names the problem and the fix)."""
+  import sys
+  try:
+    job()
+  except KeyboardInterrupt:
+    print(f"{prog}: interrupted; rerun the same command with the same --out to resume"
+          f"{resume_note}", file=sys.stderr)
+    return 130
+  except (ValueError, RuntimeError) as error:
+    print(f"{prog}: error: {error}", file=sys.stderr)
+    return 2
+  return 0

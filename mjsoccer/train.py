@@ -9,23 +9,13 @@ run; ``--help`` lists every argument.
 
 from __future__ import annotations
 
-import sys
-
+from mjsoccer import cli
 from mjsoccer.training import config, pipeline
 
 
 def main(argv=None) -> int:
   args = config.parse_args(argv)
-  try:
-    pipeline.run(args)
-  except KeyboardInterrupt:
-    print("mjsoccer: interrupted; rerun the same command with the same --out to resume",
-          file=sys.stderr)
-    return 130
-  except (ValueError, RuntimeError) as error:
-    print(f"mjsoccer: error: {error}", file=sys.stderr)
-    return 2
-  return 0
+  return cli.run_resumable("mjsoccer", lambda: pipeline.run(args))
 
 
 if __name__ == "__main__":

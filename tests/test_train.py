@@ -13,6 +13,7 @@ import av
 import numpy as np
 import pytest
 
+from mjsoccer import cli
 from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.recording import read_rrd_summary
 from mjsoccer.training import config, phases, pipeline
@@ -297,3 +298,18 @@ def test_a_worker_whose_parent_died_before_it_started_exits():
   orphan = subprocess.run([sys.executable, "-c", ORPHAN, str(parent + 1_000_000)],
                           capture_output=True, text=True, timeout=120)
   assert orphan.returncode == pipeline.ORPHANED_EXIT and "working" not in orphan.stdout
+
+
+def test_an_interrupted_or_refused_command_says_how_to_go_on(capsys):
+  def interrupted():
+    raise KeyboardInterrupt
+
+  def refused():
+    raise ValueError("unknown enemy_mode 'hunter'; choose one of: paper")
+
+  assert cli.run_resumable("mjsoccer.sweep", interrupted, " (finished runs are kept)") == 130
+  assert capsys.readouterr().err == ("mjsoccer.sweep: interrupted; rerun the same command with "
+                                     "the same --out to resume (finished runs are kept)\n")
+  assert cli.run_resumable("mjsoccer", refused) == 2
+  assert capsys.readouterr().err == "mjsoccer: error: unknown enemy_mode 'hunter'; choose one of: paper\n"
+  assert cli.run_resumable("mjsoccer", lambda: None) == 0
