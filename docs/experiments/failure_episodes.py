@@ -2,9 +2,12 @@
 
     python docs/experiments/failure_episodes.py RUN_DIR OUT_DIR [--per-method 2]
         [--methods sum,switch] [--contrast only_qg] [--seeds 0] [--trials 60]
+        [--test easy]
 
 RUN_DIR is a finished `python -m mjsoccer.train` run with `sum`, `switch`
-and `only_qg` among its methods (and the easy-mission test). Its test
+and `only_qg` among its methods, and the test screened (``--test``: "easy",
+the easy-mission test, or "main", which the compare sweep's runs start from
+easy missions). Its test
 trials ran on the batched simulator, whose enemy moves by another random
 stream than the rendered env's, so a trial replayed with the camera is
 another episode. Trials are therefore screened in the dm_control env with
@@ -36,7 +39,7 @@ from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
 from mjsoccer.training import episodes, phases, samples  # noqa: E402
 from mjsoccer.training.config import TrainArgs  # noqa: E402
 
-TEST = "easy"
+TEST = "easy"  # Set from --test.
 MAX_CANDIDATES = 8  # Rendered replays tried per method.
 WINDOW_STEPS = 450  # Recorded: 15 s around the longest contact (the whole trial if shorter).
 LEAD_STEPS = 150  # ... starting this long before it.
@@ -103,13 +106,14 @@ def _write(out: pathlib.Path, name: str, method: str, seed: int, trial: int,
 
 
 def main(argv=None) -> None:
-  global ARGS
+  global ARGS, TEST
   parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
   parser.add_argument("run_dir")
   parser.add_argument("out_dir")
   parser.add_argument("--per-method", type=int, default=2)
   parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
-  parser.add_argument("--trials", type=int, default=60, help="easy trials screened per seed")
+  parser.add_argument("--trials", type=int, default=60, help="test trials screened per seed")
+  parser.add_argument("--test", default=TEST, choices=phases.TESTS, help="the test screened")
   parser.add_argument("--methods", default="sum,switch", help="the methods whose failures to find")
   parser.add_argument("--contrast", default="only_qg",
                       help="the method that must shoot in the same trial")
@@ -117,10 +121,11 @@ def main(argv=None) -> None:
   ARGS = TrainArgs.from_json(json.loads((pathlib.Path(options.run_dir) / "args.json").read_text()))
   ARGS = TrainArgs.from_json(ARGS.to_json() | dict(out=options.run_dir))
   methods, contrast_method = options.methods.split(","), options.contrast
+  TEST = options.test
   missing = [m for m in methods + [contrast_method] if m not in ARGS.methods]
   seeds = [int(s) for s in options.seeds.split(",")]
   if missing or TEST not in phases.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
-    raise SystemExit(f"{options.run_dir} lacks methods {missing}, the easy test or seeds "
+    raise SystemExit(f"{options.run_dir} lacks methods {missing}, the {TEST} test or seeds "
                      f"{seeds}; train it with --method only_qg,sum,switch,...")
   out = pathlib.Path(options.out_dir)
   out.mkdir(parents=True, exist_ok=True)

@@ -1,6 +1,6 @@
 """How strong is the goalkeeper? One run's methods against each scripted enemy.
 
-    python docs/experiments/goalkeeper_probe.py RUN_DIR [METHOD ...]
+    python docs/experiments/goalkeeper_probe.py RUN_DIR [METHOD ...] [--enemies=E1,E2]
 
 RUN_DIR is a finished run (its args.json and qtables/). Each method
 (default: only_qg, sum, soft_sum, gm_sarsa; ``still`` is a robot that always
@@ -11,7 +11,8 @@ so the shoot rates compare the enemies. For the goalkeeper it also reads the
 true poses at every decision: the share of decisions at which the keeper
 stands within `IN_PLACE` of its guard point (on the line from the goal's
 centre to the ball), and, for the goals, where the keeper was at the robot's
-last decision before the ball went in. Prints one JSON line per (seed,
+last decision before the ball went in; for every enemy, where the robot and
+the ball were at the last decision of the trials that missed. Prints one JSON line per (seed,
 method, enemy).
 """
 
@@ -44,6 +45,7 @@ IN_PLACE = 0.10  # metres from the guard point
 def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
   policy = _Still() if method == STILL else phases.build_policy(args, method, seed)
   decisions: dict[int, list] = {}
+  final: dict[int, tuple[float, float]] = {}  # Robot to ball, ball to goal, at the last decision.
 
   def chooser(trial):
     rng = phases.tie_breaking_rng(args, trial, seed)
@@ -51,6 +53,9 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
 
     def act(g, r, c, poses):
       now = poses()
+      robot, ball = np.array(now[names.ROBOT][:2]), np.array(now[names.BALL][:2])
+      final[trial] = (float(np.hypot(*(robot - ball))),
+                      float(np.hypot(ball[0], ball[1] - names.GOAL_LINE_Y)))
       if names.ENEMY in now and names.BALL in now:
         guard = enemy_lib.guard_points(np.array([now[names.BALL][:2]]))[0]
         keeper = np.array(now[names.ENEMY][:2])
@@ -71,6 +76,10 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
                 collisions_per_step=round(sum(o["collisions"] for o in outcomes) / steps, 4),
                 steps_to_shoot=round(float(np.mean([outcomes[t]["steps"] for t in goals])), 1)
                 if goals else None)
+  missed = np.array([final[t] for t in range(len(outcomes)) if t not in goals and t in final])
+  if len(missed):
+    record |= dict(missed_robot_to_ball_median=round(float(np.median(missed[:, 0])), 3),
+                   missed_ball_to_goal_median=round(float(np.median(missed[:, 1])), 3))
   if args.enemy_mode == "goalkeeper":
     everything = np.array([d for t in decisions.values() for d in t])
     last = np.array([decisions[t][-1] for t in goals if decisions[t]])
@@ -89,11 +98,13 @@ def main(argv: list[str]) -> None:
   if not argv:
     raise SystemExit(__doc__)
   run_dir = pathlib.Path(argv[0])
-  methods = tuple(argv[1:]) or DEFAULT_METHODS
+  options = [a for a in argv[1:] if a.startswith("--enemies=")]
+  enemies = tuple(options[-1].split("=", 1)[1].split(",")) if options else ENEMIES
+  methods = tuple(a for a in argv[1:] if a not in options) or DEFAULT_METHODS
   args = config.TrainArgs.from_json(json.loads((run_dir / "args.json").read_text()))
   for seed in args.seeds:
     for method in methods:
-      for enemy in ENEMIES:
+      for enemy in enemies:
         probed = config.TrainArgs.from_json(args.to_json() | dict(out=str(run_dir),
                                                                   enemy_mode=enemy))
         print(json.dumps(probe(probed, method, seed)), flush=True)
