@@ -192,19 +192,22 @@ class BatchedStaticEnemy(_Stateless):
     return np.zeros((self.num_envs, 2))
 
 
+_GOAL_CENTRE = np.array([0.0, names.GOAL_LINE_Y])
+_KEEPER_X_LIMIT = names.GOAL_HALF_WIDTH + names.ROBOT_HALF_WIDTH  # Across the goal mouth.
+_KEEPER_LINE_Y = names.GOAL_LINE_Y - names.ROBOT_RADIUS  # The keeper's goal line, in the field.
+
+
 def guard_points(ball_xy: np.ndarray) -> np.ndarray:
   """(N, 2) goalkeeper targets: on the line from the goal's centre to each ball,
   KEEPER_GUARD_DISTANCE from the centre or KEEPER_BALL_CLEARANCE short of the
   ball, whichever is nearer the goal, inside the field."""
-  goal = np.array([0.0, names.GOAL_LINE_Y])
-  offset = ball_xy - goal
+  offset = ball_xy - _GOAL_CENTRE
   norm = np.hypot(offset[:, 0], offset[:, 1])
   norm = np.where(norm == 0, 1.0, norm)
   depth = np.clip(np.minimum(KEEPER_GUARD_DISTANCE, norm - KEEPER_BALL_CLEARANCE), 0.0, None)
-  point = goal + depth[:, None] * offset / norm[:, None]
-  limit = names.GOAL_HALF_WIDTH + names.ROBOT_HALF_WIDTH
-  return np.stack([np.clip(point[:, 0], -limit, limit),
-                   np.minimum(point[:, 1], names.GOAL_LINE_Y - names.ROBOT_RADIUS)], axis=1)
+  point = _GOAL_CENTRE + depth[:, None] * offset / norm[:, None]
+  return np.stack([np.clip(point[:, 0], -_KEEPER_X_LIMIT, _KEEPER_X_LIMIT),
+                   np.minimum(point[:, 1], _KEEPER_LINE_Y)], axis=1)
 
 
 def distances_to_segments(points: np.ndarray, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
@@ -232,8 +235,7 @@ def keeper_targets(keeper_xy: np.ndarray, ball_xy: np.ndarray) -> tuple[np.ndarr
   way.
   """
   guard = guard_points(ball_xy)
-  goal = np.array([0.0, names.GOAL_LINE_Y])
-  away = _unit(ball_xy - goal)  # The ball's frame: from the goal through the ball ...
+  away = _unit(ball_xy - _GOAL_CENTRE)  # The ball's frame: from the goal through the ball ...
   across = np.stack([-away[:, 1], away[:, 0]], axis=1)  # ... and to its left.
   rel = keeper_xy - ball_xy
   around = np.arctan2(np.sum(rel * across, axis=1), np.sum(rel * away, axis=1))
@@ -263,15 +265,16 @@ class BatchedGoalkeeper(_Stateless):
     distance = np.hypot(*(target - keeper).T)
     holding = goal_side & (distance <= KEEPER_HOLD)
     to_ball = bearings(scenes.enemy, ball)
+    ball_distance = np.hypot(*(ball - keeper).T)
     angle = np.where(holding, to_ball, bearings(scenes.enemy, target))
     # Holding: face the ball, and push it back out when it comes within reach.
-    push = holding & (np.hypot(*(ball - keeper).T) <= KEEPER_PUSH_DISTANCE)
+    push = holding & (ball_distance <= KEEPER_PUSH_DISTANCE)
     hold = np.where(push[:, None], _STRAIGHT, 0.0)
     motors = np.where(holding[:, None], hold, steer_towards(angle, CHASE_STRAIGHT_DEG))
     spin = np.where((angle > 0)[:, None], _SPIN_LEFT, _SPIN_RIGHT)
     turn = np.abs(angle) > math.radians(KEEPER_TURN_IN_PLACE_DEG)
     # A turn in place this near the ball would sweep it with a corner: hold still.
-    cramped = holding & (np.hypot(*(ball - keeper).T) < KEEPER_PASS_CLEARANCE)
+    cramped = holding & (ball_distance < KEEPER_PASS_CLEARANCE)
     return np.where(turn[:, None], np.where(cramped[:, None], 0.0, spin), motors)
 
 
@@ -283,9 +286,8 @@ def keeper_start(poses: dict[str, Pose]) -> dict[str, Pose]:
     return poses
   ball, robot = np.array(poses[names.BALL][:2]), np.array(poses[names.ROBOT][:2])
   guard = guard_points(ball[None])[0]
-  limit = names.GOAL_HALF_WIDTH + names.ROBOT_HALF_WIDTH
-  line = np.stack([np.linspace(-limit, limit, KEEPER_START_POINTS),
-                   np.full(KEEPER_START_POINTS, names.GOAL_LINE_Y - names.ROBOT_RADIUS)], axis=1)
+  line = np.stack([np.linspace(-_KEEPER_X_LIMIT, _KEEPER_X_LIMIT, KEEPER_START_POINTS),
+                   np.full(KEEPER_START_POINTS, _KEEPER_LINE_Y)], axis=1)
   line = line[np.argsort(np.hypot(*(line - guard).T), kind="stable")]
   for x, y in np.concatenate([guard[None], line]):
     if (math.hypot(robot[0] - x, robot[1] - y) >= KEEPER_START_CLEARANCE
