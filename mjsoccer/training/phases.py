@@ -262,17 +262,23 @@ def batched_env_for(args: TrainArgs, task: str, num_envs: int, seed, table_seed:
   (``--enemy-mode learned``) is ``table_seed``'s, and plays shoot_avoid only:
   Q^r learns to avoid in avoid, where there is no ball to guard, against the
   paper's enemy."""
-  from mjsoccer.tasks import batched_env
   mode, table = args.enemy_mode, None
   if mode == LEARNED_ENEMY:
     if task == "shoot_avoid":
       table = load_table(args, "enemy", table_seed)
     else:
       mode = "paper"
-  return batched_env.BatchedVectorEnv(
-      task, num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=mode,
-      image_width=args.image_width, image_height=args.image_height, enemy_table=table,
-      max_hold_steps=args.max_hold_steps)
+  return batched_env(args, task, num_envs, seed, mode, enemy_table=table)
+
+
+def batched_env(args: TrainArgs, task: str, num_envs: int, seed, enemy_mode: str, **tables):
+  """A batched simulator of ``task`` with the run's threads, camera and hold
+  cap, against ``enemy_mode`` (``tables``: its enemy_table or robot_table)."""
+  from mjsoccer.tasks import batched_env as batched_env_lib
+  return batched_env_lib.BatchedVectorEnv(
+      task, num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=enemy_mode,
+      image_width=args.image_width, image_height=args.image_height,
+      max_hold_steps=args.max_hold_steps, **tables)
 
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:

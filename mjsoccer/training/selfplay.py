@@ -81,16 +81,6 @@ def _enemy_learner(args: TrainArgs, q: np.ndarray, steps: int) -> agents.Tabular
                                args.qg_discounting, agents.schedule_temperature(schedule))
 
 
-def _selfplay_env(args: TrainArgs, num_envs: int, seed, enemy_mode: str, **tables):
-  """shoot_avoid on the batched simulator with a table player: the enemy learning
-  against the robot's table ("learner", robot_table) or the robot against the
-  enemy's ("learned", enemy_table)."""
-  return batched_env.BatchedVectorEnv(
-      "shoot_avoid", num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=enemy_mode,
-      image_width=args.image_width, image_height=args.image_height,
-      max_hold_steps=args.max_hold_steps, **tables)
-
-
 def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.ndarray,
                 seed: int, round_index: int) -> dict:
   """One side learns ``selfplay_steps`` steps against the other's greedy table, in place."""
@@ -98,13 +88,13 @@ def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.nda
   rng = np.random.default_rng(env_seed + [1])
   steps = args.selfplay_steps
   if side == "enemy":
-    env = _selfplay_env(args, args.num_envs, env_seed, batched_env.ENEMY_LEARNER,
-                        robot_table=q_robot)
+    env = phases.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
+                             batched_env.ENEMY_LEARNER, robot_table=q_robot)
     learner = _enemy_learner(args, q_enemy, steps)
     rewards = loop.REWARDS[ENEMY_REWARDS]
   else:
-    env = _selfplay_env(args, args.num_envs, env_seed, batched_env.ENEMY_LEARNED,
-                        enemy_table=q_enemy)
+    env = phases.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
+                             batched_env.ENEMY_LEARNED, enemy_table=q_enemy)
     learner = phases.make_learner(args, "learn", q_robot, np.random.default_rng(env_seed + [2]),
                                   num_envs=env.num_envs)
     rewards = loop.REWARDS["combined"]
@@ -133,8 +123,8 @@ def meet(args: TrainArgs, q_robot: np.ndarray, q_enemy: np.ndarray, trials: int,
          seed, distance: float | None) -> dict:
   """Both greedy tables on common trials 0..trials-1: the robot's shoot rate
   and collisions per step, and the enemy's return per trial."""
-  env = _selfplay_env(args, min(args.num_envs, trials), [seed, _SALT],
-                      batched_env.ENEMY_LEARNED, enemy_table=q_enemy)
+  env = phases.batched_env(args, "shoot_avoid", min(args.num_envs, trials), [seed, _SALT],
+                           batched_env.ENEMY_LEARNED, enemy_table=q_enemy)
   result = greedy.run_greedy(env, q_robot.copy(), key="c", trials=trials, seed=seed,
                              max_hold_steps=args.max_hold_steps,
                              time_limit_steps=args.time_limit_steps, mission_distance=distance)
