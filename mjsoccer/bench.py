@@ -24,6 +24,16 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
 ``--sweep`` measures instead the throughput of a small sweep (`mjsoccer.sweep`)
 with 1 and 2 local workers and on a local Ray with 2 CPUs, and the ratios.
 
+``--compare-models REF`` times instead the bare physics of today's model
+against another, ``REF``: a git commit of this checkout (its ``models/``) or
+a folder with ``field.xml`` and ``robot.xml``. The two alternate round by
+round (``--rounds``), one MjData and then a batch of ``--num-envs`` on
+``--threads``, with the same placements and motor commands; it prints each
+one's control steps/s and the ratio (today's over REF's), per round and
+their median, so a noisy machine weighs on both alike::
+
+  python -m mjsoccer.bench --compare-models f15b6c3
+
 Targets on the 2-core CPU machine: ``env_over_bare <= 1.3``,
 ``env_steps_per_s >= 500``, ``trainer_steps_per_s >= 5000`` and
 ``trainer_over_bare >= 0.8``.
@@ -193,6 +203,35 @@ def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
   }
 
 
+def resolve_models(reference: str, stack) -> str:
+  """A folder holding ``reference``'s field.xml and robot.xml: ``reference``
+  itself when it is such a folder, else a git commit of the checkout that
+  holds the package's models (written into a temporary folder of ``stack``)."""
+  import pathlib
+  import subprocess
+  import tempfile
+  from mjsoccer.tasks import model as names
+  folder = pathlib.Path(reference)
+  if folder.is_dir():
+    missing = [f for f in ("field.xml", "robot.xml") if not (folder / f).is_file()]
+    if missing:
+      raise ValueError(f"--compare-models {reference}: the folder lacks {', '.join(missing)}; "
+                       "give a folder with field.xml and robot.xml, or a git commit")
+    return str(folder)
+  checkout = pathlib.Path(str(names.models_dir())).resolve().parent
+  target = pathlib.Path(stack.enter_context(tempfile.TemporaryDirectory()))
+  for filename in ("field.xml", "robot.xml"):
+    shown = subprocess.run(["git", "-C", str(checkout), "show", f"{reference}:models/{filename}"],
+                           capture_output=True, text=True)
+    if shown.returncode:
+      raise ValueError(f"--compare-models {reference}: neither a folder nor a commit whose "
+                       f"models/{filename} git can show in {checkout} "
+                       f"({shown.stderr.strip() or 'git failed'}); give a folder with "
+                       "field.xml and robot.xml, or a commit of this checkout")
+    (target / filename).write_text(shown.stdout)
+  return str(target)
+
+
 def main(argv=None) -> int:
   parser = argparse.ArgumentParser(prog="python -m mjsoccer.bench", description=__doc__,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -210,7 +249,29 @@ def main(argv=None) -> int:
   parser.add_argument("--sweep", action="store_true",
                       help="measure sweep throughput (1, 2 local workers; Ray on 2 CPUs)")
   parser.add_argument("--sweep-runs", type=int, default=4, help="runs of the --sweep sweep")
+  parser.add_argument("--compare-models", metavar="COMMIT_OR_FOLDER", default=None,
+                      help="time today's model against another (a git commit or a folder "
+                           "with field.xml and robot.xml), interleaved; prints the ratio")
+  parser.add_argument("--rounds", type=int, default=9,
+                      help="alternating rounds of --compare-models (--steps control steps "
+                           "each)")
   args = parser.parse_args(argv)
+  if args.compare_models is not None:
+    import contextlib
+    from mjsoccer.tasks import batched_bench
+    if args.rounds < 1 or args.steps < 10:
+      parser.error("--rounds must be positive and --steps at least 10")
+    with contextlib.ExitStack() as stack:
+      try:
+        reference = resolve_models(args.compare_models, stack)
+      except ValueError as error:
+        parser.error(str(error))
+      report = batched_bench.compare_models(
+          reference, None, task=args.task, steps=args.steps, rounds=args.rounds,
+          num_envs=args.num_envs, nthread=args.threads, seed=args.seed)
+    report["reference"] = args.compare_models
+    print(json.dumps(report, indent=2))
+    return 0
   if args.sweep:
     if args.sweep_runs < 1:
       parser.error(f"--sweep-runs {args.sweep_runs} must be positive")

@@ -10,7 +10,14 @@
 -->
 <mujoco model="field">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0033333333333333335" integrator="implicitfast" cone="pyramidal"/>
+  <!-- 1/150 s, five physics steps per 1/30 s control step (mjsoccer.tasks.soccer
+       derives the substeps from it). It was 1/300 s x 10: half the steps ran one
+       MjData at 2.25x the control steps/s, and with the floor-only tyre spheres
+       and the contact filters of robot.xml 2.9x (random motors, one run on a
+       2-core machine). The world stays the same within the figures of
+       tests/test_world_figures.py (drive, spin, roll-out, push, contacts); the
+       contacts' default time constant, 0.02 s, is still 3 timesteps. -->
+  <option timestep="0.006666666666666667" integrator="implicitfast" cone="pyramidal"/>
   <visual>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0 0 0"/>
     <quality shadowsize="0"/>
@@ -21,11 +28,16 @@
 
   <default>
     <default class="field">
+      <!-- Contact bits (see robot.xml): 1 "floor", 2 "bodies". Walls and goal meet
+           the bodies (shells and ball); the floor meets what robot.xml lets touch
+           it (tyres, casters) and the ball. -->
       <default class="wall">
-        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"/>
+        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"
+              contype="2" conaffinity="2"/>
       </default>
       <default class="goal">
-        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"/>
+        <geom type="box" material="wall_paint" condim="3" friction="0.3 0.005 0.0001"
+              contype="2" conaffinity="2"/>
       </default>
     </default>
   </default>
@@ -43,7 +55,7 @@
            diffuse="0.5 0.5 0.5" specular="0 0 0"/>
     <camera name="overhead" pos="0 0.05 2.9" xyaxes="1 0 0 0 1 0" fovy="46"/>
     <geom name="floor" class="field" type="plane" size="1.6 1.6 0.05" material="outside"
-          condim="3" friction="0.8 0.005 0.0001"/>
+          condim="3" friction="0.8 0.005 0.0001" contype="1" conaffinity="0"/>
     <geom name="turf" class="field" type="box" size="1 1 0.0005" pos="0 0 -0.0004"
           material="turf" contype="0" conaffinity="0"/>
 
@@ -75,7 +87,7 @@
            a = (5/7) g mu / r: at 3e-4 m the ball still rolled at 0.27 m/s after 5 s, so
            every touch was a kick to the nearest wall. -->
       <geom name="ball_geom" type="sphere" size="0.03" mass="0.045" material="ball_paint"
-            condim="6" friction="0.6 0.005 0.001"/>
+            condim="6" friction="0.6 0.005 0.001" contype="2" conaffinity="3"/>
     </body>
 
   </worldbody>

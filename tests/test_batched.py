@@ -318,8 +318,8 @@ def test_stepping_a_subset_freezes_the_others_and_keeps_the_active_futures():
 
 def test_the_batch_keeps_the_tasks_timestep_and_substeps():
   sims = BatchedSoccerPhysics("shoot_avoid", 2)
-  assert sims.substeps == soccer.PHYSICS_SUBSTEPS == 10
-  assert sims.model.opt.timestep == pytest.approx(1 / 300, rel=1e-12)
+  assert sims.substeps == soccer.PHYSICS_SUBSTEPS == 5
+  assert sims.model.opt.timestep == pytest.approx(1 / 150, rel=1e-12)
   assert sims.model.opt.timestep * sims.substeps == pytest.approx(soccer.CONTROL_TIMESTEP)
 
 

@@ -14,6 +14,7 @@ from mjsoccer.tasks import soccer
 from mjsoccer.tasks.physics import SoccerPhysics, vertical_fov_deg
 
 MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
+VISIBLE_GROUP_MAX = 2  # MuJoCo's renderer shows geom groups 0-2 by default.
 NAMED_TAGS = ("body", "joint", "geom", "camera", "site", "motor", "velocity",
               "position", "material", "light", "texture", "mesh")
 
@@ -77,6 +78,9 @@ def test_enemy_is_painted_yellow_everywhere():
   model = soccer.make_physics(soccer.TASK_KINDS["shoot_avoid"]).model.ptr
   root = model.body_rootid[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "enemy/")]
   for geom in range(model.ngeom):
+    if model.geom_group[geom] > VISIBLE_GROUP_MAX:
+      assert model.geom_rgba[geom][3] == 0  # A hidden contact shape.
+      continue
     if model.body_rootid[model.geom_bodyid[geom]] == root:
       rgba = model.mat_rgba[model.geom_matid[geom]]
       assert tuple(rgba) == pytest.approx(names.ENEMY_RGBA)
@@ -103,12 +107,12 @@ def test_robot_drives_forward_and_turns():
   physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
   physics.set_pose("ball", 0.8, 0.8)
   physics.set_motors("robot", 1, 1)
-  physics.step(300)  # 1 s
+  physics.step(30 * soccer.PHYSICS_SUBSTEPS)  # 1 s
   x, y, yaw = physics.pose("robot")
   assert 0.2 < y + 0.5 < 0.35  # about 0.26 m/s
   assert abs(x) < 0.02 and abs(yaw - math.pi / 2) < 0.05
   physics.set_motors("robot", -1, 1)
-  physics.step(60)  # 0.2 s, turning left in place
+  physics.step(6 * soccer.PHYSICS_SUBSTEPS)  # 0.2 s, turning left in place
   assert physics.pose("robot")[2] > yaw + 0.4
 
 
@@ -162,6 +166,6 @@ def test_a_rolling_ball_stops_within_about_half_a_metre():
   data.qvel[dof:dof + 6] = (0.0, 0.3, 0.0, -0.3 / 0.03, 0.0, 0.0)  # Rolling along +y.
   mujoco.mj_forward(model, data)
   start = data.qpos[qpos + 1]
-  mujoco.mj_step(model, data, 300 * 8)  # 8 s.
+  mujoco.mj_step(model, data, 30 * soccer.PHYSICS_SUBSTEPS * 8)  # 8 s.
   assert abs(data.qvel[dof + 1]) < 0.01
   assert 0.4 < data.qpos[qpos + 1] - start < 0.8

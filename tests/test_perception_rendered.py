@@ -105,10 +105,13 @@ def test_ball_hidden_behind_the_enemy_is_occluded_in_the_combined_state():
   env = _scene("shoot_avoid")
   env.physics.set_pose("robot", 0.0, -0.6, math.pi / 2)
   env.physics.set_pose("enemy", -0.6, 0.2, 0.0)
-  env.physics.set_pose("ball", 0.0, 0.2)
+  # Just behind the enemy's shell: farther back the top of the ball shows over
+  # the shell (the camera is higher than both; at y = 0.2 a 4-pixel sliver).
+  env.physics.set_pose("ball", 0.0, 0.08)
   assert states.ball_label(_look(env)[0]).startswith("ball:center/")
   env.physics.set_pose("enemy", 0.0, -0.05, 0.0)  # Now between the robot and the ball.
-  env.step(STOP)
+  for _ in range(3):  # Settled on its wheels, as it stands in a trial.
+    env.step(STOP)
   percept = env.task.last_percept
   assert percept.ball_code == states.BALL_OCCLUDED
   assert states.is_occluded_substate(percept.state_c)

@@ -213,6 +213,11 @@ def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.nd
   grouped_update(q.reshape(-1), s * N_ACTIONS + a, target, alpha)
 
 
+_DISTINCT_CHECK_MAX_SIZE = 256
+"""Batches up to this size are checked for repeated entries with a Python set
+(a few microseconds), which spares `np.unique` when there are none."""
+
+
 def grouped_update(values: np.ndarray, index: np.ndarray, target: np.ndarray,
                    alpha: float) -> None:
   """``values[index[i]]`` moves towards ``target[i]`` at rate ``alpha``, in place.
@@ -221,6 +226,12 @@ def grouped_update(values: np.ndarray, index: np.ndarray, target: np.ndarray,
   ``v <- (1-alpha)^c v + (1 - (1-alpha)^c) mean(target)``.
   """
   if index.size == 0:
+    return
+  if index.size <= _DISTINCT_CHECK_MAX_SIZE and len(set(index.tolist())) == index.size:
+    # No entry twice (the usual small batch): c = 1 for each, the same
+    # arithmetic as below without the grouping.
+    keep = 1.0 - alpha
+    values[index] = keep * values[index] + (1.0 - keep) * target
     return
   entries, inverse, counts = np.unique(index, return_inverse=True, return_counts=True)
   mean_target = np.bincount(inverse, weights=target, minlength=entries.size) / counts

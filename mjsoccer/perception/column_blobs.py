@@ -95,6 +95,20 @@ class BlobMeasure:
         values[scenes] = getattr(found, name)
     return (GoalFeatureBatch if goal else ObjectFeatureBatch)(**fields)
 
+  def scene_objects(self, ball: np.ndarray, goal: np.ndarray, enemy: np.ndarray):
+    """(ball, goal, enemy) feature batches of three (N, W) column masks,
+    measured in one pass over their 3N rows (the same numbers as three
+    calls, at about the cost of one)."""
+    n = len(goal)
+    found = self(np.concatenate([ball, goal, enemy]), goal=True)
+    def rows(k: int) -> dict:
+      return {name: getattr(found, name)[k * n:(k + 1) * n]
+              for name in ("visible", "centroid_x", "area", "bbox")}
+    return (ObjectFeatureBatch(**rows(0)),
+            GoalFeatureBatch(**rows(1), left_edge_height=found.left_edge_height[n:2 * n],
+                             right_edge_height=found.right_edge_height[n:2 * n]),
+            ObjectFeatureBatch(**rows(2)))
+
   def _measure(self, masks: np.ndarray, goal: bool):
     n = masks.shape[0]
     counts = np.bitwise_count(masks)

@@ -40,6 +40,10 @@ MIN_FACE_DEPTH = 0.05  # Metres; the goal face is cut where it gets nearer.
 _THIRD_SAMPLE_SHIFT = 0.25  # Pixels between the 2nd and 3rd sample across.
 
 
+_SAMPLE_DX = np.array([dx for dx, _ in MSAA_SAMPLES])[:, None, None]
+_SAMPLE_DY = np.array([dy for _, dy in MSAA_SAMPLES])[:, None, None]
+
+
 def _half_blue_brightness_ratio(goal_rgb, frame_rgb, s_min: int) -> float:
   """Least face/frame brightness ratio at which a half-blue, half-white
   pixel keeps the goal's minimum saturation: with face colour ``L c`` and
@@ -226,16 +230,13 @@ class GoalRaster:
                                           left_shift)
     u_right = (u_tr + u_br) / 2 - np.where(swap[:, None], left_shift,
                                            right_shift)
-    tops, bottoms, outsides = [], [], []
-    for dx, dy in MSAA_SAMPLES:
-      x = view.pixel_centres + dx
-      outside = (x < u_left) | (x > u_right)
-      outsides.append(outside)
-      tops.append(np.where(outside, np.inf, v_tl + (x - u_tl) * top_slope - dy))
-      bottoms.append(np.where(outside, -np.inf,
-                              v_bl + (x - u_bl) * bottom_slope - dy))
+    # Every sample at once: (samples, M, W).
+    x = view.pixel_centres + _SAMPLE_DX
+    outsides = (x < u_left) | (x > u_right)
+    tops = np.where(outsides, np.inf, v_tl + (x - u_tl) * top_slope - _SAMPLE_DY)
+    bottoms = np.where(outsides, -np.inf, v_bl + (x - u_bl) * bottom_slope - _SAMPLE_DY)
     first = _second_smallest(*tops)
-    stop = -_second_smallest(*(-b for b in bottoms))
+    stop = -_second_smallest(*-bottoms)
     return first, stop, tops, outsides
 
   def _frame_edge_shifts(self, camera_pos, camera_mat):

@@ -168,10 +168,10 @@ class Projector:
     self._enemy_centre = (self._enemy_lower + self._enemy_upper) / 2
     self._enemy_radius = float(np.linalg.norm(self._enemy_upper
                                               - self._enemy_lower) / 2)
-    self._enemy_boxes = list(zip(np.asarray(enemy.box_centres, float),
-                                 np.asarray(enemy.box_half_sizes, float)))
-    self._enemy_spheres = list(zip(np.asarray(enemy.sphere_centres, float),
-                                   np.asarray(enemy.sphere_radii, float)))
+    self._enemy_box_centres = np.asarray(enemy.box_centres, float)
+    self._enemy_box_halves = np.asarray(enemy.box_half_sizes, float)[:, None, :]
+    self._enemy_sphere_centres = np.asarray(enemy.sphere_centres, float)
+    self._enemy_sphere_radii = np.asarray(enemy.sphere_radii, float)[:, None, None]
 
   @property
   def camera(self) -> CameraModel:
@@ -183,15 +183,16 @@ class Projector:
 
   # --- Spheres ---------------------------------------------------------------
 
-  def _sphere_rows(self, centre_cam, radius: float, growth: EdgeGrowth):
-    """(top, bottom) slopes (M, W) of a sphere, centre (M, 3) in camera
-    coordinates; top < bottom in columns that miss it.
+  def _sphere_rows(self, centre_cam, radius, growth: EdgeGrowth):
+    """(top, bottom) slopes (..., M, W) of spheres, centres (..., M, 3) in
+    camera coordinates (a radius each: a number or (..., 1, 1)); top <
+    bottom in columns that miss them.
 
     A ray (a, b, -1) meets a sphere (centre c, radius r) when ``(c . ray)^2
     >= (|c|^2 - r^2) |ray|^2`` on the side in front: a quadratic in b for
     each column's a.
     """
-    cx, cy, cz = (centre_cam[:, k:k + 1] for k in range(3))
+    cx, cy, cz = (centre_cam[..., k:k + 1] for k in range(3))
     radius = radius + growth.side / self._focal * -cz
     spread = cx**2 + cz**2 - radius**2  # > 0: off the camera's vertical.
     reach = spread + cy**2  # |c|^2 - r^2
@@ -226,9 +227,10 @@ class Projector:
 
   def _box_rows(self, planes, camera_pos, centre, heading, half,
                 growth: EdgeGrowth):
-    """(top, bottom) slopes (M, W) of an upright box; top < bottom in
-    columns that miss it. ``centre`` (M, 3) world; ``heading`` (M, 2) the
-    unit horizontal direction of its first axis; ``half`` (M, 3) half sizes.
+    """(top, bottom) slopes (..., M, W) of upright boxes; top < bottom in
+    columns that miss them. ``centre`` (..., M, 3) world; ``heading`` (M, 2)
+    the unit horizontal direction of their first axis; ``half`` (..., M, 3)
+    (or (..., 1, 3)) half sizes.
     The footprint grows by ``growth.side`` pixels at its centre's distance.
 
     In each column's vertical plane the box is a rectangle: the ray's
@@ -237,17 +239,17 @@ class Projector:
     above the camera, at the far end when below.
     """
     dx, dy, alpha, gamma, beta, delta = planes
-    offset = centre[:, :2] - camera_pos[:, :2]
-    half_x, half_y = half[:, 0:1], half[:, 1:2]
+    offset = centre[..., :2] - camera_pos[:, :2]
+    half_x, half_y = half[..., 0:1], half[..., 1:2]
     if growth.side:
-      spread = growth.side / self._focal * np.hypot(offset[:, 0:1],
-                                                    offset[:, 1:2])
+      spread = growth.side / self._focal * np.hypot(offset[..., 0:1],
+                                                    offset[..., 1:2])
       half_x, half_y = half_x + spread, half_y + spread
     hx, hy = heading[:, 0:1], heading[:, 1:2]
     t_near = t_far = None
     with np.errstate(divide="ignore", invalid="ignore"):
       for (px, py), extent in (((hx, hy), half_x), ((-hy, hx), half_y)):
-        middle = px * offset[:, 0:1] + py * offset[:, 1:2]
+        middle = px * offset[..., 0:1] + py * offset[..., 1:2]
         inverse_speed = 1.0 / (px * dx + py * dy)
         first = (middle - extent) * inverse_speed
         second = (middle + extent) * inverse_speed
@@ -257,8 +259,8 @@ class Projector:
       np.maximum(t_near, self._camera.near, out=t_near)
       seen = t_near <= t_far
       w_near, w_far = 1.0 / t_near, 1.0 / t_far
-    rise = centre[:, 2:3] - camera_pos[:, 2:3]
-    top_dz, bottom_dz = rise + half[:, 2:3], rise - half[:, 2:3]
+    rise = centre[..., 2:3] - camera_pos[:, 2:3]
+    top_dz, bottom_dz = rise + half[..., 2:3], rise - half[..., 2:3]
     top_s = np.maximum(top_dz * w_near, top_dz * w_far)
     bottom_s = np.minimum(bottom_dz * w_near, bottom_dz * w_far)
     top = (alpha + beta * top_s) / (gamma + delta * top_s) + (
@@ -283,20 +285,21 @@ class Projector:
     planes = self._column_planes(camera_mat)
     heading = enemy_mat[:, :2, 0]
     heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
-    m = len(camera_pos)
-    parts = [self._box_rows(planes, camera_pos, enemy_pos + enemy_mat @ centre,
-                            heading, np.broadcast_to(half, (m, 3)), growth)
-             for centre, half in self._enemy_boxes]
-    parts += [self._sphere_rows(self._view.to_camera(enemy_pos + enemy_mat @ centre,
-                                                camera_pos, camera_mat),
-                                radius, growth)
-              for centre, radius in self._enemy_spheres]
+    # Every box at once, then every sphere: (parts, M, W).
+    box_tops, box_bottoms = self._box_rows(
+        planes, camera_pos, np.stack([enemy_pos + enemy_mat @ centre
+                                      for centre in self._enemy_box_centres]),
+        heading, self._enemy_box_halves, growth)
+    sphere_centres = np.stack([self._view.to_camera(enemy_pos + enemy_mat @ centre,
+                                                    camera_pos, camera_mat)
+                               for centre in self._enemy_sphere_centres])
+    sphere_tops, sphere_bottoms = self._sphere_rows(sphere_centres,
+                                                    self._enemy_sphere_radii, growth)
+    tops = np.concatenate([box_tops, sphere_tops])
+    bottoms = np.concatenate([box_bottoms, sphere_bottoms])
     # The parts touch: in each column their union is one run of rows.
-    top, bottom = parts[0][0], np.full_like(parts[0][1], np.inf)
-    for part_top, part_bottom in parts:
-      np.maximum(top, part_top, out=top)
-      np.minimum(bottom, np.where(part_top > -np.inf, part_bottom, np.inf),
-                 out=bottom)
+    top = tops.max(axis=0)
+    bottom = np.where(tops > -np.inf, bottoms, np.inf).min(axis=0)
     return self._view.slope_masks(top, bottom)
 
   def _ball_in_front(self, camera_pos, ball_pos, enemy_pos, enemy_mat):
@@ -371,8 +374,7 @@ class Projector:
         under = both[~front]  # ... or the enemy hides part of the ball.
         ball[under] &= ~enemy[under]
     empty = np.zeros_like(goal)
-    return FeatureBatch(
-        ball=self._measure(empty if ball is None else ball),
-        goal=self._measure(goal, goal=True),
-        enemy=self._measure(empty if enemy is None else enemy),
-        width=self._camera.width, height=self._camera.height)
+    ball, goal, enemy = self._measure.scene_objects(
+        empty if ball is None else ball, goal, empty if enemy is None else enemy)
+    return FeatureBatch(ball=ball, goal=goal, enemy=enemy,
+                        width=self._camera.width, height=self._camera.height)

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 
 import mujoco
 import numpy as np
@@ -119,8 +118,7 @@ class BatchedSoccerPhysics:
     self.enemy_mode = enemy_mode
     xml = names.scene_xml(with_ball=self.kind.with_ball, with_enemy=self.kind.with_enemy)
     self.model = mujoco.MjModel.from_xml_string(xml)
-    self.substeps = soccer.PHYSICS_SUBSTEPS
-    assert math.isclose(self.model.opt.timestep * self.substeps, soccer.CONTROL_TIMESTEP)
+    self.substeps = soccer.substeps_for(self.model.opt.timestep)
     self._batch = mj_batch.Batch(self.model, self.num_envs, nthread, persistent=True)
     self._qpos = self._batch.bind("qpos")
     self._ctrl = self._batch.bind("ctrl")

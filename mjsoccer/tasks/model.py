@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import importlib.resources
+import pathlib
 
 from dm_control import mjcf
 
@@ -56,9 +57,13 @@ def models_dir():
     return importlib.resources.files("mjsoccer").joinpath("..", "models")
 
 
-def _read_model(filename: str):
-  path = models_dir() / filename
+def _read_model(filename: str, folder=None):
+  path = (models_dir() if folder is None else pathlib.Path(folder)) / filename
   if not path.is_file():
+    if folder is not None:
+      raise FileNotFoundError(
+          f"MJCF model {filename!r} not found in {folder}; give a folder that holds "
+          "field.xml and robot.xml (a copy of mjsoccer's models/)")
     raise FileNotFoundError(
         f"MJCF model {filename!r} not found in {path.parent}; reinstall mjsoccer "
         "(pip install -e .) so its models/ folder ships with the package")
@@ -66,14 +71,18 @@ def _read_model(filename: str):
     return mjcf.from_path(str(real_path))
 
 
-def build_scene(*, with_ball: bool, with_enemy: bool) -> mjcf.RootElement:
-  """The MJCF scene: field and robot, plus the ball and the enemy if asked."""
-  field = _read_model("field.xml")
+def build_scene(*, with_ball: bool, with_enemy: bool, models=None) -> mjcf.RootElement:
+  """The MJCF scene: field and robot, plus the ball and the enemy if asked.
+
+  ``models``: a folder with other ``field.xml`` and ``robot.xml`` (e.g. an
+  older commit's, for `mjsoccer.bench --compare-models`); None: the package's.
+  """
+  field = _read_model("field.xml", models)
   if not with_ball:
     field.find("body", BALL).remove()
   chassis = {}
   for name in [ROBOT] + ([ENEMY] if with_enemy else []):
-    robot = _read_model("robot.xml")
+    robot = _read_model("robot.xml", models)
     robot.model = name
     if name == ENEMY:
       # Yellow from every side: paint every material of the robot.
@@ -91,6 +100,7 @@ def build_scene(*, with_ball: bool, with_enemy: bool) -> mjcf.RootElement:
 
 
 @functools.lru_cache(maxsize=None)
-def scene_xml(*, with_ball: bool, with_enemy: bool) -> str:
+def scene_xml(*, with_ball: bool, with_enemy: bool, models: str | None = None) -> str:
   """The compiled-ready XML string of a scene (cached: it never changes)."""
-  return build_scene(with_ball=with_ball, with_enemy=with_enemy).to_xml_string()
+  return build_scene(with_ball=with_ball, with_enemy=with_enemy,
+                     models=models).to_xml_string()

@@ -1,8 +1,8 @@
 """The soccer tasks: shoot, avoid, and shoot while avoiding (sections 4-5).
 
 Actions are `mjsoccer.tasks.actions`' nine (left, right) motor pairs, as a
-``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: ten
-physics substeps of 1/300 s, then one render of the robot camera.
+``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: five
+physics substeps of 1/150 s, then one render of the robot camera.
 
 The states come from the rendered image (``state_source="rendered"``, the
 default) or, without rendering, from the camera's and the objects' poses
@@ -53,7 +53,7 @@ from mjsoccer.tasks import projected
 from mjsoccer.tasks.physics import SoccerPhysics
 
 CONTROL_TIMESTEP = 1 / 30  # The paper's video rate.
-PHYSICS_SUBSTEPS = 10  # field.xml's timestep is 1/300 s.
+PHYSICS_SUBSTEPS = 5  # field.xml's timestep is 1/150 s (`substeps_for`).
 REWARD_GOAL = 3.0
 REWARD_COLLISION = -1.0
 DEFAULT_TIME_LIMIT_STEPS = 1000
@@ -280,6 +280,16 @@ class SoccerTask(base.Task):
     if self._steps >= self._options.time_limit_steps:
       return 1.0
     return None
+
+
+def substeps_for(timestep: float) -> int:
+  """Physics steps in one control step for a model of this ``timestep`` (s)."""
+  substeps = round(CONTROL_TIMESTEP / timestep)
+  if substeps < 1 or not np.isclose(substeps * timestep, CONTROL_TIMESTEP):
+    raise ValueError(f"a model timestep of {timestep} s does not divide the 1/30 s "
+                     "control step; set field.xml's <option timestep> to 1/30 s "
+                     "divided by a whole number")
+  return substeps
 
 
 def make_physics(kind: TaskKind) -> SoccerPhysics:

@@ -166,13 +166,19 @@ class TabularLearner:
       return
     buffer = self.replay
     buffer.add(held.state, held.action, held.hold_return, held.bootstrap, next_states, terminal)
-    for _ in range(self.replay_updates):
-      # One replayed transition per real one, applied as a batch, so a pair
-      # drawn twice in a round is updated twice (as c grouped updates).
-      i = self.replay_rng.integers(buffer.size, size=len(held))
-      q_learning.batch_update(self.q, buffer.state[i], buffer.action[i], buffer.reward[i],
-                              buffer.bootstrap[i], buffer.next_state[i], buffer.terminal[i],
-                              self.alpha, self.backup)
+    if not self.replay_updates:
+      return
+    # Each round replays one stored transition per real one, applied as a
+    # batch, so a pair drawn twice in a round is updated twice (as c grouped
+    # updates); the rounds follow each other. Every round's draws are taken
+    # at once (the generator gives the same numbers as one call per round)
+    # and gathered in one go.
+    drawn = self.replay_rng.integers(buffer.size, size=(self.replay_updates, len(held)))
+    state, action, reward, bootstrap, next_state, terminal = (
+        getattr(buffer, name)[drawn] for name in _BUFFER_FIELDS)
+    for k in range(self.replay_updates):
+      q_learning.batch_update(self.q, state[k], action[k], reward[k], bootstrap[k],
+                              next_state[k], terminal[k], self.alpha, self.backup)
 
 
 def schedule_temperature(schedule: exploration.TemperatureSchedule) -> Temperature:
