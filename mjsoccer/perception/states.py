@@ -112,7 +112,15 @@ def encode_g(ball_code: int, goal_code: int) -> int:
 
 
 def encode_g_batch(ball_code, goal_code):
-  """`encode_g` of arrays of codes (not checked: the hot path of batches)."""
+  """`encode_g` of arrays of codes (not checked: the hot path of batches).
+
+  One lookup in a table of every (ball, goal) code pair, built once from
+  `_encode_g_formula`.
+  """
+  return _G_TABLE[ball_code, goal_code]
+
+
+def _encode_g_formula(ball_code, goal_code):
   ball_code, goal_code = np.asarray(ball_code), np.asarray(goal_code)
   ball_seen = ball_code < N_BALL_VISIBLE
   goal_seen = goal_code < N_GOAL_VISIBLE
@@ -153,14 +161,25 @@ def encode_c(ball_code: int, goal_code: int, enemy_code: int) -> int:
 
 
 def encode_c_batch(ball_code, goal_code, enemy_code):
-  """`encode_c` of arrays of codes (not checked: the hot path of batches)."""
+  """`encode_c` of arrays of codes (not checked: the hot path of batches);
+  a lookup in a table of every code triple (`_encode_c_formula`)."""
+  return _C_TABLE[ball_code, goal_code, enemy_code]
+
+
+def _encode_c_formula(ball_code, goal_code, enemy_code):
   ball_code = np.asarray(ball_code)
   occluded = ball_code == BALL_OCCLUDED
-  product = encode_g_batch(np.where(occluded, 0, ball_code),
-                           goal_code) * N_STATES_R + enemy_code
+  product = _encode_g_formula(np.where(occluded, 0, ball_code),
+                              goal_code) * N_STATES_R + enemy_code
   return np.where(occluded,
                   N_STATES_PRODUCT + np.asarray(goal_code) * N_ENEMY_VISIBLE
                   + enemy_code, product)
+
+
+_G_TABLE = _encode_g_formula(*np.meshgrid(np.arange(N_BALL_CODES), np.arange(N_GOAL_CODES),
+                                          indexing="ij"))
+_C_TABLE = _encode_c_formula(*np.meshgrid(np.arange(N_BALL_CODES), np.arange(N_GOAL_CODES),
+                                          np.arange(N_ENEMY_CODES), indexing="ij"))
 
 
 def decode_c(index: int) -> tuple[int, int, int]:

@@ -28,7 +28,8 @@ def vertical_fov_deg(width: int, height: int,
 
 def yaw_from_quat(quat: np.ndarray) -> np.ndarray:
   """Heading (radians) of (..., 4) (w, x, y, z) quaternions about the vertical."""
-  w, x, y, z = np.moveaxis(np.asarray(quat), -1, 0)
+  quat = np.asarray(quat)
+  w, x, y, z = quat[..., 0], quat[..., 1], quat[..., 2], quat[..., 3]
   return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
@@ -100,8 +101,9 @@ class SoccerPhysics(engine.Physics):
     """Sets wheel commands of "robot" or "enemy", each in [-1, 1] of full speed."""
     self._check_object(name)
     left_id, right_id = self._ids["motors"][name]
-    self.data.ctrl[left_id] = float(np.clip(left, -1, 1)) * names.MOTOR_SPEED
-    self.data.ctrl[right_id] = float(np.clip(right, -1, 1)) * names.MOTOR_SPEED
+    ctrl = self.data.ptr.ctrl
+    ctrl[left_id] = min(max(float(left), -1.0), 1.0) * names.MOTOR_SPEED
+    ctrl[right_id] = min(max(float(right), -1.0), 1.0) * names.MOTOR_SPEED
 
   # --- Events ----------------------------------------------------------------
 
