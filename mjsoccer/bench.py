@@ -34,7 +34,10 @@ their median, so a noisy machine weighs on both alike::
 
   python -m mjsoccer.bench --compare-models f15b6c3
 
-Targets on the 2-core CPU machine: ``env_over_bare <= 1.3``,
+The rendered env and its bare limit alternate in `RENDER_ROUNDS` chunks; the
+ratio is the median of the chunks' ratios.
+
+Targets on the 2-core CPU machine: ``env_over_bare <= 1.1``,
 ``env_steps_per_s >= 500``, ``trainer_steps_per_s >= 5000`` and
 ``trainer_over_bare >= 0.8``.
 """
@@ -44,13 +47,15 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import statistics
 import time
 
 import mjsoccer
 from mjsoccer import tasks
 
 ENV_TARGET_STEPS_PER_S = 500
-RATIO_TARGET = 1.3
+RATIO_TARGET = 1.1
+RENDER_ROUNDS = 7  # Alternating chunks of the rendered env and its bare limit.
 TRAINER_TARGET_STEPS_PER_S = 5000
 TRAINER_RATIO_TARGET = 0.8
 
@@ -81,27 +86,77 @@ def _bare_model(task: str):
   return model, mujoco.MjData(model)
 
 
-def _time_bare(task: str, steps: int, width: int, height: int) -> float:
-  import mujoco
-  from mjsoccer.tasks import model as names
-  from mjsoccer.tasks import soccer
-  from mjsoccer.tasks.physics import vertical_fov_deg
-  model, data = _bare_model(task)
-  camera = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA)
-  model.cam_fovy[camera] = vertical_fov_deg(width, height)
-  renderer = mujoco.Renderer(model, height, width)
-  for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
-               mujoco.mjtRndFlag.mjRND_SKYBOX):
-    renderer.scene.flags[flag] = 0
-  mujoco.mj_forward(model, data)
-  start = time.perf_counter()
-  for _ in range(steps):
-    mujoco.mj_step(model, data, soccer.PHYSICS_SUBSTEPS)
-    renderer.update_scene(data, camera=camera)
-    renderer.render()
-  elapsed = time.perf_counter() - start
-  renderer.close()
-  return elapsed / steps
+class _BareLimit:
+  """The rendered env's floor: the model's substeps in one ``mj_step`` and one
+  ``mujoco.Renderer`` render of the robot camera per control step."""
+
+  def __init__(self, task: str, width: int, height: int):
+    import mujoco
+    from mjsoccer.tasks import model as names
+    from mjsoccer.tasks.physics import vertical_fov_deg
+    self.model, self.data = _bare_model(task)
+    self.camera = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, names.ROBOT_CAMERA)
+    self.model.cam_fovy[self.camera] = vertical_fov_deg(width, height)
+    self.renderer = mujoco.Renderer(self.model, height, width)
+    for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                 mujoco.mjtRndFlag.mjRND_SKYBOX):
+      self.renderer.scene.flags[flag] = 0
+    mujoco.mj_forward(self.model, self.data)
+
+  def time(self, steps: int) -> float:
+    import mujoco
+    from mjsoccer.tasks import soccer
+    substeps = soccer.substeps_for(self.model.opt.timestep)
+    start = time.perf_counter()
+    for _ in range(steps):
+      mujoco.mj_step(self.model, self.data, substeps)
+      self.renderer.update_scene(self.data, camera=self.camera)
+      self.renderer.render()
+    return (time.perf_counter() - start) / steps
+
+  def close(self) -> None:
+    self.renderer.close()
+
+
+class _RenderedEnv:
+  """The rendered dm_control env stepped by random actions, in chunks."""
+
+  def __init__(self, task: str, width: int, height: int, seed: int):
+    import numpy as np
+    self.env = tasks.load(task, seed=seed, image_width=width, image_height=height)
+    self.env.reset()
+    self.rng = np.random.default_rng(seed)
+
+  def time(self, steps: int) -> float:
+    import numpy as np
+    actions = self.rng.integers(0, tasks.NUM_ACTIONS, size=steps).astype(np.int32)
+    start = time.perf_counter()
+    for action in actions:
+      if self.env.step(action).last():
+        self.env.reset()
+    return (time.perf_counter() - start) / steps
+
+  def close(self) -> None:
+    self.env.physics.close_renderers()
+
+
+def _time_rendered_against_bare(task: str, steps: int, width: int, height: int, seed: int,
+                                rounds: int = None) -> tuple[float, float, list[float]]:
+  """(env, bare) seconds per step, the medians over ``rounds`` chunks of
+  ``steps / rounds`` steps in which the two alternate (the order swapping each
+  round, so a machine whose speed drifts weighs on both alike), and the
+  chunks' ratios env / bare."""
+  rounds = RENDER_ROUNDS if rounds is None else rounds
+  env, bare = _RenderedEnv(task, width, height, seed), _BareLimit(task, width, height)
+  chunk = max(steps // rounds, 10)
+  env.time(10), bare.time(10)  # Warm-up: the renderers' first frames.
+  env_s, bare_s = [], []
+  for round_index in range(rounds):
+    for which in ((env, bare) if round_index % 2 == 0 else (bare, env)):
+      (env_s if which is env else bare_s).append(which.time(chunk))
+  env.close(), bare.close()
+  ratios = [e / b for e, b in zip(env_s, bare_s)]
+  return statistics.median(env_s), statistics.median(bare_s), ratios
 
 
 def _time_dm_control_render(task: str, steps: int, width: int, height: int) -> float:
@@ -109,9 +164,10 @@ def _time_dm_control_render(task: str, steps: int, width: int, height: int) -> f
   from mjsoccer.tasks import soccer
   physics = soccer.make_physics(tasks.TASK_KINDS[task])
   physics.configure_robot_camera(width, height)
+  substeps = soccer.substeps_for(physics.model.opt.timestep)
   start = time.perf_counter()
   for _ in range(steps):
-    physics.step(soccer.PHYSICS_SUBSTEPS)
+    physics.step(substeps)
     physics.render(height=height, width=width, camera_id=names.ROBOT_CAMERA)
   return (time.perf_counter() - start) / steps
 
@@ -176,19 +232,19 @@ def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
   defaults = tasks.TaskOptions()
   width = width or defaults.image_width
   height = height or defaults.image_height
-  env_s = _time_env(task, steps, width, height, seed)
+  env_s, bare_s, ratios = _time_rendered_against_bare(task, steps, width, height, seed)
   projected_s = _time_env(task, steps * 2, width, height, seed, state_source="projected")
-  bare_s = _time_bare(task, steps, width, height)
   dm_s = _time_dm_control_render(task, max(steps // 4, 50), width, height)
   perception_s = bench_perception.time_perception(width=width, height=height,
                                                   repeats=steps)
   env_rate = 1 / env_s
-  ratio = env_s / bare_s
+  ratio = statistics.median(ratios)
   return {
       "task": task, "image_size": [width, height], "steps": steps,
       "env_steps_per_s": round(env_rate, 1),
       "bare_limit_steps_per_s": round(1 / bare_s, 1),
       "env_over_bare": round(ratio, 3),
+      "env_over_bare_per_round": [round(r, 3) for r in ratios],
       "dm_control_render_steps_per_s": round(1 / dm_s, 1),
       "perception_ms_per_frame": round(perception_s * 1e3, 4),
       "projected_env_steps_per_s": round(1 / projected_s, 1),

@@ -32,7 +32,7 @@ REFERENCE_PUSH_ROBOT_TRAVEL = 0.52955  # m
 # Reference policies in `shoot` from random starts, trials [0, t] for t < 100
 # (python -m mjsoccer.baselines.evaluate --task shoot --trials 100
 # --state-source projected --policy P): successes of 100.
-REFERENCE_SHOTS = {"ground_truth": 82, "state": None, "state_memoryless": None}
+REFERENCE_SHOTS = {"ground_truth": 82, "state": 58, "state_memoryless": 25}
 
 
 def test_the_task_steps_the_models_own_substeps():
@@ -180,8 +180,6 @@ def test_a_touch_of_one_substep_is_not_lost():
 @pytest.mark.parametrize("policy", sorted(REFERENCE_SHOTS))
 def test_reference_policies_shoot_as_before(policy):
   reference = REFERENCE_SHOTS[policy]
-  if reference is None:
-    pytest.skip("no reference measured")
   result = evaluate.evaluate(evaluate.EvaluateArgs(
       policy=policy, task="shoot", trials=100, state_source="projected"))
   interval = evaluate.wilson_interval(reference, 100)

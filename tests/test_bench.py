@@ -1,0 +1,67 @@
+"""The benchmark's comparisons: two models interleaved, the rendered env
+against its bare limit. Figures are timings, so only their shape and sense
+are checked here; speed targets live in `python -m mjsoccer.bench`."""
+
+import json
+import pathlib
+import shutil
+import subprocess
+
+import pytest
+
+from mjsoccer import bench
+from mjsoccer.tasks import batched_bench
+from mjsoccer.tasks import model as names
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+def _models_at_300_hz(folder: pathlib.Path) -> pathlib.Path:
+  """A copy of the package's models at 1/300 s (ten substeps a control step)."""
+  for filename in ("field.xml", "robot.xml"):
+    shutil.copy(pathlib.Path(str(names.models_dir())) / filename, folder / filename)
+  field = folder / "field.xml"
+  text = field.read_text()
+  assert 'timestep="0.006666666666666667"' in text
+  field.write_text(text.replace('timestep="0.006666666666666667"',
+                                'timestep="0.0033333333333333335"'))
+  return folder
+
+
+def test_two_models_are_timed_in_alternation_at_their_own_substeps(tmp_path):
+  report = batched_bench.compare_models(str(_models_at_300_hz(tmp_path)), None, steps=10,
+                                        rounds=2, num_envs=2, nthread=1)
+  assert report["substeps"] == {"reference": 10, "candidate": 5}
+  for kind in ("single", "batch"):
+    figures = report[kind]
+    assert figures["reference_steps_per_s"] > 0 and figures["candidate_steps_per_s"] > 0
+    low, high = figures["ratio_range"]
+    assert 0 < low <= figures["candidate_over_reference"] <= high
+
+
+def test_the_bench_compares_against_a_commit(capsys):
+  if subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"],
+                    capture_output=True).returncode:
+    pytest.skip("not a git checkout")
+  assert bench.main(["--compare-models", "HEAD", "--steps", "10", "--rounds", "1",
+                     "--num-envs", "2", "--threads", "1"]) == 0
+  report = json.loads(capsys.readouterr().out)
+  assert report["reference"] == "HEAD" and report["single"]["candidate_over_reference"] > 0
+
+
+def test_the_bench_refuses_a_reference_that_is_neither_folder_nor_commit(capsys, tmp_path):
+  with pytest.raises(SystemExit) as stopped:
+    bench.main(["--compare-models", "no-such-commit-or-folder"])
+  assert stopped.value.code == 2
+  error = capsys.readouterr().err
+  assert "no-such-commit-or-folder" in error and "field.xml and robot.xml" in error
+  (tmp_path / "field.xml").write_text("<mujoco/>")
+  with pytest.raises(SystemExit):
+    bench.main(["--compare-models", str(tmp_path)])
+  assert "lacks robot.xml" in capsys.readouterr().err
+
+
+def test_the_rendered_env_and_its_bare_limit_alternate():
+  env_s, bare_s, ratios = bench._time_rendered_against_bare("shoot_avoid", 20, 80, 60, 0,
+                                                            rounds=2)
+  assert env_s > 0 and bare_s > 0 and len(ratios) == 2 and all(r > 0 for r in ratios)
