@@ -320,3 +320,22 @@ def test_held_transition_feeds_the_update():
                                   True, alpha=1.0, gamma=0.8,
                                   discounting="smdp")
   assert q[0, 1] == pytest.approx(0.64 * 3.0)  # gamma^2 * 3
+
+
+def test_grouped_updates_with_and_without_repeated_entries_follow_one_rule():
+  """Small batches without repeats take a shortcut; it must give the grouped
+  rule's numbers exactly: c updates towards the targets' mean."""
+  rng = np.random.default_rng(3)
+  for size in (1, 5, 40, 300):
+    for repeats in (False, True):
+      values = rng.normal(size=500)
+      index = (rng.choice(500, size, replace=False) if not repeats
+               else rng.integers(0, 20, size))
+      target = rng.normal(size=size)
+      expected = values.copy()
+      entries, inverse, counts = np.unique(index, return_inverse=True, return_counts=True)
+      mean = np.bincount(inverse, weights=target, minlength=entries.size) / counts
+      keep = (1.0 - 0.05) ** counts
+      expected[entries] = keep * expected[entries] + (1.0 - keep) * mean
+      q_learning.grouped_update(values, index, target, 0.05)
+      np.testing.assert_array_equal(values, expected)

@@ -290,13 +290,15 @@ class Projector:
         planes, camera_pos, np.stack([enemy_pos + enemy_mat @ centre
                                       for centre in self._enemy_box_centres]),
         heading, self._enemy_box_halves, growth)
-    sphere_centres = np.stack([self._view.to_camera(enemy_pos + enemy_mat @ centre,
-                                                    camera_pos, camera_mat)
-                               for centre in self._enemy_sphere_centres])
-    sphere_tops, sphere_bottoms = self._sphere_rows(sphere_centres,
-                                                    self._enemy_sphere_radii, growth)
-    tops = np.concatenate([box_tops, sphere_tops])
-    bottoms = np.concatenate([box_bottoms, sphere_bottoms])
+    tops, bottoms = box_tops, box_bottoms
+    if len(self._enemy_sphere_centres):
+      sphere_centres = np.stack([self._view.to_camera(enemy_pos + enemy_mat @ centre,
+                                                      camera_pos, camera_mat)
+                                 for centre in self._enemy_sphere_centres])
+      sphere_tops, sphere_bottoms = self._sphere_rows(sphere_centres,
+                                                      self._enemy_sphere_radii, growth)
+      tops = np.concatenate([tops, sphere_tops])
+      bottoms = np.concatenate([bottoms, sphere_bottoms])
     # The parts touch: in each column their union is one run of rows.
     top = tops.max(axis=0)
     bottom = np.where(tops > -np.inf, bottoms, np.inf).min(axis=0)
