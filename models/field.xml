@@ -11,12 +11,15 @@
 <mujoco model="field">
   <compiler angle="radian" autolimits="true"/>
   <!-- 1/150 s, five physics steps per 1/30 s control step (mjsoccer.tasks.soccer
-       derives the substeps from it). It was 1/300 s x 10: half the steps ran one
-       MjData at 2.25x the control steps/s, and with the floor-only tyre spheres
-       and the contact filters of robot.xml 2.9x (random motors, one run on a
-       2-core machine). The world stays the same within the figures of
-       tests/test_world_figures.py (drive, spin, roll-out, push, contacts); the
-       contacts' default time constant, 0.02 s, is still 3 timesteps. -->
+       derives the substeps from it). It was 1/300 s x 10 (commit f15b6c3). Half
+       the steps alone ran one MjData at 2.25x the control steps/s (random motors,
+       one run on a 2-core machine); with robot.xml's tyre spheres and contact
+       bits the whole change runs one MjData at 1.9x and a batch of 128 on two
+       threads at 2.1x (the bench's compare-models option against f15b6c3: the
+       median of 9 interleaved rounds; README "Physics"). The world stays the
+       same within the figures of tests/test_world_figures.py (drive, spin,
+       roll-out, push, contacts); the contacts' default time constant, 0.02 s, is
+       still 3 timesteps. -->
   <option timestep="0.006666666666666667" integrator="implicitfast" cone="pyramidal"/>
   <visual>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0 0 0"/>

@@ -21,8 +21,8 @@
            A pair is tested when one's contype meets the other's conaffinity, so
            the parts that can only ever touch the floor (tyres, casters) test the
            floor alone, and the parts that cannot touch anything (the mast, the
-           tyres' visual cylinders) test nothing. Filtering alone: 1.19x control
-           steps/s of one MjData (today's model, random motors). -->
+           tyres' visual cylinders) test nothing. Filtering alone ran one MjData of
+           the model before this change (f15b6c3) at 1.19x the control steps/s. -->
       <!-- The shell both collides and is seen (group 2, shown by default). -->
       <default class="collision">
         <geom group="2" condim="3" friction="0.4 0.005 0.0001" contype="2" conaffinity="2"/>
