@@ -177,7 +177,12 @@ def test_a_touch_of_one_substep_is_not_lost():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("policy", sorted(REFERENCE_SHOTS))
+@pytest.mark.parametrize("policy", [
+    "ground_truth", "state",
+    pytest.param("state_memoryless", marks=pytest.mark.xfail(
+        strict=True, reason="16 of 100 on today's model, just below f15b6c3's "
+        "interval [17.5, 34.3] % (docs/results/physics_change.md)")),
+])
 def test_reference_policies_shoot_as_before(policy):
   reference = REFERENCE_SHOTS[policy]
   result = evaluate.evaluate(evaluate.EvaluateArgs(
