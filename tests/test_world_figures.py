@@ -107,35 +107,42 @@ def _substep_contacts(poses, robot_motors, enemy_motors, enemy_velocity, steps):
   return np.array(found)
 
 
-def _set_enemy_velocity(model, data, velocity: float) -> None:
-  """The enemy rolling along its heading at ``velocity`` (wheels turning)."""
-  if not velocity:
-    return
+def _roll_enemy(model, qpos, qvel, velocity: float) -> None:
+  """Sets the enemy rolling along its heading at ``velocity`` (its wheels
+  turning with it) in one simulation's ``qpos`` and ``qvel`` (views)."""
   joint = model.joint(names.FREE_JOINT_NAMES[names.ENEMY])
   dof, adr = model.jnt_dofadr[joint.id], model.jnt_qposadr[joint.id]
-  yaw = 2 * math.atan2(data.qpos[adr + 6], data.qpos[adr + 3])
-  data.qvel[dof:dof + 2] = velocity * math.cos(yaw), velocity * math.sin(yaw)
+  yaw = 2 * math.atan2(qpos[adr + 6], qpos[adr + 3])
+  qvel[dof:dof + 2] = velocity * math.cos(yaw), velocity * math.sin(yaw)
   for wheel in ("left_wheel_hinge", "right_wheel_hinge"):
-    data.qvel[model.joint(f"enemy/{wheel}").dofadr[0]] = velocity / 0.03
-  mujoco.mj_forward(model, data)
+    qvel[model.joint(f"enemy/{wheel}").dofadr[0]] = velocity / 0.03
+
+
+def _set_enemy_velocity(model, data, velocity: float) -> None:
+  """`_roll_enemy` in one MjData."""
+  if velocity:
+    _roll_enemy(model, data.qpos, data.qvel, velocity)
+    mujoco.mj_forward(model, data)
 
 
 def _env_collisions(poses, robot_action, enemy_motors, enemy_velocity, steps):
-  """The single env's and the batch's collision flag per control step."""
+  """The single env's and the batch's collision flag per control step (the
+  single env's static enemy brakes: ``enemy_motors`` must be (0, 0))."""
+  assert tuple(enemy_motors) == (0, 0)
   env = soccer.load("shoot_avoid", seed=0, state_source="projected", enemy_mode="static")
   env.reset()
   physics = env.physics
   for name, pose in poses.items():
     physics.set_pose(name, *pose)
   _set_enemy_velocity(physics.model.ptr, physics.data.ptr, enemy_velocity)
-  single = []
-  for _ in range(steps):
-    physics.set_motors(names.ENEMY, *enemy_motors)
-    single.append(bool(env.step(robot_action).observation["collision"]))
+  single = [bool(env.step(robot_action).observation["collision"])  # Static: motors 0.
+            for _ in range(steps)]
   sims = BatchedSoccerPhysics("shoot_avoid", 2, nthread=1, enemy_mode="static", seed=0)
   sims.place(np.arange(2), {name: np.array([pose, pose]) for name, pose in poses.items()})
-  for k in range(2):
-    _set_enemy_velocity(sims.model, sims.batch.get_data(k), enemy_velocity)
+  if enemy_velocity:
+    qpos, qvel = sims.batch.bind("qpos"), sims.batch.bind("qvel")
+    for k in range(2):
+      _roll_enemy(sims.model, qpos[k], qvel[k], enemy_velocity)
   batched = []
   for _ in range(steps):
     events = sims.step(np.full(2, robot_action), enemy_motors=np.array([enemy_motors] * 2))
@@ -163,16 +170,17 @@ def test_a_held_contact_is_seen_on_every_control_step_it_lasts():
 
 
 def test_a_touch_of_one_substep_is_not_lost():
-  # The enemy, just touching the robot's front, drives away at full speed:
-  # they touch in the first substep only.
+  # The enemy, just touching the robot's front, rolls away at full speed (its
+  # motors braking, as the static enemy's do): they touch in the first
+  # substep only.
   gap = -0.0003  # Shells overlapping by 0.3 mm.
   poses = {names.ROBOT: (0.0, -0.2, math.pi / 2),
            names.ENEMY: (0.0, -0.2 + 2 * names.ROBOT_HALF_LENGTH + gap, math.pi / 2),
            names.BALL: (0.7, 0.7, 0.0)}
   stop = int(np.flatnonzero((actions.MOTOR_SIGNS == (0, 0)).all(axis=1))[0])
-  found = _substep_contacts(poses, (0, 0), (1, 1), 0.3, 3)
+  found = _substep_contacts(poses, (0, 0), (0, 0), 0.3, 3)
   assert found[0].sum() == 1 and found[0][0] and not found[1:].any()
-  single, batched = _env_collisions(poses, stop, (1, 1), 0.3, 3)
+  single, batched = _env_collisions(poses, stop, (0, 0), 0.3, 3)
   assert single.tolist() == batched.tolist() == [True, False, False]
 
 
