@@ -47,9 +47,9 @@
              each edge of its 16 mm tread, where MuJoCo's cylinder-plane test put its
              two contacts: the same two points (and the same scrub when the robot
              turns on the spot), at a sphere-plane test's cost. A single sphere
-             under the middle of the tread was cheaper still (2.2x one MjData's
-             control steps/s against 1.9x) but turned on the spot 10 % faster: no
-             scrub. The spheres reach 2 cm past the shell's side, which does not
+             under the middle of the tread was cheaper still (1.17x this model's
+             control steps/s for one MjData, 1.22x for a batch) but turned on the
+             spot 10 % faster: no scrub. The spheres reach 2 cm past the shell's side, which does not
              matter: they test the floor alone. -->
         <default class="tyre_contact">
           <geom type="sphere" size="0.03" group="3" mass="0" friction="1.2 0.01 0.0001"
