@@ -7,6 +7,7 @@ import pathlib
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 
 from mjsoccer import bench
@@ -65,3 +66,11 @@ def test_the_rendered_env_and_its_bare_limit_alternate():
   env_s, bare_s, ratios = bench._time_rendered_against_bare("shoot_avoid", 20, 80, 60, 0,
                                                             rounds=2)
   assert env_s > 0 and bare_s > 0 and len(ratios) == 2 and all(r > 0 for r in ratios)
+
+
+def test_both_timed_batches_start_from_the_placements():
+  runner = batched_bench._ModelRunner(batched_bench.scene_model("shoot_avoid"), "shoot_avoid",
+                                      3, 1, 0)
+  qpos = runner.batch.bind("qpos")
+  np.testing.assert_array_equal(qpos[0], runner.data.qpos)  # The single MjData's trial.
+  assert len({tuple(row[:2]) for row in qpos}) == 3  # Each simulation its own start.

@@ -139,9 +139,12 @@ class _ModelRunner:
     self.data = mujoco.MjData(model)
     _place_data(model, self.data, {name: pose[0] for name, pose in poses.items()})
     self.batch = mj_batch.Batch(model, num_envs, nthread, persistent=True)
+    # Batch.get_data gives a copy: each placement goes in through the bound qpos.
+    qpos, scratch = self.batch.bind("qpos"), mujoco.MjData(model)
     for env in range(num_envs):
-      data = self.batch.get_data(env)
-      _place_data(model, data, {name: pose[env] for name, pose in poses.items()})
+      _place_data(model, scratch, {name: pose[env] for name, pose in poses.items()})
+      qpos[env] = scratch.qpos
+    self.batch.forward()
     self._ctrl = self.batch.bind("ctrl")
     self._seed = seed
 
