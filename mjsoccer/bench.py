@@ -79,10 +79,8 @@ def _time_env(task: str, steps: int, width: int, height: int, seed: int,
 
 def _bare_model(task: str):
   import mujoco
-  from mjsoccer.tasks import model as names
-  kind = tasks.TASK_KINDS[task]
-  xml = names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy)
-  model = mujoco.MjModel.from_xml_string(xml)
+  from mjsoccer.tasks import batched_bench
+  model = batched_bench.scene_model(task)
   return model, mujoco.MjData(model)
 
 
@@ -141,7 +139,7 @@ class _RenderedEnv:
 
 
 def _time_rendered_against_bare(task: str, steps: int, width: int, height: int, seed: int,
-                                rounds: int = None) -> tuple[float, float, list[float]]:
+                                rounds: int | None = None) -> tuple[float, float, list[float]]:
   """(env, bare) seconds per step, the medians over ``rounds`` chunks of
   ``steps / rounds`` steps in which the two alternate (the order swapping each
   round, so a machine whose speed drifts weighs on both alike), and the

@@ -292,8 +292,10 @@ def substeps_for(timestep: float) -> int:
   return substeps
 
 
-def make_physics(kind: TaskKind) -> SoccerPhysics:
-  xml = names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy)
+def make_physics(kind: TaskKind, models: str | None = None) -> SoccerPhysics:
+  """The physics of a task kind's scene, from the package's models or the
+  folder ``models`` (another field.xml and robot.xml)."""
+  xml = names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy, models=models)
   return SoccerPhysics.from_xml_string(xml)
 
 

@@ -38,9 +38,7 @@ _FAR_ENEMY = (-0.8, 0.8)
 
 def make_physics(task: str, models: str | None = None) -> SoccerPhysics:
   """A task's physics from the package's models or from folder ``models``."""
-  kind = soccer.TASK_KINDS[task]
-  return SoccerPhysics.from_xml_string(
-      names.scene_xml(with_ball=kind.with_ball, with_enemy=kind.with_enemy, models=models))
+  return soccer.make_physics(soccer.TASK_KINDS[task], models)
 
 
 def substeps(physics: SoccerPhysics) -> int:
