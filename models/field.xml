@@ -14,9 +14,9 @@
        derives the substeps from it). It was 1/300 s x 10 (commit f15b6c3). Half
        the steps alone ran one MjData at 2.25x the control steps/s (random motors,
        one run on a 2-core machine); with robot.xml's tyre spheres and contact
-       bits the whole change runs one MjData at 1.85-1.9x and a batch of 128 on
-       two threads at 1.9-2.1x (the bench's compare-models option against
-       f15b6c3: medians of 9 and of 15 interleaved rounds; README "Benchmark"). The world stays the
+       bits the whole change runs one MjData at 1.85-1.96x and a batch of 128 on
+       two threads at 1.77-1.97x (the bench's compare-models option against
+       f15b6c3: medians of interleaved runs of 9-15 rounds; README "Benchmark"). The world stays the
        same within the figures of tests/test_world_figures.py (drive, spin,
        roll-out, push, contacts); the contacts' default time constant, 0.02 s, is
        still 3 timesteps. -->

@@ -48,7 +48,7 @@
              two contacts: the same two points (and the same scrub when the robot
              turns on the spot), at a sphere-plane test's cost. A single sphere
              under the middle of the tread was cheaper still (1.17x this model's
-             control steps/s for one MjData, 1.22x for a batch) but turned on the
+             control steps/s for one MjData) but turned on the
              spot 10 % faster: no scrub. The spheres reach 2 cm past the shell's side, which does not
              matter: they test the floor alone. -->
         <default class="tyre_contact">
