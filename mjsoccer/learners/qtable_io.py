@@ -13,7 +13,9 @@ A W-table (W-learning's per-state weights, Humphrys 1996) is the same file
 with ``"kind": "w"`` and one column, ``(n_states, 1)``; a file without
 ``kind`` is a Q-table (``"q"``, 9 columns).
 
-``layout`` names the state indexing of `mjsoccer.perception.states`; bump
+A memory design's table names its space ``"<space>@<design>"`` (``"g@clock"``:
+S^g x the design's values, `mjsoccer.perception.memory`), so its loader knows
+the design. ``layout`` names the state indexing of `mjsoccer.perception.states`; bump
 `STATE_LAYOUT_VERSION` whenever that indexing changes so that old tables are
 refused instead of being read with the wrong meaning.
 """
@@ -34,7 +36,7 @@ import numpy as np
 
 from mjsoccer import atomic
 from mjsoccer.learners.q_learning import N_ACTIONS
-from mjsoccer.perception import states
+from mjsoccer.perception import memory
 
 FORMAT_NAME = "mjsoccer-qtable"
 FORMAT_VERSION = 1
@@ -119,10 +121,11 @@ def package_version() -> str:
 
 
 def _check_space(space: str, where: str) -> int:
-  if space not in states.STATE_SPACE_SIZES:
-    raise QTableSpaceError(f"{where}: unknown state space {space!r}; choose "
-                           f"one of: {', '.join(states.STATE_SPACE_SIZES)}")
-  return states.STATE_SPACE_SIZES[space]
+  try:
+    return memory.space_size(space)
+  except ValueError as error:
+    raise QTableSpaceError(f"{where}: {error} (a memory design's space is "
+                           f"'<space>@<design>', e.g. 'g@clock')") from None
 
 
 def _check_kind(kind: str, where: str) -> int:
@@ -138,7 +141,7 @@ def _check_values(values: Any, space: str, where: str, kind: str = KIND_Q) -> No
         f"{where}: Q-table dtype is {getattr(values, 'dtype', type(values))}, "
         "expected float64; tables are learned in float64, so re-save the "
         "original (do not cast from a lower precision)")
-  expected = (states.STATE_SPACE_SIZES[space], COLUMNS[kind])
+  expected = (memory.space_size(space), COLUMNS[kind])
   if values.shape != expected:
     raise QTableShapeError(
         f"{where}: {kind.upper()}-table has shape {values.shape}, but space {space!r} has "

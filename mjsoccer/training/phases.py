@@ -24,8 +24,8 @@ import numpy as np
 
 from mjsoccer import tasks
 from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_io, traces
-from mjsoccer.perception import states
-from mjsoccer.tasks import vector
+from mjsoccer.perception import memory, states
+from mjsoccer.tasks import memory_env, vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
 from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
@@ -61,6 +61,13 @@ def make_env(args: TrainArgs, task: str, seed, *, training: bool,
   return tasks.load(task, seed=seed, image_width=args.image_width,
                     image_height=args.image_height, time_limit_steps=limit,
                     enemy_mode=args.enemy_mode, state_source=state_source)
+
+
+def split_job(name: str) -> tuple[str, str]:
+  """(paper job, state design) of a job or table name: "qg" -> ("qg", "paper"),
+  "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`)."""
+  base, _, design = name.partition("@")
+  return base, memory.get_design(design or memory.PAPER).name
 
 
 def qtable_path(out, name: str, seed: int) -> pathlib.Path:
@@ -189,9 +196,11 @@ def make_modular_learner(args: TrainArgs, name: str, seed: int, num_envs: int):
 
 
 def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
-  if name in ("qg", "qr"):
-    value = args.qg_initial_value if name == "qg" else 0.0
-    return np.full((states.STATE_SPACE_SIZES[TABLE_JOBS[name].space], tasks.NUM_ACTIONS), value)
+  base, design = split_job(name)
+  if base in ("qg", "qr"):
+    value = args.qg_initial_value if base == "qg" else 0.0
+    space = memory.space_name(TABLE_JOBS[base].space, design)
+    return np.full((memory.space_size(space), tasks.NUM_ACTIONS), value)
   q_g = load_table(args, "qg", seed)
   q_r = load_table(args, "qr", seed)
   return np.array(coordination.get_coordination(name).initial_table(q_g, q_r), dtype=np.float64)
@@ -249,12 +258,15 @@ class Curriculum:
 MISSION_FULL_FIELD = 2.0
 
 
-def make_train_env(args: TrainArgs, task: str, seed, table_seed: int) -> vector.VectorEnv:
+def make_train_env(args: TrainArgs, task: str, seed, table_seed: int,
+                   design: str = memory.PAPER) -> vector.VectorEnv:
   """The environments a table of ``table_seed`` learns in: `--sim batched` or
-  `--sim rendered`."""
+  `--sim rendered`, with the states of ``design``."""
   if args.sim == "batched":
-    return batched_env_for(args, task, args.num_envs, seed, table_seed)
-  return vector.DmControlVectorEnv([make_env(args, task, seed, training=True)])
+    env = batched_env_for(args, task, args.num_envs, seed, table_seed)
+  else:
+    env = vector.DmControlVectorEnv([make_env(args, task, seed, training=True)])
+  return memory_env.with_memory(env, design)
 
 
 def batched_env_for(args: TrainArgs, task: str, num_envs: int, seed, table_seed: int):
@@ -283,16 +295,21 @@ def batched_env(args: TrainArgs, task: str, num_envs: int, seed, enemy_mode: str
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
-  job = TABLE_JOBS[name]
+  base, design = split_job(name)
+  job = TABLE_JOBS[base]
+  if design != memory.PAPER and base != "qg":
+    raise ValueError(f"table job {name!r}: only Q^g ('qg@<design>') learns on a memory "
+                     "design so far; the coordinated tables use the paper's states")
   phase = _phase_dir(args.out, name, seed)
   if done_path(args.out, name, seed).exists():
     return
-  with_modules = name in MODULAR_JOBS
-  budget = _budget(args, name)
+  with_modules = base in MODULAR_JOBS
+  budget = _budget(args, base)
   started = time.monotonic()
-  env = make_train_env(args, job.task, [seed, _JOB_SALT[name]], seed)
-  rng = np.random.default_rng([seed, _JOB_SALT[name], 1])
-  replay_rng = np.random.default_rng([seed, _JOB_SALT[name], 2])
+  # A design's table learns from the same seeds as the paper's: paired runs.
+  env = make_train_env(args, job.task, [seed, _JOB_SALT[base]], seed, design)
+  rng = np.random.default_rng([seed, _JOB_SALT[base], 1])
+  replay_rng = np.random.default_rng([seed, _JOB_SALT[base], 2])
   checkpoint = phase / "checkpoint.npz"
   if checkpoint.exists():
     saved = np.load(checkpoint, allow_pickle=False)
@@ -306,12 +323,12 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     q = None if with_modules else _initial_table(args, name, seed)
     trials = 0
     curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
-    with_missions = name == "qg" or (args.coord_missions and job.task == "shoot_avoid")
+    with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
   if with_modules:
-    learner = make_modular_learner(args, name, seed, env.num_envs)
+    learner = make_modular_learner(args, base, seed, env.num_envs)
   else:
-    learner = make_learner(args, name, q, replay_rng, num_envs=env.num_envs)
+    learner = make_learner(args, base, q, replay_rng, num_envs=env.num_envs)
 
   def next_trial(index):
     return vector.TrialStart(seed=None, mission_distance=curriculum.start(index, args))
@@ -340,7 +357,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
   next_greedy = ((runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
                  if with_greedy else math.inf)
-  greedy_env = _greedy_env(args, job, seed) if with_greedy else None
+  greedy_env = _greedy_env(args, job, seed, design) if with_greedy else None
   done = False
   while not done:
     done = runner.run(until_steps=min(next_checkpoint, next_curve, next_greedy), budget=budget)
@@ -374,9 +391,9 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   for table_name, values in learned.items():
     table = coordination.table_spec(table_name) if with_modules else None
     qtable_io.save_qtable(qtable_path(args.out, table_name, seed), values,
-                          space=table.space if table else job.space,
+                          space=table.space if table else memory.space_name(job.space, design),
                           kind=table.kind if table else qtable_io.KIND_Q,
-                          hyperparameters=_hyperparameters(args, name), seed=seed,
+                          hyperparameters=_hyperparameters(args, base), seed=seed,
                           extra=dict(trials=trials, steps=runner.total_steps,
                                      final_mission_distance=curriculum.distance))
   files.write_json_atomic(phase / "curve.json", curves)
@@ -415,9 +432,11 @@ GREEDY_SEED_OFFSET = 1
 """Greedy curves test on placements seeded eval_seed + this: held out from the test's."""
 
 
-def _greedy_env(args: TrainArgs, job: TableJob, seed: int) -> vector.VectorEnv:
+def _greedy_env(args: TrainArgs, job: TableJob, seed: int,
+                design: str = memory.PAPER) -> vector.VectorEnv:
   """The batched simulator that greedy curves of ``seed``'s table are tested in."""
-  return batched_env_for(args, job.task, min(args.num_envs, args.greedy_trials), 0, seed)
+  return memory_env.with_memory(
+      batched_env_for(args, job.task, min(args.num_envs, args.greedy_trials), 0, seed), design)
 
 
 def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.ndarray,

@@ -1,0 +1,279 @@
+"""Memory designs: the paper's states with a little of what the robot remembers.
+
+With a 30-degree camera the robot has to orbit the ball to get behind it, and
+the orbit has a blind leg (docs/learning.md, section 14): "ball lost to the
+left" must mean "drive on" just after the ball left the view and "turn back"
+later. The paper's states cannot tell the two apart. A memory design adds a
+small value ``m`` (``0 <= m < size``) that can, computed from what the robot
+has and nothing else: the S^g codes of each control step (so the quantised
+percepts and their history) and its own past actions, never poses. The real
+robot computes it the same way.
+
+A state ``s`` of S^g or S^c becomes ``s * size + m`` (`extend`); S^r stays as
+it is (the reflexive behaviour needs no memory). The paper's design,
+``"paper"``, has ``size`` 1: its states are the paper's, 319 / 11 / 3770.
+
+The designs (`DESIGNS`; ``--states`` chooses them):
+
+* ``paper``: no memory.
+* ``clock``: how long the ball has been lost, in control steps, quantised:
+  ``0`` while it is seen or lost for fewer than `CLOCK_EDGE_STEPS` steps,
+  ``1`` after that. Beside the side it left by (already in S^g), the learner
+  can drive on first and turn back later; the change of ``m`` ends a hold.
+* ``clock_near``: the ball's clock while it is lost; while it is seen, whether
+  it looked large within the last `NEAR_STEPS` steps: "near" after backing
+  off a large ball, when the orbit turns away, "far" on an approach (2 values).
+* ``clock3``: the same with two edges (`CLOCK3_EDGES`): just lost, lost a
+  while, lost long.
+* ``clocks``: a clock each for the ball and the goal (4 values).
+* ``turn``: the turning sense of the last action (left, none, right).
+
+At a trial's start nothing has been seen yet: an unseen object counts as lost
+for a long time (the top clock value), as if the robot had just searched.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from mjsoccer.perception import states
+
+CLOCK_EDGE_STEPS = 30
+"""``clock``: the ball counts as "lost a while" from this many control steps
+(1/30 s each) after it left the view: one capped hold (0.26 m at the robot's
+top speed), the length of the orbit policy's blind pass, which drives
+forward for lost-steps 1-30 and turns back from 31 in every won trial
+counted (docs/learning.md, section 15)."""
+NEAR_STEPS = 30
+"""``clock_near``: while seen, the ball counts as "near" for this many control
+steps after it last looked large."""
+CLOCK3_EDGES = (10, 30)
+"""``clock3``'s edges (control steps)."""
+LONG_AGO = 1 << 30
+"""The clock of an object not seen since the trial began."""
+
+_TURN_LABELS = ("turning-left", "straight", "turning-right")
+
+
+@dataclasses.dataclass(frozen=True)
+class MemoryDesign:
+  """A named way to compute the memory value from the percept history."""
+
+  name: str
+  size: int
+  """Values of ``m``: the factor by which S^g and S^c grow."""
+  labels: tuple[str, ...]
+  """A readable label of each value (empty for the paper's design)."""
+  description: str
+  ball_edges: tuple[int, ...] = ()
+  """Clock edges of the ball (control steps lost), if it has a ball clock."""
+  goal_edges: tuple[int, ...] = ()
+  """... and of the goal."""
+  turn: bool = False
+  """Whether ``m`` is the last action's turning sense."""
+  near_steps: int = 0
+  """If > 0, while the ball is seen ``m`` says instead whether it looked large
+  within the last ``near_steps`` control steps (1) or not (0): a size-2 design
+  that is the ball's clock while it is lost and this "near" flag while seen."""
+
+  def value(self, tracker: "PerceptHistory") -> np.ndarray:
+    """``m`` of every scene of ``tracker``."""
+    if self.turn:
+      return tracker.turn_sense()
+    m = np.zeros(len(tracker), np.int64)
+    if self.ball_edges:
+      m = np.searchsorted(np.asarray(self.ball_edges), tracker.ball_lost_steps, side="right")
+    if self.near_steps:
+      near = tracker.ball_large_steps < self.near_steps
+      m = np.where(tracker.ball_lost_steps == 0, near, m)
+    if self.goal_edges:
+      goal = np.searchsorted(np.asarray(self.goal_edges), tracker.goal_lost_steps, side="right")
+      m = m * (len(self.goal_edges) + 1) + goal
+    return m.astype(np.int64)
+
+  def label(self, m: int) -> str:
+    """Readable label of memory value ``m``."""
+    m = int(m)
+    if not 0 <= m < self.size:
+      raise ValueError(f"memory value {m} out of range for design {self.name!r} "
+                       f"(0 <= m < {self.size})")
+    return self.labels[m] if self.labels else ""
+
+
+def _clock_labels(object_name: str, edges: tuple[int, ...]) -> tuple[str, ...]:
+  bounds = (0,) + edges
+  return tuple(f"{object_name}-lost:<{edges[0]}" if i == 0 else
+               f"{object_name}-lost:{bounds[i]}+" if i == len(edges) else
+               f"{object_name}-lost:{bounds[i]}-{bounds[i + 1] - 1}"
+               for i in range(len(edges) + 1))
+
+
+def _design(name: str, description: str, ball_edges=(), goal_edges=(), turn=False,
+            near_steps=0):
+  if near_steps:
+    if len(ball_edges) != 1 or goal_edges:
+      raise ValueError("a near flag pairs with one ball-clock edge and no goal clock")
+    labels = (f"lost<{ball_edges[0]}|far", f"lost{ball_edges[0]}+|near")
+  elif turn:
+    labels = _TURN_LABELS
+  else:
+    ball = _clock_labels("ball", ball_edges) if ball_edges else ("",)
+    goal = _clock_labels("goal", goal_edges) if goal_edges else ("",)
+    labels = tuple(" ".join(part for part in (b, g) if part) for b in ball for g in goal)
+    labels = () if labels == ("",) else labels
+  return MemoryDesign(name=name, size=max(len(labels), 1), labels=labels,
+                      description=description, ball_edges=tuple(ball_edges),
+                      goal_edges=tuple(goal_edges), turn=turn, near_steps=int(near_steps))
+
+
+PAPER = "paper"
+DESIGNS = {design.name: design for design in (
+    _design(PAPER, "the paper's states, no memory"),
+    _design("clock", "how long the ball has been lost: under or over "
+            f"{CLOCK_EDGE_STEPS} control steps", ball_edges=(CLOCK_EDGE_STEPS,)),
+    _design("clock_near", "the ball's clock while it is lost; while it is seen, whether "
+            f"it looked large in the last {NEAR_STEPS} control steps",
+            ball_edges=(CLOCK_EDGE_STEPS,), near_steps=NEAR_STEPS),
+    _design("clock3", f"the ball's clock with edges {CLOCK3_EDGES} control steps",
+            ball_edges=CLOCK3_EDGES),
+    _design("clocks", "a clock each for the ball and the goal, edge "
+            f"{CLOCK_EDGE_STEPS} control steps", ball_edges=(CLOCK_EDGE_STEPS,),
+            goal_edges=(CLOCK_EDGE_STEPS,)),
+    _design("turn", "the turning sense of the last action", turn=True),
+)}
+
+
+def get_design(name: str) -> MemoryDesign:
+  """The design called ``name``."""
+  if name not in DESIGNS:
+    raise ValueError(f"unknown state design {name!r}; choose one of: {', '.join(DESIGNS)}")
+  return DESIGNS[name]
+
+
+def clock_design(edges: tuple[int, ...], near_steps: int = 0,
+                 name: str | None = None) -> MemoryDesign:
+  """A ball-clock design with other ``edges`` (and a near flag of
+  ``near_steps``), for studies of the parameters; not in `DESIGNS`."""
+  edges = tuple(int(edge) for edge in edges)
+  if not edges or any(e < 1 for e in edges) or list(edges) != sorted(set(edges)):
+    raise ValueError(f"clock edges {edges} must be increasing positive step counts")
+  name = name or f"clock_{'_'.join(map(str, edges))}" + (f"_near{near_steps}" if near_steps else "")
+  return _design(name, f"the ball's clock with edges {edges} control steps"
+                 + (f", near flag {near_steps}" if near_steps else ""),
+                 ball_edges=edges, near_steps=near_steps)
+
+
+# --- State spaces -------------------------------------------------------------
+
+def split_space(space: str) -> tuple[str, MemoryDesign]:
+  """(paper space, design) of a space name: "g", "c@clock", ..."""
+  base, _, design = space.partition("@")
+  if base not in states.STATE_SPACE_SIZES:
+    raise ValueError(f"unknown state space {space!r}; its part before '@' must be one of: "
+                     f"{', '.join(states.STATE_SPACE_SIZES)}")
+  design = get_design(design or PAPER)
+  if base == "r" and design.size > 1:
+    raise ValueError(f"state space {space!r}: S^r takes no memory (the reflexive behaviour "
+                     "needs none); use 'r'")
+  return base, design
+
+
+def space_name(base: str, design: str | MemoryDesign) -> str:
+  """The name of paper space ``base`` under ``design``: "g" or "g@clock"."""
+  design = get_design(design) if isinstance(design, str) else design
+  if design.name == PAPER or base == "r":
+    return base
+  return f"{base}@{design.name}"
+
+
+def space_size(space: str) -> int:
+  """Number of states of a space name (see `split_space`)."""
+  base, design = split_space(space)
+  return states.STATE_SPACE_SIZES[base] * (1 if base == "r" else design.size)
+
+
+def extend(paper_states, memory, design: MemoryDesign):
+  """``s * size + m``: paper states (S^g or S^c) with their memory values."""
+  return np.asarray(paper_states) * design.size + np.asarray(memory)
+
+
+def reduce(extended_states, design: MemoryDesign):
+  """(paper states, memory values) of extended states: `extend`'s inverse."""
+  return np.divmod(np.asarray(extended_states), design.size)
+
+
+def state_label(space: str, index: int) -> str:
+  """Readable label of a state of any space, its memory included."""
+  base, design = split_space(space)
+  if base == "r" or design.size == 1:
+    return states.state_label(base, index)
+  paper, m = divmod(int(index), design.size)
+  return f"{states.state_label(base, paper)} [{design.label(m)}]"
+
+
+# --- The history ----------------------------------------------------------------
+
+_G_BALL_CODE = np.array([states.decode_g(s)[0] for s in range(states.N_STATES_G)])
+_G_GOAL_CODE = np.array([states.decode_g(s)[1] for s in range(states.N_STATES_G)])
+
+
+class PerceptHistory:
+  """What every design reads, for N scenes: how long the ball and the goal
+  have been out of view (control steps) and the last action.
+
+  ``reset(ids, state_g)`` at a trial's start, ``record(ids, state_g,
+  actions)`` after each control step with the S^g states it ended in and the
+  actions it took. Pure numpy: the simulators and the real robot share it.
+  """
+
+  ARRAYS = ("ball_lost_steps", "goal_lost_steps", "ball_large_steps", "last_action")
+
+  def __init__(self, n_scenes: int):
+    self.ball_lost_steps = np.full(n_scenes, LONG_AGO, np.int64)
+    self.goal_lost_steps = np.full(n_scenes, LONG_AGO, np.int64)
+    self.ball_large_steps = np.full(n_scenes, LONG_AGO, np.int64)
+    """Steps since the ball last looked large (0: it does now)."""
+    self.last_action = np.full(n_scenes, -1, np.int64)
+
+  def __len__(self) -> int:
+    return len(self.last_action)
+
+  def reset(self, ids, state_g) -> None:
+    """New trials in scenes ``ids``, which now see ``state_g``."""
+    ball_seen, goal_seen, ball_large = self._seen(state_g)
+    self.ball_lost_steps[ids] = np.where(ball_seen, 0, LONG_AGO)
+    self.goal_lost_steps[ids] = np.where(goal_seen, 0, LONG_AGO)
+    self.ball_large_steps[ids] = np.where(ball_large, 0, LONG_AGO)
+    self.last_action[ids] = -1
+
+  def record(self, ids, state_g, actions) -> None:
+    """Scenes ``ids`` took ``actions`` and now see ``state_g``."""
+    ball_seen, goal_seen, ball_large = self._seen(state_g)
+    for since, now in ((self.ball_lost_steps, ball_seen), (self.goal_lost_steps, goal_seen),
+                       (self.ball_large_steps, ball_large)):
+      since[ids] = np.where(now, 0, np.minimum(since[ids] + 1, LONG_AGO))
+    self.last_action[ids] = actions
+
+  def turn_sense(self) -> np.ndarray:
+    """0 turning left, 1 straight (or no action yet), 2 turning right, of the
+    last action (section 5.1's ``left * 3 + right``, each 0 back, 1 stop, 2
+    forward: the robot turns left when its right wheel is the faster)."""
+    left, right = np.divmod(np.maximum(self.last_action, 0), 3)
+    sense = 1 - np.sign(right - left)
+    return np.where(self.last_action < 0, 1, sense).astype(np.int64)
+
+  @staticmethod
+  def _seen(state_g):
+    ball = _G_BALL_CODE[np.asarray(state_g)]
+    ball_seen = ball < states.N_BALL_VISIBLE
+    return (ball_seen, _G_GOAL_CODE[np.asarray(state_g)] < states.N_GOAL_VISIBLE,
+            ball_seen & (ball % len(states.SIZES) == states.LARGE))
+
+  def arrays(self) -> dict[str, np.ndarray]:
+    return {name: getattr(self, name).copy() for name in self.ARRAYS}
+
+  def restore(self, arrays) -> None:
+    for name in self.ARRAYS:
+      getattr(self, name)[:] = arrays[name]

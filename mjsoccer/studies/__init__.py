@@ -1,0 +1,1 @@
+"""Studies: measurements that answer one question each, with their own CLI."""

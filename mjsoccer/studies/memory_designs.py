@@ -1,0 +1,182 @@
+"""Which memory design lets the robot shoot from anywhere? Measured per design.
+
+For each state design (`mjsoccer.perception.memory`) this study reports:
+
+* ``n_states``: the size of its S^g (and S^c);
+* ``orbit_proxy``: a ceiling proxy, what the hand-written orbit policy
+  (`mjsoccer.baselines.state_policy.OrbitPolicy`) scores when it can read only
+  that state: the orbit policy plays ``fit_trials`` trials, every control step
+  of its won trials counts its action in the design's state it was taken in,
+  and the proxy is the deterministic table of each state's most counted action
+  (states never met take the hand-written memoryless table's action), tested
+  greedily with the design's hold rule;
+* ``learned_qg``: what a greedy Q^g learned on it (eqs. 4-6, the run's
+  devices and easy missions, `mjsoccer.training.phases.train_table`) scores.
+
+Both tests are random starts in ``--task`` on common placements (trial i
+placed by ``[seed, i]``, the same for every design), on the batched simulator.
+
+  python -m mjsoccer.studies.memory_designs --designs paper,clock,turn \\
+      --out runs/memory_designs
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import pathlib
+import time
+
+import numpy as np
+
+from mjsoccer.baselines import state_policy
+from mjsoccer.learners import holding
+from mjsoccer.perception import memory, states
+from mjsoccer.tasks import NUM_ACTIONS
+from mjsoccer.tasks.batched_env import BatchedVectorEnv
+from mjsoccer.tasks.memory_env import with_memory
+from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.training import config, greedy, loop, phases
+from mjsoccer.realrobot.bench_hil import wilson_interval  # Its one home until issue 19 moves it.
+
+TEST_SEED = 20261220
+FIT_SEED = 777
+TIME_LIMIT_STEPS = 1000
+
+
+def _env(task: str, n: int, seed, design, nthread: int):
+  return with_memory(BatchedVectorEnv(task, n, seed=seed, nthread=nthread), design)
+
+
+def orbit_counts(design: memory.MemoryDesign, trials: int, seed: int = FIT_SEED, *,
+                 task: str = "shoot", nthread: int = 1) -> tuple[np.ndarray, dict]:
+  """(states, 9) counts of the orbit policy's actions per control step of its
+  won trials, in ``design``'s S^g; the orbit decides as it always does (on
+  the paper's S^g and its hold rule), the design only labels the steps."""
+  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread)
+  n = env.num_envs
+  counts = np.zeros((states.N_STATES_G * design.size, NUM_ACTIONS))
+  history = memory.PerceptHistory(n)
+  policies = [None] * n
+  trial_steps: list[list] = [[] for _ in range(n)]
+  assigned = np.full(n, -1)
+  counter = iter(range(trials))
+  goals = []
+
+  def next_trial(index):
+    trial = next(counter, None)
+    if trial is None:
+      return None
+    policies[index] = state_policy.OrbitPolicy()
+    assigned[index] = trial
+    trial_steps[index] = []
+    return TrialStart(seed=[seed, trial])
+
+  def decide(all_states, decision, ids):
+    return np.array([policies[i](int(decision[i])) for i in ids.tolist()], np.int64)
+
+  def on_step(batch: loop.StepBatch):
+    ids = np.flatnonzero(batch.running)
+    first = ids[batch.step[ids] == 1]
+    history.reset(first, batch.decision_state[first])
+    extended = memory.extend(batch.decision_state[ids], design.value(history)[ids], design)
+    for index, state, action in zip(ids.tolist(), extended.tolist(),
+                                    batch.action[ids].tolist()):
+      trial_steps[index].append((state, action))
+    history.record(ids, batch.vector_step.states["g"][ids], batch.action[ids])
+
+  def on_trial_end(index, outcome):
+    goals.append(outcome.success)
+    if outcome.success:
+      for state, action in trial_steps[index]:
+        counts[state, action] += 1
+
+  loop.TrialRunner(env, key="g", decide=decide, next_trial=next_trial,
+                   on_trial_end=on_trial_end, max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
+                   time_limit_steps=TIME_LIMIT_STEPS, on_step=on_step).run()
+  env.close()
+  return counts, dict(fit_trials=trials, fit_goals=int(sum(goals)),
+                      states_met=int((counts.sum(axis=1) > 0).sum()))
+
+
+def proxy_table(design: memory.MemoryDesign, counts: np.ndarray) -> np.ndarray:
+  """The deterministic table of each state's most counted action; states
+  never counted take the memoryless table's action for their paper state."""
+  paper, _ = memory.reduce(np.arange(len(counts)), design)
+  table = state_policy.memoryless_table()[paper]
+  met = counts.sum(axis=1) > 0
+  table[met] = counts[met].argmax(axis=1)
+  return table
+
+
+def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int, *,
+               seed: int = TEST_SEED, task: str = "shoot", nthread: int = 1) -> dict:
+  """Greedy test of a deterministic table (one action a state) from random starts."""
+  q = np.eye(NUM_ACTIONS)[table]
+  return test_q(design, q, trials, seed=seed, task=task, nthread=nthread)
+
+
+def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int = TEST_SEED,
+           task: str = "shoot", nthread: int = 1) -> dict:
+  """Greedy (eq. 5) test of ``q`` from random starts: rate, interval, steps."""
+  env = _env(task, min(128, trials), [seed, 3], design, nthread)
+  result = greedy.run_greedy(env, q, key="g", trials=trials, seed=seed,
+                             max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
+                             time_limit_steps=TIME_LIMIT_STEPS)
+  env.close()
+  interval = wilson_interval(result.goals, trials)
+  return dict(trials=trials, goals=result.goals, shoot_rate=round(result.shoot_rate, 1),
+              interval=[round(100 * interval.low, 1), round(100 * interval.high, 1)],
+              steps_to_shoot=result.steps_to_shoot)
+
+
+def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> np.ndarray:
+  """Q^g of ``seed`` learned on ``design`` by the run's `train_table`."""
+  name = "qg" if design.name == memory.PAPER else f"qg@{design.name}"
+  phases.train_table(args, name, seed)
+  return phases.qtable_io.load_qtable(phases.qtable_path(args.out, name, seed)).values
+
+
+def main(argv=None) -> int:
+  parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  parser.add_argument("--designs", default=",".join(memory.DESIGNS),
+                      help=f"comma list of: {', '.join(memory.DESIGNS)}")
+  parser.add_argument("--fit-trials", type=int, default=512, help="orbit-policy trials counted")
+  parser.add_argument("--test-trials", type=int, default=300, help="test trials per table")
+  parser.add_argument("--qg-steps", type=int, default=300_000,
+                      help="control steps to learn each Q^g (0: no learning)")
+  parser.add_argument("--seeds", default="0", help="comma list of training seeds")
+  parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"))
+  parser.add_argument("--out", required=True, help="folder for tables and results.json")
+  options = parser.parse_args(argv)
+  designs = [memory.get_design(name) for name in options.designs.split(",")]
+  seeds = [int(s) for s in options.seeds.split(",")]
+  out = pathlib.Path(options.out)
+  out.mkdir(parents=True, exist_ok=True)
+  args = config.TrainArgs(out=str(out / "training"), qg_steps=max(options.qg_steps, 1),
+                          greedy_trials=0)
+  rows = {}
+  for design in designs:
+    started = time.monotonic()
+    counts, fit = orbit_counts(design, options.fit_trials, task=options.task)
+    row = dict(n_states_g=memory.space_size(memory.space_name("g", design)),
+               n_states_c=memory.space_size(memory.space_name("c", design)), **fit)
+    row["orbit_proxy"] = test_table(design, proxy_table(design, counts), options.test_trials,
+                                    task=options.task)
+    if options.qg_steps > 0:
+      row["learned_qg"] = {str(seed): test_q(design, learn_qg(design, args, seed),
+                                             options.test_trials, task=options.task)
+                           for seed in seeds}
+    row["wall_s"] = round(time.monotonic() - started, 1)
+    rows[design.name] = row
+    print(json.dumps({design.name: row}), flush=True)
+  from mjsoccer.training import files
+  files.write_json_atomic(out / "results.json", dict(
+      task=options.task, test_seed=TEST_SEED, fit_seed=FIT_SEED, qg_steps=options.qg_steps,
+      args=dataclasses.asdict(args), designs=rows))
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())
