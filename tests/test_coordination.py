@@ -328,3 +328,55 @@ def test_fixed_method_config_gives_each_method_the_configuration_it_takes():
     assert coordination.fixed_method_config(name, switch_rule="enemy_seen") is None
   with pytest.raises(ValueError, match="unknown switch rule"):
     coordination.fixed_method_config("switch", switch_rule="nope")
+
+
+# A memory design's tables: S^g and S^c grow by the design's size M, state s * M + m.
+
+def test_eq12_on_a_memory_design_keeps_each_memory_value_apart():
+  m_size = 2
+  q_g, q_r = np.zeros((N_G * m_size, 9)), np.zeros((N_R, 9))
+  q_g[261 * m_size + 1, 0] = 1.0  # ball lost left, goal code 0, memory 1
+  q_g[288 * m_size + 1, 0] = 2.0  # ball lost right, goal code 0, memory 1
+  q_r[5, 0] = -0.5
+  q_c = coordination.get_coordination("learn").initial_table(q_g, q_r)
+  assert q_c.shape == (N_C * m_size, 9)
+  assert q_c[(261 * 11 + 5) * m_size + 1, 0] == pytest.approx(0.5)
+  assert q_c[(261 * 11 + 5) * m_size + 0, 0] == pytest.approx(-0.5)  # Memory 0: Q^g 0.
+  assert q_c[3514 * m_size + 1, 0] == pytest.approx(1.0)  # The substate's mean, memory 1.
+  paper = coordination.learn_initial_table(q_g[1::m_size], q_r)
+  np.testing.assert_array_equal(q_c[1::m_size], paper)  # Memory 1 alone is eq. 12.
+  assert coordination.scratch_initial_table(q_g, q_r).shape == (N_C * m_size, 9)
+
+
+def test_every_fixed_method_acts_on_a_memory_designs_tables():
+  rng = np.random.default_rng(4)
+  m_size = 2
+  q_g, q_r = rng.normal(size=(N_G * m_size, 9)), rng.normal(size=(N_R, 9))
+  lost_only = states.encode_g(states.BALL_LOST_LEFT, states.GOAL_LOST_LEFT)
+  for name, spec in coordination.COORDINATIONS.items():
+    if spec.learns:
+      continue
+    policy = spec.build(q_g, q_r, coordination.fixed_method_config(name))
+    for g in (0, lost_only * m_size + 1, N_G * m_size - 1):
+      action = policy.act(g, 5, None, np.random.default_rng(0))
+      assert 0 <= action < 9
+    with pytest.raises(ValueError, match="out of range"):
+      policy.act(N_G * m_size, 5, None, np.random.default_rng(0))
+  # The switch rule reads the percept of a memory state: state // M.
+  switch = coordination.SwitchPolicy(q_g, q_r)
+  large_enemy = states.visible_code(states.CENTER, states.LARGE)
+  np.testing.assert_array_equal(switch.action_values(lost_only * m_size + 1, large_enemy, None),
+                                q_r[large_enemy])
+  np.testing.assert_array_equal(switch.action_values(1 * m_size + 1, large_enemy, None),
+                                q_g[1 * m_size + 1])
+  with pytest.raises(ValueError, match="neither the paper's 319 nor a memory design's multiple"):
+    coordination.OnlyQgPolicy(np.zeros((320, 9)))
+
+
+def test_learn_temperatures_on_a_memory_design_are_high_only_at_its_substates():
+  config = coordination.LearnConfig(alpha=0.1, memory_size=2)
+  temperatures = config.temperatures(0)
+  assert temperatures.shape == (N_C * 2,)
+  assert (temperatures[3509 * 2:] == config.substate_temperature.value(0)).all()
+  assert (temperatures[:3509 * 2] == config.normal_temperature.value(0)).all()
+  assert config.temperature(0, 3509 * 2 + 1) == config.substate_temperature.value(0)

@@ -313,3 +313,39 @@ def test_an_interrupted_or_refused_command_says_how_to_go_on(capsys):
   assert cli.run_resumable("mjsoccer", refused) == 2
   assert capsys.readouterr().err == "mjsoccer: error: unknown enemy_mode 'hunter'; choose one of: paper\n"
   assert cli.run_resumable("mjsoccer", lambda: None) == 0
+
+
+def test_the_plan_learns_and_tests_each_state_design():
+  from mjsoccer.training import pipeline
+  args = config.TrainArgs(seeds=(0,), states=("paper", "clock_near"), sample_trials=0)
+  jobs = pipeline.plan(args)
+  tables = {job.name: job for job in jobs if job.kind == "table"}
+  assert set(tables) == {"qg", "qr", "learn", "scratch", "qg@clock_near", "learn@clock_near",
+                         "scratch@clock_near"}  # Q^r is shared.
+  assert set(tables["learn@clock_near"].needs) == {("qg@clock_near", 0), ("qr", 0)}
+  evaluated = {job.name for job in jobs if job.kind == "eval"}
+  assert evaluated == set(args.methods) | {f"{m}@clock_near" for m in args.methods}
+  sum_job = next(job for job in jobs if job.kind == "eval" and job.name == "sum@clock_near")
+  assert set(sum_job.needs) == {("qg@clock_near", 0), ("qr", 0)}
+  with pytest.raises(ValueError, match="give distinct state designs from: paper, clock"):
+    config.TrainArgs(states=("paper", "nope"))
+
+
+def test_a_run_with_a_memory_design_names_its_rows_and_shows_a_table_per_design(tmp_path):
+  result = _train(tmp_path, "--states", "paper,clock", "--method", "only_qg,learn,w_learning",
+                  "--sample-trials", "0", "--gap-trials", "0")
+  assert result.returncode == 0, result.stderr[-3000:]
+  results = json.loads((tmp_path / "results.json").read_text())
+  rows = ["only_qg", "learn", "w_learning", "only_qg@clock", "learn@clock", "w_learning@clock"]
+  assert list(results["methods"]) == rows
+  assert list(results["extra"]["tables"]["easy"]["summary"]) == rows
+  assert list(results["extra"]["collision_measures"]["main"]) == rows
+  assert set(results["extra"]["design_comparisons"]) == {"clock"}
+  loaded = qtable_io.load_qtable(phases.qtable_path(tmp_path, "learn@clock", 0))
+  assert loaded.space == "c@clock" and loaded.values.shape == (7540, 9)
+  assert not phases.qtable_path(tmp_path, "qr@clock", 0).exists()  # Q^r is shared.
+  text = (tmp_path / "results.md").read_text()
+  headings = [line for line in text.splitlines() if line.startswith("## Table 1")]
+  assert len(headings) == 4  # Two designs x two start distributions.
+  assert sum("state design clock" in h for h in headings) == 2
+  assert "Table 1, ours beside the paper's" in headings[0]

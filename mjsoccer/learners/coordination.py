@@ -52,7 +52,7 @@ from mjsoccer.learners import holding
 from mjsoccer.learners import modular
 from mjsoccer.learners import q_learning
 from mjsoccer.learners import qtable_io
-from mjsoccer.perception import states
+from mjsoccer.perception import memory, states
 
 STATE_SPACE_PLAIN = "g"  # reads (s^g, s^r)
 STATE_SPACE_COMBINED = "c"  # reads s^c
@@ -92,6 +92,13 @@ def _check_state(name: str, value: int | None, upper: int) -> int:
   return int(value)
 
 
+def _check_pair(q_g, q_r) -> tuple[np.ndarray, np.ndarray]:
+  """Q^g (the paper's S^g or a memory design's) and Q^r, checked."""
+  size = memory.table_memory_size("Q^g", q_g, states.N_STATES_G)
+  return (_check_table("Q^g", q_g, states.N_STATES_G * size),
+          _check_table("Q^r", q_r, states.N_STATES_R))
+
+
 class CoordinatedPolicy:
   """A coordinated behaviour: action values per state, greedy action (eq. 5).
 
@@ -117,31 +124,31 @@ class OnlyQgPolicy(CoordinatedPolicy):
   """Q^g alone: shoots and ignores the enemy."""
 
   def __init__(self, q_g: np.ndarray):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
+    size = memory.table_memory_size("Q^g", q_g, states.N_STATES_G)
+    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G * size)
 
   def action_values(self, state_g, state_r, state_c):
-    return self.q_g[_check_state("state_g", state_g, states.N_STATES_G)]
+    return self.q_g[_check_state("state_g", state_g, len(self.q_g))]
 
 
 class SumPolicy(CoordinatedPolicy):
   """Eq. 10: Q^g(s^g, a) + Q^r(s^r, a)."""
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.q_g, self.q_r = _check_pair(q_g, q_r)
 
   def action_values(self, state_g, state_r, state_c):
-    g = _check_state("state_g", state_g, states.N_STATES_G)
+    g = _check_state("state_g", state_g, len(self.q_g))
     r = _check_state("state_r", state_r, states.N_STATES_R)
     return self.q_g[g] + self.q_r[r]  # eq. 10
 
 
 def summed_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
-  """Eq. 10 over S^g x S^r: a (3509, 9) table indexed g * 11 + r."""
-  q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-  q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+  """Eq. 10 over S^g x S^r: a (3509, 9) table indexed g * 11 + r (g of a
+  memory design's S^g: (3509 size, 9))."""
+  q_g, q_r = _check_pair(q_g, q_r)
   product = q_g[:, None, :] + q_r[None, :, :]  # eq. 10
-  return product.reshape(states.N_STATES_PRODUCT, q_learning.N_ACTIONS)
+  return product.reshape(len(q_g) * states.N_STATES_R, q_learning.N_ACTIONS)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -161,9 +168,10 @@ class SwitchRule:
       raise ValueError(f"min_enemy_size={self.min_enemy_size!r}; choose one "
                        "of states.SMALL, MEDIUM, LARGE (0, 1, 2)")
 
-  def uses_reflexive(self, state_g: int, state_r: int) -> bool:
-    """Whether eq. 11 takes Q^r in this plain-perception state."""
-    state_g = _check_state("state_g", state_g, states.N_STATES_G)
+  def uses_reflexive(self, state_g: int, state_r: int, memory_size: int = 1) -> bool:
+    """Whether eq. 11 takes Q^r in this plain-perception state (``state_g`` of
+    a memory design of ``memory_size``: its percept is ``state_g // size``)."""
+    state_g = _check_state("state_g", state_g, states.N_STATES_G * memory_size) // memory_size
     state_r = _check_state("state_r", state_r, states.N_STATES_R)
     if state_r >= states.ENEMY_LOST_LEFT:
       return False
@@ -203,14 +211,13 @@ class SwitchPolicy(CoordinatedPolicy):
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray,
                rule: SwitchRule | str = DEFAULT_SWITCH_RULE):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.q_g, self.q_r = _check_pair(q_g, q_r)
     self.rule = get_switch_rule(rule) if isinstance(rule, str) else rule
 
   def action_values(self, state_g, state_r, state_c):
-    g = _check_state("state_g", state_g, states.N_STATES_G)
+    g = _check_state("state_g", state_g, len(self.q_g))
     r = _check_state("state_r", state_r, states.N_STATES_R)
-    if self.rule.uses_reflexive(g, r):  # eq. 11, "some situations"
+    if self.rule.uses_reflexive(g, r, len(self.q_g) // states.N_STATES_G):  # eq. 11
       return self.q_r[r]
     return self.q_g[g]  # eq. 11, "otherwise"
 
@@ -220,12 +227,11 @@ class TopQPolicy(CoordinatedPolicy):
   value max_a Q_i(s_i, a) is greatest acts alone (ties: Q^g)."""
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.q_g, self.q_r = _check_pair(q_g, q_r)
 
   def chooser(self, state_g, state_r) -> str:
     """Which module acts here: "g" or "r"."""
-    g = _check_state("state_g", state_g, states.N_STATES_G)
+    g = _check_state("state_g", state_g, len(self.q_g))
     r = _check_state("state_r", state_r, states.N_STATES_R)
     return "r" if self.q_r[r].max() > self.q_g[g].max() else "g"
 
@@ -243,11 +249,10 @@ class MinWorstPolicy(CoordinatedPolicy):
   """
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
+    self.q_g, self.q_r = _check_pair(q_g, q_r)
 
   def action_values(self, state_g, state_r, state_c):
-    g = self.q_g[_check_state("state_g", state_g, states.N_STATES_G)]
+    g = self.q_g[_check_state("state_g", state_g, len(self.q_g))]
     r = self.q_r[_check_state("state_r", state_r, states.N_STATES_R)]
     return -np.maximum(g.max() - g, r.max() - r)
 
@@ -286,14 +291,13 @@ class WLearningPolicy(CoordinatedPolicy):
   best action (ties: Q^g)."""
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray, w_g: np.ndarray, w_r: np.ndarray):
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G)
-    self.q_r = _check_table("Q^r", q_r, states.N_STATES_R)
-    self.w_g = _check_weights("W^g", w_g, states.N_STATES_G)
+    self.q_g, self.q_r = _check_pair(q_g, q_r)
+    self.w_g = _check_weights("W^g", w_g, len(self.q_g))
     self.w_r = _check_weights("W^r", w_r, states.N_STATES_R)
 
   def chooser(self, state_g, state_r) -> str:
     """Which module acts here: "g" or "r"."""
-    g = _check_state("state_g", state_g, states.N_STATES_G)
+    g = _check_state("state_g", state_g, len(self.q_g))
     r = _check_state("state_r", state_r, states.N_STATES_R)
     return "r" if self.w_r[r] > self.w_g[g] else "g"
 
@@ -320,10 +324,11 @@ class TablePolicy(CoordinatedPolicy):
   state_space = STATE_SPACE_COMBINED
 
   def __init__(self, q_c: np.ndarray):
-    self.q_c = _check_table("Q^c", q_c, states.N_STATES_C)
+    size = memory.table_memory_size("Q^c", q_c, states.N_STATES_C)
+    self.q_c = _check_table("Q^c", q_c, states.N_STATES_C * size)
 
   def action_values(self, state_g, state_r, state_c):
-    return self.q_c[_check_state("state_c", state_c, states.N_STATES_C)]
+    return self.q_c[_check_state("state_c", state_c, len(self.q_c))]
 
 
 def learn_initial_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
@@ -333,25 +338,28 @@ def learn_initial_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
   "the original value of Q_ss": the mean of Q_ss over the ball-lost product
   states it used to be perceived as (`states.substate_origins`).
   """
-  q_ss = summed_table(q_g, q_r)
-  q_c = np.empty((states.N_STATES_C, q_learning.N_ACTIONS))
-  q_c[:states.N_STATES_PRODUCT] = q_ss  # eq. 12, normal states
-  for c in range(states.N_STATES_PRODUCT, states.N_STATES_C):
-    origins = [g * states.N_STATES_R + r for g, r in states.substate_origins(c)]
-    q_c[c] = q_ss[origins].mean(axis=0)  # eq. 12, new substates
+  q_g, q_r = _check_pair(q_g, q_r)
+  size = len(q_g) // states.N_STATES_G  # A memory design's: s^c * size + m.
+  q_c = np.empty((states.N_STATES_C * size, q_learning.N_ACTIONS))
+  for c in range(states.N_STATES_C):
+    origins = states.substate_origins(c)  # Itself for a product state.
+    for m in range(size):
+      q_c[c * size + m] = np.mean([q_g[g * size + m] + q_r[r] for g, r in origins],
+                                  axis=0)  # eq. 12 (its mean at the new substates)
   return q_c
 
 
 def scratch_initial_table(q_g: np.ndarray | None = None,
                           q_r: np.ndarray | None = None) -> np.ndarray:
-  """All-zero Q^c over S^c; the learned behaviours are not used."""
-  return np.zeros((states.N_STATES_C, q_learning.N_ACTIONS))
+  """All-zero Q^c over S^c (a memory design's, sized like ``q_g``'s); the
+  learned behaviours are not used."""
+  size = 1 if q_g is None else memory.table_memory_size("Q^g", q_g, states.N_STATES_G)
+  return np.zeros((states.N_STATES_C * size, q_learning.N_ACTIONS))
 
 
-def _substate_mask() -> np.ndarray:
-  mask = np.zeros(states.N_STATES_C, dtype=bool)
-  mask[states.N_STATES_PRODUCT:] = True
-  return mask
+def _substate_mask(memory_size: int = 1) -> np.ndarray:
+  """Which S^c states (of a design of ``memory_size``) are occluded substates."""
+  return np.arange(states.N_STATES_C * memory_size) // memory_size >= states.N_STATES_PRODUCT
 
 
 def _normal_schedule() -> exploration.TemperatureSchedule:
@@ -374,8 +382,12 @@ class _CoordinatedLearningConfig:
   reward_goal: float = q_learning.REWARD_GOAL
   reward_collision: float = q_learning.REWARD_COLLISION
   discounting: str = holding.DEFAULT_DISCOUNTING
+  memory_size: int = 1
+  """The state design's size: S^c has 3770 x this states."""
 
   def __post_init__(self):
+    if int(self.memory_size) != self.memory_size or self.memory_size < 1:
+      raise ValueError(f"memory_size={self.memory_size!r} must be a positive integer")
     q_learning.check_alpha(self.alpha)
     q_learning.check_gamma(self.gamma)
     holding.check_discounting(self.discounting)
@@ -390,7 +402,7 @@ class _CoordinatedLearningConfig:
     raise NotImplementedError
 
   def temperatures(self, step: int) -> np.ndarray:
-    """Temperatures of all 3770 S^c states after ``step`` decisions."""
+    """Temperatures of all S^c states (3770 x memory_size) after ``step`` decisions."""
     raise NotImplementedError
 
 
@@ -408,13 +420,13 @@ class LearnConfig(_CoordinatedLearningConfig):
       default_factory=_substate_schedule)
 
   def temperature(self, step: int, state_c: int) -> float:
-    c = _check_state("state_c", state_c, states.N_STATES_C)
-    if c >= states.N_STATES_PRODUCT:
+    c = _check_state("state_c", state_c, states.N_STATES_C * self.memory_size)
+    if c // self.memory_size >= states.N_STATES_PRODUCT:
       return self.substate_temperature.value(step)
     return self.normal_temperature.value(step)
 
   def temperatures(self, step: int) -> np.ndarray:
-    return np.where(_substate_mask(), self.substate_temperature.value(step),
+    return np.where(_substate_mask(self.memory_size), self.substate_temperature.value(step),
                     self.normal_temperature.value(step))
 
 
@@ -429,11 +441,11 @@ class ScratchConfig(_CoordinatedLearningConfig):
       default_factory=exploration.goal_directed_schedule)
 
   def temperature(self, step: int, state_c: int) -> float:
-    _check_state("state_c", state_c, states.N_STATES_C)
+    _check_state("state_c", state_c, states.N_STATES_C * self.memory_size)
     return self.temperature_schedule.value(step)
 
   def temperatures(self, step: int) -> np.ndarray:
-    return np.full(states.N_STATES_C, self.temperature_schedule.value(step))
+    return np.full(states.N_STATES_C * self.memory_size, self.temperature_schedule.value(step))
 
 
 def _build_only_qg(q_g, q_r, config=None) -> CoordinatedPolicy:

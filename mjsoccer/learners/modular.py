@@ -32,6 +32,7 @@ import dataclasses
 import numpy as np
 
 from mjsoccer.learners import exploration, holding, q_learning
+from mjsoccer.perception import memory
 from mjsoccer.perception import states as state_spaces
 
 COLLISION_COUNT = (0.0, -1.0)
@@ -149,10 +150,12 @@ class WLearner:
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray, modules: tuple[Module, Module],
                config: WLearningConfig, num_envs: int, w_g: np.ndarray | None = None,
                w_r: np.ndarray | None = None):
-    self.q = (_check_table("Q^g", q_g, (state_spaces.N_STATES_G, q_learning.N_ACTIONS)),
+    g_states = state_spaces.N_STATES_G * memory.table_memory_size(
+        "Q^g", q_g, state_spaces.N_STATES_G)  # The paper's S^g or a memory design's.
+    self.q = (_check_table("Q^g", q_g, (g_states, q_learning.N_ACTIONS)),
               _check_table("Q^r", q_r, (state_spaces.N_STATES_R, q_learning.N_ACTIONS)))
-    self.w = (np.zeros(state_spaces.N_STATES_G) if w_g is None else
-              _check_table("W^g", w_g, (state_spaces.N_STATES_G,)),
+    self.w = (np.zeros(len(self.q[0])) if w_g is None else
+              _check_table("W^g", w_g, (len(self.q[0]),)),
               np.zeros(state_spaces.N_STATES_R) if w_r is None else
               _check_table("W^r", w_r, (state_spaces.N_STATES_R,)))
     self.modules = modules
@@ -215,7 +218,9 @@ class GMSarsaLearner:
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray, modules: tuple[Module, Module],
                config: GMSarsaConfig, num_envs: int):
-    self.q = (_check_table("Q^g", q_g, (state_spaces.N_STATES_G, q_learning.N_ACTIONS)),
+    g_states = state_spaces.N_STATES_G * memory.table_memory_size(
+        "Q^g", q_g, state_spaces.N_STATES_G)  # The paper's S^g or a memory design's.
+    self.q = (_check_table("Q^g", q_g, (g_states, q_learning.N_ACTIONS)),
               _check_table("Q^r", q_r, (state_spaces.N_STATES_R, q_learning.N_ACTIONS)))
     self.modules = modules
     self.config = config

@@ -194,6 +194,16 @@ def space_size(space: str) -> int:
   return states.STATE_SPACE_SIZES[base] * (1 if base == "r" else design.size)
 
 
+def table_memory_size(name: str, table, n_paper: int) -> int:
+  """The design size of a table over a paper space of ``n_paper`` states: 1
+  for the paper's states, ``size`` for a design's ``n_paper * size`` rows."""
+  rows = int(np.shape(table)[0]) if np.ndim(table) >= 1 else 0
+  if rows < n_paper or rows % n_paper:
+    raise ValueError(f"{name} has {rows} states: neither the paper's {n_paper} nor a "
+                     "memory design's multiple of them (mjsoccer.perception.memory)")
+  return rows // n_paper
+
+
 def extend(paper_states, memory, design: MemoryDesign):
   """``s * size + m``: paper states (S^g or S^c) with their memory values."""
   return np.asarray(paper_states) * design.size + np.asarray(memory)

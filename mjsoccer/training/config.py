@@ -12,6 +12,7 @@ import typing
 
 from mjsoccer import cli
 from mjsoccer.learners import coordination, holding
+from mjsoccer.perception import memory
 from mjsoccer.tasks import enemy as enemy_lib
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
@@ -38,6 +39,11 @@ class TrainArgs:
   methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
                                   "coordination methods to evaluate, comma list of: "
                                   f"{', '.join(ALL_METHODS)} (default: the paper's)")
+  states: tuple[str, ...] = _arg(
+      ("paper",), "state designs, comma list of: " + ", ".join(memory.DESIGNS) + " (the "
+                  "paper's states, and designs with a memory, mjsoccer.perception.memory); "
+                  "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
+                  "its rows are named <method>@<design>")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
                              "mujoco.batch.Batch, states projected from geometry) or 'rendered' "
@@ -156,6 +162,10 @@ class TrainArgs:
     unknown = [m for m in self.methods if m not in ALL_METHODS]
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: {', '.join(ALL_METHODS)}")
+    unknown = [d for d in self.states if d not in memory.DESIGNS]
+    if unknown or not self.states or len(set(self.states)) != len(self.states):
+      raise ValueError(f"states={self.states!r}: give distinct state designs from: "
+                       f"{', '.join(memory.DESIGNS)}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
     if self.sim not in SIMS:
@@ -237,6 +247,21 @@ class TrainArgs:
   @property
   def learned_methods(self) -> tuple[str, ...]:
     return tuple(m for m in self.methods if coordination.get_coordination(m).learns)
+
+  @property
+  def memory_designs(self) -> tuple[str, ...]:
+    """The state designs other than the paper's."""
+    return tuple(d for d in self.states if d != memory.PAPER)
+
+  def design_methods(self, design: str) -> tuple[str, ...]:
+    """The methods' row names under ``design``: ``method`` for the paper's
+    states, ``method@design`` otherwise."""
+    return tuple(m if design == memory.PAPER else f"{m}@{design}" for m in self.methods)
+
+  @property
+  def all_methods(self) -> tuple[str, ...]:
+    """Every row of the run: each design's methods, the paper's first."""
+    return tuple(m for d in self.states for m in self.design_methods(d))
 
   def run_name(self) -> str:
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")

@@ -12,7 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.tasks.vector import DmControlVectorEnv, TrialStart
+from mjsoccer.perception import memory
+from mjsoccer.tasks import memory_env
+from mjsoccer.tasks.vector import STATE_KEYS, DmControlVectorEnv, TrialStart
 from mjsoccer.training.loop import StepBatch, TrialOutcome, TrialRunner
 
 __all__ = ["StepInfo", "TrialOutcome", "run_trial"]
@@ -29,7 +31,8 @@ class StepInfo:
 
 
 def run_trial(env, *, key: str, choose: Callable[[dict, int], int], max_hold_steps: int,
-              on_step: Callable[[StepInfo], None] | None = None) -> TrialOutcome:
+              on_step: Callable[[StepInfo], None] | None = None,
+              design: str = memory.PAPER) -> TrialOutcome:
   """Runs one trial of ``env`` from a reset to its end.
 
   Args:
@@ -39,16 +42,28 @@ def run_trial(env, *, key: str, choose: Callable[[dict, int], int], max_hold_ste
     choose: (observation, decision state) -> action.
     max_hold_steps: cap on a hold, in control steps.
     on_step: called after every control step (recording).
+    design: the state design (`mjsoccer.perception.memory`): the observation
+      that ``choose`` and ``on_step`` see carries its extended ``state_g`` and
+      ``state_c``.
   """
-  vector = DmControlVectorEnv([env])
+  paper = DmControlVectorEnv([env])
+  vector = memory_env.with_memory(paper, design)
+
+  def observation():
+    extended = dict(paper.observations[0])
+    if vector is not paper:
+      for space, value in vector.observe().items():
+        extended[STATE_KEYS[space]] = int(value[0])
+    return extended
+
   outcomes = []
   starts = [TrialStart(seed=None, mission_distance=env.task.mission_distance)]
 
   def decide(states, decision, ids):
-    return np.array([choose(vector.observations[0], int(decision[0]))])
+    return np.array([choose(observation(), int(decision[0]))])
 
   def record(batch: StepBatch):
-    on_step(StepInfo(int(batch.step[0]), vector.observations[0], int(batch.decision_state[0]),
+    on_step(StepInfo(int(batch.step[0]), observation(), int(batch.decision_state[0]),
                      int(batch.action[0]), float(batch.reward[0])))
 
   runner = TrialRunner(

@@ -70,6 +70,15 @@ def split_job(name: str) -> tuple[str, str]:
   return base, memory.get_design(design or memory.PAPER).name
 
 
+def with_design(name: str, design: str) -> str:
+  """The name of job, table or method ``name`` under ``design``: itself for the
+  paper's design and for Q^r (S^r takes no memory, so every design shares it),
+  else ``name@design``."""
+  if design == memory.PAPER or name == "qr":
+    return name
+  return f"{name}@{design}"
+
+
 def qtable_path(out, name: str, seed: int) -> pathlib.Path:
   return pathlib.Path(out) / "qtables" / f"{name}_seed{seed}.npz"
 
@@ -84,12 +93,13 @@ def done_path(out, name: str, seed: int) -> pathlib.Path:
 
 
 def job_tables(name: str) -> tuple[str, ...]:
-  """The tables that learning job ``name`` writes."""
-  if name in ("qg", "qr"):
+  """The tables that learning job ``name`` (of any design) writes."""
+  base, design = split_job(name)
+  if base in ("qg", "qr"):
     return (name,)
-  if name == SELFPLAY_JOB:
+  if base == SELFPLAY_JOB:
     return tuple(t.name for t in coordination.SELFPLAY_TABLES)
-  return tuple(t.name for t in coordination.get_coordination(name).learned)
+  return tuple(with_design(t.name, design) for t in coordination.get_coordination(base).learned)
 
 
 def table_job_done(out, name: str, seed: int) -> bool:
@@ -166,14 +176,17 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
         _schedule((args.qr_temperature_start, args.qr_temperature_end), steps))
     return agents.TabularLearner(q, args.qr_alpha, args.qr_gamma, agents.BACKUP_MIN,
                                  args.qr_discounting, temperature, **replay)
+  memory_size = memory.table_memory_size("Q^c", q, states.N_STATES_C)
   if name == "learn":
     config = coordination.LearnConfig(
         alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.qg_discounting,
+        memory_size=memory_size,
         normal_temperature=_schedule(args.learn_normal_temperature, steps),
         substate_temperature=_schedule(args.learn_substate_temperature, steps))
   else:
     config = coordination.ScratchConfig(
         alpha=args.coord_alpha, gamma=args.qg_gamma, discounting=args.qg_discounting,
+        memory_size=memory_size,
         temperature_schedule=_schedule(args.scratch_temperature, steps))
   return agents.TabularLearner(q, config.alpha, config.gamma, agents.BACKUP_MAX,
                                config.discounting, config.temperatures, **replay)
@@ -184,10 +197,12 @@ def _modules(args: TrainArgs) -> tuple[modular.Module, modular.Module]:
                                gamma_r=args.qr_gamma, discounting_r=args.qr_discounting)
 
 
-def make_modular_learner(args: TrainArgs, name: str, seed: int, num_envs: int):
-  """A `w_learning` or `gm_sarsa` learner over this seed's learned Q^g and Q^r."""
+def make_modular_learner(args: TrainArgs, name: str, seed: int, num_envs: int,
+                         design: str = memory.PAPER):
+  """A `w_learning` or `gm_sarsa` learner over this seed's learned Q^g (of
+  ``design``) and Q^r."""
   steps = _budget(args, name)
-  q_g, q_r = load_table(args, "qg", seed), load_table(args, "qr", seed)
+  q_g, q_r = load_table(args, with_design("qg", design), seed), load_table(args, "qr", seed)
   if name == "w_learning":
     config = modular.WLearningConfig(args.coord_alpha, _schedule(args.w_temperature, steps))
     return modular.WLearner(q_g, q_r, _modules(args), config, num_envs)
@@ -201,15 +216,18 @@ def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
     value = args.qg_initial_value if base == "qg" else 0.0
     space = memory.space_name(TABLE_JOBS[base].space, design)
     return np.full((memory.space_size(space), tasks.NUM_ACTIONS), value)
-  q_g = load_table(args, "qg", seed)
+  q_g = load_table(args, with_design("qg", design), seed)
   q_r = load_table(args, "qr", seed)
-  return np.array(coordination.get_coordination(name).initial_table(q_g, q_r), dtype=np.float64)
+  return np.array(coordination.get_coordination(base).initial_table(q_g, q_r), dtype=np.float64)
 
 
 def load_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
-  """Table ``name`` of ``seed`` (`coordination.table_spec`), validated."""
-  table = coordination.table_spec(name)
-  return qtable_io.load_qtable(qtable_path(args.out, name, seed), expected_space=table.space,
+  """Table ``name`` of ``seed`` (`coordination.table_spec`; ``name@design``
+  for a memory design's), validated."""
+  base, design = split_job(name)
+  table = coordination.table_spec(base)
+  return qtable_io.load_qtable(qtable_path(args.out, name, seed),
+                               expected_space=memory.space_name(table.space, design),
                                expected_kind=table.kind).values
 
 
@@ -297,9 +315,9 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
   base, design = split_job(name)
   job = TABLE_JOBS[base]
-  if design != memory.PAPER and base != "qg":
-    raise ValueError(f"table job {name!r}: only Q^g ('qg@<design>') learns on a memory "
-                     "design so far; the coordinated tables use the paper's states")
+  if base == "qr" and design != memory.PAPER:
+    raise ValueError(f"table job {name!r}: Q^r learns on S^r, which takes no memory; "
+                     "every design shares 'qr'")
   phase = _phase_dir(args.out, name, seed)
   if done_path(args.out, name, seed).exists():
     return
@@ -326,7 +344,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
   if with_modules:
-    learner = make_modular_learner(args, base, seed, env.num_envs)
+    learner = make_modular_learner(args, base, seed, env.num_envs, design)
   else:
     learner = make_learner(args, base, q, replay_rng, num_envs=env.num_envs)
 
@@ -386,12 +404,12 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
           replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started))
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
-  learned = ({f"{name}_{k}": v for k, v in learner.tables().items()} if with_modules
-             else {name: learner.q})
+  learned = ({f"{base}_{k}": v for k, v in learner.tables().items()} if with_modules
+             else {base: learner.q})
   for table_name, values in learned.items():
-    table = coordination.table_spec(table_name) if with_modules else None
-    qtable_io.save_qtable(qtable_path(args.out, table_name, seed), values,
-                          space=table.space if table else memory.space_name(job.space, design),
+    table = coordination.table_spec(table_name)
+    qtable_io.save_qtable(qtable_path(args.out, with_design(table_name, design), seed), values,
+                          space=memory.space_name(table.space, design),
                           kind=table.kind if table else qtable_io.KIND_Q,
                           hyperparameters=_hyperparameters(args, base), seed=seed,
                           extra=dict(trials=trials, steps=runner.total_steps,
@@ -496,10 +514,17 @@ DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_S
 """The same decision states as functions of one observation (the real robot's)."""
 
 
+def decision_space(method: str) -> str:
+  """The decision key of ``method`` (``<method>@<design>`` too)."""
+  return DECISION_SPACES[split_job(method)[0]]
+
+
 def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.CoordinatedPolicy:
-  spec = coordination.get_coordination(method)
-  tables = {name: load_table(args, name, seed) for name in spec.tables}
-  return spec.policy_from_tables(tables, None if spec.learns else method_config(args, method))
+  """``method``'s policy on ``seed``'s tables (of its design, for ``method@design``)."""
+  base, design = split_job(method)
+  spec = coordination.get_coordination(base)
+  tables = {name: load_table(args, with_design(name, design), seed) for name in spec.tables}
+  return spec.policy_from_tables(tables, None if spec.learns else method_config(args, base))
 
 
 def method_config(args: TrainArgs, method: str):
@@ -604,14 +629,16 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   def chooser(trial):
     rng = tie_breaking_rng(args, trial, seed)
     return lambda g, r, c, poses: policy.act(g, r, c, rng)
-  return run_batched_trials(args, DECISION_SPACES[method], chooser, trials, distance,
-                            env_seed=[args.eval_seed, seed, _TIE_SALT], table_seed=seed)
+  return run_batched_trials(args, decision_space(method), chooser, trials, distance,
+                            env_seed=[args.eval_seed, seed, _TIE_SALT], table_seed=seed,
+                            design=split_job(method)[1])
 
 
 def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
                        distance: float | None, env_seed, *,
                        max_hold_steps: int | None = None,
-                       table_seed: int | None = None) -> list[dict]:
+                       table_seed: int | None = None,
+                       design: str = memory.PAPER) -> list[dict]:
   """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
 
   ``chooser(trial)`` gives, at the start of each trial, the function
@@ -619,10 +646,12 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
   fresh one per trial, so a policy's memory or tie-breaking stream is its
   own); ``poses()`` gives that simulation's true ``{object: (x, y, yaw)}``,
   for the ground-truth controller. ``max_hold_steps`` defaults to the args'.
-  The learned enemy is ``table_seed``'s (default: the first seed's).
+  The learned enemy is ``table_seed``'s (default: the first seed's). The
+  states are ``design``'s.
   """
-  env = batched_env_for(args, "shoot_avoid", min(args.num_envs, trials), env_seed,
-                        args.seeds[0] if table_seed is None else table_seed)
+  env = memory_env.with_memory(
+      batched_env_for(args, "shoot_avoid", min(args.num_envs, trials), env_seed,
+                      args.seeds[0] if table_seed is None else table_seed), design)
   deciders: list = [None] * env.num_envs
 
   def on_start(index, trial):
@@ -661,8 +690,9 @@ def _evaluate_single(args: TrainArgs, method: str, seed: int, policy, trials: in
   for index in range(len(done), trials):
     env.task.reseed(trial_seed(args, index))
     rng = tie_breaking_rng(args, index, seed)
-    outcome = episodes.run_trial(env, key=DECISION_SPACES[method], choose=decide(policy, rng),
-                                 max_hold_steps=args.max_hold_steps)
+    outcome = episodes.run_trial(env, key=decision_space(method), choose=decide(policy, rng),
+                                 max_hold_steps=args.max_hold_steps,
+                                 design=split_job(method)[1])
     done.append(dataclasses.asdict(outcome))
     steps += outcome.steps
     files.write_json_atomic(partial, done)

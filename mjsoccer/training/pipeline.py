@@ -27,6 +27,7 @@ import numpy as np
 from tqdm import tqdm
 
 from mjsoccer.learners import coordination
+from mjsoccer.perception import memory
 from mjsoccer.training import files, phases, report, samples, selfplay, stats, versions
 from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
@@ -62,8 +63,11 @@ def _enemy_needs(args: TrainArgs, seed: int) -> tuple[tuple[str, int], ...]:
 
 
 def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
-  """The tables a method's policy of `seed` is built from, and the enemy it plays."""
-  tables = ((method, seed),) if method in args.learned_methods else (("qg", seed), ("qr", seed))
+  """The tables a method's policy of `seed` is built from (``method@design``:
+  that design's), and the enemy it plays."""
+  base, design = phases.split_job(method)
+  tables = (((method, seed),) if base in args.learned_methods
+            else ((phases.with_design("qg", design), seed), ("qr", seed)))
   return tables + _enemy_needs(args, seed)
 
 
@@ -79,10 +83,15 @@ def plan(args: TrainArgs) -> list[Job]:
       jobs.append(Job("table", phases.SELFPLAY_JOB, seed,
                       2 * args.selfplay_rounds * args.selfplay_steps,
                       needs=(("qg", seed), ("qr", seed))))
-  for seed in args.seeds:
-    for method in args.learned_methods:
-      jobs.append(Job("table", method, seed, args.coord_steps,
-                      needs=(("qg", seed), ("qr", seed)) + _enemy_needs(args, seed)))
+  for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
+    for seed in args.seeds:
+      jobs.append(Job("table", phases.with_design("qg", design), seed, args.qg_steps))
+  for design in args.states:
+    for seed in args.seeds:
+      for method in args.learned_methods:
+        qg = phases.with_design("qg", design)
+        jobs.append(Job("table", phases.with_design(method, design), seed, args.coord_steps,
+                        needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for test in phases.tests_run(args):
     for policy in args.reference_policies:
@@ -93,7 +102,7 @@ def plan(args: TrainArgs) -> list[Job]:
       jobs.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
                       needs=_method_needs(args, method, args.seeds[0])))
   for seed in args.seeds:
-    for method in args.methods:
+    for method in args.all_methods:
       needs = _method_needs(args, method, seed)
       for test in phases.tests_run(args):
         jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
@@ -231,7 +240,22 @@ def _eval_records(args: TrainArgs, test: str) -> dict:
   """method -> seed -> that seed's test trials of ``test``, as written (read once)."""
   return {method: {seed: files.read_json(phases.eval_path(args.out, method, seed, test))
                    for seed in args.seeds}
-          for method in args.methods}
+          for method in args.all_methods}
+
+
+def _design_records(args: TrainArgs, records: dict, design: str) -> dict:
+  """One design's rows of `_eval_records`, under the methods' plain names."""
+  return {method: records[phases.with_design(method, design)] for method in args.methods}
+
+
+def design_text(design: str) -> str:
+  """A state design, in words, for the tables' headings."""
+  spec = memory.get_design(design)
+  sizes = " / ".join(str(memory.space_size(memory.space_name(space, spec)))
+                     for space in ("g", "r", "c"))
+  if design == memory.PAPER:
+    return f"the paper's states (S^g / S^r / S^c: {sizes})"
+  return f"state design {design}, {spec.description} (S^g / S^r / S^c: {sizes})"
 
 
 def _as_results(trials: list[dict]) -> list[stats.TrialResult]:
@@ -345,7 +369,9 @@ def _curves(args: TrainArgs) -> dict:
   """Learning curves by name and seed: each table's exploring behaviour in
   training, and its greedy policy's tests under "<name> greedy"."""
   curves = {}
-  for name in ("qg", "qr", *args.learned_methods):
+  names = ("qg", "qr", *args.learned_methods) + tuple(
+      phases.with_design(n, d) for d in args.memory_designs for n in ("qg", *args.learned_methods))
+  for name in names:
     curves[name] = {seed: files.read_json(pathlib.Path(args.out) / "phases" / name /
                                           f"seed{seed}" / "curve.json") for seed in args.seeds}
     greedy_points = {seed: _greedy_curve(points) for seed, points in curves[name].items()}
@@ -406,8 +432,10 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
   return notes
 
 
-def _test_table(args: TrainArgs, test: str, records: dict) -> report.TestTable:
-  """The summarised Table 1 of one test set, from its `_eval_records`."""
+def _test_table(args: TrainArgs, test: str, records: dict,
+                design: str = memory.PAPER) -> report.TestTable:
+  """The summarised Table 1 of one test set and one design, from its
+  `_design_records`."""
   trials = _trials(records)
   summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
   comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
@@ -415,18 +443,22 @@ def _test_table(args: TrainArgs, test: str, records: dict) -> report.TestTable:
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
                                 seed=args.eval_seed) if args.reference_policies else None)
-  return report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
-                          comparisons, references)
+  distribution = distribution_text(phases.test_distance(args, test))
+  if args.memory_designs:
+    distribution = f"{design_text(design)}; {distribution}"
+  return report.TestTable(distribution, summary, comparisons, references)
 
 
 def training_cost(args: TrainArgs) -> dict:
   """Per method and seed: the control steps and wall seconds of learning its
   tables (wall None if a table's time was not recorded)."""
   cost: dict = {}
-  for method in args.methods:
+  for method in args.all_methods:
+    base, design = phases.split_job(method)
     for seed in args.seeds:
       steps, wall = 0, 0.0
-      for name in coordination.get_coordination(method).cost_tables:
+      for name in (phases.with_design(n, design)
+                   for n in coordination.get_coordination(base).cost_tables):
         record = files.read_json(phases.done_path(args.out, name, seed))
         steps += int(record["steps"])
         wall = None if wall is None or "wall_s" not in record else wall + record["wall_s"]
@@ -438,8 +470,12 @@ def training_cost(args: TrainArgs) -> dict:
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   out = pathlib.Path(args.out)
   records = {test: _eval_records(args, test) for test in phases.tests_run(args)}
-  tables = {test: _test_table(args, test, records[test]) for test in records}
+  design_tables = {(test, design): _test_table(args, test,
+                                               _design_records(args, records[test], design), design)
+                   for design in args.states for test in records}
+  tables = {test: _named_rows(args, test, design_tables) for test in records}
   main = tables["main"]
+  shown = [design_tables[key] for key in design_tables]  # results.md: per design, per test.
   curves = _curves(args)
   plots = []
   if args.learned_methods:
@@ -447,8 +483,10 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
     report.plot_learning_curves(out / "learning_curves.png", curves, names=names)
     plots.append("learning_curves.png")
   reference_lines = _reference_lines(tables["main"])
-  report.plot_behaviour_curves(out / "behaviour_curves.png", curves,
-                               shoot_names=[n for n in ("qg", "qg" + GREEDY_SUFFIX) if n in curves],
+  shoot_names = [n for d in args.states
+                 for n in (phases.with_design("qg", d), phases.with_design("qg", d) + GREEDY_SUFFIX)
+                 if n in curves]
+  report.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
                                reference_lines=reference_lines)
   plots.append("behaviour_curves.png")
   recorded = []
@@ -462,6 +500,8 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   collisions = {test: collision_measures(records[test]) for test in tables}
   extra = dict(wall_time_s=round(wall_time_s, 1), training_cost=training_cost(args),
                comparisons=main.comparisons, plots=plots,
+               design_comparisons={d: {t: design_tables[(t, d)].comparisons for t in records}
+                                   for d in args.memory_designs} or None,
                transfer_gap=gap, collision_measures=collisions,
                references={t: table.references for t, table in tables.items()},
                tables={t: dict(distribution=table.distribution, summary=table.summary,
@@ -471,14 +511,27 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
   report.write_results_json(out / "results.json", main.summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
-  report.write_results_md(out / "results.md", main.summary, main.comparisons, args=args.to_json(),
+  first = shown[0]
+  report.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
                           wall_time_s=wall_time_s,
                           notes=_notes(args, curves) + _transfer_note(gap)
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]),
-                          distribution=main.distribution, references=main.references,
-                          extra_tables=[t for name, t in tables.items() if name != "main"])
+                          distribution=first.distribution, references=first.references,
+                          extra_tables=shown[1:])
   return main.summary
+
+
+def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> report.TestTable:
+  """Every design's rows of one test in one table, named ``method@design``
+  beyond the paper's design; the paper's comparisons (each design's own are
+  in results.json's ``design_comparisons``)."""
+  summary = {phases.with_design(method, design): entry
+             for design in args.states
+             for method, entry in design_tables[(test, design)].summary.items()}
+  lead = design_tables[(test, args.states[0])]
+  return report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
+                          lead.comparisons, lead.references)
 
 
 def _reference_lines(table: report.TestTable) -> dict[str, float]:
