@@ -277,7 +277,9 @@ def test_batch_reset_rejects_a_side_that_is_not_one():
 
 def test_projected_states_agree_with_rendered_ones():
   scenes = agreement.measure_scenes(AGREEMENT_SCENES, seed=1)
-  trajectories = agreement.measure_trajectories(AGREEMENT_STEPS, seed=1)
+  trajectories = agreement.measure_trajectories(AGREEMENT_STEPS, seed=1,
+                                                designs=("clock", "clock_near"))
+  assert {"g@clock", "c@clock", "g@clock_near", "c@clock_near"} <= set(trajectories.rates())
   for tally in (scenes, trajectories):
     rates = tally.rates()
     assert min(rates.values()) >= MIN_AGREEMENT, (rates,

@@ -11,7 +11,9 @@ the rendered pipeline (render, segment, measure, quantise) and projection
   the goal from near, and the ball and the enemy close in front of the
   camera and near the image borders;
 * ``trajectories``: trials of random actions against the paper's enemy,
-  where the lost-left/right and occlusion memories carry over frames;
+  where the lost-left/right and occlusion memories carry over frames, and
+  with them each memory design's (``--designs``: its S^g and S^c, the memory
+  computed from each pipeline's own S^g history and the actions taken);
 
 and a confusion table of the disagreements: which object code differs and
 how (e.g. ``goal orientation front|left``: rendered "front", projected
@@ -29,7 +31,7 @@ import math
 import numpy as np
 
 from mjsoccer import perception
-from mjsoccer.perception import states
+from mjsoccer.perception import memory, states
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
@@ -146,7 +148,9 @@ class Tally:
       self.confusion[what] += 1
 
   def rates(self) -> dict[str, float]:
-    return {space: self.agree[space] / max(1, self.frames) for space in SPACES}
+    """Agreement per space: "g", "r", "c", and "<space>@<design>" if counted."""
+    spaces = list(SPACES) + sorted(k for k in self.agree if k not in SPACES)
+    return {space: self.agree[space] / max(1, self.frames) for space in spaces}
 
 
 def _visible_parts(obj: str, code: int):
@@ -235,8 +239,9 @@ def measure_scenes(n_scenes: int, seed: int = 0, width: int = 80,
 
 
 def measure_trajectories(n_steps: int, seed: int = 0, width: int = 80,
-                         height: int = 60) -> Tally:
-  """Random actions in the rendered env; each frame also projected."""
+                         height: int = 60, designs: tuple[str, ...] = ()) -> Tally:
+  """Random actions in the rendered env; each frame also projected. The
+  tally's ``agree`` also counts ``"<space>@<design>"`` for each of ``designs``."""
   env = soccer.load(TASK, seed=seed, image_width=width, image_height=height,
                     time_limit_steps=TRAJECTORY_TIME_LIMIT)
   rng = np.random.default_rng(seed + 1)
@@ -245,17 +250,36 @@ def measure_trajectories(n_steps: int, seed: int = 0, width: int = 80,
   ids = projected.pose_ids(physics)
   perceive = perception.BatchPerception(n_scenes=1)
   tally = Tally()
-  timestep = env.reset()
+  specs = [memory.get_design(name) for name in designs]
+  histories = {(d.name, side): memory.PerceptHistory(1) for d in specs
+               for side in ("rendered", "projected")}
+  timestep, action = env.reset(), None
   for _ in range(n_steps):
     if timestep.first():
       perceive.reset(initial_sides=env.task.initial_side)
     batch = projected.features_of_physics(projector, physics, ids)
-    tally.add(env.task.last_percept,
-              perception.pipeline.percept_of(perceive(batch), 0, batch.scene(0)))
+    rendered = env.task.last_percept
+    projected_percept = perception.pipeline.percept_of(perceive(batch), 0, batch.scene(0))
+    tally.add(rendered, projected_percept)
+    for design in specs:
+      extended = {}
+      for side, percept in (("rendered", rendered), ("projected", projected_percept)):
+        history = histories[(design.name, side)]
+        if timestep.first():
+          history.reset([0], [percept.state_g])
+        else:
+          history.record([0], [percept.state_g], [action])
+        m = design.value(history)
+        extended[side] = (int(memory.extend(percept.state_g, m, design)[0]),
+                          int(memory.extend(percept.state_c, m, design)[0]))
+      for index, space in enumerate(("g", "c")):
+        tally.agree[f"{space}@{design.name}"] += (extended["rendered"][index]
+                                                   == extended["projected"][index])
     if timestep.last():
       timestep = env.reset()
     else:
-      timestep = env.step(np.int32(rng.integers(env.action_spec().num_values)))
+      action = int(rng.integers(env.action_spec().num_values))
+      timestep = env.step(np.int32(action))
   physics.close_renderers()
   return tally
 
@@ -278,13 +302,19 @@ def main(argv=None) -> None:
                       help="still scenes to render and project")
   parser.add_argument("--trajectory-steps", type=int, default=3000,
                       help="frames of random-action trials")
+  parser.add_argument("--designs", default="",
+                      help="memory designs whose states the trajectories also compare, comma "
+                           "list of: " + ", ".join(d for d in memory.DESIGNS if d != memory.PAPER))
   parser.add_argument("--seed", type=int, default=0)
   parser.add_argument("--width", type=int, default=80)
   parser.add_argument("--height", type=int, default=60)
   args = parser.parse_args(argv)
   scenes = measure_scenes(args.scenes, args.seed, args.width, args.height)
+  designs = tuple(d for d in args.designs.split(",") if d)
+  for design in designs:
+    memory.get_design(design)  # A clear error before any rendering.
   trajectories = measure_trajectories(args.trajectory_steps, args.seed,
-                                      args.width, args.height)
+                                      args.width, args.height, designs)
   print(json.dumps(report(scenes, trajectories), indent=2))
 
 
