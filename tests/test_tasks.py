@@ -254,3 +254,36 @@ def test_paper_enemy_chases_a_robot_it_sees():
       distances.append(math.hypot(x, y + 0.6))
     return np.mean(distances)
   assert mean_final_distance(-math.pi / 2) < mean_final_distance(math.pi / 2) - 0.1
+
+
+def test_the_camera_angle_is_a_task_option_that_perception_follows():
+  import math
+  from mjsoccer.perception import PerceptionConfig
+  env = tasks.load("shoot", seed=0, camera_fov_deg=60.0)
+  env.reset()
+  camera = env.physics.model.ptr.camera("robot/eye").id
+  fovy = env.physics.model.ptr.cam_fovy[camera]
+  assert math.degrees(2 * math.atan(math.tan(math.radians(fovy) / 2) * 80 / 60)) == (
+      pytest.approx(60.0))
+  assert env.task.options.perception_config().horizontal_fov_deg == 60.0
+  env.physics.close_renderers()
+  with pytest.raises(ValueError, match="differs from camera_fov_deg=60"):
+    tasks.load("shoot", camera_fov_deg=60.0, perception=PerceptionConfig())
+  with pytest.raises(ValueError, match="camera_fov_deg=180 is invalid"):
+    tasks.load("shoot", camera_fov_deg=180)
+
+
+def test_a_wider_camera_sees_the_ball_from_more_starts():
+  import numpy as np
+  from mjsoccer.tasks.batched_env import BatchedVectorEnv
+  from mjsoccer.tasks.vector import TrialStart
+  seen = {}
+  for fov in (30.0, 90.0):
+    env = BatchedVectorEnv("shoot", 64, seed=0, camera_fov_deg=fov)
+    env.start_trials(np.arange(64), [TrialStart(seed=[1, i]) for i in range(64)])
+    ball_seen = env.observe()["g"] < 261  # S^g states 261+ have the ball lost.
+    seen[fov] = set(np.flatnonzero(ball_seen).tolist())
+    env.close()
+  # Same placements: more of them show the ball (a far ball may drop below the
+  # minimum blob at 90 degrees, where it spans a third of the pixels).
+  assert len(seen[90.0]) >= 2 * len(seen[30.0]) > 0

@@ -45,16 +45,19 @@ FIT_SEED = 777
 TIME_LIMIT_STEPS = 1000
 
 
-def _env(task: str, n: int, seed, design, nthread: int):
-  return with_memory(BatchedVectorEnv(task, n, seed=seed, nthread=nthread), design)
+def _env(task: str, n: int, seed, design, nthread: int, camera_fov_deg: float = 30.0):
+  return with_memory(BatchedVectorEnv(task, n, seed=seed, nthread=nthread,
+                                      camera_fov_deg=camera_fov_deg), design)
 
 
 def orbit_counts(design: memory.MemoryDesign, trials: int, seed: int = FIT_SEED, *,
-                 task: str = "shoot", nthread: int = 1) -> tuple[np.ndarray, dict]:
+                 task: str = "shoot", nthread: int = 1,
+                 camera_fov_deg: float = 30.0) -> tuple[np.ndarray, dict]:
   """(states, 9) counts of the orbit policy's actions per control step of its
   won trials, in ``design``'s S^g; the orbit decides as it always does (on
   the paper's S^g and its hold rule), the design only labels the steps."""
-  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread)
+  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,
+                         camera_fov_deg=camera_fov_deg)
   n = env.num_envs
   counts = np.zeros((states.N_STATES_G * design.size, NUM_ACTIONS))
   history = memory.PerceptHistory(n)
@@ -110,17 +113,16 @@ def proxy_table(design: memory.MemoryDesign, counts: np.ndarray) -> np.ndarray:
   return table
 
 
-def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int, *,
-               seed: int = TEST_SEED, task: str = "shoot", nthread: int = 1) -> dict:
+def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int,
+               **options) -> dict:
   """Greedy test of a deterministic table (one action a state) from random starts."""
-  q = np.eye(NUM_ACTIONS)[table]
-  return test_q(design, q, trials, seed=seed, task=task, nthread=nthread)
+  return test_q(design, np.eye(NUM_ACTIONS)[table], trials, **options)
 
 
 def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int = TEST_SEED,
-           task: str = "shoot", nthread: int = 1) -> dict:
+           task: str = "shoot", nthread: int = 1, camera_fov_deg: float = 30.0) -> dict:
   """Greedy (eq. 5) test of ``q`` from random starts: rate, interval, steps."""
-  env = _env(task, min(128, trials), [seed, 3], design, nthread)
+  env = _env(task, min(128, trials), [seed, 3], design, nthread, camera_fov_deg)
   result = greedy.run_greedy(env, q, key="g", trials=trials, seed=seed,
                              max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
                              time_limit_steps=TIME_LIMIT_STEPS)
@@ -148,6 +150,8 @@ def main(argv=None) -> int:
                       help="control steps to learn each Q^g (0: no learning)")
   parser.add_argument("--seeds", default="0", help="comma list of training seeds")
   parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"))
+  parser.add_argument("--camera-fov", type=float, default=30.0,
+                      help="the camera's horizontal angle (degrees)")
   parser.add_argument("--out", required=True, help="folder for tables and results.json")
   options = parser.parse_args(argv)
   designs = [memory.get_design(name) for name in options.designs.split(",")]
@@ -155,25 +159,26 @@ def main(argv=None) -> int:
   out = pathlib.Path(options.out)
   out.mkdir(parents=True, exist_ok=True)
   args = config.TrainArgs(out=str(out / "training"), qg_steps=max(options.qg_steps, 1),
-                          greedy_trials=0)
+                          greedy_trials=0, camera_fov_deg=options.camera_fov)
+  common = dict(task=options.task, camera_fov_deg=options.camera_fov)
   rows = {}
   for design in designs:
     started = time.monotonic()
-    counts, fit = orbit_counts(design, options.fit_trials, task=options.task)
+    counts, fit = orbit_counts(design, options.fit_trials, **common)
     row = dict(n_states_g=memory.space_size(memory.space_name("g", design)),
                n_states_c=memory.space_size(memory.space_name("c", design)), **fit)
     row["orbit_proxy"] = test_table(design, proxy_table(design, counts), options.test_trials,
-                                    task=options.task)
+                                    **common)
     if options.qg_steps > 0:
       row["learned_qg"] = {str(seed): test_q(design, learn_qg(design, args, seed),
-                                             options.test_trials, task=options.task)
+                                             options.test_trials, **common)
                            for seed in seeds}
     row["wall_s"] = round(time.monotonic() - started, 1)
     rows[design.name] = row
     print(json.dumps({design.name: row}), flush=True)
   from mjsoccer.training import files
   files.write_json_atomic(out / "results.json", dict(
-      task=options.task, test_seed=TEST_SEED, fit_seed=FIT_SEED, qg_steps=options.qg_steps,
+      task=options.task, camera_fov_deg=options.camera_fov, test_seed=TEST_SEED, fit_seed=FIT_SEED, qg_steps=options.qg_steps,
       args=dataclasses.asdict(args), designs=rows))
   return 0
 

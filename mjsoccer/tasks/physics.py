@@ -181,10 +181,11 @@ class SoccerPhysics(engine.Physics):
       renderers[key] = renderer
     return renderer
 
-  def configure_robot_camera(self, width: int, height: int) -> None:
-    """Sets the robot camera's image size, keeping its 30 degree horizontal angle."""
+  def configure_robot_camera(self, width: int, height: int,
+                             horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> None:
+    """Sets the robot camera's image size and horizontal angle (the paper's 30 degrees)."""
     camera = self._ids["robot_camera"]
-    self.model.cam_fovy[camera] = vertical_fov_deg(width, height)
+    self.model.cam_fovy[camera] = vertical_fov_deg(width, height, horizontal_fov_deg)
     self._robot_camera_size = (width, height)
 
   def render_robot_camera(self) -> np.ndarray:

@@ -30,6 +30,7 @@ from mjsoccer.perception import projection
 from mjsoccer.perception.features import FeatureBatch
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
 from mjsoccer.tasks import model as names
+from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG
 
 GOAL_FACE_GEOM = "goal_back"
 GOAL_CROSSBAR_GEOM = "goal_crossbar"
@@ -156,10 +157,11 @@ _NO_ENEMY = projection.EnemyGeometry(
     sphere_centres=np.zeros((1, 3)), sphere_radii=np.zeros(1))
 
 
-def camera_model(physics, width: int, height: int) -> projection.CameraModel:
-  """The robot camera at ``width`` x ``height`` (its fovy set for that size,
-  as `SoccerPhysics.configure_robot_camera` sets it)."""
-  physics.configure_robot_camera(width, height)
+def camera_model(physics, width: int, height: int,
+                 horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> projection.CameraModel:
+  """The robot camera at ``width`` x ``height`` and ``horizontal_fov_deg``
+  (its fovy set as `SoccerPhysics.configure_robot_camera` sets it)."""
+  physics.configure_robot_camera(width, height, horizontal_fov_deg)
   model = physics.model.ptr
   camera = _id(model, mujoco.mjtObj.mjOBJ_CAMERA, ROBOT_CAMERA)
   return projection.CameraModel(
@@ -168,12 +170,12 @@ def camera_model(physics, width: int, height: int) -> projection.CameraModel:
 
 
 def make_projector(physics, width: int = 80, height: int = 60,
-                   min_blob_fraction: float | None = None
-                   ) -> projection.Projector:
+                   min_blob_fraction: float | None = None,
+                   horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> projection.Projector:
   """A `Projector` of ``physics``' robot camera and scene shapes."""
   if min_blob_fraction is None:
     min_blob_fraction = DEFAULT_THRESHOLDS.min_blob_fraction
-  return projection.Projector(camera_model(physics, width, height),
+  return projection.Projector(camera_model(physics, width, height, horizontal_fov_deg),
                               scene_geometry(physics), min_blob_fraction)
 
 

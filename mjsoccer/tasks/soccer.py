@@ -50,7 +50,7 @@ from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
-from mjsoccer.tasks.physics import SoccerPhysics
+from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG, SoccerPhysics
 
 CONTROL_TIMESTEP = 1 / 30  # The paper's video rate.
 PHYSICS_SUBSTEPS = 5  # field.xml's timestep is 1/150 s (`substeps_for`).
@@ -69,6 +69,10 @@ class TaskOptions:
   """Robot camera image width in pixels (the 30 degree horizontal view spans it)."""
   image_height: int = 60
   """Robot camera image height in pixels."""
+  camera_fov_deg: float = HORIZONTAL_FOV_DEG
+  """The robot camera's horizontal visual angle (degrees): the paper's 30 by
+  default; a wide-angle webcam's 60 or 90 shows the ball longer on an orbit.
+  Perception reads it (a `perception` config must agree)."""
   time_limit_steps: int = DEFAULT_TIME_LIMIT_STEPS
   """A trial without a goal ends after this many control steps."""
   enemy_mode: str = "paper"
@@ -111,6 +115,20 @@ class TaskOptions:
         self.perception, perception.PerceptionConfig):
       raise ValueError("perception must be a PerceptionConfig or None; got "
                        f"{type(self.perception).__name__}")
+    if not 0 < self.camera_fov_deg < 180:
+      raise ValueError(f"camera_fov_deg={self.camera_fov_deg!r} is invalid; use an angle "
+                       "in (0, 180) degrees (the paper's camera: 30)")
+    if (self.perception is not None
+        and self.perception.horizontal_fov_deg != self.camera_fov_deg):
+      raise ValueError(f"perception.horizontal_fov_deg={self.perception.horizontal_fov_deg} "
+                       f"differs from camera_fov_deg={self.camera_fov_deg}; give the "
+                       "perception config the camera's angle")
+
+  def perception_config(self) -> "perception.PerceptionConfig":
+    """The perception settings, with the camera's angle."""
+    if self.perception is not None:
+      return self.perception
+    return perception.PerceptionConfig(horizontal_fov_deg=self.camera_fov_deg)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -134,7 +152,7 @@ class SoccerTask(base.Task):
     self._kind = kind
     self._options = options
     self._rng = np.random.default_rng(seed)
-    config = options.perception or perception.PerceptionConfig()
+    config = options.perception_config()
     self._projected = options.state_source == "projected"
     if self._projected:
       self._perceive = perception.BatchPerception(config, n_scenes=1)
@@ -170,7 +188,8 @@ class SoccerTask(base.Task):
     self._rng = np.random.default_rng(seed)
 
   def initialize_episode(self, physics: SoccerPhysics):
-    physics.configure_robot_camera(self._options.image_width, self._options.image_height)
+    physics.configure_robot_camera(self._options.image_width, self._options.image_height,
+                                   self._options.camera_fov_deg)
     poses = placement.random_placement(
         self._rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
         mission_distance=self.mission_distance if self._kind.with_ball else None)
@@ -192,7 +211,7 @@ class SoccerTask(base.Task):
         options = self._options
         self._projector = projected.make_projector(
             physics, options.image_width, options.image_height,
-            self._perceive.config.thresholds.min_blob_fraction)
+            self._perceive.config.thresholds.min_blob_fraction, options.camera_fov_deg)
         self._pose_ids = projected.pose_ids(physics)
     else:
       self._perceive.reset(initial_side=initial_side)

@@ -53,6 +53,8 @@ class TrainArgs:
                              "should not exceed the CPU cores)")
   image_width: int = _arg(80, "robot camera width (px)")
   image_height: int = _arg(60, "robot camera height (px)")
+  camera_fov_deg: float = _arg(30.0, "robot camera's horizontal visual angle (degrees; the "
+                                     "paper's 30, a wide-angle webcam's 60-90)")
   time_limit_steps: int = _arg(1000, "control steps before a test trial without a goal ends")
   train_time_limit_steps: int = _arg(400, "... and a training trial: failures end sooner, so "
                                           "the budget buys more trials")
@@ -177,6 +179,8 @@ class TrainArgs:
     if unknown:
       raise ValueError(f"unknown reference policies {unknown}; choose from: "
                        f"{', '.join(REFERENCE_POLICIES)} (or none: --reference-policies '')")
+    if not 0 < self.camera_fov_deg < 180:
+      raise ValueError(f"camera_fov_deg={self.camera_fov_deg} must be in (0, 180) degrees")
     if self.gap_trials < 0:
       raise ValueError(f"gap_trials={self.gap_trials} must be >= 0")
     for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height", "time_limit_steps", "max_hold_steps",

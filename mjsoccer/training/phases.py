@@ -59,7 +59,8 @@ def make_env(args: TrainArgs, task: str, seed, *, training: bool,
              state_source: str = "rendered"):
   limit = args.train_time_limit_steps if training else args.time_limit_steps
   return tasks.load(task, seed=seed, image_width=args.image_width,
-                    image_height=args.image_height, time_limit_steps=limit,
+                    image_height=args.image_height, camera_fov_deg=args.camera_fov_deg,
+                    time_limit_steps=limit,
                     enemy_mode=args.enemy_mode, state_source=state_source)
 
 
@@ -308,7 +309,7 @@ def batched_env(args: TrainArgs, task: str, num_envs: int, seed, enemy_mode: str
   return batched_env_lib.BatchedVectorEnv(
       task, num_envs, seed=seed, nthread=args.sim_threads, enemy_mode=enemy_mode,
       image_width=args.image_width, image_height=args.image_height,
-      max_hold_steps=args.max_hold_steps, **tables)
+      camera_fov_deg=args.camera_fov_deg, max_hold_steps=args.max_hold_steps, **tables)
 
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
