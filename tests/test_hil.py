@@ -139,3 +139,29 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
   finally:
     process.terminate()
     process.wait(10)
+
+
+def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path):
+  """The host keeps the design's memory from its frames and actions as the simulator does."""
+  path = tmp_path / "qg@clock_near.npz"
+  values = np.random.default_rng(6).normal(size=(2 * states.N_STATES_G, actions.NUM_ACTIONS))
+  qtable_io.save_qtable(path, values, space="g@clock_near", seed=0, hyperparameters=dict(
+      image_size=list(SIZE), max_hold_steps=10))
+  loaded = policy_lib.load_policy(policy=path)
+  assert loaded.method == "only_qg@clock_near" and loaded.design == "clock_near"
+  assert loaded.record_space_name == "g@clock_near"
+  setup = bench_hil.TrialSetup(task="shoot_avoid", trials=2, time_limit_steps=90)
+  simulated = bench_hil.simulate_trials(loaded, setup)
+  hil = bench_hil.hil_trials(loaded, setup)
+  assert [(r.success, r.steps, r.collisions) for r in hil.reports] == [
+      (o.success, o.steps, o.collisions) for o in simulated]
+  paper = policy_lib.load_policy(policy=_paper_table(tmp_path, values[::2]))
+  assert [(o.steps, o.decisions) for o in bench_hil.simulate_trials(paper, setup)] != [
+      (o.steps, o.decisions) for o in simulated]  # The memory changed what it did.
+
+
+def _paper_table(folder, values):
+  path = folder / "qg.npz"
+  qtable_io.save_qtable(path, np.ascontiguousarray(values), space="g", seed=0,
+                        hyperparameters=dict(image_size=list(SIZE), max_hold_steps=10))
+  return path

@@ -168,9 +168,9 @@ def simulate_trials(loaded: policy_lib.LoadedPolicy,
   for trial in range(setup.trials):
     env.task.reseed(setup.task_seed(trial))
     outcomes.append(episodes.run_trial(
-        env, key=phases.DECISION_SPACES[loaded.method],
+        env, key=phases.decision_space(loaded.method),
         choose=phases.decide(loaded.policy, setup.tie_rng(trial)),
-        max_hold_steps=loaded.max_hold_steps))
+        max_hold_steps=loaded.max_hold_steps, design=loaded.design))
   env.physics.close_renderers()
   return outcomes
 

@@ -21,7 +21,11 @@ method         ``policy`` (space)      ``reflexive``       from ``run_dir``
                                                            ``w_learning_wr``
 =============  ======================  ==================  ===================
 
-(Each method's tables are `coordination.CoordinationSpec.tables`.)
+(Each method's tables are `coordination.CoordinationSpec.tables`.) A memory
+design's tables (``method@design`` in a run; spaces ``"g@design"``,
+``"c@design"``, `mjsoccer.perception.memory`) work the same way: the design is
+read from the policy table's space, and `HeldPolicy` keeps the design's memory
+from the frames it sees and the actions it takes.
 
 Without a method it is inferred from the policy table: a Q^c table is
 ``learn``, a Q^g table ``sum`` with a reflexive table and ``only_qg``
@@ -50,7 +54,7 @@ import numpy as np
 from mjsoccer.learners import coordination
 from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
-from mjsoccer.perception import states
+from mjsoccer.perception import memory
 from mjsoccer.perception.pipeline import Percept
 from mjsoccer.training import phases
 
@@ -92,11 +96,20 @@ class LoadedPolicy:
   tables: tuple[str, ...]
   """Paths of the tables read."""
   switch_rule: str | None = None
+  design: str = memory.PAPER
+  """The state design the tables learned on."""
+
+  @property
+  def record_space_name(self) -> str:
+    """The recorded state's space name, with its design: "g", "c@clock", ..."""
+    return memory.space_name(self.record_space, self.design)
 
   def describe(self) -> str:
     size = "unknown" if self.image_size is None else "x".join(
         map(str, self.image_size))
     rule = f", switch rule {self.switch_rule}" if self.switch_rule else ""
+    if self.design != memory.PAPER:
+      rule += f", state design {self.design}"
     return (f"method {self.method} ({', '.join(self.tables)}; trained at "
             f"{size}; actions held <= {self.max_hold_steps} frames{rule})")
 
@@ -125,8 +138,9 @@ def _table_paths(method: str | None, policy: PathLike | None,
     if method is None:
       raise PolicyMismatchError(
           "--run needs --method: one of " + ", ".join(coordination.COORDINATIONS))
-    paths = [phases.qtable_path(run_dir, name, seed)
-             for name in coordination.get_coordination(method).tables]
+    base, design = _split_method(method)
+    paths = [phases.qtable_path(run_dir, phases.with_design(name, design), seed)
+             for name in coordination.get_coordination(base).tables]
     for path in paths:
       if not path.is_file():
         raise PolicyMismatchError(
@@ -138,7 +152,7 @@ def _table_paths(method: str | None, policy: PathLike | None,
     raise PolicyMismatchError(
         "no policy given: pass --policy TABLE.npz (and --reflexive QR.npz for "
         f"{'/'.join(COMBINING_METHODS)}), or --run RUN_DIR --method NAME [--seed K]")
-  names = () if method is None else coordination.get_coordination(method).tables
+  names = () if method is None else coordination.get_coordination(_split_method(method)[0]).tables
   if len(names) > 2:  # More than --policy and --reflexive can give.
     raise PolicyMismatchError(
         f"--method {method} acts on {len(names)} tables ({', '.join(names)}); load it "
@@ -147,24 +161,34 @@ def _table_paths(method: str | None, policy: PathLike | None,
   return method, paths
 
 
+def _split_method(method: str) -> tuple[str, str]:
+  """(registry method, state design) of ``method`` or ``method@design``."""
+  try:
+    return phases.split_job(method)
+  except ValueError as error:
+    raise PolicyMismatchError(f"--method {method}: {error}") from None
+
+
 def _load(path: pathlib.Path, role: str, expected: str, method: str | None,
           kind: str = qtable_io.KIND_Q):
   table = qtable_io.load_qtable(path, expected_kind=kind)  # Checks the layout and n_states.
   if table.space != expected:
     wanted = f"--method {method}" if method else "this policy"
+    base = memory.split_space(table.space)[0]
     raise PolicyMismatchError(
         f"{wanted} needs a Q^{expected} table (state space {expected!r}) as "
         f"{role}, but {str(path)!r} holds space {table.space!r}, "
-        f"{SPACE_HINTS[table.space]}")
+        f"{SPACE_HINTS[base]}")
   return table
 
 
 def _infer_method(space: str, has_reflexive: bool, path: pathlib.Path) -> str:
-  if space == "c":
-    return "learn"
-  if space == "g":
-    return "sum" if has_reflexive else "only_qg"
-  raise PolicyMismatchError(f"{str(path)!r} is {SPACE_HINTS[space]}")
+  base, design = memory.split_space(space)
+  if base == "c":
+    return phases.with_design("learn", design.name)
+  if base == "g":
+    return phases.with_design("sum" if has_reflexive else "only_qg", design.name)
+  raise PolicyMismatchError(f"{str(path)!r} is {SPACE_HINTS[base]}")
 
 
 def _shared_hyperparameter(tables, key: str, paths) -> Any:
@@ -202,7 +226,12 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   if method is None:
     method = _infer_method(qtable_io.load_qtable(table_paths[0]).space,
                            len(table_paths) > 1, table_paths[0])
-  spec = coordination.get_coordination(method)
+  if method is not None and table_paths and run_dir is None and "@" not in method:
+    # Table files name their design in their space: --method sum works on clock tables.
+    design = memory.split_space(qtable_io.load_qtable(table_paths[0]).space)[1].name
+    method = phases.with_design(method, design)
+  base, design = _split_method(method)
+  spec = coordination.get_coordination(base)
   wants_reflexive = len(spec.tables) > 1
   if wants_reflexive and len(table_paths) == 1:
     raise PolicyMismatchError(
@@ -216,7 +245,8 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   tables = []
   for name, path, role in zip(spec.tables, table_paths, roles):
     table = coordination.table_spec(name)
-    tables.append(_load(path, role, table.space, method, table.kind))
+    tables.append(_load(path, role, memory.space_name(table.space, design), method,
+                        table.kind))
   paths = [str(path) for path in table_paths]
   image_size = _shared_hyperparameter(tables, IMAGE_SIZE_KEY, paths)
   trained_hold = _shared_hyperparameter(tables, MAX_HOLD_KEY, paths)
@@ -231,17 +261,17 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
     rule = (switch_rule or _run_arg(run_dir, "switch_rule")
             or coordination.DEFAULT_SWITCH_RULE)
     config = coordination.fixed_method_config(
-        method, switch_rule=rule, soft_sum_temperature=(
+        base, switch_rule=rule, soft_sum_temperature=(
             _run_arg(run_dir, "soft_sum_temperature")
             or coordination.DEFAULT_SOFT_SUM_TEMPERATURE))
     built = spec.policy_from_tables(values, config)
-    if method != "switch":
+    if base != "switch":
       rule = None  # Only switch has a rule to report.
   return LoadedPolicy(
-      method=method, policy=built, decision_key=phases.DECISION_KEYS[method],
+      method=method, policy=built, decision_key=phases.DECISION_KEYS[base],
       record_space=spec.record_space, max_hold_steps=int(hold),
       image_size=None if image_size is None else tuple(int(v) for v in image_size),
-      tables=tuple(paths), switch_rule=rule)
+      tables=tuple(paths), switch_rule=rule, design=design)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -252,7 +282,8 @@ class Decision:
   decided: bool
   """True if a new action was chosen at this frame (else it is held)."""
   record_state: int
-  """The state in `LoadedPolicy.record_space`, for status and recording."""
+  """The state in `LoadedPolicy.record_space` (with its design's memory), for
+  status and recording."""
   q_values: np.ndarray
   """The 9 action values the policy maximises at this frame."""
 
@@ -273,31 +304,46 @@ class HeldPolicy:
     self.loaded = loaded
     self._rng = rng
     self._hold = holding.ActionHold(loaded.max_hold_steps)
+    self._design = memory.get_design(loaded.design)
+    self._history = memory.PerceptHistory(1)
+    self._last_action: int | None = None  # None: the first frame of a trial.
     self.decisions = 0
 
   def reset(self) -> None:
     self._hold.reset()
+    self._last_action = None
+
+  def observed(self, percept: Percept) -> dict[str, int]:
+    """The frame's states with the design's memory (the paper's: the percept's)."""
+    if self._last_action is None:
+      self._history.reset([0], [percept.state_g])
+    else:
+      self._history.record([0], [percept.state_g], [self._last_action])
+    m = int(self._design.value(self._history)[0])
+    observed = percept_states(percept)
+    for key in ("state_g", "state_c"):
+      observed[key] = int(memory.extend(observed[key], m, self._design))
+    return observed
 
   def __call__(self, percept: Percept) -> Decision:
-    observed = percept_states(percept)
+    observed = self.observed(percept)
+    g, r, c = observed["state_g"], observed["state_r"], observed["state_c"]
     state = self.loaded.decision_key(observed)
     hold = self._hold
     decided = hold.needs_decision(state)
     if decided:
       if hold.active:
         hold.finish()
-      hold.start(state, self.loaded.policy.act(
-          percept.state_g, percept.state_r, percept.state_c, self._rng))
+      hold.start(state, self.loaded.policy.act(g, r, c, self._rng))
       self.decisions += 1
     action = hold.action
+    self._last_action = int(action)
     hold.tick(0.0)  # One frame of the held action.
     space = self.loaded.record_space
     return Decision(
-        action=action, decided=decided,
-        record_state=percept.state_c if space == "c" else percept.state_g,
-        q_values=np.asarray(self.loaded.policy.action_values(
-            percept.state_g, percept.state_r, percept.state_c), np.float64))
+        action=action, decided=decided, record_state=c if space == "c" else g,
+        q_values=np.asarray(self.loaded.policy.action_values(g, r, c), np.float64))
 
 
 def state_label(decision: Decision, loaded: LoadedPolicy) -> str:
-  return states.state_label(loaded.record_space, decision.record_state)
+  return memory.state_label(loaded.record_space_name, decision.record_state)

@@ -262,7 +262,7 @@ class _StatusLine:
     fps = self._frames / max(now - self._since, 1e-9)
     self._print(
         f"frame {frame.index:6d} {fps:5.1f} fps | "
-        f"S^{loaded.record_space} {policy_lib.state_label(decision, loaded)} | "
+        f"S^{loaded.record_space_name} {policy_lib.state_label(decision, loaded)} | "
         f"a{decision.action} {action_label(decision.action)} -> "
         f"L{values[0]:+d} R{values[1]:+d} | +{added_s * MS_PER_S:.2f} ms "
         f"beyond perception ({perception_s * MS_PER_S:.2f} ms)")
@@ -362,7 +362,7 @@ def _record(frame: video.Frame, percept, decision, loaded,
   return StepRecord(
       step=frame.index, sim_time=elapsed_s, image=frame.image,
       masks={"ball": masks.ball, "goal": masks.goal, "enemy": masks.enemy},
-      overhead=None, state_space=loaded.record_space,
+      overhead=None, state_space=loaded.record_space_name,
       state=decision.record_state,
       state_label=policy_lib.state_label(decision, loaded),
       action=decision.action, action_label=action_label(decision.action),
