@@ -238,3 +238,12 @@ def test_no_memoryless_table_passes_blind_and_q_learning_on_the_clock_does():
       max_hold_steps=30, time_limit_steps=300, learner=learner, rewards=loop.REWARDS["shoot"])
   runner.run(budget=args.qg_steps)
   assert _greedy_goals(MemoryVectorEnv(BlindPassEnv(4), "clock"), learner.q) == 8
+
+
+def test_clock_near3_tells_a_ball_lost_near_from_one_lost_far():
+  near_loss = [LARGE_CENTRE, MEDIUM_LEFT] + [LOST_LEFT] * 31
+  assert _memory_after("clock_near3", near_loss)[:4] == [1, 1, 1, 1]
+  assert _memory_after("clock_near3", near_loss)[-1] == 2  # Lost 30+ steps: long.
+  far_loss = [MEDIUM_LEFT, LOST_LEFT]
+  assert _memory_after("clock_near3", far_loss) == [0, 0]
+  assert memory.space_size("g@clock_near3") == 957

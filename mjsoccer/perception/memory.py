@@ -23,7 +23,9 @@ The designs (`DESIGNS`; ``--states`` chooses them):
 * ``clock_near``: the ball's clock while it is lost; while it is seen, whether
   it looked large within the last `NEAR_STEPS` steps: "near" after backing
   off a large ball, when the orbit turns away, "far" on an approach (2 values).
-* ``clock3``: the same with two edges (`CLOCK3_EDGES`): just lost, lost a
+* ``clock_near3``: ``clock_near``, and a ball lost for less than the edge
+  also says whether it was near when it left the view (3 values).
+* ``clock3``: the ball's clock with two edges (`CLOCK3_EDGES`): just lost, lost a
   while, lost long.
 * ``clocks``: a clock each for the ball and the goal (4 values).
 * ``turn``: the turning sense of the last action (left, none, right).
@@ -77,6 +79,10 @@ class MemoryDesign:
   """If > 0, while the ball is seen ``m`` says instead whether it looked large
   within the last ``near_steps`` control steps (1) or not (0): a size-2 design
   that is the ball's clock while it is lost and this "near" flag while seen."""
+  near_when_lost: bool = False
+  """With ``near_steps``: a ball lost for less than the clock's edge also
+  says whether it was near when it left the view (size 3: 0 far, 1 near, 2
+  lost long)."""
 
   def value(self, tracker: "PerceptHistory") -> np.ndarray:
     """``m`` of every scene of ``tracker``."""
@@ -87,6 +93,9 @@ class MemoryDesign:
       m = np.searchsorted(np.asarray(self.ball_edges), tracker.ball_lost_steps, side="right")
     if self.near_steps:
       near = tracker.ball_large_steps < self.near_steps
+      if self.near_when_lost:  # Near within near_steps before it was lost.
+        left_near = tracker.ball_large_steps < tracker.ball_lost_steps + self.near_steps
+        m = np.where(m == 0, left_near, 2)
       m = np.where(tracker.ball_lost_steps == 0, near, m)
     if self.goal_edges:
       goal = np.searchsorted(np.asarray(self.goal_edges), tracker.goal_lost_steps, side="right")
@@ -111,11 +120,13 @@ def _clock_labels(object_name: str, edges: tuple[int, ...]) -> tuple[str, ...]:
 
 
 def _design(name: str, description: str, ball_edges=(), goal_edges=(), turn=False,
-            near_steps=0):
+            near_steps=0, near_when_lost=False):
   if near_steps:
     if len(ball_edges) != 1 or goal_edges:
       raise ValueError("a near flag pairs with one ball-clock edge and no goal clock")
-    labels = (f"lost<{ball_edges[0]}|far", f"lost{ball_edges[0]}+|near")
+    edge = ball_edges[0]
+    labels = ((f"far|lost<{edge}-far", f"near|lost<{edge}-near", f"lost{edge}+")
+              if near_when_lost else (f"lost<{edge}|far", f"lost{edge}+|near"))
   elif turn:
     labels = _TURN_LABELS
   else:
@@ -125,7 +136,8 @@ def _design(name: str, description: str, ball_edges=(), goal_edges=(), turn=Fals
     labels = () if labels == ("",) else labels
   return MemoryDesign(name=name, size=max(len(labels), 1), labels=labels,
                       description=description, ball_edges=tuple(ball_edges),
-                      goal_edges=tuple(goal_edges), turn=turn, near_steps=int(near_steps))
+                      goal_edges=tuple(goal_edges), turn=turn, near_steps=int(near_steps),
+                      near_when_lost=bool(near_when_lost))
 
 
 PAPER = "paper"
@@ -136,6 +148,9 @@ DESIGNS = {design.name: design for design in (
     _design("clock_near", "the ball's clock while it is lost; while it is seen, whether "
             f"it looked large in the last {NEAR_STEPS} control steps",
             ball_edges=(CLOCK_EDGE_STEPS,), near_steps=NEAR_STEPS),
+    _design("clock_near3", "clock_near, and a ball lost for less than "
+            f"{CLOCK_EDGE_STEPS} steps also says whether it was near when it left",
+            ball_edges=(CLOCK_EDGE_STEPS,), near_steps=NEAR_STEPS, near_when_lost=True),
     _design("clock3", f"the ball's clock with edges {CLOCK3_EDGES} control steps",
             ball_edges=CLOCK3_EDGES),
     _design("clocks", "a clock each for the ball and the goal, edge "
