@@ -5,8 +5,10 @@ Jobs run in worker processes as soon as what they need exists:
   qg/seed, qr/seed -> learn/seed, scratch/seed -> eval/method/seed -> report
                                                   -> samples/method -^
 
-Every job is a resumable function of (args, seed) that writes only under
-`args.out`; a finished job leaves a marker and is skipped on a rerun.
+Each state design of ``--states`` beyond the paper's adds its own jobs
+(``qg@design`` -> ``learn@design``, ... -> ``eval/<method>@design``); Q^r is
+shared. Every job is a resumable function of (args, seed) that writes only
+under `args.out`; a finished job leaves a marker and is skipped on a rerun.
 """
 
 from __future__ import annotations
