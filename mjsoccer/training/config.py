@@ -40,7 +40,7 @@ class TrainArgs:
                                   "coordination methods to evaluate, comma list of: "
                                   f"{', '.join(ALL_METHODS)} (default: the paper's)")
   states: tuple[str, ...] = _arg(
-      ("paper",), "state designs, comma list of: " + ", ".join(memory.DESIGNS) + " (the "
+      ("paper", "clock_near"), "state designs, comma list of: " + ", ".join(memory.DESIGNS) + " (the "
                   "paper's states, and designs with a memory, mjsoccer.perception.memory); "
                   "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
                   "its rows are named <method>@<design>")
@@ -288,7 +288,7 @@ class TrainArgs:
 QUICK_OVERRIDES = dict(
     seeds=(0,), workers=2, qg_steps=6_000, qr_steps=3_000, coord_steps=4_000,
     time_limit_steps=300, train_time_limit_steps=200, eval_trials=4, n_bootstrap=500, curve_interval=1_000,
-    greedy_interval=3_000, greedy_trials=8, num_envs=16,
+    greedy_interval=3_000, greedy_trials=8, num_envs=16, states=("paper",),
     checkpoint_interval=2_000, mission_window=5, gap_trials=2, selfplay_rounds=2,
     selfplay_steps=2_000, selfplay_eval_trials=4)
 PRESETS = {"default": {}, "quick": QUICK_OVERRIDES}
