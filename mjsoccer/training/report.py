@@ -61,6 +61,8 @@ STEP_KEY = "step"
 MISSION_DISTANCE = "mission_distance"
 CURVE_COLORS = {"learn": "tab:blue", "scratch": "tab:orange",
                 "qg": "tab:green", "qr": "tab:red"}
+DESIGN_CURVE_COLORS = {"learn": "tab:cyan", "scratch": "tab:brown", "qg": "tab:purple"}
+"""The same tables learned on a memory design (``name@design``)."""
 BAND_ALPHA = 0.2
 FIGURE_DPI = 120
 PANEL_SIZE_INCHES = (5.5, 4.0)
@@ -662,6 +664,10 @@ GREEDY_SUFFIX = " greedy"
 
 
 def _color(name: str, index: int) -> str:
+  table, design = name.split("@", 1) if "@" in name else (name, None)
+  if design is not None:
+    table = table.split(" ")[0]  # e.g. "qg mission distance" of "qg@d mission distance".
+    return DESIGN_CURVE_COLORS.get(table, f"C{index % 10}")
   return CURVE_COLORS.get(name, f"C{index % 10}")
 
 
