@@ -92,10 +92,15 @@ def _check_state(name: str, value: int | None, upper: int) -> int:
   return int(value)
 
 
+def _check_design_table(name: str, q: np.ndarray, n_paper: int) -> np.ndarray:
+  """`_check_table` of a table over the paper's ``n_paper`` states or a
+  memory design's multiple of them."""
+  return _check_table(name, q, n_paper * memory.table_memory_size(name, q, n_paper))
+
+
 def _check_pair(q_g, q_r) -> tuple[np.ndarray, np.ndarray]:
   """Q^g (the paper's S^g or a memory design's) and Q^r, checked."""
-  size = memory.table_memory_size("Q^g", q_g, states.N_STATES_G)
-  return (_check_table("Q^g", q_g, states.N_STATES_G * size),
+  return (_check_design_table("Q^g", q_g, states.N_STATES_G),
           _check_table("Q^r", q_r, states.N_STATES_R))
 
 
@@ -124,8 +129,7 @@ class OnlyQgPolicy(CoordinatedPolicy):
   """Q^g alone: shoots and ignores the enemy."""
 
   def __init__(self, q_g: np.ndarray):
-    size = memory.table_memory_size("Q^g", q_g, states.N_STATES_G)
-    self.q_g = _check_table("Q^g", q_g, states.N_STATES_G * size)
+    self.q_g = _check_design_table("Q^g", q_g, states.N_STATES_G)
 
   def action_values(self, state_g, state_r, state_c):
     return self.q_g[_check_state("state_g", state_g, len(self.q_g))]
@@ -324,8 +328,7 @@ class TablePolicy(CoordinatedPolicy):
   state_space = STATE_SPACE_COMBINED
 
   def __init__(self, q_c: np.ndarray):
-    size = memory.table_memory_size("Q^c", q_c, states.N_STATES_C)
-    self.q_c = _check_table("Q^c", q_c, states.N_STATES_C * size)
+    self.q_c = _check_design_table("Q^c", q_c, states.N_STATES_C)
 
   def action_values(self, state_g, state_r, state_c):
     return self.q_c[_check_state("state_c", state_c, len(self.q_c))]
@@ -336,16 +339,19 @@ def learn_initial_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
 
   A product state starts at Q_ss = Q^g + Q^r. An occluded substate starts at
   "the original value of Q_ss": the mean of Q_ss over the ball-lost product
-  states it used to be perceived as (`states.substate_origins`).
+  states it used to be perceived as (`states.substate_origins`). On a memory
+  design's tables (state ``s * size + m``) each memory value ``m`` is eq. 12
+  of its own rows.
   """
   q_g, q_r = _check_pair(q_g, q_r)
-  size = len(q_g) // states.N_STATES_G  # A memory design's: s^c * size + m.
+  size = len(q_g) // states.N_STATES_G
   q_c = np.empty((states.N_STATES_C * size, q_learning.N_ACTIONS))
-  for c in range(states.N_STATES_C):
-    origins = states.substate_origins(c)  # Itself for a product state.
-    for m in range(size):
-      q_c[c * size + m] = np.mean([q_g[g * size + m] + q_r[r] for g, r in origins],
-                                  axis=0)  # eq. 12 (its mean at the new substates)
+  for m in range(size):
+    q_ss = summed_table(q_g[m::size], q_r)
+    q_c[m:states.N_STATES_PRODUCT * size:size] = q_ss  # eq. 12, normal states
+    for c in range(states.N_STATES_PRODUCT, states.N_STATES_C):
+      origins = [g * states.N_STATES_R + r for g, r in states.substate_origins(c)]
+      q_c[c * size + m] = q_ss[origins].mean(axis=0)  # eq. 12, new substates
   return q_c
 
 

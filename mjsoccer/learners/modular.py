@@ -89,6 +89,13 @@ def paper_modules(*, gamma_g: float, discounting_g: str, gamma_r: float,
           Module("r", 0.0, q_learning.REWARD_COLLISION, gamma_r, discounting_r, BACKUP_MIN))
 
 
+def _check_q_g(q_g: np.ndarray) -> np.ndarray:
+  """Q^g over the paper's S^g or a memory design's multiple of it, checked."""
+  g_states = state_spaces.N_STATES_G * memory.table_memory_size(
+      "Q^g", q_g, state_spaces.N_STATES_G)
+  return _check_table("Q^g", q_g, (g_states, q_learning.N_ACTIONS))
+
+
 def split_states(decision: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
   """The (s^g, s^r) of "gr" decision states g * 11 + r."""
   return decision // state_spaces.N_STATES_R, decision % state_spaces.N_STATES_R
@@ -150,9 +157,7 @@ class WLearner:
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray, modules: tuple[Module, Module],
                config: WLearningConfig, num_envs: int, w_g: np.ndarray | None = None,
                w_r: np.ndarray | None = None):
-    g_states = state_spaces.N_STATES_G * memory.table_memory_size(
-        "Q^g", q_g, state_spaces.N_STATES_G)  # The paper's S^g or a memory design's.
-    self.q = (_check_table("Q^g", q_g, (g_states, q_learning.N_ACTIONS)),
+    self.q = (_check_q_g(q_g),
               _check_table("Q^r", q_r, (state_spaces.N_STATES_R, q_learning.N_ACTIONS)))
     self.w = (np.zeros(len(self.q[0])) if w_g is None else
               _check_table("W^g", w_g, (len(self.q[0]),)),
@@ -218,9 +223,7 @@ class GMSarsaLearner:
 
   def __init__(self, q_g: np.ndarray, q_r: np.ndarray, modules: tuple[Module, Module],
                config: GMSarsaConfig, num_envs: int):
-    g_states = state_spaces.N_STATES_G * memory.table_memory_size(
-        "Q^g", q_g, state_spaces.N_STATES_G)  # The paper's S^g or a memory design's.
-    self.q = (_check_table("Q^g", q_g, (g_states, q_learning.N_ACTIONS)),
+    self.q = (_check_q_g(q_g),
               _check_table("Q^r", q_r, (state_spaces.N_STATES_R, q_learning.N_ACTIONS)))
     self.modules = modules
     self.config = config

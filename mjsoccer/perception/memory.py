@@ -205,8 +205,8 @@ def space_name(base: str, design: str | MemoryDesign) -> str:
 
 def space_size(space: str) -> int:
   """Number of states of a space name (see `split_space`)."""
-  base, design = split_space(space)
-  return states.STATE_SPACE_SIZES[base] * (1 if base == "r" else design.size)
+  base, design = split_space(space)  # S^r's design is always of size 1.
+  return states.STATE_SPACE_SIZES[base] * design.size
 
 
 def table_memory_size(name: str, table, n_paper: int) -> int:

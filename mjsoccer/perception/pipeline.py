@@ -98,6 +98,20 @@ class BatchPercept:
   state_c: np.ndarray
 
 
+def for_camera(config: PerceptionConfig | None,
+               camera_fov_deg: float | None) -> PerceptionConfig:
+  """``config`` (default settings if None) for a camera of horizontal angle
+  ``camera_fov_deg`` (None: the config's own); refuses a config of another angle."""
+  if config is None:
+    return PerceptionConfig() if camera_fov_deg is None else PerceptionConfig(
+        horizontal_fov_deg=camera_fov_deg)
+  if camera_fov_deg is not None and config.horizontal_fov_deg != camera_fov_deg:
+    raise ValueError(f"the perception config's horizontal_fov_deg="
+                     f"{config.horizontal_fov_deg} differs from camera_fov_deg="
+                     f"{camera_fov_deg}; give the perception config the camera's angle")
+  return config
+
+
 class BatchPerception:
   """Quantises `FeatureBatch`es of N scenes, remembering where objects went.
 

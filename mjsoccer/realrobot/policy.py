@@ -223,13 +223,12 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
   they were trained with, else `holding.DEFAULT_MAX_HOLD_STEPS`).
   """
   method, table_paths = _table_paths(method, policy, reflexive, run_dir, seed)
-  if method is None:
-    method = _infer_method(qtable_io.load_qtable(table_paths[0]).space,
-                           len(table_paths) > 1, table_paths[0])
-  if method is not None and table_paths and run_dir is None and "@" not in method:
-    # Table files name their design in their space: --method sum works on clock tables.
-    design = memory.split_space(qtable_io.load_qtable(table_paths[0]).space)[1].name
-    method = phases.with_design(method, design)
+  if run_dir is None:  # Table files name their design in their space.
+    space = qtable_io.load_qtable(table_paths[0]).space
+    if method is None:
+      method = _infer_method(space, len(table_paths) > 1, table_paths[0])
+    elif "@" not in method:  # --method sum works on clock_near tables too.
+      method = phases.with_design(method, memory.split_space(space)[1].name)
   base, design = _split_method(method)
   spec = coordination.get_coordination(base)
   wants_reflexive = len(spec.tables) > 1

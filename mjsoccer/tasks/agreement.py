@@ -251,8 +251,8 @@ def measure_trajectories(n_steps: int, seed: int = 0, width: int = 80,
   perceive = perception.BatchPerception(n_scenes=1)
   tally = Tally()
   specs = [memory.get_design(name) for name in designs]
-  histories = {(d.name, side): memory.PerceptHistory(1) for d in specs
-               for side in ("rendered", "projected")}
+  # What every design reads, kept apart for each pipeline.
+  histories = {side: memory.PerceptHistory(1) for side in ("rendered", "projected")}
   timestep, action = env.reset(), None
   for _ in range(n_steps):
     if timestep.first():
@@ -261,15 +261,16 @@ def measure_trajectories(n_steps: int, seed: int = 0, width: int = 80,
     rendered = env.task.last_percept
     projected_percept = perception.pipeline.percept_of(perceive(batch), 0, batch.scene(0))
     tally.add(rendered, projected_percept)
+    percepts = {"rendered": rendered, "projected": projected_percept}
+    for side, percept in percepts.items():
+      if timestep.first():
+        histories[side].reset([0], [percept.state_g])
+      else:
+        histories[side].record([0], [percept.state_g], [action])
     for design in specs:
       extended = {}
-      for side, percept in (("rendered", rendered), ("projected", projected_percept)):
-        history = histories[(design.name, side)]
-        if timestep.first():
-          history.reset([0], [percept.state_g])
-        else:
-          history.record([0], [percept.state_g], [action])
-        m = design.value(history)
+      for side, percept in percepts.items():
+        m = design.value(histories[side])
         extended[side] = (int(memory.extend(percept.state_g, m, design)[0]),
                           int(memory.extend(percept.state_c, m, design)[0]))
       for index, space in enumerate(("g", "c")):

@@ -65,15 +65,7 @@ class BatchedVectorEnv:
                enemy_table: np.ndarray | None = None, robot_table: np.ndarray | None = None,
                max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS,
                camera_fov_deg: float | None = None):
-    if camera_fov_deg is None:
-      camera_fov_deg = (perception.PerceptionConfig() if perception_config is None
-                        else perception_config).horizontal_fov_deg
-    if perception_config is None:
-      perception_config = perception.PerceptionConfig(horizontal_fov_deg=camera_fov_deg)
-    if perception_config.horizontal_fov_deg != camera_fov_deg:
-      raise ValueError(f"perception_config.horizontal_fov_deg="
-                       f"{perception_config.horizontal_fov_deg} differs from camera_fov_deg="
-                       f"{camera_fov_deg}; give the perception config the camera's angle")
+    perception_config = perception.pipeline.for_camera(perception_config, camera_fov_deg)
     self._rng = np.random.default_rng(seed)
     enemy_seed = self._rng.integers(2**63)
     self.enemy_mode = enemy_mode
@@ -88,7 +80,7 @@ class BatchedVectorEnv:
     self._projector = projected.make_projector(
         soccer.make_physics(self.physics.kind), width=image_width, height=image_height,
         min_blob_fraction=perception_config.thresholds.min_blob_fraction,
-        horizontal_fov_deg=camera_fov_deg)
+        horizontal_fov_deg=perception_config.horizontal_fov_deg)
     self._perception = perception.BatchPerception(perception_config, n_scenes=num_envs)
     self._states = {space: np.zeros(self.num_envs, np.int64) for space in _SPACES[task]}
     self._kind = self.physics.kind

@@ -118,17 +118,11 @@ class TaskOptions:
     if not 0 < self.camera_fov_deg < 180:
       raise ValueError(f"camera_fov_deg={self.camera_fov_deg!r} is invalid; use an angle "
                        "in (0, 180) degrees (the paper's camera: 30)")
-    if (self.perception is not None
-        and self.perception.horizontal_fov_deg != self.camera_fov_deg):
-      raise ValueError(f"perception.horizontal_fov_deg={self.perception.horizontal_fov_deg} "
-                       f"differs from camera_fov_deg={self.camera_fov_deg}; give the "
-                       "perception config the camera's angle")
+    self.perception_config()  # Refuses a perception config of another angle.
 
   def perception_config(self) -> "perception.PerceptionConfig":
     """The perception settings, with the camera's angle."""
-    if self.perception is not None:
-      return self.perception
-    return perception.PerceptionConfig(horizontal_fov_deg=self.camera_fov_deg)
+    return perception.pipeline.for_camera(self.perception, self.camera_fov_deg)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -28,6 +28,22 @@ REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memory
 _arg = cli.arg
 
 
+def split_job(name: str) -> tuple[str, str]:
+  """(paper job, state design) of a job or table name: "qg" -> ("qg", "paper"),
+  "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`)."""
+  base, _, design = name.partition("@")
+  return base, memory.get_design(design or memory.PAPER).name
+
+
+def with_design(name: str, design: str) -> str:
+  """The name of job, table or method ``name`` under ``design``: itself for the
+  paper's design and for Q^r (S^r takes no memory, so every design shares it),
+  else ``name@design``."""
+  if design == memory.PAPER or name == "qr":
+    return name
+  return f"{name}@{design}"
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainArgs:
   """Everything a training run depends on."""
@@ -260,7 +276,7 @@ class TrainArgs:
   def design_methods(self, design: str) -> tuple[str, ...]:
     """The methods' row names under ``design``: ``method`` for the paper's
     states, ``method@design`` otherwise."""
-    return tuple(m if design == memory.PAPER else f"{m}@{design}" for m in self.methods)
+    return tuple(with_design(m, design) for m in self.methods)
 
   @property
   def all_methods(self) -> tuple[str, ...]:

@@ -50,10 +50,11 @@ def run_trial(env, *, key: str, choose: Callable[[dict, int], int], max_hold_ste
   vector = memory_env.with_memory(paper, design)
 
   def observation():
+    if vector is paper:
+      return paper.observations[0]
     extended = dict(paper.observations[0])
-    if vector is not paper:
-      for space, value in vector.observe().items():
-        extended[STATE_KEYS[space]] = int(value[0])
+    for space, value in vector.observe().items():
+      extended[STATE_KEYS[space]] = int(value[0])
     return extended
 
   outcomes = []

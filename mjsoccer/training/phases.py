@@ -27,7 +27,7 @@ from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_i
 from mjsoccer.perception import memory, states
 from mjsoccer.tasks import memory_env, vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
-from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
+from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs, split_job, with_design
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
 
@@ -62,22 +62,6 @@ def make_env(args: TrainArgs, task: str, seed, *, training: bool,
                     image_height=args.image_height, camera_fov_deg=args.camera_fov_deg,
                     time_limit_steps=limit,
                     enemy_mode=args.enemy_mode, state_source=state_source)
-
-
-def split_job(name: str) -> tuple[str, str]:
-  """(paper job, state design) of a job or table name: "qg" -> ("qg", "paper"),
-  "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`)."""
-  base, _, design = name.partition("@")
-  return base, memory.get_design(design or memory.PAPER).name
-
-
-def with_design(name: str, design: str) -> str:
-  """The name of job, table or method ``name`` under ``design``: itself for the
-  paper's design and for Q^r (S^r takes no memory, so every design shares it),
-  else ``name@design``."""
-  if design == memory.PAPER or name == "qr":
-    return name
-  return f"{name}@{design}"
 
 
 def qtable_path(out, name: str, seed: int) -> pathlib.Path:
@@ -411,7 +395,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     table = coordination.table_spec(table_name)
     qtable_io.save_qtable(qtable_path(args.out, with_design(table_name, design), seed), values,
                           space=memory.space_name(table.space, design),
-                          kind=table.kind if table else qtable_io.KIND_Q,
+                          kind=table.kind,
                           hyperparameters=_hyperparameters(args, base), seed=seed,
                           extra=dict(trials=trials, steps=runner.total_steps,
                                      final_mission_distance=curriculum.distance))

@@ -665,10 +665,8 @@ GREEDY_SUFFIX = " greedy"
 
 def _color(name: str, index: int) -> str:
   table, design = name.split("@", 1) if "@" in name else (name, None)
-  if design is not None:
-    table = table.split(" ")[0]  # e.g. "qg mission distance" of "qg@d mission distance".
-    return DESIGN_CURVE_COLORS.get(table, f"C{index % 10}")
-  return CURVE_COLORS.get(name, f"C{index % 10}")
+  colors = CURVE_COLORS if design is None else DESIGN_CURVE_COLORS
+  return colors.get(table, f"C{index % 10}")
 
 
 def plot_curves(path_png: str | os.PathLike,
