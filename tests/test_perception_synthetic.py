@@ -565,3 +565,63 @@ def test_time_perception_measures_a_frame_with_all_three_objects():
       "ball:left/medium goal:center/small/front enemy:right/medium")
   seconds = time_perception(80, 60, repeats=50)
   assert 0.0 < seconds < 5e-3
+
+
+def _random_scene(rng: np.random.Generator, width: int, height: int):
+  """Features of a random scene: boxes anywhere (often touching, so the
+  occlusion test is reached), goal edges 0 to full height, some unseen."""
+  from mjsoccer.perception.features import GoalFeatures
+  from mjsoccer.perception.features import ObjectFeatures
+  from mjsoccer.perception.features import SceneFeatures
+
+  def box():
+    x0, y0 = int(rng.integers(0, width - 1)), int(rng.integers(0, height - 1))
+    return (x0, y0, int(rng.integers(x0 + 1, width + 1)), int(rng.integers(y0 + 1, height + 1)))
+
+  def seen():
+    return bool(rng.random() < 0.6)
+
+  def obj():
+    x0, y0, x1, y1 = box()
+    return ObjectFeatures(seen(), float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                          int(rng.integers(1, 50)), (x0, y0, x1, y1))
+  ball, enemy = obj(), obj()
+  x0, y0, x1, y1 = box()
+  edges = rng.integers(0, y1 - y0 + 1, size=2)
+  if rng.random() < 0.2:
+    edges[rng.integers(2)] = 0
+  goal = GoalFeatures(seen(), float(rng.uniform(x0, x1)), float(rng.uniform(y0, y1)),
+                      int(rng.integers(1, 500)), (x0, y0, x1, y1), int(edges[0]), int(edges[1]))
+  return SceneFeatures(ball, goal, enemy, width, height)
+
+
+@pytest.mark.parametrize("width, height", [(80, 60), (160, 120)])
+def test_the_one_scene_quantiser_gives_the_batch_quantisers_codes(width, height):
+  """`quantise_scene` (the rendered env's and the robot's) and
+  `quantise_batch` (the trainer's) are one rule: over random scene sequences
+  they give the same codes and remember the same sides and boxes."""
+  from mjsoccer.perception.features import FeatureBatch
+  from mjsoccer.perception.quantise import ObjectMemory
+  from mjsoccer.perception.quantise import quantise_batch
+  from mjsoccer.perception.quantise import quantise_scene
+  from mjsoccer.perception.quantise import remember
+
+  rng = np.random.default_rng(7)
+  config = PerceptionConfig()
+  occluded = 0
+  for episode in range(40):
+    side = int(rng.integers(2))
+    batch_memory = ObjectMemory(1, side)
+    memory = perception.SceneMemory(side, side, side, None)
+    for _ in range(50):
+      scene = _random_scene(rng, width, height)
+      expected = quantise_batch(FeatureBatch.from_scenes([scene]), batch_memory,
+                                config.quantiser, config.horizontal_fov_deg)
+      codes = quantise_scene(scene, memory, config.quantiser, config.horizontal_fov_deg)
+      assert codes == type(codes)(*(int(getattr(expected, f)[0])
+                                    for f in ("ball", "ball_g", "goal", "enemy")))
+      occluded += codes.ball == states.BALL_OCCLUDED
+      batch_memory.update(FeatureBatch.from_scenes([scene]))
+      memory = remember(memory, scene)
+      assert memory == batch_memory.scene(0)
+  assert occluded > 20  # The occlusion rule was reached, not only skipped.

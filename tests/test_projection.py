@@ -11,8 +11,8 @@ from mjsoccer import perception
 from mjsoccer.perception import states
 from mjsoccer.perception.column_blobs import BlobMeasure
 from mjsoccer.perception.features import FeatureBatch
-from mjsoccer.perception.quantise import ObjectMemory
 from mjsoccer.perception.quantise import quantise_scene
+from mjsoccer.perception.quantise import remember
 from mjsoccer.perception.segmentation import Masks
 from mjsoccer.tasks import agreement
 from mjsoccer.tasks import projected
@@ -244,22 +244,19 @@ def test_vectorised_quantiser_gives_the_scalar_codes_scene_by_scene():
   sides = rng.integers(2, size=n_scenes)
   batch = perception.BatchPerception(config, n_scenes=n_scenes)
   batch.reset(initial_sides=sides)
-  memories = []
-  for side in sides:
-    memory = ObjectMemory(1)
-    memory.reset(initial_sides=int(side))
-    memories.append(memory)
+  memories = [perception.SceneMemory(int(side), int(side), int(side), None)
+              for side in sides]
   for step in range(n_steps):
     scenes = [_random_scene(rng) for _ in range(n_scenes)]
     if step == n_steps // 2:  # Some trials restart mid-way.
       batch.reset(np.array([1, 5]), initial_sides=np.array([1, 0]))
-      memories[1].reset(initial_sides=1)
-      memories[5].reset(initial_sides=0)
+      memories[1] = perception.SceneMemory(1, 1, 1, None)
+      memories[5] = perception.SceneMemory(0, 0, 0, None)
     percept = batch(FeatureBatch.from_scenes(scenes))
-    for i, (scene, memory) in enumerate(zip(scenes, memories)):
-      codes = quantise_scene(scene, memory, config.quantiser,
+    for i, scene in enumerate(scenes):
+      codes = quantise_scene(scene, memories[i], config.quantiser,
                              config.horizontal_fov_deg)
-      memory.update(FeatureBatch.from_scenes([scene]))
+      memories[i] = remember(memories[i], scene)
       assert (percept.ball_code[i], percept.goal_code[i],
               percept.enemy_code[i]) == (codes.ball, codes.goal, codes.enemy)
       assert percept.state_g[i] == states.encode_g(codes.ball_g, codes.goal)

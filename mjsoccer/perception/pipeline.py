@@ -25,7 +25,10 @@ from mjsoccer.perception.features import extract_features
 from mjsoccer.perception.quantise import ObjectMemory
 from mjsoccer.perception.quantise import QuantiserConfig
 from mjsoccer.perception.quantise import SceneMemory
+from mjsoccer.perception.quantise import check_side
 from mjsoccer.perception.quantise import quantise_batch
+from mjsoccer.perception.quantise import quantise_scene
+from mjsoccer.perception.quantise import remember
 from mjsoccer.perception.segmentation import Masks
 from mjsoccer.perception.segmentation import segment
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
@@ -179,31 +182,39 @@ class Perception:
 
   Call `reset` at each episode start. Calling it twice on one image gives the
   same percept: memory only changes for objects visible in the image, and
-  their codes do not depend on it. The quantiser is `BatchPerception`'s, on a
-  batch of one.
+  their codes do not depend on it. The quantiser is `quantise_scene`, the
+  one-scene twin of `BatchPerception`'s.
   """
 
   def __init__(self, config: PerceptionConfig | None = None):
-    self._batch = BatchPerception(config, n_scenes=1)
+    self._config = PerceptionConfig() if config is None else config
+    self.reset()
 
   @property
   def config(self) -> PerceptionConfig:
-    return self._batch.config
+    return self._config
 
   @property
   def memory(self) -> SceneMemory:
-    """A copy of the memory: the side each object was last seen on."""
-    return self._batch.memory.scene(0)
+    """The memory (immutable): the side each object was last seen on."""
+    return self._memory
 
   def reset(self, initial_side: int = states.SIDE_LEFT) -> None:
     """Forgets all sightings; unseen objects are lost to ``initial_side``."""
-    self._batch.reset(initial_sides=initial_side)
+    side = check_side(initial_side)
+    self._memory = SceneMemory(side, side, side, None)
 
   def __call__(self, image_rgb: np.ndarray) -> Percept:
-    config = self.config
+    config = self._config
     masks = segment(image_rgb, config.thresholds)
     for mask in (masks.ball, masks.goal, masks.enemy):
       mask.flags.writeable = False  # A percept is a record; keep it one.
     scene = extract_features(masks, config.thresholds.min_blob_fraction)
-    return percept_of(self._batch(FeatureBatch.from_scenes([scene])), 0,
-                      scene, masks)
+    codes = quantise_scene(scene, self._memory, config.quantiser,
+                           config.horizontal_fov_deg)
+    self._memory = remember(self._memory, scene)
+    return Percept(
+        masks=masks, features=scene, ball_code=codes.ball, goal_code=codes.goal,
+        enemy_code=codes.enemy, state_g=states.encode_g(codes.ball_g, codes.goal),
+        state_r=codes.enemy,
+        state_c=states.encode_c(codes.ball, codes.goal, codes.enemy))

@@ -350,12 +350,73 @@ def quantise_batch(batch: FeatureBatch, memory: ObjectMemory,
                     enemy=enemy_code)
 
 
-def quantise_scene(scene: SceneFeatures, memory: ObjectMemory,
+def quantise_scene(scene: SceneFeatures, memory: SceneMemory,
                    config: QuantiserConfig,
                    horizontal_fov_deg: float) -> SceneCodes:
-  """`SceneCodes` (ints) of one scene; ``memory`` holds one scene. Reads it
-  but does not update it."""
-  codes = quantise_batch(FeatureBatch.from_scenes([scene]), memory, config,
-                         horizontal_fov_deg)
-  return SceneCodes(*(int(getattr(codes, f.name)[0])
-                      for f in dataclasses.fields(SceneCodes)))
+  """`quantise_batch` of one scene, in plain Python: the same codes (a test
+  holds the two equal) without a batch's array overhead, for the one camera
+  of the rendered env and the real robot. Reads ``memory``; `remember`
+  gives the memory after the scene."""
+  width = scene.width
+  deg_per_pixel = horizontal_fov_deg / width
+  ball, goal, enemy = scene.ball, scene.goal, scene.enemy
+
+  def position(x):
+    return (x >= width / 3) + (x >= 2 * width / 3)
+
+  def size(angle_deg, small_below_deg, large_from_deg):
+    return (angle_deg >= small_below_deg) + (angle_deg >= large_from_deg)
+
+  if ball.visible:
+    x0, y0, x1, y1 = ball.bbox
+    ball_g = states.visible_code(
+        position(ball.centroid_x),
+        size(max(x1 - x0, y1 - y0) * deg_per_pixel,
+             config.ball_small_below_deg, config.ball_large_from_deg))
+  else:
+    ball_g = states.lost_code(states.N_BALL_VISIBLE, memory.ball_side)
+  ball_c = ball_g
+  if not ball.visible and enemy.visible and memory.last_ball_bbox is not None:
+    margin = config.occlusion_margin_deg / deg_per_pixel
+    a, b = memory.last_ball_bbox, enemy.bbox
+    if (a[0] < b[2] + margin and b[0] - margin < a[2]
+        and a[1] < b[3] + margin and b[1] - margin < a[3]):
+      ball_c = states.BALL_OCCLUDED
+
+  if goal.visible:
+    left, right = goal.left_edge_height, goal.right_edge_height
+    tolerance = config.goal_orientation_tolerance
+    if right == 0:  # numpy's division: +inf, or nan for 0 / 0 (front).
+      ratio = math.inf if left > 0 else math.nan
+    else:
+      ratio = left / right
+    orientation = states.CENTER - (ratio > 1 + tolerance) + (ratio < 1 / (1 + tolerance))
+    goal_code = states.goal_visible_code(
+        position(goal.centroid_x),
+        size((left + right) / 2 * deg_per_pixel, config.goal_small_below_deg,
+             config.goal_large_from_deg),
+        orientation)
+  else:
+    goal_code = states.lost_code(states.N_GOAL_VISIBLE, memory.goal_side)
+
+  if enemy.visible:
+    enemy_code = states.visible_code(
+        position(enemy.centroid_x),
+        size((enemy.bbox[3] - enemy.bbox[1]) * deg_per_pixel,
+             config.enemy_small_below_deg, config.enemy_large_from_deg))
+  else:
+    enemy_code = states.lost_code(states.N_ENEMY_VISIBLE, memory.enemy_side)
+  return SceneCodes(ball=int(ball_c), ball_g=int(ball_g), goal=int(goal_code),
+                    enemy=int(enemy_code))
+
+
+def remember(memory: SceneMemory, scene: SceneFeatures) -> SceneMemory:
+  """`ObjectMemory.update` of one scene: ``memory`` after seeing ``scene``."""
+  half = scene.width / 2
+  def side(seen, last):
+    return int(seen.centroid_x >= half) if seen.visible else last
+  return SceneMemory(
+      side(scene.ball, memory.ball_side), side(scene.goal, memory.goal_side),
+      side(scene.enemy, memory.enemy_side),
+      tuple(int(v) for v in scene.ball.bbox) if scene.ball.visible
+      else memory.last_ball_bbox)

@@ -326,15 +326,48 @@ class _OneScene:
     return float(left), float(right)
 
 
-class PaperEnemy(_OneScene):
-  """Random moves with probability 1/2, otherwise chases the robot it sees."""
+class PaperEnemy:
+  """Random moves with probability 1/2, otherwise chases the robot it sees.
+
+  `BatchedPaperEnemy`'s rules and draws for one scene, in plain floats (the
+  rendered env calls it every control step); a test holds the two equal.
+  """
 
   def __init__(self, chase_probability: float = CHASE_PROBABILITY,
                decision_steps: int = DECISION_STEPS):
-    super().__init__(BatchedPaperEnemy(1, chase_probability, decision_steps))
+    self._chase_probability = chase_probability
+    self._decision_steps = decision_steps
+    self._steps_left = 0
+    self._chasing = False
+    self._random_motors = (0.0, 0.0)
+
+  def reset(self, rng: np.random.Generator) -> None:
+    self._steps_left = 0
 
   def sees_robot(self, scene: Scene) -> bool:
-    return bool(self._batch.sees_robot(Scenes.of(scene))[0])
+    return abs(_bearing(scene.enemy, scene.robot)) <= math.radians(ENEMY_VIEW_DEG) / 2
+
+  def motors(self, scene: Scene, rng: np.random.Generator) -> tuple[float, float]:
+    if self._steps_left <= 0:
+      coins, random_actions = draw_decisions(rng, 1)  # The batch's draws, N = 1.
+      self._steps_left = self._decision_steps
+      self._chasing = bool(coins[0] < self._chase_probability)
+      self._random_motors = tuple(float(v) for v in actions.MOTOR_SIGNS[random_actions[0]])
+    self._steps_left -= 1
+    if not self._chasing:
+      return self._random_motors
+    angle = _bearing(scene.enemy, scene.robot)
+    if abs(angle) > math.radians(ENEMY_VIEW_DEG) / 2:
+      return self._random_motors
+    if abs(angle) <= math.radians(CHASE_STRAIGHT_DEG):
+      return _STRAIGHT
+    return _ARC_LEFT if angle > 0 else _ARC_RIGHT
+
+
+def _bearing(frm: Pose, to: Pose) -> float:
+  """`bearings` of one point in plain floats."""
+  angle = math.atan2(to[1] - frm[1], to[0] - frm[0]) - frm[2]
+  return math.atan2(math.sin(angle), math.cos(angle))
 
 
 class StaticEnemy(_OneScene):

@@ -78,9 +78,9 @@ class SoccerPhysics(engine.Physics):
     """
     self._check_object(name)
     adr = self._ids["qpos"][name]
-    qpos = self.data.qpos
-    return (float(qpos[adr]), float(qpos[adr + 1]),
-            float(yaw_from_quat(qpos[adr + 3:adr + 7])))
+    x, y, _, w, qx, qy, qz = self.data.qpos[adr:adr + 7].tolist()
+    # yaw_from_quat in plain floats: a pose is read several times a step.
+    return x, y, math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
 
   def set_pose(self, name: str, x: float, y: float, yaw: float = 0.0) -> None:
     """Places an object at rest; the next observation shows the new scene."""
