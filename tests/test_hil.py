@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from mjsoccer import stats
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
 from mjsoccer.realrobot import bench_hil
@@ -104,12 +105,12 @@ def test_emulated_motors_follow_the_firmware_and_its_watchdog():
 
 
 def test_wilson_and_mcnemar_figures():
-  interval = bench_hil.wilson_interval(5, 10)
+  interval = stats.wilson_interval(5, 10)
   assert (interval.low, interval.high) == pytest.approx((0.2366, 0.7634), abs=1e-4)
-  assert bench_hil.wilson_interval(0, 4).high == pytest.approx(0.4899, abs=1e-4)
-  assert bench_hil.mcnemar_exact_p(0, 0) == 1.0
-  assert bench_hil.mcnemar_exact_p(0, 6) == pytest.approx(2 / 64)
-  assert bench_hil.two_proportion_p(5, 10, 5, 10) == 1.0
+  assert stats.wilson_interval(0, 4).high == pytest.approx(0.4899, abs=1e-4)
+  assert stats.mcnemar_exact_p(0, 0) == 1.0
+  assert stats.mcnemar_exact_p(0, 6) == pytest.approx(2 / 64)
+  assert stats.two_proportion_p(5, 10, 5, 10) == 1.0
 
 
 def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from mjsoccer.training import report
-from mjsoccer.training import stats
-from mjsoccer.training.stats import TrialResult
+from mjsoccer import stats
+from mjsoccer.stats import TrialResult
 
 METHODS = ("only_qg", "sum", "switch", "learn", "scratch")
 TIME_LIMIT = 1000

@@ -12,7 +12,7 @@ import pytest
 
 from mjsoccer.learners import coordination
 from mjsoccer.sweep import config, grid, table
-from mjsoccer.training import stats
+from mjsoccer import stats
 
 TINY = ["--preset", "tiny"]
 

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjsoccer import stats
 from mjsoccer.baselines import evaluate
 from mjsoccer.tasks import actions
 from mjsoccer.tasks import model as names
@@ -195,6 +196,6 @@ def test_reference_policies_shoot_as_before(policy):
   reference = REFERENCE_SHOTS[policy]
   result = evaluate.evaluate(evaluate.EvaluateArgs(
       policy=policy, task="shoot", trials=100, state_source="projected"))
-  interval = evaluate.wilson_interval(reference, 100)
+  interval = stats.wilson_interval(reference, 100)
   assert interval.low <= result["shoot_rate"] <= interval.high, (
       policy, result["successes"], reference)

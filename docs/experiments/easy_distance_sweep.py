@@ -12,7 +12,7 @@ import pathlib
 import sys
 
 from mjsoccer.learners import qtable_io
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.training import greedy
 from mjsoccer.training.config import TrainArgs

@@ -15,7 +15,7 @@ import json
 import sys
 
 from mjsoccer.baselines import state_policy
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.training import greedy
 from mjsoccer.training.table_search import one_hot

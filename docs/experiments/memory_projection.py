@@ -28,7 +28,7 @@ import numpy as np
 from mjsoccer import perception
 from mjsoccer.baselines import shadow, state_policy
 from mjsoccer.perception import quantise, states
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks import NUM_ACTIONS
 
 FIT_SEED, TEST_SEED = 20261215, 20261216

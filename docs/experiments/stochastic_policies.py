@@ -35,7 +35,7 @@ import numpy as np
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import exploration, holding, qtable_io
 from mjsoccer.perception import states
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.training import greedy

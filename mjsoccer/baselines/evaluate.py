@@ -26,7 +26,7 @@ from mjsoccer.baselines import shadow
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.training import episodes
 
 POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")

@@ -54,13 +54,15 @@ from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import run as run_lib
 from mjsoccer.realrobot import video
+from mjsoccer.stats import mcnemar_exact_p
+from mjsoccer.stats import two_proportion_p
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks import actions
 from mjsoccer.training import episodes
 from mjsoccer.training import phases
 from mjsoccer.training.config import QUICK_OVERRIDES
 from mjsoccer.training.config import TrainArgs
 
-Z_95 = 1.959963984540054  # Two-sided 95 % normal quantile.
 ALPHA = 0.05
 POLL_S = 0.002  # Resolution of the stop-time measurements.
 RUNNING_TIMEOUT_S = 15.0  # Stop test: wait this long for the motors to run.
@@ -81,54 +83,6 @@ LOCKSTEP_LINK_TOLERANCE = dict(ack_timeout_s=2.0, max_missed_acks=1000,
 # A real-time emulator that shares a loaded CPU can stall for a second; its
 # camera is lost only after this long without a frame.
 HIL_CAMERA_TIMEOUT_S = 5.0
-
-
-@dataclasses.dataclass(frozen=True)
-class Interval:
-  """A proportion with its Wilson 95 % interval."""
-
-  successes: int
-  trials: int
-  rate: float
-  low: float
-  high: float
-
-  def text(self) -> str:
-    return (f"{self.successes}/{self.trials} = {100 * self.rate:.1f} % "
-            f"[{100 * self.low:.1f}, {100 * self.high:.1f}]")
-
-
-def wilson_interval(successes: int, trials: int, z: float = Z_95) -> Interval:
-  """Wilson score interval of a binomial proportion."""
-  if trials < 1 or not 0 <= successes <= trials:
-    raise ValueError(f"need 0 <= successes <= trials and trials >= 1; got "
-                     f"{successes}/{trials}")
-  p = successes / trials
-  denominator = 1 + z * z / trials
-  centre = (p + z * z / (2 * trials)) / denominator
-  half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (
-      denominator)
-  return Interval(successes, trials, p, max(0.0, centre - half),
-                  min(1.0, centre + half))
-
-
-def mcnemar_exact_p(only_a: int, only_b: int) -> float:
-  """Two-sided exact McNemar p-value from the two discordant counts."""
-  n = only_a + only_b
-  if n == 0:
-    return 1.0
-  tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
-  return min(1.0, 2 * tail)
-
-
-def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
-  """Two-sided p-value of the pooled two-proportion z-test (unpaired)."""
-  pooled = (k1 + k2) / (n1 + n2)
-  spread = math.sqrt(pooled * (1 - pooled) * (1 / n1 + 1 / n2))
-  if spread == 0:
-    return 1.0
-  z = abs(k1 / n1 - k2 / n2) / spread
-  return math.erfc(z / math.sqrt(2))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,7 +38,7 @@ from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.training import config, greedy, loop, phases
-from mjsoccer.realrobot.bench_hil import wilson_interval  # Its one home until issue 19 moves it.
+from mjsoccer.stats import wilson_interval
 
 TEST_SEED = 20261220
 FIT_SEED = 777

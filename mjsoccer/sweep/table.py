@@ -15,7 +15,7 @@ from scipy import stats as scipy_stats
 from mjsoccer import atomic
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import files, phases, report
-from mjsoccer.training import stats as train_stats
+from mjsoccer import stats as train_stats
 
 TESTS = phases.TESTS  # A run's tests, in the order tables list them.
 METRICS = train_stats.METRICS

@@ -20,7 +20,7 @@ import pathlib
 import sys
 
 from mjsoccer import cli
-from mjsoccer.realrobot.bench_hil import wilson_interval
+from mjsoccer.stats import wilson_interval
 from mjsoccer.training import files, greedy, phases
 from mjsoccer.training.config import TrainArgs
 

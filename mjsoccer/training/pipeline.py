@@ -30,7 +30,8 @@ from tqdm import tqdm
 
 from mjsoccer.learners import coordination
 from mjsoccer.perception import memory
-from mjsoccer.training import files, phases, report, samples, selfplay, stats, versions
+from mjsoccer import stats
+from mjsoccer.training import files, phases, report, samples, selfplay, versions
 from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 # Arguments that may differ between a run and its resumption.

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 
 from mjsoccer import atomic
 from mjsoccer.learners import coordination
-from mjsoccer.training import stats
+from mjsoccer import stats
 
 # Table 1: (shoot rate %, collisions / step, steps to shoot).
 PAPER_TABLE_1 = {"only_qg": (46.7, 0.0232, 286.9),

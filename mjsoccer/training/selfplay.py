@@ -205,7 +205,8 @@ def read_curves(args: TrainArgs) -> dict[int, list[dict]]:
 def plot_curves(path, curves: dict[int, list[dict]]):
   """Both sides' learning curves: the robot's greedy shoot rate and the
   collisions per step, and the enemy's return per trial, after each half."""
-  from mjsoccer.training import report, stats
+  from mjsoccer import stats
+  from mjsoccer.training import report
   by_name = {CURVE_NAME: curves}
   return report.plot_curves(path, by_name, [
       report.CurvePanel("Robot: shooting against the enemy", stats.SHOOT_RATE,

@@ -1,4 +1,8 @@
-"""Table 1's metrics over evaluation trials, with bootstrap 95% intervals.
+"""The statistics of every result: Table 1's metrics with seed-and-trial
+bootstrap intervals, Wilson intervals of one proportion, and the exact
+McNemar and two-proportion tests of two methods on common trials.
+
+At the bottom of the house: numpy and the standard library only.
 
 A method is evaluated for each training seed on the same N initial
 placements (common random numbers). The metrics, pooled over all trials of
@@ -34,6 +38,7 @@ seeded, so the intervals are reproducible.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -46,6 +51,7 @@ METRICS = (SHOOT_RATE, COLLISIONS_PER_STEP, STEPS_TO_SHOOT)
 HIGHER_IS_BETTER = {SHOOT_RATE: True, COLLISIONS_PER_STEP: False,
                     STEPS_TO_SHOOT: False}
 
+Z_95 = 1.959963984540054  # Two-sided 95 % normal quantile.
 DEFAULT_N_BOOTSTRAP = 2000
 DEFAULT_BOOTSTRAP_SEED = 0
 CI_PERCENTILES = (2.5, 97.5)  # a central 95% interval
@@ -288,3 +294,53 @@ def paired_differences(trials_a: TrialsBySeed, trials_b: TrialsBySeed, *,
             if difference is not None else [None, None])
     result[metric] = PairedDifference(metric, difference, tuple(ci95))
   return result
+
+
+# --- One proportion, and two on common trials ------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Interval:
+  """A proportion with its Wilson 95 % interval."""
+
+  successes: int
+  trials: int
+  rate: float
+  low: float
+  high: float
+
+  def text(self) -> str:
+    return (f"{self.successes}/{self.trials} = {100 * self.rate:.1f} % "
+            f"[{100 * self.low:.1f}, {100 * self.high:.1f}]")
+
+
+def wilson_interval(successes: int, trials: int, z: float = Z_95) -> Interval:
+  """Wilson score interval of a binomial proportion."""
+  if trials < 1 or not 0 <= successes <= trials:
+    raise ValueError(f"need 0 <= successes <= trials and trials >= 1; got "
+                     f"{successes}/{trials}")
+  p = successes / trials
+  denominator = 1 + z * z / trials
+  centre = (p + z * z / (2 * trials)) / denominator
+  half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / (
+      denominator)
+  return Interval(successes, trials, p, max(0.0, centre - half),
+                  min(1.0, centre + half))
+
+
+def mcnemar_exact_p(only_a: int, only_b: int) -> float:
+  """Two-sided exact McNemar p-value from the two discordant counts."""
+  n = only_a + only_b
+  if n == 0:
+    return 1.0
+  tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+  return min(1.0, 2 * tail)
+
+
+def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
+  """Two-sided p-value of the pooled two-proportion z-test (unpaired)."""
+  pooled = (k1 + k2) / (n1 + n2)
+  spread = math.sqrt(pooled * (1 - pooled) * (1 / n1 + 1 / n2))
+  if spread == 0:
+    return 1.0
+  z = abs(k1 / n1 - k2 / n2) / spread
+  return math.erfc(z / math.sqrt(2))
