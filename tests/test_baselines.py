@@ -8,11 +8,12 @@ import sys
 import numpy as np
 import pytest
 
+from mjsoccer import run_folder
 from mjsoccer.baselines import evaluate
 from mjsoccer.baselines import ground_truth
 from mjsoccer.baselines import state_policy
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 
 
 def _g(ball, goal) -> int:
@@ -40,10 +41,10 @@ def test_ground_truth_kicks_along_the_shot_line_from_behind_the_ball():
   # Ball straight in front of the goal, robot 0.2 m behind it facing the goal.
   ball = (0.0, 0.5, 0.0)
   assert ground_truth.ground_truth_action((0.0, 0.3, math.pi / 2), ball) == (
-      actions.FORWARD_ACTION)
+      paper.FORWARD_ACTION)
   # Facing away, it turns (spins) first.
   action = ground_truth.ground_truth_action((0.0, 0.3, -math.pi / 2), ball)
-  assert tuple(actions.MOTOR_SIGNS[action]) in {(1, -1), (-1, 1)}
+  assert tuple(paper.MOTOR_SIGNS[action]) in {(1, -1), (-1, 1)}
 
 
 def test_ground_truth_goes_round_a_ball_it_faces_from_the_goal_side():
@@ -70,7 +71,7 @@ def test_state_policies_decide_from_the_state_alone(policy):
   _, choose, max_hold = evaluate.make_decider(policy, _NoPhysics())
   assert max_hold == 30
   for state in range(states.N_STATES_G):
-    assert 0 <= choose(None, state) < actions.NUM_ACTIONS
+    assert 0 <= choose(None, state) < paper.NUM_ACTIONS
 
 
 def test_memoryless_policy_is_a_pure_function_of_the_state():
@@ -87,16 +88,16 @@ def test_memoryless_policy_is_a_pure_function_of_the_state():
 def test_memoryless_policy_searches_kicks_and_edges_round_the_ball():
   policy = state_policy.MemorylessPolicy()
   assert policy(_g(BALL_LOST_LEFT, GOAL_CENTER)) == state_policy.SPIN_LEFT
-  assert policy(_g(BALL_CENTER_LARGE, GOAL_CENTER)) == actions.FORWARD_ACTION
+  assert policy(_g(BALL_CENTER_LARGE, GOAL_CENTER)) == paper.FORWARD_ACTION
   # Goal lost to the left: keep the ball in the left third and drive on,
   # which passes it on its right; back straight out when it is near.
   ball_left_medium = states.visible_code(states.LEFT, states.MEDIUM)
-  assert policy(_g(ball_left_medium, GOAL_LOST_LEFT)) == actions.FORWARD_ACTION
+  assert policy(_g(ball_left_medium, GOAL_LOST_LEFT)) == paper.FORWARD_ACTION
   assert policy(_g(BALL_CENTER_MEDIUM, GOAL_LOST_LEFT)) == state_policy.SPIN_RIGHT
   assert policy(_g(BALL_CENTER_LARGE, GOAL_LOST_LEFT)) == state_policy.BACKWARD
   # Mirrored for a goal on the right.
   ball_right_medium = states.visible_code(states.RIGHT, states.MEDIUM)
-  assert policy(_g(ball_right_medium, states.GOAL_LOST_RIGHT)) == actions.FORWARD_ACTION
+  assert policy(_g(ball_right_medium, states.GOAL_LOST_RIGHT)) == paper.FORWARD_ACTION
   assert policy(_g(BALL_CENTER_MEDIUM, states.GOAL_LOST_RIGHT)) == state_policy.SPIN_LEFT
 
 
@@ -108,10 +109,10 @@ def test_orbit_policy_backs_off_turns_away_from_the_goal_passes_and_looks_back()
   assert policy(_g(BALL_CENTER_MEDIUM, GOAL_LOST_LEFT)) == state_policy.SPIN_RIGHT
   # ... and the same blind state needs two different actions: pass, then look.
   ball_lost = _g(BALL_LOST_LEFT, GOAL_LOST_LEFT)
-  assert policy(ball_lost) == actions.FORWARD_ACTION
+  assert policy(ball_lost) == paper.FORWARD_ACTION
   assert policy(ball_lost) == state_policy.SPIN_LEFT
   # Lined up again: it drives through the ball.
-  assert policy(_g(BALL_CENTER_MEDIUM, GOAL_CENTER)) == actions.FORWARD_ACTION
+  assert policy(_g(BALL_CENTER_MEDIUM, GOAL_CENTER)) == paper.FORWARD_ACTION
   policy.reset()
   assert policy.phase == state_policy.REACT
 
@@ -142,7 +143,7 @@ def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
   goals = {}
   for policy in evaluate.POLICIES:
     phases.evaluate_reference(args, policy, "easy")
-    trials = files.read_json(phases.reference_path(args.out, policy, "easy"))
+    trials = files.read_json(run_folder.reference_path(args.out, policy, "easy"))
     assert len(trials) == 8
     goals[policy] = sum(t["success"] for t in trials)
   assert goals["ground_truth"] >= 7  # It reads the true poses every step.

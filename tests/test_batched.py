@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from mjsoccer import tasks
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import batched_bench
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import placement
@@ -23,11 +23,11 @@ LONG_TRIALS = dict(time_limit_steps=10_000)
 
 # Scenes of shoot_avoid, each (poses, scripted opening action, opening steps).
 COLLISION = ({"robot": (0.0, -0.3, math.pi / 2), "ball": (0.6, 0.6, 0.0),
-              "enemy": (0.0, 0.1, 0.0)}, actions.FORWARD_ACTION, 60)
+              "enemy": (0.0, 0.1, 0.0)}, paper.FORWARD_ACTION, 60)
 GOAL = ({"robot": (0.0, 0.62, math.pi / 2), "ball": (0.0, 0.8, 0.0),
-         "enemy": (0.7, -0.5, 0.3)}, actions.FORWARD_ACTION, 80)
+         "enemy": (0.7, -0.5, 0.3)}, paper.FORWARD_ACTION, 80)
 WANDER = ({"robot": (-0.4, -0.2, 0.3), "ball": (0.1, 0.1, 0.0),
-           "enemy": (0.4, 0.3, 2.0)}, actions.STOP_ACTION, 0)
+           "enemy": (0.4, 0.3, 2.0)}, paper.STOP_ACTION, 0)
 
 
 def _stack(scenes):
@@ -56,7 +56,7 @@ def _current_kinematics(env):
 def _action_script(num_envs, steps, seed, openings=()):
   """(steps, num_envs) random actions, env i opening with openings[i] = (action, steps)."""
   rng = np.random.default_rng(seed)
-  script = rng.integers(actions.NUM_ACTIONS, size=(steps, num_envs))
+  script = rng.integers(paper.NUM_ACTIONS, size=(steps, num_envs))
   for env_index, (action, opening_steps) in enumerate(openings):
     script[:opening_steps, env_index] = action
   return script
@@ -153,7 +153,7 @@ class _Draws:
     return np.array(drawn)
 
   def integers(self, high, size):
-    assert high == actions.NUM_ACTIONS
+    assert high == paper.NUM_ACTIONS
     drawn, self.random_actions = self.random_actions[:size], self.random_actions[size:]
     return np.array(drawn)
 
@@ -196,7 +196,7 @@ def test_batched_paper_enemy_follows_the_scalar_rules_and_documented_draws():
         scalars[i].reset(None)
     deciding = np.flatnonzero((t - last_reset) % enemy_lib.DECISION_STEPS == 0)
     coins = reference_rng.random(deciding.size)
-    random_actions = reference_rng.integers(actions.NUM_ACTIONS, size=deciding.size)
+    random_actions = reference_rng.integers(paper.NUM_ACTIONS, size=deciding.size)
     current_coin[deciding] = coins
     scenes = _random_scenes(rng, count)
     motors = batch.motors(scenes, batch_rng)
@@ -245,7 +245,7 @@ def _trace(sims, script):
 
 def test_get_state_and_set_state_continue_bit_for_bit():
   script = _action_script(6, 80, seed=3)
-  script[:, ::2] = actions.FORWARD_ACTION  # Some robots drive into things.
+  script[:, ::2] = paper.FORWARD_ACTION  # Some robots drive into things.
   original = _placed(enemy_mode="paper", seed=2)
   original.place([0], _stack([COLLISION[0]]))
   _trace(original, script[:30])
@@ -291,7 +291,7 @@ def test_place_of_a_subset_starts_those_trials_and_leaves_the_others_untouched()
 
 def test_stepping_a_subset_freezes_the_others_and_keeps_the_active_futures():
   script = _action_script(6, 60, seed=4)
-  script[:, ::2] = actions.FORWARD_ACTION
+  script[:, ::2] = paper.FORWARD_ACTION
   everyone = _placed(enemy_mode="paper", seed=5)
   everyone.place([0], _stack([COLLISION[0]]))
   subset = _placed(enemy_mode="paper", seed=5)
@@ -377,7 +377,7 @@ def test_scripted_enemy_motors_drive_the_enemy():
   sims = _placed(num_envs=2, enemy_mode="paper")
   start = sims.poses()["enemy"]
   for _ in range(30):
-    sims.step(np.full(2, actions.STOP_ACTION), enemy_motors=np.array([[1.0, 1.0], [0.0, 0.0]]))
+    sims.step(np.full(2, paper.STOP_ACTION), enemy_motors=np.array([[1.0, 1.0], [0.0, 0.0]]))
   moved = np.hypot(*(sims.poses()["enemy"][:, :2] - start[:, :2]).T)
   assert moved[0] > 0.15 and moved[1] < 1e-3
 

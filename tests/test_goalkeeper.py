@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from mjsoccer.baselines import ground_truth
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
@@ -67,7 +67,7 @@ def _goals(enemy_mode: str, act, trials: int = 40) -> int:
 
 def test_the_keeper_scores_no_own_goals_against_a_robot_that_stands_still():
   # The old keeper, driving through the ball to its guard point, scored 18 of 40.
-  assert _goals("goalkeeper", lambda poses, i: actions.STOP_ACTION) == 0
+  assert _goals("goalkeeper", lambda poses, i: paper.STOP_ACTION) == 0
 
 
 def test_the_keeper_stops_shots_that_a_static_enemy_lets_in():

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer import stats
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
@@ -18,7 +19,7 @@ from mjsoccer.realrobot import emulator as emulator_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot import run as run_lib
-from mjsoccer.tasks import actions
+
 
 SIZE = (80, 60)
 N_TRIALS = 3
@@ -38,7 +39,7 @@ def loaded(tmp_path_factory):
   """An arbitrary but fixed Q^g policy (random values): the loop, not skill."""
   path = tmp_path_factory.mktemp("hil") / "qg.npz"
   values = np.random.default_rng(5).normal(
-      size=(states.N_STATES_G, actions.NUM_ACTIONS))
+      size=(states.N_STATES_G, paper.NUM_ACTIONS))
   qtable_io.save_qtable(path, values, space="g", seed=0, hyperparameters=dict(
       image_size=list(SIZE), max_hold_steps=10))
   return policy_lib.load_policy(policy=path)
@@ -145,7 +146,7 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
 def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path):
   """The host keeps the design's memory from its frames and actions as the simulator does."""
   path = tmp_path / "qg@clock_near.npz"
-  values = np.random.default_rng(6).normal(size=(2 * states.N_STATES_G, actions.NUM_ACTIONS))
+  values = np.random.default_rng(6).normal(size=(2 * states.N_STATES_G, paper.NUM_ACTIONS))
   qtable_io.save_qtable(path, values, space="g@clock_near", seed=0, hyperparameters=dict(
       image_size=list(SIZE), max_hold_steps=10))
   loaded = policy_lib.load_policy(policy=path)
@@ -156,8 +157,8 @@ def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path
   hil = bench_hil.hil_trials(loaded, setup)
   assert [(r.success, r.steps, r.collisions) for r in hil.reports] == [
       (o.success, o.steps, o.collisions) for o in simulated]
-  paper = policy_lib.load_policy(policy=_paper_table(tmp_path, values[::2]))
-  assert [(o.steps, o.decisions) for o in bench_hil.simulate_trials(paper, setup)] != [
+  paper_policy = policy_lib.load_policy(policy=_paper_table(tmp_path, values[::2]))
+  assert [(o.steps, o.decisions) for o in bench_hil.simulate_trials(paper_policy, setup)] != [
       (o.steps, o.decisions) for o in simulated]  # The memory changed what it did.
 
 

@@ -7,9 +7,9 @@ import pytest
 
 from mjsoccer import tasks
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 
-STOP = np.int32(actions.STOP_ACTION)
+STOP = np.int32(paper.STOP_ACTION)
 
 
 def _scene(task="shoot_avoid", **options):

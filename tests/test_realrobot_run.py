@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from mjsoccer.learners import decisions
 from mjsoccer import tasks
 from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.perception import Perception
@@ -22,7 +23,7 @@ from mjsoccer.realrobot.fake_robot import RobotFirmware
 from mjsoccer.realrobot.link import LinkConfig
 from mjsoccer.realrobot.link import MotorLink
 from mjsoccer.recording import read_rrd_summary
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.training import episodes
 from mjsoccer.training import phases
 
@@ -41,7 +42,7 @@ TOLERANT = dict(ack_timeout_s=0.5, max_missed_acks=10, write_timeout_s=1.0)
 
 def _save(path, space, seed=0, hyper=HYPER, fill=None):
   rng = np.random.default_rng(seed)
-  values = rng.normal(size=(states.STATE_SPACE_SIZES[space], actions.NUM_ACTIONS))
+  values = rng.normal(size=(states.STATE_SPACE_SIZES[space], paper.NUM_ACTIONS))
   if fill is not None:
     values[:] = 0.0
     values[:, fill] = 1.0
@@ -56,11 +57,11 @@ def tables(tmp_path_factory):
   paths = dict(
       qg=_save(folder / "qg.npz", "g"), qr=_save(folder / "qr.npz", "r"),
       qc=_save(folder / "qc.npz", "c"),
-      forward=_save(folder / "forward.npz", "g", fill=actions.FORWARD_ACTION),
+      forward=_save(folder / "forward.npz", "g", fill=paper.FORWARD_ACTION),
       qg_160=_save(folder / "qg_160.npz", "g",
                    hyper={"image_size": [160, 120], "max_hold_steps": 30}))
   # A Q^g table whose metadata claims another state count or layout.
-  values = np.zeros((states.N_STATES_G, actions.NUM_ACTIONS))
+  values = np.zeros((states.N_STATES_G, paper.NUM_ACTIONS))
   for name, space in (("bad_states", {"n_states": 320}),
                       ("bad_layout", {"layout": "mjsoccer-states-v0"})):
     metadata = {"format": qtable_io.FORMAT_NAME,
@@ -194,7 +195,7 @@ def test_held_policy_acts_exactly_like_the_simulator_trial(tables):
     sim_actions.append(info.action)
     percepts.append(env.task.last_percept)
 
-  episodes.run_trial(env, key=phases.DECISION_SPACES["sum"], choose=choose_and_note,
+  episodes.run_trial(env, key=decisions.DECISION_SPACES["sum"], choose=choose_and_note,
                      max_hold_steps=loaded.max_hold_steps, on_step=note)
   env.physics.close_renderers()
   held = policy_lib.HeldPolicy(loaded, np.random.default_rng(7))
@@ -207,10 +208,10 @@ def test_held_policy_holds_until_the_state_changes_or_the_cap():
   perception = Perception()
   scene = perception(representative_frame(*SIZE))
   empty = perception(np.zeros((SIZE[1], SIZE[0], 3), np.uint8))
-  q_g = np.zeros((states.N_STATES_G, actions.NUM_ACTIONS))
+  q_g = np.zeros((states.N_STATES_G, paper.NUM_ACTIONS))
   loaded = policy_lib.LoadedPolicy(
       method="only_qg", policy=policy_lib.coordination.OnlyQgPolicy(q_g),
-      decision_key=phases.DECISION_KEYS["only_qg"], record_space="g",
+      decision_key=decisions.DECISION_KEYS["only_qg"], record_space="g",
       max_hold_steps=3, image_size=SIZE, tables=("zeros",))
   held = policy_lib.HeldPolicy(loaded, np.random.default_rng(0))
   decided = [held(p).decided for p in [scene] * 7 + [empty]]

@@ -6,16 +6,18 @@ import math
 import numpy as np
 import pytest
 
+from mjsoccer import run_folder
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions, batched_env, enemy as enemy_lib, vector
+from mjsoccer import paper
+from mjsoccer.tasks import batched_env, enemy as enemy_lib, vector
 from mjsoccer.training import config, phases, selfplay
 
 N_C = states.N_STATES_C
 
 
 def _table(action):
-  table = np.zeros((N_C, actions.NUM_ACTIONS))
+  table = np.zeros((N_C, paper.NUM_ACTIONS))
   table[:, action] = 1.0
   return table
 
@@ -28,7 +30,7 @@ def _start(env, distance=None):
 
 def test_the_enemy_sees_the_robot_through_its_own_camera():
   env = batched_env.BatchedVectorEnv("shoot_avoid", 64, seed=0, enemy_mode="learned",
-                                     enemy_table=_table(actions.STOP_ACTION))
+                                     enemy_table=_table(paper.STOP_ACTION))
   _start(env)
   scenes = env.physics.scenes()
   angle = np.degrees(np.abs(enemy_lib.bearings(scenes.enemy, scenes.robot[:, :2])))
@@ -39,15 +41,15 @@ def test_the_enemy_sees_the_robot_through_its_own_camera():
   assert (robot_code[behind] >= states.ENEMY_LOST_LEFT).all()  # Lost to one side.
 
 
-@pytest.mark.parametrize("action, moves", [(actions.FORWARD_ACTION, True),
-                                           (actions.STOP_ACTION, False)])
+@pytest.mark.parametrize("action, moves", [(paper.FORWARD_ACTION, True),
+                                           (paper.STOP_ACTION, False)])
 def test_a_learned_enemy_acts_by_its_table(action, moves):
   env = batched_env.BatchedVectorEnv("shoot_avoid", 8, seed=1, enemy_mode="learned",
                                      enemy_table=_table(action))
   _start(env)
   before = env.physics.poses()["enemy"].copy()
   for _ in range(30):
-    env.step(np.full(8, actions.STOP_ACTION), np.ones(8, bool))
+    env.step(np.full(8, paper.STOP_ACTION), np.ones(8, bool))
   after = env.physics.poses()["enemy"]
   travelled = np.hypot(*(after[:, :2] - before[:, :2]).T)
   heading = np.stack([np.cos(before[:, 2]), np.sin(before[:, 2])], axis=1)
@@ -61,7 +63,7 @@ def test_a_learned_enemy_acts_by_its_table(action, moves):
 
 def test_in_learner_mode_the_actions_are_the_enemys_and_the_robot_plays_its_table():
   env = batched_env.BatchedVectorEnv("shoot_avoid", 8, seed=2, enemy_mode="learner",
-                                     robot_table=_table(actions.STOP_ACTION))
+                                     robot_table=_table(paper.STOP_ACTION))
   _start(env)
   observed = env.observe()
   assert set(observed) == {"c"}
@@ -69,13 +71,13 @@ def test_in_learner_mode_the_actions_are_the_enemys_and_the_robot_plays_its_tabl
   robot = env.physics.poses()["robot"].copy()
   enemy = env.physics.poses()["enemy"].copy()
   for _ in range(30):
-    env.step(np.full(8, actions.FORWARD_ACTION), np.ones(8, bool))
+    env.step(np.full(8, paper.FORWARD_ACTION), np.ones(8, bool))
   assert np.hypot(*(env.physics.poses()["robot"][:, :2] - robot[:, :2]).T).max() < 0.05
   assert np.hypot(*(env.physics.poses()["enemy"][:, :2] - enemy[:, :2]).T).max() > 0.1
 
 
 def test_table_modes_restore_a_checkpoint_and_continue_exactly():
-  table = np.random.default_rng(3).random((N_C, actions.NUM_ACTIONS))
+  table = np.random.default_rng(3).random((N_C, paper.NUM_ACTIONS))
   envs = [batched_env.BatchedVectorEnv("shoot_avoid", 6, seed=4, enemy_mode="learned",
                                        enemy_table=table) for _ in range(2)]
   _start(envs[0], distance=0.4)
@@ -158,7 +160,7 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
   assert curve[-1]["step"] == sum(p["learner_steps"] for p in curve[1:])
   enemy = phases.load_table(args, "enemy", 0)
   assert enemy.shape == (N_C, 9)
-  robot = qtable_io.load_qtable(phases.qtable_path(args.out, "selfplay_robot", 0)).values
+  robot = qtable_io.load_qtable(run_folder.qtable_path(args.out, "selfplay_robot", 0)).values
   assert robot.shape == (N_C, 9)
   # The enemy then plays the run's learning and tests.
   env = phases.batched_env_for(args, "shoot_avoid", 2, 0, 0)
@@ -168,9 +170,9 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
 
 def test_the_enemy_learns_that_the_robots_goals_cost_it(tmp_path):
   args = _args(tmp_path, selfplay_steps=3000)
-  q_enemy = np.zeros((N_C, actions.NUM_ACTIONS))
+  q_enemy = np.zeros((N_C, paper.NUM_ACTIONS))
   # A robot that drives straight on from behind the ball scores often.
-  learned = selfplay._learn_half(args, "enemy", _table(actions.FORWARD_ACTION), q_enemy, 0, 1)
+  learned = selfplay._learn_half(args, "enemy", _table(paper.FORWARD_ACTION), q_enemy, 0, 1)
   assert learned["learner_shoot_rate"] > 10
   assert q_enemy.min() < 0  # Eq. 4 in place: -3 per goal, backed up.
 
@@ -197,8 +199,8 @@ def test_interrupted_self_play_resumes_at_its_last_half(modules, tmp_path, monke
   selfplay.train_selfplay(interrupted, 0)
   for table in ("enemy", "selfplay_robot"):
     np.testing.assert_array_equal(
-        qtable_io.load_qtable(phases.qtable_path(reference.out, table, 0)).values,
-        qtable_io.load_qtable(phases.qtable_path(interrupted.out, table, 0)).values)
+        qtable_io.load_qtable(run_folder.qtable_path(reference.out, table, 0)).values,
+        qtable_io.load_qtable(run_folder.qtable_path(interrupted.out, table, 0)).values)
   points = [{k: v for k, v in p.items() if k != "wall_s"} for p in
             selfplay.read_curves(interrupted)[0]]
   assert points == [{k: v for k, v in p.items() if k != "wall_s"}

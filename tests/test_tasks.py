@@ -9,7 +9,7 @@ from dm_env import specs, test_utils
 
 from mjsoccer import tasks
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 
 SHORT = dict(time_limit_steps=40)
 SOURCES = ("rendered", "projected")
@@ -68,7 +68,7 @@ class TestContract:
   def test_consecutive_observations_do_not_share_memory(self, task, source):
     env = tasks.load(task, seed=0, state_source=source, **SHORT)
     first = env.reset().observation
-    second = env.step(np.int32(actions.FORWARD_ACTION)).observation
+    second = env.step(np.int32(paper.FORWARD_ACTION)).observation
     for key in first:
       assert not np.shares_memory(first[key], second[key]), key
 
@@ -78,7 +78,7 @@ class TestContract:
     env.physics.set_pose("robot", 0.0, -0.8, -math.pi / 2)  # Facing the south wall.
     steps = 0
     while True:
-      ts = env.step(np.int32(actions.STOP_ACTION))
+      ts = env.step(np.int32(paper.STOP_ACTION))
       steps += 1
       if ts.last():
         break
@@ -158,7 +158,7 @@ def test_projected_env_renders_nothing_and_perceives_like_the_rendered_one():
     env.physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
     env.physics.set_pose("ball", 0.01, -0.1)  # 0.4 m ahead, 1.4 degrees right.
     env.physics.set_pose("enemy", -0.8, 0.6, 0.0)
-  obs = [env.step(np.int32(actions.STOP_ACTION)).observation
+  obs = [env.step(np.int32(paper.STOP_ACTION)).observation
          for env in (rendered, projected)]
   assert "pixels" not in obs[1]
   assert not getattr(projected.physics, "_renderers", {})
@@ -185,7 +185,7 @@ def test_set_pose_round_trips_and_the_next_observation_shows_it():
   physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
   physics.set_pose("ball", 0.0, -0.25)  # 0.25 m ahead of the camera.
   physics.set_pose("enemy", 0.8, -0.8, 0.0)
-  ts = env.step(np.int32(actions.STOP_ACTION))
+  ts = env.step(np.int32(paper.STOP_ACTION))
   ball, _ = states.decode_g(ts.observation["state_g"])
   assert states.ball_label(ball) == "ball:center/large"
   with pytest.raises(ValueError, match="unknown object 'goalie'"):
@@ -200,7 +200,7 @@ def test_goal_ends_the_trial_with_reward_three():
   env.physics.set_pose("robot", 0.0, 0.62, math.pi / 2)
   env.physics.set_pose("ball", 0.0, 0.8)
   for step in range(120):
-    ts = env.step(np.int32(actions.FORWARD_ACTION))
+    ts = env.step(np.int32(paper.FORWARD_ACTION))
     if ts.last():
       break
   assert ts.last() and ts.discount == 0.0
@@ -214,7 +214,7 @@ def test_collision_is_reported_with_reward_minus_one():
   env.physics.set_pose("enemy", 0.0, 0.0, 0.0)
   collided = []
   for _ in range(60):
-    ts = env.step(np.int32(actions.FORWARD_ACTION))
+    ts = env.step(np.int32(paper.FORWARD_ACTION))
     collided.append((int(ts.observation["collision"]), ts.reward))
   assert (1, -1.0) in collided
   assert collided[0] == (0, 0.0)  # 0.32 m apart at the start.
@@ -225,7 +225,7 @@ def test_static_enemy_stays_and_goalkeeper_guards_the_goal():
   env.reset()
   start = env.physics.pose("enemy")
   for _ in range(30):
-    env.step(np.int32(actions.STOP_ACTION))
+    env.step(np.int32(paper.STOP_ACTION))
   assert env.physics.pose("enemy")[:2] == pytest.approx(start[:2], abs=1e-3)
 
   env = tasks.load("shoot_avoid", seed=0, enemy_mode="goalkeeper")
@@ -234,7 +234,7 @@ def test_static_enemy_stays_and_goalkeeper_guards_the_goal():
   env.physics.set_pose("ball", 0.0, 0.0)
   env.physics.set_pose("enemy", 0.6, 0.0, math.pi / 2)
   for _ in range(300):
-    env.step(np.int32(actions.STOP_ACTION))
+    env.step(np.int32(paper.STOP_ACTION))
   x, y, _ = env.physics.pose("enemy")
   assert math.hypot(x - 0.0, y - 0.75) < 0.1  # 0.25 m in front of the goal, on the ball's line.
 
@@ -249,7 +249,7 @@ def test_paper_enemy_chases_a_robot_it_sees():
       env.physics.set_pose("robot", 0.0, -0.6, 0.0)
       env.physics.set_pose("enemy", 0.0, 0.4, facing)
       for _ in range(45):
-        env.step(np.int32(actions.STOP_ACTION))
+        env.step(np.int32(paper.STOP_ACTION))
       x, y, _ = env.physics.pose("enemy")
       distances.append(math.hypot(x, y + 0.6))
     return np.mean(distances)

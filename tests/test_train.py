@@ -13,6 +13,7 @@ import av
 import numpy as np
 import pytest
 
+from mjsoccer import run_folder
 from mjsoccer import cli
 from mjsoccer.learners import coordination, qtable_io
 from mjsoccer.recording import read_rrd_summary
@@ -69,7 +70,7 @@ def test_each_methods_training_cost_counts_the_tables_it_is_built_or_started_fro
   for method in ("w_learning", "gm_sarsa"):  # learned in shoot_avoid over Q^g and Q^r
     assert cost_tables(method) == ("qg", "qr", method)
   cost = json.loads((tiny_run / "results.json").read_text())["extra"]["training_cost"]
-  done = {name: json.loads(phases.done_path(tiny_run, name, 0).read_text())
+  done = {name: json.loads(run_folder.done_path(tiny_run, name, 0).read_text())
           for name in ("qg", "qr", "learn", "scratch", "w_learning")}
   assert cost["learn"]["0"]["steps"] == sum(done[n]["steps"] for n in ("qg", "qr", "learn"))
   assert cost["w_learning"]["0"]["steps"] == sum(
@@ -149,13 +150,13 @@ def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
   for name in ("a", "b"):
     args = _args(tmp_path / name, **budget)
     phases.train_table(args, "qg", 0)
-    tables.append(qtable_io.load_qtable(phases.qtable_path(args.out, "qg", 0)).values)
+    tables.append(qtable_io.load_qtable(run_folder.qtable_path(args.out, "qg", 0)).values)
   np.testing.assert_array_equal(tables[0], tables[1])
   assert np.abs(tables[0]).sum() > 0  # It learned something.
   other = _args(tmp_path / "c", **budget)
   phases.train_table(other, "qg", 1)
   assert not np.array_equal(tables[0], qtable_io.load_qtable(
-      phases.qtable_path(other.out, "qg", 1)).values)
+      run_folder.qtable_path(other.out, "qg", 1)).values)
 
 
 KILLABLE = """
@@ -191,12 +192,12 @@ def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
   budget = SIM_BUDGETS[sim]
   reference = _args(tmp_path / "reference", **budget)
   phases.train_table(reference, "qg", 0)
-  expected = qtable_io.load_qtable(phases.qtable_path(reference.out, "qg", 0)).values
+  expected = qtable_io.load_qtable(run_folder.qtable_path(reference.out, "qg", 0)).values
 
   killed = _args(tmp_path / "killed", **budget)
   _kill_at_a_checkpoint(killed, "qg", budget, budget["qg_steps"])
   phases.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
-  resumed = qtable_io.load_qtable(phases.qtable_path(killed.out, "qg", 0)).values
+  resumed = qtable_io.load_qtable(run_folder.qtable_path(killed.out, "qg", 0)).values
   np.testing.assert_array_equal(resumed, expected)
 
 
@@ -210,10 +211,10 @@ def test_a_modular_learner_resumes_after_kill_9_to_the_same_tables(tmp_path):
   _kill_at_a_checkpoint(killed, "gm_sarsa", MODULAR_BUDGET, MODULAR_BUDGET["coord_steps"])
   phases.train_table(killed, "gm_sarsa", 0)
   for table in ("gm_sarsa_qg", "gm_sarsa_qr"):
-    expected, resumed = (qtable_io.load_qtable(phases.qtable_path(a.out, table, 0)).values
+    expected, resumed = (qtable_io.load_qtable(run_folder.qtable_path(a.out, table, 0)).values
                          for a in (reference, killed))
     np.testing.assert_array_equal(resumed, expected)
-  learned = qtable_io.load_qtable(phases.qtable_path(killed.out, "gm_sarsa_qr", 0)).values
+  learned = qtable_io.load_qtable(run_folder.qtable_path(killed.out, "gm_sarsa_qr", 0)).values
   assert not np.array_equal(learned, phases.load_table(killed, "qr", 0))  # It relearned Q^r.
 
 
@@ -277,7 +278,7 @@ def test_a_table_without_greedy_tests_trains_past_the_greedy_interval(tmp_path):
   finally:
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)
-  assert phases.qtable_path(args.out, "qg", 0).exists()
+  assert run_folder.qtable_path(args.out, "qg", 0).exists()
 
 
 ORPHAN = """
@@ -341,9 +342,9 @@ def test_a_run_with_a_memory_design_names_its_rows_and_shows_a_table_per_design(
   assert list(results["extra"]["tables"]["easy"]["summary"]) == rows
   assert list(results["extra"]["collision_measures"]["main"]) == rows
   assert set(results["extra"]["design_comparisons"]) == {"clock"}
-  loaded = qtable_io.load_qtable(phases.qtable_path(tmp_path, "learn@clock", 0))
+  loaded = qtable_io.load_qtable(run_folder.qtable_path(tmp_path, "learn@clock", 0))
   assert loaded.space == "c@clock" and loaded.values.shape == (7540, 9)
-  assert not phases.qtable_path(tmp_path, "qr@clock", 0).exists()  # Q^r is shared.
+  assert not run_folder.qtable_path(tmp_path, "qr@clock", 0).exists()  # Q^r is shared.
   text = (tmp_path / "results.md").read_text()
   headings = [line for line in text.splitlines() if line.startswith("## Table 1")]
   assert len(headings) == 4  # Two designs x two start distributions.

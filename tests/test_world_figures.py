@@ -15,7 +15,7 @@ import pytest
 
 from mjsoccer import stats
 from mjsoccer.baselines import evaluate
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
 from mjsoccer.tasks import world_figures as figures
@@ -152,7 +152,7 @@ def _env_collisions(poses, robot_action, enemy_motors, enemy_velocity, steps):
   return np.array(single), np.array(batched)
 
 
-FORWARD = int(np.flatnonzero((actions.MOTOR_SIGNS == (1, 1)).all(axis=1))[0])
+FORWARD = int(np.flatnonzero((paper.MOTOR_SIGNS == (1, 1)).all(axis=1))[0])
 
 
 def test_a_held_contact_is_seen_on_every_control_step_it_lasts():
@@ -178,7 +178,7 @@ def test_a_touch_of_one_substep_is_not_lost():
   poses = {names.ROBOT: (0.0, -0.2, math.pi / 2),
            names.ENEMY: (0.0, -0.2 + 2 * names.ROBOT_HALF_LENGTH + gap, math.pi / 2),
            names.BALL: (0.7, 0.7, 0.0)}
-  stop = int(np.flatnonzero((actions.MOTOR_SIGNS == (0, 0)).all(axis=1))[0])
+  stop = int(np.flatnonzero((paper.MOTOR_SIGNS == (0, 0)).all(axis=1))[0])
   found = _substep_contacts(poses, (0, 0), (0, 0), 0.3, 3)
   assert found[0].sum() == 1 and found[0][0] and not found[1:].any()
   single, batched = _env_collisions(poses, stop, (0, 0), 0.3, 3)

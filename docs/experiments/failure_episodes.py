@@ -34,6 +34,7 @@ import pathlib
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from mjsoccer.learners import decisions
 from mjsoccer.recording import record_episode, write_episode_video  # noqa: E402
 from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
 from mjsoccer.training import episodes, phases, samples  # noqa: E402
@@ -55,7 +56,7 @@ def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dic
   env.task.mission_distance = phases.test_distance(args, TEST)
   env.task.reseed(phases.trial_seed(args, trial))
   outcome = episodes.run_trial(
-      env, key=phases.DECISION_SPACES[method],
+      env, key=decisions.DECISION_SPACES[method],
       choose=phases.decide(phases.build_policy(args, method, seed),
                            phases.tie_breaking_rng(args, trial, seed)),
       max_hold_steps=args.max_hold_steps)

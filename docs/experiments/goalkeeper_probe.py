@@ -24,7 +24,8 @@ import sys
 
 import numpy as np
 
-from mjsoccer.tasks import actions
+from mjsoccer.learners import decisions as decision_keys
+from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.training import config, phases
@@ -38,7 +39,7 @@ class _Still:
   """Always stops: what the enemy does to the ball on its own."""
 
   def act(self, g, r, c, rng) -> int:
-    return actions.STOP_ACTION
+    return paper.STOP_ACTION
 IN_PLACE = 0.10  # metres from the guard point
 
 
@@ -66,7 +67,7 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
     return act
 
   outcomes = phases.run_batched_trials(
-      args, phases.DECISION_SPACES["only_qg" if method == STILL else method], chooser, args.eval_trials,
+      args, decision_keys.DECISION_SPACES["only_qg" if method == STILL else method], chooser, args.eval_trials,
       phases.test_distance(args, "main"), env_seed=[args.eval_seed, seed, phases._TIE_SALT],
       table_seed=seed)
   goals = [t for t, o in enumerate(outcomes) if o["success"]]

@@ -16,6 +16,7 @@ import sys
 
 import numpy as np
 
+from mjsoccer import run_folder
 from mjsoccer.learners import exploration, qtable_io
 from mjsoccer.training import config, phases
 
@@ -31,8 +32,8 @@ def main(run_dir, trials):
     for temperature in TEMPERATURES:
       outcomes = []
       for seed in args.seeds:
-        q_g = qtable_io.load_qtable(phases.qtable_path(run_dir, "qg", seed)).values
-        q_r = qtable_io.load_qtable(phases.qtable_path(run_dir, "qr", seed)).values
+        q_g = qtable_io.load_qtable(run_folder.qtable_path(run_dir, "qg", seed)).values
+        q_r = qtable_io.load_qtable(run_folder.qtable_path(run_dir, "qr", seed)).values
 
         def chooser(trial, q_g=q_g, q_r=q_r, seed=seed):
           rng = phases.tie_breaking_rng(args, trial, seed)

@@ -1,7 +1,7 @@
 """A controller that reads the true poses: what the task allows at all.
 
 It ignores the camera and the enemy. Each control step it picks one of the
-nine discrete actions (`mjsoccer.tasks.actions`) from the robot's and the
+nine discrete actions (`mjsoccer.paper`) from the robot's and the
 ball's true poses. The robot's front is a flat bumper, and a ball it hits
 rolls away along the robot's heading, faster than the robot drives, until a
 wall stops it; so a shot is one kick, and the controller lines the kick up:
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 
 Pose = tuple[float, float, float]
@@ -153,10 +153,10 @@ def steer(robot: Pose, direction: float) -> int:
   error = _wrap(direction - robot[2])
   turn = 1 if error > 0 else -1  # +1: turn left (counter-clockwise).
   if abs(error) > SPIN_ABOVE:
-    return actions.action_from_signs(-turn, turn)
+    return paper.action_from_signs(-turn, turn)
   if abs(error) > ARC_ABOVE:
-    return actions.action_from_signs(max(0, -turn), max(0, turn))
-  return actions.FORWARD_ACTION
+    return paper.action_from_signs(max(0, -turn), max(0, turn))
+  return paper.FORWARD_ACTION
 
 
 def ground_truth_action(robot: Pose, ball: Pose) -> int:

@@ -22,14 +22,14 @@ import dataclasses
 import numpy as np
 
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 
-SPIN_LEFT = actions.action_from_signs(-1, 1)
-SPIN_RIGHT = actions.action_from_signs(1, -1)
-ARC_LEFT = actions.action_from_signs(0, 1)  # Pivots on the left wheel.
-ARC_RIGHT = actions.action_from_signs(1, 0)
-FORWARD = actions.FORWARD_ACTION
-BACKWARD = actions.action_from_signs(-1, -1)
+SPIN_LEFT = paper.action_from_signs(-1, 1)
+SPIN_RIGHT = paper.action_from_signs(1, -1)
+ARC_LEFT = paper.action_from_signs(0, 1)  # Pivots on the left wheel.
+ARC_RIGHT = paper.action_from_signs(1, 0)
+FORWARD = paper.FORWARD_ACTION
+BACKWARD = paper.action_from_signs(-1, -1)
 LEFT, RIGHT = states.SIDE_LEFT, states.SIDE_RIGHT
 
 

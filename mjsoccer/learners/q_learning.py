@@ -13,16 +13,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mjsoccer import paper
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 
-# Left and right wheel each backward/stop/forward: index = left * 3 + right.
-N_ACTIONS = 9
+N_ACTIONS = paper.NUM_ACTIONS  # `mjsoccer.paper`'s nine motor pairs.
 
 GOAL_DIRECTED_GAMMA = 0.8  # gamma^g, section 5.1
 REFLEXIVE_GAMMA = 0.1  # gamma^r, section 5.2
-REWARD_GOAL = 3.0  # section 5.1
-REWARD_COLLISION = -1.0  # section 5.2
+REWARD_GOAL = paper.REWARD_GOAL  # section 5.1
+REWARD_COLLISION = paper.REWARD_COLLISION  # section 5.2
 
 
 def check_alpha(alpha: float) -> float:

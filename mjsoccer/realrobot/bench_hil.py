@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from mjsoccer.learners import decisions
 from mjsoccer import tasks
 from mjsoccer.learners import coordination
 from mjsoccer.perception import Perception
@@ -57,7 +58,7 @@ from mjsoccer.realrobot import video
 from mjsoccer.stats import mcnemar_exact_p
 from mjsoccer.stats import two_proportion_p
 from mjsoccer.stats import wilson_interval
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.training import episodes
 from mjsoccer.training import phases
 from mjsoccer.training.config import QUICK_OVERRIDES
@@ -122,7 +123,7 @@ def simulate_trials(loaded: policy_lib.LoadedPolicy,
   for trial in range(setup.trials):
     env.task.reseed(setup.task_seed(trial))
     outcomes.append(episodes.run_trial(
-        env, key=phases.decision_space(loaded.method),
+        env, key=decisions.decision_space(loaded.method),
         choose=phases.decide(loaded.policy, setup.tie_rng(trial)),
         max_hold_steps=loaded.max_hold_steps, design=loaded.design))
   env.physics.close_renderers()
@@ -201,11 +202,11 @@ def _wait_until(condition, timeout_s: float) -> float | None:
 
 def forward_policy(width: int, height: int) -> policy_lib.LoadedPolicy:
   """A policy that always drives forward (for the stop-time test)."""
-  q_g = np.zeros((states.N_STATES_G, actions.NUM_ACTIONS))
-  q_g[:, actions.FORWARD_ACTION] = 1.0
+  q_g = np.zeros((states.N_STATES_G, paper.NUM_ACTIONS))
+  q_g[:, paper.FORWARD_ACTION] = 1.0
   return policy_lib.LoadedPolicy(
       method="only_qg", policy=coordination.OnlyQgPolicy(q_g),
-      decision_key=phases.DECISION_KEYS["only_qg"], record_space="g",
+      decision_key=decisions.DECISION_KEYS["only_qg"], record_space="g",
       max_hold_steps=1, image_size=(width, height), tables=("always-forward",))
 
 

@@ -53,7 +53,7 @@ from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
 from mjsoccer.realrobot.fake_robot import RobotFirmware
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
 from mjsoccer.training import phases
@@ -69,7 +69,7 @@ JPEG_QUALITY = 95
 BOUNDARY = "mjsoccerframe"
 SIM_CALL_TIMEOUT_S = 10.0
 CLOSE_PORT_TIMEOUT_S = 10.0  # A starved firmware thread may take a while.
-STOP = np.int32(actions.STOP_ACTION)
+STOP = np.int32(paper.STOP_ACTION)
 
 
 @dataclasses.dataclass(frozen=True)

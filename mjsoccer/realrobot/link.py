@@ -35,12 +35,13 @@ from typing import Any, Callable
 import serial
 import serial.tools.list_ports
 
+from mjsoccer import paper
 from mjsoccer.realrobot import protocol
 
 _log = logging.getLogger(__name__)
 
 MS_PER_S = 1000.0
-N_ACTIONS = 9
+N_ACTIONS = paper.NUM_ACTIONS
 BACKWARD, HOLD, FORWARD = 0, 1, 2  # Per-motor direction codes of an action.
 DIRECTION_SIGNS = (-1, 0, 1)  # Indexed by direction code.
 READ_CHUNK_MAX = 256

@@ -34,7 +34,7 @@ without. The switch rule comes from ``switch_rule``, else from the run's
 
 `HeldPolicy` acts as in simulation (`mjsoccer.training.episodes.run_trial`):
 greedy (eq. 5, ties broken by its own generator), an action held until the
-method's decision key (`phases.DECISION_KEYS`) changes or for
+method's decision key (`decisions.DECISION_KEYS`) changes or for
 ``max_hold_steps`` frames, both as the tables were trained. A table is
 refused (`PolicyMismatchError`) if its space does not fit the method, or if
 it was trained at another image size than the perception's.
@@ -51,12 +51,13 @@ from typing import Any
 
 import numpy as np
 
+from mjsoccer import run_folder
 from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
 from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
 from mjsoccer.perception.pipeline import Percept
-from mjsoccer.training import phases
 
 PathLike = str | os.PathLike
 RUN_ARGS_FILE = "args.json"
@@ -139,7 +140,7 @@ def _table_paths(method: str | None, policy: PathLike | None,
       raise PolicyMismatchError(
           "--run needs --method: one of " + ", ".join(coordination.COORDINATIONS))
     base, design = _split_method(method)
-    paths = [phases.qtable_path(run_dir, phases.with_design(name, design), seed)
+    paths = [run_folder.qtable_path(run_dir, decisions.with_design(name, design), seed)
              for name in coordination.get_coordination(base).tables]
     for path in paths:
       if not path.is_file():
@@ -164,7 +165,7 @@ def _table_paths(method: str | None, policy: PathLike | None,
 def _split_method(method: str) -> tuple[str, str]:
   """(registry method, state design) of ``method`` or ``method@design``."""
   try:
-    return phases.split_job(method)
+    return decisions.split_job(method)
   except ValueError as error:
     raise PolicyMismatchError(f"--method {method}: {error}") from None
 
@@ -185,9 +186,9 @@ def _load(path: pathlib.Path, role: str, expected: str, method: str | None,
 def _infer_method(space: str, has_reflexive: bool, path: pathlib.Path) -> str:
   base, design = memory.split_space(space)
   if base == "c":
-    return phases.with_design("learn", design.name)
+    return decisions.with_design("learn", design.name)
   if base == "g":
-    return phases.with_design("sum" if has_reflexive else "only_qg", design.name)
+    return decisions.with_design("sum" if has_reflexive else "only_qg", design.name)
   raise PolicyMismatchError(f"{str(path)!r} is {SPACE_HINTS[base]}")
 
 
@@ -228,7 +229,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
     if method is None:
       method = _infer_method(space, len(table_paths) > 1, table_paths[0])
     elif "@" not in method:  # --method sum works on clock_near tables too.
-      method = phases.with_design(method, memory.split_space(space)[1].name)
+      method = decisions.with_design(method, memory.split_space(space)[1].name)
   base, design = _split_method(method)
   spec = coordination.get_coordination(base)
   wants_reflexive = len(spec.tables) > 1
@@ -267,7 +268,7 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
     if base != "switch":
       rule = None  # Only switch has a rule to report.
   return LoadedPolicy(
-      method=method, policy=built, decision_key=phases.DECISION_KEYS[base],
+      method=method, policy=built, decision_key=decisions.DECISION_KEYS[base],
       record_space=spec.record_space, max_hold_steps=int(hold),
       image_size=None if image_size is None else tuple(int(v) for v in image_size),
       tables=tuple(paths), switch_rule=rule, design=design)

@@ -49,7 +49,7 @@ from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import video
 from mjsoccer.recording import StepRecord
 from mjsoccer.recording import record_episode
-from mjsoccer.tasks.actions import action_label
+from mjsoccer.paper import action_label
 
 MS_PER_S = 1000.0
 DEFAULT_IMAGE_SIZE = (80, 60)

@@ -15,6 +15,8 @@ import dataclasses
 import cv2
 import numpy as np
 
+from mjsoccer import paper
+
 # Object colours (RGB) of the paper's field: ball red, goal blue, enemy yellow.
 OBJECT_COLOURS: Mapping[str, tuple[int, int, int]] = {
     "ball": (255, 0, 0),
@@ -40,7 +42,7 @@ CAPTION_BACKGROUND = (24, 24, 24)
 CAPTION_TEXT_COLOUR = (235, 235, 235)
 ELLIPSIS = "..."
 
-NUM_ACTIONS = 9
+NUM_ACTIONS = paper.NUM_ACTIONS
 
 
 @dataclasses.dataclass(frozen=True, eq=False)  # Arrays have no plain ==.

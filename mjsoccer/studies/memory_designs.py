@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+from mjsoccer import run_folder
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory, states
@@ -137,7 +138,7 @@ def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> 
   """Q^g of ``seed`` learned on ``design`` by the run's `train_table`."""
   name = "qg" if design.name == memory.PAPER else f"qg@{design.name}"
   phases.train_table(args, name, seed)
-  return phases.qtable_io.load_qtable(phases.qtable_path(args.out, name, seed)).values
+  return phases.qtable_io.load_qtable(run_folder.qtable_path(args.out, name, seed)).values
 
 
 def main(argv=None) -> int:

@@ -7,6 +7,7 @@ import pathlib
 import sys
 import time
 
+from mjsoccer import run_folder
 from mjsoccer import atomic
 from mjsoccer.sweep import executors, grid, table
 from mjsoccer.sweep.config import SweepArgs
@@ -20,7 +21,7 @@ _RESUMABLE_DIFFERENCES = {"out", "workers", "executor", "address"}
 
 def finished(spec: grid.RunSpec) -> bool:
   """Whether the run has its results (its own folder's args.json guards the rest)."""
-  return (pathlib.Path(spec.args.out) / "results.json").exists()
+  return run_folder.results_path(spec.args.out).exists()
 
 
 def _check_resumable(sweep: SweepArgs) -> None:
@@ -39,7 +40,7 @@ def write_tables(sweep: SweepArgs, specs) -> dict:
                  distributions=distributions, rows=[r.to_json() for r in rows], plots=plots,
                  run_folders={s.run_id: str(pathlib.Path(s.args.out).relative_to(out))
                               for s in specs})
-  files.write_json_atomic(out / "results.json", summary)
+  files.write_json_atomic(run_folder.results_path(out), summary)
   atomic.write_bytes(out / "results.md", table.markdown(
       sweep.to_json(), rows, distributions, len(specs), n_finished).encode("utf-8"))
   return summary

@@ -6,12 +6,12 @@ import dataclasses
 import io
 import json
 import math
-import pathlib
 from collections.abc import Sequence
 
 import numpy as np
 from scipy import stats as scipy_stats
 
+from mjsoccer import run_folder
 from mjsoccer import atomic
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import files, phases, report
@@ -80,7 +80,7 @@ def rows(specs: Sequence[RunSpec], methods: Sequence[str]) -> tuple[list[Row], d
   start distribution."""
   finished = {}
   for spec in specs:
-    path = pathlib.Path(spec.args.out) / "results.json"
+    path = run_folder.results_path(spec.args.out)
     if path.exists():
       finished[spec] = files.read_json(path)
   groups: dict = {}

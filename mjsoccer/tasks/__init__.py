@@ -7,7 +7,7 @@ import mjsoccer
 
 mjsoccer.check_mujoco_gl()  # Before mujoco is imported, which fails obscurely.
 
-from mjsoccer.tasks.actions import NUM_ACTIONS, action_label
+from mjsoccer.paper import NUM_ACTIONS, action_label
 from mjsoccer.tasks.soccer import (CONTROL_TIMESTEP, REWARD_COLLISION, REWARD_GOAL,
                                    TASK_KINDS, SoccerTask, TaskOptions, load)
 

@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
@@ -240,12 +240,12 @@ class BatchedSoccerPhysics:
     if robot_actions.shape != (self.num_envs,) or not np.issubdtype(robot_actions.dtype, np.integer):
       raise ValueError(f"robot_actions has shape {robot_actions.shape} dtype "
                        f"{robot_actions.dtype}; use ({self.num_envs},) integers in "
-                       f"[0, {actions.NUM_ACTIONS}) (see mjsoccer.tasks.actions)")
+                       f"[0, {paper.NUM_ACTIONS}) (see mjsoccer.paper)")
     low, high = robot_actions.min(), robot_actions.max()
-    if low < 0 or high >= actions.NUM_ACTIONS:
+    if low < 0 or high >= paper.NUM_ACTIONS:
       bad = low if low < 0 else high
       raise ValueError(f"action {bad} is invalid; use integers in "
-                       f"[0, {actions.NUM_ACTIONS}) (see mjsoccer.tasks.actions)")
+                       f"[0, {paper.NUM_ACTIONS}) (see mjsoccer.paper)")
     return robot_actions
 
   def _check_enemy_motors(self, enemy_motors) -> np.ndarray:
@@ -260,7 +260,7 @@ class BatchedSoccerPhysics:
   def step(self, robot_actions, enemy_motors=None, active=None) -> StepEvents:
     """Advances every simulation one control step (`substeps` physics steps).
 
-    `robot_actions`: (N,) integers in [0, 9), `mjsoccer.tasks.actions`. The
+    `robot_actions`: (N,) integers in [0, 9), `mjsoccer.paper`. The
     enemy's motors come from its behaviour, or from `enemy_motors` ((N, 2)
     wheel commands in [-1, 1]) where given, which then leaves the behaviour
     untouched. `active` ((N,) booleans, None: all) picks the simulations that
@@ -283,7 +283,7 @@ class BatchedSoccerPhysics:
     if enemy_motors is not None:
       enemy_motors = self._check_enemy_motors(enemy_motors)
     self._ctrl[:, self._motor_ids[names.ROBOT]] = (
-        actions.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
+        paper.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
     if self._enemy is not None and enemy_motors is None:
       enemy_motors = self._enemy.motors(self.scenes(), self._rng)
     stepped = np.ones(self.num_envs, bool) if ids is None else active

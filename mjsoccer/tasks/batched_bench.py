@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import soccer
@@ -66,14 +66,14 @@ def _placed_batch(task: str, num_envs: int, nthread: int, seed: int) -> BatchedS
 
 
 def _random_actions(seed: int, steps: int, num_envs: int) -> np.ndarray:
-  return np.random.default_rng(seed + 1).integers(actions.NUM_ACTIONS, size=(steps, num_envs))
+  return np.random.default_rng(seed + 1).integers(paper.NUM_ACTIONS, size=(steps, num_envs))
 
 
 def _time_bare(sims: BatchedSoccerPhysics, robot_actions: np.ndarray) -> float:
   """Seconds per control step of `Batch.step` with every motor set from actions."""
   batch, ctrl = sims.batch, sims.batch.bind("ctrl")
   # The enemies replay the robots' actions, reversed along the batch.
-  motors = actions.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED
+  motors = paper.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED
   controls = np.concatenate([motors, motors[:, ::-1]], axis=2)[..., :sims.model.nu]
   start = time.perf_counter()
   for control in controls:
@@ -117,7 +117,7 @@ def single_data_steps_per_s(task: str = "shoot_avoid", steps: int = 1000, seed: 
   for name, (x, y, yaw) in poses.items():
     physics.set_pose(name, x, y, yaw)
   model, data = physics.model.ptr, physics.data.ptr
-  signs = actions.MOTOR_SIGNS[_random_actions(seed, steps, model.nu // 2)].reshape(steps, -1)
+  signs = paper.MOTOR_SIGNS[_random_actions(seed, steps, model.nu // 2)].reshape(steps, -1)
   controls = signs * names.MOTOR_SPEED
   substeps = soccer.substeps_for(model.opt.timestep)
   start = time.perf_counter()
@@ -149,7 +149,7 @@ class _ModelRunner:
     self._seed = seed
 
   def _controls(self, steps: int, columns: int, round_index: int) -> np.ndarray:
-    signs = actions.MOTOR_SIGNS[_random_actions(self._seed + 7919 * (round_index + 1), steps,
+    signs = paper.MOTOR_SIGNS[_random_actions(self._seed + 7919 * (round_index + 1), steps,
                                                 columns * self.model.nu // 2)]
     return signs.reshape(steps, columns, -1) * names.MOTOR_SPEED
 

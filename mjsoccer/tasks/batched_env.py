@@ -26,7 +26,7 @@ import numpy as np
 from mjsoccer import perception
 from mjsoccer.learners import holding
 from mjsoccer.perception import states as state_spaces
-from mjsoccer.tasks import actions as action_lib
+from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import opponent, placement, projected
 from mjsoccer.tasks.batched import BatchedSoccerPhysics
@@ -105,9 +105,9 @@ class BatchedVectorEnv:
     name, table = tables[mode]
     if table is None:
       raise ValueError(f"enemy_mode={mode!r} needs {name}, a (3770, 9) Q-table over S^c")
-    if np.shape(table) != (state_spaces.N_STATES_C, action_lib.NUM_ACTIONS):
+    if np.shape(table) != (state_spaces.N_STATES_C, paper.NUM_ACTIONS):
       raise ValueError(f"{name} has shape {np.shape(table)}, expected "
-                       f"({state_spaces.N_STATES_C}, {action_lib.NUM_ACTIONS}) (S^c)")
+                       f"({state_spaces.N_STATES_C}, {paper.NUM_ACTIONS}) (S^c)")
     return opponent.HeldTablePolicy(table, num_envs, max_hold_steps,
                                     seed=self._rng.integers(2**63))
 
@@ -177,11 +177,11 @@ class BatchedVectorEnv:
     actions = np.asarray(actions, np.int64)
     if self.enemy_mode == ENEMY_LEARNED:
       enemy = self._player.act(self._enemy_view, running)
-      events = self.physics.step(actions, enemy_motors=action_lib.MOTOR_SIGNS[enemy],
+      events = self.physics.step(actions, enemy_motors=paper.MOTOR_SIGNS[enemy],
                                  active=running)
     elif self.enemy_mode == ENEMY_LEARNER:
       robot = self._player.act(self._states["c"], running)
-      events = self.physics.step(robot, enemy_motors=action_lib.MOTOR_SIGNS[actions],
+      events = self.physics.step(robot, enemy_motors=paper.MOTOR_SIGNS[actions],
                                  active=running)
     else:
       events = self.physics.step(actions, active=running)

@@ -27,7 +27,7 @@ from typing import Protocol
 
 import numpy as np
 
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 
 Pose = tuple[float, float, float]
@@ -106,7 +106,7 @@ def steer_towards(angle: np.ndarray, straight_deg: float) -> np.ndarray:
 
 def draw_decisions(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
   """The random draws of `count` decisions: coins in [0, 1) and random actions."""
-  return rng.random(count), rng.integers(actions.NUM_ACTIONS, size=count)
+  return rng.random(count), rng.integers(paper.NUM_ACTIONS, size=count)
 
 
 class BatchedEnemyBehaviour(Protocol):
@@ -168,7 +168,7 @@ class BatchedPaperEnemy:
       coins, random_actions = draw_decisions(rng, deciding.size)
       self._steps_left[deciding] = self._decision_steps
       self._chasing[deciding] = coins < self._chase_probability
-      self._random_motors[deciding] = actions.MOTOR_SIGNS[random_actions]
+      self._random_motors[deciding] = paper.MOTOR_SIGNS[random_actions]
     self._steps_left -= 1
     angle = bearings(scenes.enemy, scenes.robot[:, :2])
     chase = self._chasing & (np.abs(angle) <= math.radians(ENEMY_VIEW_DEG) / 2)
@@ -352,7 +352,7 @@ class PaperEnemy:
       coins, random_actions = draw_decisions(rng, 1)  # The batch's draws, N = 1.
       self._steps_left = self._decision_steps
       self._chasing = bool(coins[0] < self._chase_probability)
-      self._random_motors = tuple(float(v) for v in actions.MOTOR_SIGNS[random_actions[0]])
+      self._random_motors = tuple(float(v) for v in paper.MOTOR_SIGNS[random_actions[0]])
     self._steps_left -= 1
     if not self._chasing:
       return self._random_motors

@@ -1,6 +1,6 @@
 """The soccer tasks: shoot, avoid, and shoot while avoiding (sections 4-5).
 
-Actions are `mjsoccer.tasks.actions`' nine (left, right) motor pairs, as a
+Actions are `mjsoccer.paper`'s nine (left, right) motor pairs, as a
 ``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: five
 physics substeps of 1/150 s, then one render of the robot camera.
 
@@ -45,17 +45,17 @@ from dm_env import specs
 from mjsoccer import perception
 from mjsoccer.perception import projection
 from mjsoccer.perception import states
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
 from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG, SoccerPhysics
 
-CONTROL_TIMESTEP = 1 / 30  # The paper's video rate.
+CONTROL_TIMESTEP = paper.CONTROL_TIMESTEP
 PHYSICS_SUBSTEPS = 5  # field.xml's timestep is 1/150 s (`substeps_for`).
-REWARD_GOAL = 3.0
-REWARD_COLLISION = -1.0
+REWARD_GOAL = paper.REWARD_GOAL
+REWARD_COLLISION = paper.REWARD_COLLISION
 DEFAULT_TIME_LIMIT_STEPS = 1000
 MIN_IMAGE_SIZE = 16
 MAX_IMAGE_SIZE = 640  # field.xml's off-screen buffer.
@@ -215,15 +215,15 @@ class SoccerTask(base.Task):
     self.last_percept = None
 
   def action_spec(self, physics):
-    return specs.DiscreteArray(actions.NUM_ACTIONS, dtype=np.int32, name="action")
+    return specs.DiscreteArray(paper.NUM_ACTIONS, dtype=np.int32, name="action")
 
   def before_step(self, action, physics: SoccerPhysics):
     action = np.asarray(action)
     if action.shape != () or not np.issubdtype(action.dtype, np.integer) or not (
-        0 <= int(action) < actions.NUM_ACTIONS):
+        0 <= int(action) < paper.NUM_ACTIONS):
       raise ValueError(f"action {action.tolist()!r} is invalid; use an integer in "
-                       f"[0, {actions.NUM_ACTIONS}) (see mjsoccer.tasks.actions)")
-    left, right = actions.MOTOR_SIGNS[int(action)]
+                       f"[0, {paper.NUM_ACTIONS}) (see mjsoccer.paper)")
+    left, right = paper.MOTOR_SIGNS[int(action)]
     physics.set_motors(names.ROBOT, left, right)
     if self._kind.with_enemy:
       scene = enemy_lib.Scene(

@@ -20,9 +20,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from mjsoccer.learners import decisions
+
 from mjsoccer.tasks.soccer import TASK_KINDS
 
-STATE_KEYS = {"g": "state_g", "r": "state_r", "c": "state_c"}
+STATE_KEYS = decisions.OBSERVATION_KEYS
 
 
 @dataclasses.dataclass(frozen=True)

@@ -25,7 +25,7 @@ import math
 import mujoco
 import numpy as np
 
-from mjsoccer.tasks import actions
+from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
 from mjsoccer.tasks.physics import SoccerPhysics
@@ -203,7 +203,7 @@ def random_episode(physics: SoccerPhysics, seconds: float = 60.0, seed: int = 0,
   steps = round(seconds / soccer.CONTROL_TIMESTEP)
   for step in range(steps):
     if step % hold_steps == 0:
-      physics.set_motors(names.ROBOT, *actions.MOTOR_SIGNS[rng.integers(actions.NUM_ACTIONS)])
+      physics.set_motors(names.ROBOT, *paper.MOTOR_SIGNS[rng.integers(paper.NUM_ACTIONS)])
     physics.set_motors(names.ENEMY, *_pursue(physics))
     touched = False
     for _ in range(n_sub):

@@ -12,6 +12,7 @@ import typing
 
 from mjsoccer import cli
 from mjsoccer.learners import coordination, holding
+from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.tasks import enemy as enemy_lib
 
@@ -26,22 +27,6 @@ REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memory
 
 
 _arg = cli.arg
-
-
-def split_job(name: str) -> tuple[str, str]:
-  """(paper job, state design) of a job or table name: "qg" -> ("qg", "paper"),
-  "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`)."""
-  base, _, design = name.partition("@")
-  return base, memory.get_design(design or memory.PAPER).name
-
-
-def with_design(name: str, design: str) -> str:
-  """The name of job, table or method ``name`` under ``design``: itself for the
-  paper's design and for Q^r (S^r takes no memory, so every design shares it),
-  else ``name@design``."""
-  if design == memory.PAPER or name == "qr":
-    return name
-  return f"{name}@{design}"
 
 
 @dataclasses.dataclass(frozen=True)

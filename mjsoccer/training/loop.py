@@ -20,12 +20,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.learners import holding, modular
-from mjsoccer.perception import states as state_spaces
+from mjsoccer.learners import decisions, holding, modular
+from mjsoccer.learners.decisions import decision_states
 from mjsoccer.tasks import REWARD_COLLISION, REWARD_GOAL
 from mjsoccer.tasks.vector import TrialStart, VectorEnv, VectorStep
 
-DECISION_KEYS = ("g", "r", "c", "gr")
+DECISION_KEYS = decisions.KEYS
 """Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""
 REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
            "combined": (REWARD_GOAL, REWARD_COLLISION),
@@ -34,13 +34,6 @@ REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
 """A learner's (goal, collision) reward weights: Q^g, Q^r, Q^c, the modular
 learners' raw counts (each module weighs them itself), and the learning
 enemy's (it is paid for contact and for the goals it prevents)."""
-
-
-def decision_states(states: dict[str, np.ndarray], key: str) -> np.ndarray:
-  """The decision state of every environment under ``key``."""
-  if key == "gr":
-    return states["g"] * state_spaces.N_STATES_R + states["r"]
-  return states[key]
 
 
 @dataclasses.dataclass(frozen=True)

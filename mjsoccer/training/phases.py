@@ -22,12 +22,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer import tasks
+from mjsoccer import run_folder, tasks
 from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_io, traces
+from mjsoccer.learners.decisions import decision_space, split_job, with_design
+from mjsoccer.run_folder import done_path, eval_path, qtable_path, reference_path
 from mjsoccer.perception import memory, states
 from mjsoccer.tasks import memory_env, vector
 from mjsoccer.training import agents, episodes, files, greedy, loop
-from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs, split_job, with_design
+from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
 
@@ -62,19 +64,6 @@ def make_env(args: TrainArgs, task: str, seed, *, training: bool,
                     image_height=args.image_height, camera_fov_deg=args.camera_fov_deg,
                     time_limit_steps=limit,
                     enemy_mode=args.enemy_mode, state_source=state_source)
-
-
-def qtable_path(out, name: str, seed: int) -> pathlib.Path:
-  return pathlib.Path(out) / "qtables" / f"{name}_seed{seed}.npz"
-
-
-def _phase_dir(out, name: str, seed: int) -> pathlib.Path:
-  return pathlib.Path(out) / "phases" / name / f"seed{seed}"
-
-
-def done_path(out, name: str, seed: int) -> pathlib.Path:
-  """Written when table ``name`` of ``seed`` is learned: its steps, trials, wall seconds."""
-  return _phase_dir(out, name, seed) / "done.json"
 
 
 def job_tables(name: str) -> tuple[str, ...]:
@@ -303,7 +292,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   if base == "qr" and design != memory.PAPER:
     raise ValueError(f"table job {name!r}: Q^r learns on S^r, which takes no memory; "
                      "every design shares 'qr'")
-  phase = _phase_dir(args.out, name, seed)
+  phase = run_folder.phase_dir(args.out, name, seed)
   if done_path(args.out, name, seed).exists():
     return
   with_modules = base in MODULAR_JOBS
@@ -399,7 +388,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                           hyperparameters=_hyperparameters(args, base), seed=seed,
                           extra=dict(trials=trials, steps=runner.total_steps,
                                      final_mission_distance=curriculum.distance))
-  files.write_json_atomic(phase / "curve.json", curves)
+  files.write_json_atomic(run_folder.curve_path(args.out, name, seed), curves)
   files.write_json_atomic(done_path(args.out, name, seed), dict(
       steps=runner.total_steps, trials=trials, wall_s=time.monotonic() - started))
   env.close()
@@ -482,28 +471,6 @@ def _live_figures(curves, curriculum) -> dict:
 
 # --- Evaluation -------------------------------------------------------------
 
-DECISION_SPACES = {name: spec.decision_key for name, spec in coordination.COORDINATIONS.items()}
-"""Each method's decision state (`loop.DECISION_KEYS`): its held action ends
-when this changes."""
-
-
-def _observation_key(space: str):
-  def key(observation) -> int:
-    states = {s: np.array([int(observation[k])]) for s, k in vector.STATE_KEYS.items()
-              if k in observation}
-    return int(loop.decision_states(states, space)[0])
-  return key
-
-
-DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_SPACES.items()}
-"""The same decision states as functions of one observation (the real robot's)."""
-
-
-def decision_space(method: str) -> str:
-  """The decision key of ``method`` (``<method>@<design>`` too)."""
-  return DECISION_SPACES[split_job(method)[0]]
-
-
 def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.CoordinatedPolicy:
   """``method``'s policy on ``seed``'s tables (of its design, for ``method@design``)."""
   base, design = split_job(method)
@@ -562,20 +529,6 @@ def tests_run(args: TrainArgs) -> tuple[str, ...]:
 def gap_test(args: TrainArgs) -> str:
   """Where the transfer gap is measured: the easy set (shots happen there) if any."""
   return tests_run(args)[-1]
-
-
-def eval_path(out, method: str, seed: int, test: str = "main",
-              source: str | None = None) -> pathlib.Path:
-  """A method's test trials: ``eval[_easy]/<method>/seed<k>.json``; with a
-  ``source``, the transfer-gap copy ``gap_<source>/...``."""
-  folder = "eval" if test == "main" else f"eval_{test}"
-  if source is not None:
-    folder = f"gap_{source}"
-  return pathlib.Path(out) / "phases" / folder / method / f"seed{seed}.json"
-
-
-def reference_path(out, policy: str, test: str) -> pathlib.Path:
-  return pathlib.Path(out) / "phases" / "reference" / test / f"{policy}.json"
 
 
 def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None = None,

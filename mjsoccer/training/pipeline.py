@@ -28,6 +28,8 @@ import time
 import numpy as np
 from tqdm import tqdm
 
+from mjsoccer import run_folder
+from mjsoccer.learners import decisions
 from mjsoccer.learners import coordination
 from mjsoccer.perception import memory
 from mjsoccer import stats
@@ -68,9 +70,9 @@ def _enemy_needs(args: TrainArgs, seed: int) -> tuple[tuple[str, int], ...]:
 def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
   """The tables a method's policy of `seed` is built from (``method@design``:
   that design's), and the enemy it plays."""
-  base, design = phases.split_job(method)
+  base, design = decisions.split_job(method)
   tables = (((method, seed),) if base in args.learned_methods
-            else ((phases.with_design("qg", design), seed), ("qr", seed)))
+            else ((decisions.with_design("qg", design), seed), ("qr", seed)))
   return tables + _enemy_needs(args, seed)
 
 
@@ -88,12 +90,12 @@ def plan(args: TrainArgs) -> list[Job]:
                       needs=(("qg", seed), ("qr", seed))))
   for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
     for seed in args.seeds:
-      jobs.append(Job("table", phases.with_design("qg", design), seed, args.qg_steps))
+      jobs.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
   for design in args.states:
     for seed in args.seeds:
       for method in args.learned_methods:
-        qg = phases.with_design("qg", design)
-        jobs.append(Job("table", phases.with_design(method, design), seed, args.coord_steps,
+        qg = decisions.with_design("qg", design)
+        jobs.append(Job("table", decisions.with_design(method, design), seed, args.coord_steps,
                         needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for test in phases.tests_run(args):
@@ -163,10 +165,10 @@ def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
     return phases.table_job_done(args.out, job.name, job.seed)
   if job.kind == "reference":
-    return phases.reference_path(args.out, job.name, job.test).exists()
+    return run_folder.reference_path(args.out, job.name, job.test).exists()
   if job.kind == "samples":
     return samples.recorded(args, job.name)
-  return phases.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
+  return run_folder.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
 
 
 def _check_resumable(args: TrainArgs) -> None:
@@ -241,14 +243,14 @@ def _drain(updates, progress, figures, bar) -> None:
 
 def _eval_records(args: TrainArgs, test: str) -> dict:
   """method -> seed -> that seed's test trials of ``test``, as written (read once)."""
-  return {method: {seed: files.read_json(phases.eval_path(args.out, method, seed, test))
+  return {method: {seed: files.read_json(run_folder.eval_path(args.out, method, seed, test))
                    for seed in args.seeds}
           for method in args.all_methods}
 
 
 def _design_records(args: TrainArgs, records: dict, design: str) -> dict:
   """One design's rows of `_eval_records`, under the methods' plain names."""
-  return {method: records[phases.with_design(method, design)] for method in args.methods}
+  return {method: records[decisions.with_design(method, design)] for method in args.methods}
 
 
 def design_text(design: str) -> str:
@@ -272,7 +274,7 @@ def _trials(records: dict) -> dict:
 
 
 def _reference_trials(args: TrainArgs, test: str) -> dict:
-  return {policy: {0: _as_results(files.read_json(phases.reference_path(args.out, policy, test)))}
+  return {policy: {0: _as_results(files.read_json(run_folder.reference_path(args.out, policy, test)))}
           for policy in args.reference_policies}
 
 
@@ -282,8 +284,8 @@ def transfer_gap(args: TrainArgs) -> dict | None:
   if method not in args.methods or not args.gap_trials:
     return None
   seed, test = args.seeds[0], phases.gap_test(args)
-  rendered = files.read_json(phases.eval_path(args.out, method, seed, test, "rendered"))
-  projected = files.read_json(phases.eval_path(args.out, method, seed, test, "projected"))
+  rendered = files.read_json(run_folder.eval_path(args.out, method, seed, test, "rendered"))
+  projected = files.read_json(run_folder.eval_path(args.out, method, seed, test, "projected"))
   pairs = [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
   rendered_rate = 100.0 * sum(r for r, _ in pairs) / len(pairs)
   projected_rate = 100.0 * sum(p for _, p in pairs) / len(pairs)
@@ -373,10 +375,10 @@ def _curves(args: TrainArgs) -> dict:
   training, and its greedy policy's tests under "<name> greedy"."""
   curves = {}
   names = ("qg", "qr", *args.learned_methods) + tuple(
-      phases.with_design(n, d) for d in args.memory_designs for n in ("qg", *args.learned_methods))
+      decisions.with_design(n, d) for d in args.memory_designs for n in ("qg", *args.learned_methods))
   for name in names:
-    curves[name] = {seed: files.read_json(pathlib.Path(args.out) / "phases" / name /
-                                          f"seed{seed}" / "curve.json") for seed in args.seeds}
+    curves[name] = {seed: files.read_json(run_folder.curve_path(args.out, name, seed))
+                    for seed in args.seeds}
     greedy_points = {seed: _greedy_curve(points) for seed, points in curves[name].items()}
     if any(greedy_points.values()):
       curves[name + GREEDY_SUFFIX] = greedy_points
@@ -457,12 +459,12 @@ def training_cost(args: TrainArgs) -> dict:
   tables (wall None if a table's time was not recorded)."""
   cost: dict = {}
   for method in args.all_methods:
-    base, design = phases.split_job(method)
+    base, design = decisions.split_job(method)
     for seed in args.seeds:
       steps, wall = 0, 0.0
-      for name in (phases.with_design(n, design)
+      for name in (decisions.with_design(n, design)
                    for n in coordination.get_coordination(base).cost_tables):
-        record = files.read_json(phases.done_path(args.out, name, seed))
+        record = files.read_json(run_folder.done_path(args.out, name, seed))
         steps += int(record["steps"])
         wall = None if wall is None or "wall_s" not in record else wall + record["wall_s"]
       cost.setdefault(method, {})[str(seed)] = dict(
@@ -487,7 +489,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
     plots.append("learning_curves.png")
   reference_lines = _reference_lines(tables["main"])
   shoot_names = [n for d in args.states
-                 for n in (phases.with_design("qg", d), phases.with_design("qg", d) + GREEDY_SUFFIX)
+                 for n in (decisions.with_design("qg", d), decisions.with_design("qg", d) + GREEDY_SUFFIX)
                  if n in curves]
   report.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
                                reference_lines=reference_lines)
@@ -511,8 +513,8 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                                comparisons=table.comparisons)
                        for t, table in tables.items() if t != "main"},
                recordings=recorded, curves=curves, selfplay=selfplay_curves or None,
-               qtables=sorted(str(p.relative_to(out)) for p in (out / "qtables").glob("*.npz")))
-  report.write_results_json(out / "results.json", main.summary, args=args.to_json(),
+               qtables=sorted(str(p.relative_to(out)) for p in run_folder.qtables_dir(out).glob("*.npz")))
+  report.write_results_json(run_folder.results_path(out), main.summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   first = shown[0]
   report.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
@@ -529,7 +531,7 @@ def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> report.TestT
   """Every design's rows of one test in one table, named ``method@design``
   beyond the paper's design; the paper's comparisons (each design's own are
   in results.json's ``design_comparisons``)."""
-  summary = {phases.with_design(method, design): entry
+  summary = {decisions.with_design(method, design): entry
              for design in args.states
              for method, entry in design_tables[(test, design)].summary.items()}
   lead = design_tables[(test, args.states[0])]
@@ -555,7 +557,7 @@ def run(args: TrainArgs, echo=sys.stderr) -> dict:
     print(f"mjsoccer: writing to {out}", file=echo)
     _run_jobs(args, plan(args), echo)
     # Wall time over every invocation that worked on this folder (resumes add up).
-    timing_path = out / "wall_time.json"
+    timing_path = run_folder.wall_time_path(out)
     before = files.read_json(timing_path) if timing_path.exists() else {
         "seconds": 0.0, "invocations": 0}
     summary = write_report(args, before["seconds"] + time.monotonic() - start, echo)

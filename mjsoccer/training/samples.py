@@ -6,6 +6,7 @@ import pathlib
 
 import numpy as np
 
+from mjsoccer.learners import decisions
 from mjsoccer.learners import coordination
 from mjsoccer.perception import states
 from mjsoccer.recording import StepRecord, record_episode, write_episode_video
@@ -46,7 +47,7 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
                                            "collision": bool(obs["collision"])},
         poses={name: physics.pose(name) for name in physics.objects}))
 
-  outcome = episodes.run_trial(env, key=phases.DECISION_SPACES[method],
+  outcome = episodes.run_trial(env, key=decisions.DECISION_SPACES[method],
                                choose=phases.decide(policy, rng),
                                max_hold_steps=args.max_hold_steps, on_step=on_step)
   env.physics.close_renderers()

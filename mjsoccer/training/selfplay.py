@@ -38,6 +38,7 @@ import time
 
 import numpy as np
 
+from mjsoccer import run_folder
 from mjsoccer.learners import coordination, exploration, qtable_io
 from mjsoccer.perception import states
 from mjsoccer.tasks import batched_env, vector
@@ -57,11 +58,11 @@ EVAL_SEED_OFFSET = 2
 
 
 def _folder(out, seed: int) -> pathlib.Path:
-  return pathlib.Path(out) / "phases" / JOB / f"seed{seed}"
+  return run_folder.phase_dir(out, JOB, seed)
 
 
 def curve_path(out, seed: int) -> pathlib.Path:
-  return _folder(out, seed) / "curve.json"
+  return run_folder.curve_path(out, JOB, seed)
 
 
 def _half_path(out, seed: int) -> pathlib.Path:
@@ -182,12 +183,12 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
                          mission_distance=mission_distance(args),
                          image_size=[args.image_width, args.image_height],
                          max_hold_steps=args.max_hold_steps)
-  phases.qtable_path(args.out, ENEMY_TABLE, seed).parent.mkdir(parents=True, exist_ok=True)
+  run_folder.qtable_path(args.out, ENEMY_TABLE, seed).parent.mkdir(parents=True, exist_ok=True)
   for name, values in ((ENEMY_TABLE, q_enemy), (ROBOT_TABLE, q_robot)):
-    qtable_io.save_qtable(phases.qtable_path(args.out, name, seed), values, space="c",
+    qtable_io.save_qtable(run_folder.qtable_path(args.out, name, seed), values, space="c",
                           hyperparameters=hyperparameters, seed=seed, extra=dict(steps=total))
   files.write_json_atomic(curve_path(args.out, seed), curve)
-  files.write_json_atomic(phases.done_path(args.out, JOB, seed), dict(
+  files.write_json_atomic(run_folder.done_path(args.out, JOB, seed), dict(
       steps=total, trials=sum(p.get("learner_trials", 0) for p in curve),
       wall_s=time.monotonic() - started))
   halves.unlink(missing_ok=True)

@@ -1,4 +1,8 @@
-"""The robot's nine actions (section 5.1): a command for each of two motors.
+"""The paper's constants, in one home at the bottom of the house: the robot's
+nine actions (section 5.1), the rewards (sections 5.1 and 5.2) and the control
+period.
+
+The nine actions are a command for each of two motors:
 
 ======  ========  ========
 action  left      right
@@ -21,6 +25,10 @@ Action ``a`` is ``left * 3 + right`` with each command 0 = backward, 1 = stop,
 from __future__ import annotations
 
 import numpy as np
+
+CONTROL_TIMESTEP = 1 / 30  # s: the paper's video rate; one action per frame.
+REWARD_GOAL = 3.0  # Section 5.1: the ball entered the goal.
+REWARD_COLLISION = -1.0  # Section 5.2: the robot touched the enemy.
 
 MOTOR_COMMANDS = ("backward", "stop", "forward")
 COMMAND_SIGNS = (-1, 0, 1)

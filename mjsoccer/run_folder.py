@@ -1,0 +1,65 @@
+"""The layout of a run folder, in one place: every path that training, the
+pipeline, the sweep and the real robot read or write under ``--out``.
+
+::
+
+  <out>/results.json, results.md, wall_time.json
+  <out>/qtables/<table>_seed<k>.npz
+  <out>/phases/<job>/seed<k>/done.json, curve.json, ...
+  <out>/phases/eval[_<test>]/<method>/seed<k>.json
+  <out>/phases/gap_<source>/<method>/seed<k>.json
+  <out>/phases/reference/<test>/<policy>.json
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+RESULTS_JSON = "results.json"
+WALL_TIME_JSON = "wall_time.json"
+
+
+def results_path(out) -> pathlib.Path:
+  return pathlib.Path(out) / RESULTS_JSON
+
+
+def wall_time_path(out) -> pathlib.Path:
+  return pathlib.Path(out) / WALL_TIME_JSON
+
+
+def qtables_dir(out) -> pathlib.Path:
+  return pathlib.Path(out) / "qtables"
+
+
+def qtable_path(out, name: str, seed: int) -> pathlib.Path:
+  """Table ``name`` (``qg``, ``learn@clock_near``, ...) of training seed ``seed``."""
+  return qtables_dir(out) / f"{name}_seed{seed}.npz"
+
+
+def phase_dir(out, job: str, seed: int) -> pathlib.Path:
+  """Learning job ``job``'s folder for ``seed``: its checkpoint, curve and done mark."""
+  return pathlib.Path(out) / "phases" / job / f"seed{seed}"
+
+
+def done_path(out, job: str, seed: int) -> pathlib.Path:
+  """Written when job ``job`` of ``seed`` is learned: its steps, trials, wall seconds."""
+  return phase_dir(out, job, seed) / "done.json"
+
+
+def curve_path(out, job: str, seed: int) -> pathlib.Path:
+  return phase_dir(out, job, seed) / "curve.json"
+
+
+def eval_path(out, method: str, seed: int, test: str = "main",
+              source: str | None = None) -> pathlib.Path:
+  """A method's test trials: ``eval[_easy]/<method>/seed<k>.json``; with a
+  ``source``, the transfer-gap copy ``gap_<source>/...``."""
+  folder = "eval" if test == "main" else f"eval_{test}"
+  if source is not None:
+    folder = f"gap_{source}"
+  return pathlib.Path(out) / "phases" / folder / method / f"seed{seed}.json"
+
+
+def reference_path(out, policy: str, test: str) -> pathlib.Path:
+  """A reference policy's test trials."""
+  return pathlib.Path(out) / "phases" / "reference" / test / f"{policy}.json"
