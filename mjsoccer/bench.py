@@ -16,7 +16,7 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
 * ``batched``: the training simulator (``--sim batched``) at ``--num-envs``
   simulations on ``--threads`` threads: ``trainer_steps_per_s`` is the whole
   training loop (physics, projected states, rewards, held actions, Boltzmann
-  choices and Q updates with the default replay, `mjsoccer.training.loop`)
+  choices and Q updates with the default replay, `mjsoccer.rollout.loop`)
   learning Q^c, ``bare_steps_per_s`` is ``mujoco.batch.Batch.step`` alone on
   the same model, N and threads, and ``trainer_over_bare`` their ratio of
   rates; ``single_mjdata_steps_per_s`` is one MjData for reference.
@@ -177,7 +177,8 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
   from mjsoccer.perception.states import STATE_SPACE_SIZES
   from mjsoccer.tasks import batched_env
   from mjsoccer.tasks.vector import TrialStart
-  from mjsoccer.training import config, loop, phases
+  from mjsoccer.rollout import loop
+  from mjsoccer.training import config, phases
   args = config.TrainArgs(num_envs=num_envs, sim_threads=threads)
   name = {"shoot": "qg", "avoid": "qr", "shoot_avoid": "scratch"}[task]
   job = phases.TABLE_JOBS[name]

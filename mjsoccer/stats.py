@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
+
 SHOOT_RATE = "shoot_rate"
 COLLISIONS_PER_STEP = "collisions_per_step"
 STEPS_TO_SHOOT = "steps_to_shoot"
@@ -137,9 +139,7 @@ class _Trials:
 
 
 def _check_metric(metric: str) -> None:
-  if metric not in METRICS:
-    raise ValueError(f"unknown metric {metric!r}; choose one of: "
-                     f"{', '.join(METRICS)}")
+  check_choice("metric", metric, METRICS)
 
 
 def _as_trials(trials_by_seed: TrialsBySeed, where: str) -> _Trials:

@@ -2,7 +2,7 @@
 
 import pytest
 
-from mjsoccer.training import ablation
+from mjsoccer.studies import ablation
 
 
 @pytest.mark.parametrize("name", sorted(ablation.VARIANTS))

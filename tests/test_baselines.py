@@ -137,7 +137,8 @@ def test_evaluate_rejects_an_unknown_policy():
 
 
 def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
-  from mjsoccer.training import config, files, phases
+  from mjsoccer import files
+  from mjsoccer.training import config, phases
   args = config.TrainArgs(out=str(tmp_path), eval_trials=8, easy_eval_distance=0.3,
                           time_limit_steps=400, num_envs=8)
   goals = {}

@@ -6,7 +6,7 @@ import pytest
 from mjsoccer import tasks
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import DmControlVectorEnv, TrialStart
-from mjsoccer.training import greedy, loop
+from mjsoccer.rollout import greedy, loop
 
 
 def _random_actions(seed, steps, n):

@@ -11,7 +11,7 @@ from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 
 TOUCH = names.ROBOT_RADIUS + names.BALL_RADIUS
 

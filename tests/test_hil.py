@@ -14,8 +14,8 @@ from mjsoccer import paper
 from mjsoccer import stats
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
-from mjsoccer.realrobot import bench_hil
-from mjsoccer.realrobot import emulator as emulator_lib
+from mjsoccer.hil import bench_hil
+from mjsoccer.hil import emulator as emulator_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot import run as run_lib
@@ -117,7 +117,7 @@ def test_wilson_and_mcnemar_figures():
 def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
   """Two processes: the emulator, and the run command reading its stream."""
   process = subprocess.Popen(
-      [sys.executable, "-m", "mjsoccer.realrobot.emulator", "--task", "shoot",
+      [sys.executable, "-m", "mjsoccer.hil.emulator", "--task", "shoot",
        "--trials", "1", "--time-limit-steps", "900"],
       stdout=subprocess.PIPE, text=True)
   try:

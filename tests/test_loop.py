@@ -5,7 +5,8 @@ import pytest
 
 from mjsoccer.learners import exploration, holding, q_learning
 from mjsoccer.tasks.vector import TrialStart, VectorStep
-from mjsoccer.training import agents, loop
+from mjsoccer.rollout import loop
+from mjsoccer.training import agents
 
 from chain_env import FORWARD, ChainEnv
 

@@ -7,7 +7,8 @@ from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory, states
 from mjsoccer.tasks.memory_env import MemoryVectorEnv, with_memory
 from mjsoccer.tasks.vector import TrialStart, VectorStep
-from mjsoccer.training import config, loop, phases
+from mjsoccer.rollout import loop
+from mjsoccer.training import config, phases
 
 SPIN_LEFT, SPIN_RIGHT, FORWARD, BACKWARD = 2, 6, 8, 0
 LOST_LEFT = states.encode_g(states.BALL_LOST_LEFT, states.GOAL_LOST_LEFT)
@@ -214,7 +215,7 @@ class BlindPassEnv:
 
 
 def _greedy_goals(env, q, trials=8):
-  from mjsoccer.training import greedy
+  from mjsoccer.rollout import greedy
   return greedy.run_greedy(env, q, key="g", trials=trials, seed=0, max_hold_steps=30,
                            time_limit_steps=300).goals
 

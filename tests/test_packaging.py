@@ -43,3 +43,13 @@ def test_tasks_load_their_models_from_the_unpacked_wheel(wheel, tmp_path):
   package_file, models, _ = result.stdout.splitlines()
   assert package_file.startswith(str(tmp_path / "site"))
   assert models.startswith(str(tmp_path / "site"))
+
+
+def test_every_subpackage_ships():
+  """A new room must be listed in pyproject.toml's packages, or an installed
+  (not editable) mjsoccer lacks it."""
+  import tomllib
+  root = pathlib.Path(__file__).resolve().parent.parent
+  listed = set(tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+  found = {".".join(p.parent.relative_to(root).parts) for p in (root / "mjsoccer").rglob("__init__.py")}
+  assert found - listed == set()

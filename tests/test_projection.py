@@ -14,7 +14,7 @@ from mjsoccer.perception.features import FeatureBatch
 from mjsoccer.perception.quantise import quantise_scene
 from mjsoccer.perception.quantise import remember
 from mjsoccer.perception.segmentation import Masks
-from mjsoccer.tasks import agreement
+from mjsoccer.studies import agreement
 from mjsoccer.tasks import projected
 from mjsoccer.tasks import soccer
 

@@ -24,7 +24,7 @@ from mjsoccer.realrobot.link import LinkConfig
 from mjsoccer.realrobot.link import MotorLink
 from mjsoccer.recording import read_rrd_summary
 from mjsoccer import paper
-from mjsoccer.training import episodes
+from mjsoccer.rollout import episodes
 from mjsoccer.training import phases
 
 SIZE = (80, 60)

@@ -6,7 +6,8 @@ import pytest
 
 from mjsoccer.learners import q_learning, traces
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import agents, loop
+from mjsoccer.rollout import loop
+from mjsoccer.training import agents
 
 from chain_env import FORWARD, ChainEnv
 

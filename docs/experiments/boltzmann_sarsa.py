@@ -35,7 +35,8 @@ from mjsoccer.perception import states
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import greedy, loop, phases
+from mjsoccer.rollout import greedy, loop
+from mjsoccer.training import phases
 
 N = states.N_STATES_G
 REWARD = 3.0

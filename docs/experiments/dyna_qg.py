@@ -9,7 +9,7 @@ from mjsoccer.training import config, phases
 from mjsoccer.learners import qtable_io
 from mjsoccer import tasks
 from mjsoccer.tasks.vector import DmControlVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 name, sweeps, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 args = config.TrainArgs(out=out, qg_steps=600_000, planning_sweeps=sweeps, planning_interval=5000,
                         greedy_interval=200_000, greedy_trials=64, num_envs=128, sim_threads=1)

@@ -14,7 +14,7 @@ import sys
 from mjsoccer.learners import qtable_io
 from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 from mjsoccer.training.config import TrainArgs
 
 DISTANCES = (0.3, 0.35, 0.4, 0.5, 0.6)

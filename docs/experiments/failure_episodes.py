@@ -37,7 +37,8 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from mjsoccer.learners import decisions
 from mjsoccer.recording import record_episode, write_episode_video  # noqa: E402
 from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
-from mjsoccer.training import episodes, phases, samples  # noqa: E402
+from mjsoccer.rollout import episodes
+from mjsoccer.training import phases, samples  # noqa: E402
 from mjsoccer.training.config import TrainArgs  # noqa: E402
 
 TEST = "easy"  # Set from --test.

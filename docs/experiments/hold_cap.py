@@ -17,8 +17,8 @@ import sys
 from mjsoccer.baselines import state_policy
 from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
-from mjsoccer.training.table_search import one_hot
+from mjsoccer.rollout import greedy
+from mjsoccer.studies.table_search import one_hot
 
 
 def main(caps: str, trials: str) -> None:

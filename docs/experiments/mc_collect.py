@@ -15,7 +15,7 @@ from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import loop
+from mjsoccer.rollout import loop
 
 GAMMA, EPSILON, MIN_COUNT = 0.99, 0.3, 20
 steps, seed, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]

@@ -6,7 +6,7 @@ import json, sys
 import numpy as np
 from mjsoccer.baselines import state_policy
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 MIN_COUNT = 20
 sums = sum(np.load(f)["sums"] for f in sys.argv[1:]); counts = sum(np.load(f)["counts"] for f in sys.argv[1:])
 table = state_policy.memoryless_table()

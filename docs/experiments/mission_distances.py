@@ -17,7 +17,7 @@ import numpy as np
 from mjsoccer.baselines import shadow, state_policy
 from mjsoccer.learners import exploration, holding
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 
 DISTANCES = (0.6, 0.85, 1.1, 1.6)
 

@@ -38,7 +38,8 @@ from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
 import types
 
-from mjsoccer.training import greedy, loop, phases
+from mjsoccer.rollout import greedy, loop
+from mjsoccer.training import phases
 
 N = states.N_STATES_G
 REWARD = 3.0

@@ -38,7 +38,7 @@ from mjsoccer.perception import states
 from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.training import greedy
+from mjsoccer.rollout import greedy
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 from memory_projection import FIT_SEED, TEST_SEED, run_policy  # noqa: E402

@@ -19,6 +19,7 @@ import typing
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer import cli
 from mjsoccer import tasks
 from mjsoccer.baselines import ground_truth
@@ -27,7 +28,7 @@ from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.stats import wilson_interval
-from mjsoccer.training import episodes
+from mjsoccer.rollout import episodes
 
 POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
 EVALUATED_TASKS = ("shoot", "shoot_avoid")
@@ -51,11 +52,8 @@ class EvaluateArgs:
   trace: int = _arg(0, "print the decisions of this many failed trials to stderr")
 
   def __post_init__(self):
-    if self.policy not in POLICIES:
-      raise ValueError(f"unknown policy {self.policy!r}; choose one of: {', '.join(POLICIES)}")
-    if self.task not in EVALUATED_TASKS:
-      raise ValueError(f"unknown task {self.task!r}; choose one of: "
-                       f"{', '.join(EVALUATED_TASKS)}")
+    check_choice("policy", self.policy, POLICIES)
+    check_choice("task", self.task, EVALUATED_TASKS)
     if self.trials < 1:
       raise ValueError(f"trials={self.trials} must be >= 1")
 
@@ -94,8 +92,7 @@ def make_decider(policy_name: str, env, max_hold_steps: int = holding.DEFAULT_MA
   ``env.physics``; the state policies see the decision state S^g only (the
   stochastic one draws from a generator seeded ``rng_seed``).
   """
-  if policy_name not in POLICIES:
-    raise ValueError(f"unknown policy {policy_name!r}; choose one of: {', '.join(POLICIES)}")
+  check_choice("policy", policy_name, POLICIES)
   if policy_name == "ground_truth":
     controller = ground_truth.GroundTruthController()
     return (lambda: None), (lambda observation, state: controller(env.physics)), 1

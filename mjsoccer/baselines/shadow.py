@@ -40,7 +40,7 @@ def play(make, trials: int, seed: int, *, task: str = "shoot", perception_config
   policies on the batched simulator, from random starts; returns the
   outcomes and, if ``record``, each trial's (state, action) decisions."""
   from mjsoccer.tasks.batched_env import BatchedVectorEnv
-  from mjsoccer.training import greedy
+  from mjsoccer.rollout import greedy
   if trials < 1:
     raise ValueError(f"trials={trials} must be >= 1")
   env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,
@@ -139,7 +139,7 @@ def main(argv=None) -> None:
   parser.add_argument("--out", default=str(SHIPPED), help="the .npz to write")
   args = parser.parse_args(argv)
   probabilities, figures = fit_shadow(args.trials, args.seed)
-  from mjsoccer.training import files
+  from mjsoccer import files
   files.write_npz_atomic(pathlib.Path(args.out), probabilities=probabilities,
                          **{k: np.asarray(v) for k, v in figures.items()})
   print(figures)

@@ -2,7 +2,7 @@
 
 They are run like the learners: each decision reads one S^g index, and its
 action is held until the state changes or for at most 30 control steps
-(`mjsoccer.training.episodes.run_trial`). They never touch the physics.
+(`mjsoccer.rollout.episodes.run_trial`). They never touch the physics.
 
 * `MemorylessPolicy`: a pure S^g -> action table (`memoryless_table`), the
   kind of policy a tabular learner on S^g can express.

@@ -47,6 +47,7 @@ import numpy as np
 
 from collections.abc import Mapping
 
+from mjsoccer.checks import check_choice
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 from mjsoccer.learners import modular
@@ -204,9 +205,7 @@ DEFAULT_SWITCH_RULE = "only_enemy_large"
 
 def get_switch_rule(name: str) -> SwitchRule:
   """The named `SwitchRule`."""
-  if name not in SWITCH_RULES:
-    raise ValueError(f"unknown switch rule {name!r}; choose one of: "
-                     f"{', '.join(SWITCH_RULES)}")
+  check_choice("switch rule", name, SWITCH_RULES)
   return SWITCH_RULES[name]
 
 
@@ -675,14 +674,11 @@ def table_spec(name: str) -> TableSpec:
   """The saved table ``name``: Q^g, Q^r, or one a learning method learns."""
   known = {t.name: t for t in MODULE_TABLES + SELFPLAY_TABLES} | {
       t.name: t for spec in COORDINATIONS.values() for t in spec.learned}
-  if name not in known:
-    raise ValueError(f"unknown table {name!r}; choose one of: {', '.join(known)}")
+  check_choice("table", name, known)
   return known[name]
 
 
 def get_coordination(name: str) -> CoordinationSpec:
   """The registered coordination method ``name``."""
-  if name not in COORDINATIONS:
-    raise ValueError(f"unknown coordination method {name!r}; choose one of: "
-                     f"{', '.join(COORDINATIONS)}")
+  check_choice("coordination method", name, COORDINATIONS)
   return COORDINATIONS[name]

@@ -20,6 +20,8 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
+
 SCHEDULE_EXPONENTIAL = "exponential"
 SCHEDULE_LINEAR = "linear"
 SCHEDULE_KINDS = (SCHEDULE_EXPONENTIAL, SCHEDULE_LINEAR)
@@ -100,9 +102,7 @@ class TemperatureSchedule:
     if int(self.decay_steps) != self.decay_steps or self.decay_steps < 1:
       raise ValueError(f"TemperatureSchedule.decay_steps={self.decay_steps!r} "
                        "must be a positive integer number of steps")
-    if self.kind not in SCHEDULE_KINDS:
-      raise ValueError(f"unknown schedule kind {self.kind!r}; choose one of: "
-                       f"{', '.join(SCHEDULE_KINDS)}")
+    check_choice("schedule kind", self.kind, SCHEDULE_KINDS)
 
   def value(self, step: int) -> float:
     """Temperature at ``step`` (0 = start of learning)."""

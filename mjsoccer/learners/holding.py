@@ -31,6 +31,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
+
 DISCOUNTING_DECISION = "decision"
 DISCOUNTING_SMDP = "smdp"
 DISCOUNTING_MODES = (DISCOUNTING_DECISION, DISCOUNTING_SMDP)
@@ -45,9 +47,7 @@ DEFAULT_MAX_HOLD_STEPS = 30
 
 def check_discounting(mode: str) -> str:
   """Returns ``mode`` if it is a known discounting mode, else raises."""
-  if mode not in DISCOUNTING_MODES:
-    raise ValueError(f"unknown discounting mode {mode!r}; choose one of: "
-                     f"{', '.join(DISCOUNTING_MODES)}")
+  check_choice("discounting mode", mode, DISCOUNTING_MODES)
   return mode
 
 

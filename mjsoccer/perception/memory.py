@@ -40,6 +40,7 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer.perception import states
 
 CLOCK_EDGE_STEPS = 30
@@ -162,8 +163,7 @@ DESIGNS = {design.name: design for design in (
 
 def get_design(name: str) -> MemoryDesign:
   """The design called ``name``."""
-  if name not in DESIGNS:
-    raise ValueError(f"unknown state design {name!r}; choose one of: {', '.join(DESIGNS)}")
+  check_choice("state design", name, DESIGNS)
   return DESIGNS[name]
 
 

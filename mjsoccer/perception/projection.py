@@ -37,7 +37,7 @@ other. The largest blob and its features then come from `column_blobs`.
 Each object is projected only in the scenes where a sphere around it meets
 the view. At N = 256 this costs about 12 us a scene where objects are in view
 as often as at random placements, 17 us when they nearly always are (2
-cores, numpy; see `mjsoccer.tasks.agreement` for the accuracy).
+cores, numpy; see `mjsoccer.studies.agreement` for the accuracy).
 
 Camera convention (MuJoCo's): the camera looks along its -z axis, x is right
 and y is up; ``camera_mat``'s columns are these axes in world coordinates.

@@ -1,15 +1,14 @@
-"""The real robot: camera, policy and motors, and their emulator.
+"""The real robot: camera, policy and motors (their emulator and HIL bench are
+`mjsoccer.hil`).
 
 * `protocol`, `link`, `fake_robot`: the serial motor link (docs/protocol.md).
 * `video`: camera frames and camera-loss detection.
 * `calibrate`: colour thresholds fitted to a camera (a command).
 * `policy`: trained Q-tables as a policy with held actions.
 * `run`: the control loop (a command).
-* `emulator`: a MuJoCo robot behind a pty and a camera (a command).
-* `bench_hil`: the loop against the simulator, with figures (a command).
 
-See docs/realrobot.md. The names below are imported on first use, so the
-link and the protocol load without MuJoCo.
+See docs/realrobot.md. Nothing here imports MuJoCo; the names below are
+imported on first use, so the link and the protocol load alone.
 """
 
 import importlib
@@ -23,7 +22,6 @@ _EXPORTS = {
     "PolicyMismatchError": "policy", "load_policy": "policy",
     "DryRunMotors": "run", "LoopConfig": "run", "RunReport": "run",
     "run_loop": "run",
-    "EmulatorConfig": "emulator", "RobotEmulator": "emulator",
     "LinkConfig": "link", "LinkLostError": "link", "MotorLink": "link",
 }
 

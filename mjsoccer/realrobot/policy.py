@@ -32,7 +32,7 @@ Without a method it is inferred from the policy table: a Q^c table is
 without. The switch rule comes from ``switch_rule``, else from the run's
 ``args.json``, else `coordination.DEFAULT_SWITCH_RULE`.
 
-`HeldPolicy` acts as in simulation (`mjsoccer.training.episodes.run_trial`):
+`HeldPolicy` acts as in simulation (`mjsoccer.rollout.episodes.run_trial`):
 greedy (eq. 5, ties broken by its own generator), an action held until the
 method's decision key (`decisions.DECISION_KEYS`) changes or for
 ``max_hold_steps`` frames, both as the tables were trained. A table is

@@ -38,7 +38,8 @@ from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import config, greedy, loop, phases
+from mjsoccer.rollout import greedy, loop
+from mjsoccer.training import config, phases
 from mjsoccer.stats import wilson_interval
 
 TEST_SEED = 20261220
@@ -177,7 +178,7 @@ def main(argv=None) -> int:
     row["wall_s"] = round(time.monotonic() - started, 1)
     rows[design.name] = row
     print(json.dumps({design.name: row}), flush=True)
-  from mjsoccer.training import files
+  from mjsoccer import files
   files.write_json_atomic(out / "results.json", dict(
       task=options.task, camera_fov_deg=options.camera_fov, test_seed=TEST_SEED, fit_seed=FIT_SEED, qg_steps=options.qg_steps,
       args=dataclasses.asdict(args), designs=rows))

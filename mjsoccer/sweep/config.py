@@ -6,6 +6,7 @@ import dataclasses
 import datetime
 import typing
 
+from mjsoccer.checks import check_choice
 from mjsoccer import cli
 from mjsoccer.learners import coordination
 from mjsoccer.training import config as train_config
@@ -70,8 +71,7 @@ class SweepArgs:
       "workers": "workers", "preset": "run-preset"}
 
   def __post_init__(self):
-    if self.preset not in PRESETS:
-      raise ValueError(f"unknown preset {self.preset!r}; choose one of: {', '.join(PRESETS)}")
+    check_choice("preset", self.preset, PRESETS)
     unknown = [m for m in self.methods if m not in coordination.COORDINATIONS]
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: "
@@ -82,12 +82,8 @@ class SweepArgs:
                        f"{', '.join(train_config.ENEMY_MODES)}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
-    if self.run_preset not in train_config.PRESETS:
-      raise ValueError(f"unknown run_preset {self.run_preset!r}; choose one of: "
-                       f"{', '.join(train_config.PRESETS)}")
-    if self.executor not in EXECUTORS:
-      raise ValueError(f"unknown executor {self.executor!r}; choose one of: "
-                       f"{', '.join(EXECUTORS)}")
+    check_choice("run_preset", self.run_preset, train_config.PRESETS)
+    check_choice("executor", self.executor, EXECUTORS)
     if self.workers < 1:
       raise ValueError(f"workers={self.workers} must be a positive integer")
     if self.address and self.executor != "ray":

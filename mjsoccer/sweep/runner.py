@@ -11,7 +11,7 @@ from mjsoccer import run_folder
 from mjsoccer import atomic
 from mjsoccer.sweep import executors, grid, table
 from mjsoccer.sweep.config import SweepArgs
-from mjsoccer.training import files
+from mjsoccer import files
 
 SWEEP_FILE = "sweep.json"
 # Arguments that may differ between a sweep and its resumption: where and how

@@ -14,7 +14,8 @@ from scipy import stats as scipy_stats
 from mjsoccer import run_folder
 from mjsoccer import atomic
 from mjsoccer.sweep.grid import RunSpec
-from mjsoccer.training import files, phases, report
+from mjsoccer import files
+from mjsoccer.training import phases, report
 from mjsoccer import stats as train_stats
 
 TESTS = phases.TESTS  # A run's tests, in the order tables list them.

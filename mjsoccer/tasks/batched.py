@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
+from mjsoccer.checks import check_choice
 from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
@@ -86,9 +87,7 @@ def _offset_from_root(model: mujoco.MjModel, body: int, pos=(0.0, 0.0, 0.0),
 
 
 def _check_task(task: str) -> soccer.TaskKind:
-  if task not in soccer.TASK_KINDS:
-    raise ValueError(f"unknown task {task!r}; choose one of: "
-                     f"{', '.join(soccer.TASK_KINDS)}")
+  check_choice("task", task, soccer.TASK_KINDS)
   return soccer.TASK_KINDS[task]
 
 
@@ -112,9 +111,7 @@ class BatchedSoccerPhysics:
     self.task = task
     self.num_envs = _check_count("num_envs", num_envs, 1)
     nthread = _check_count("nthread", nthread, 0)
-    if enemy_mode not in enemy_lib.ENEMY_MODES:
-      raise ValueError(f"unknown enemy_mode {enemy_mode!r}; choose one of: "
-                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+    check_choice("enemy_mode", enemy_mode, enemy_lib.ENEMY_MODES)
     self.enemy_mode = enemy_mode
     xml = names.scene_xml(with_ball=self.kind.with_ball, with_enemy=self.kind.with_enemy)
     self.model = mujoco.MjModel.from_xml_string(xml)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer import perception
 from mjsoccer.learners import holding
 from mjsoccer.perception import states as state_spaces
@@ -90,8 +91,7 @@ class BatchedVectorEnv:
 
   def _table_player(self, task, mode, enemy_table, robot_table, num_envs, max_hold_steps):
     """The side that acts by a table in a table enemy mode, else None."""
-    if mode not in ENEMY_MODES:
-      raise ValueError(f"unknown enemy_mode {mode!r}; choose one of: {', '.join(ENEMY_MODES)}")
+    check_choice("enemy_mode", mode, ENEMY_MODES)
     tables = {ENEMY_LEARNED: ("enemy_table", enemy_table), ENEMY_LEARNER: ("robot_table",
                                                                            robot_table)}
     for other_mode, (name, table) in tables.items():

@@ -27,6 +27,7 @@ from typing import Protocol
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer import paper
 from mjsoccer.tasks import model as names
 
@@ -395,9 +396,7 @@ BATCHED_ENEMY_MODES = {"paper": BatchedPaperEnemy, "static": BatchedStaticEnemy,
 
 
 def _check_mode(mode: str) -> None:
-  if mode not in ENEMY_MODES:
-    raise ValueError(f"unknown enemy mode {mode!r}; choose one of: "
-                     f"{', '.join(ENEMY_MODES)}")
+  check_choice("enemy mode", mode, ENEMY_MODES)
 
 
 def make_enemy(mode: str) -> EnemyBehaviour:

@@ -42,6 +42,7 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
+from mjsoccer.checks import check_choice
 from mjsoccer import perception
 from mjsoccer.perception import projection
 from mjsoccer.perception import states
@@ -97,9 +98,7 @@ class TaskOptions:
     if not isinstance(self.time_limit_steps, (int, np.integer)) or self.time_limit_steps < 1:
       raise ValueError(f"time_limit_steps={self.time_limit_steps!r} is invalid; "
                        "use a positive integer")
-    if self.enemy_mode not in enemy_lib.ENEMY_MODES:
-      raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
-                       f"{', '.join(enemy_lib.ENEMY_MODES)}")
+    check_choice("enemy_mode", self.enemy_mode, enemy_lib.ENEMY_MODES)
     if self.mission_distance is not None and not self.mission_distance > 0:
       raise ValueError(f"mission_distance={self.mission_distance!r} is invalid; "
                        "use a positive distance in metres or None")
@@ -319,8 +318,7 @@ def load(name: str, *, seed=None, **options) -> control.Environment:
   initial "lost" side); the same seed gives the same trajectories. Keyword
   options are the fields of `TaskOptions`.
   """
-  if name not in TASK_KINDS:
-    raise ValueError(f"unknown task {name!r}; choose one of: {', '.join(TASK_KINDS)}")
+  check_choice("task", name, TASK_KINDS)
   valid = {field.name for field in dataclasses.fields(TaskOptions)}
   unknown = sorted(set(options) - valid)
   if unknown:

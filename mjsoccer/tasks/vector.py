@@ -1,6 +1,6 @@
 """Several soccer environments behind one array interface, for the trial loop.
 
-`mjsoccer.training.loop.TrialRunner` steps trials through a `VectorEnv`:
+`mjsoccer.rollout.loop.TrialRunner` steps trials through a `VectorEnv`:
 
 * `DmControlVectorEnv`: a few dm_control environments (`mjsoccer.tasks.load`,
   rendered or projected states) stepped one after another: the rendered path

@@ -10,6 +10,7 @@ import dataclasses
 import datetime
 import typing
 
+from mjsoccer.checks import check_choice
 from mjsoccer import cli
 from mjsoccer.learners import coordination, holding
 from mjsoccer.learners.decisions import with_design
@@ -160,8 +161,7 @@ class TrainArgs:
   sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")
 
   def __post_init__(self):
-    if self.preset not in PRESETS:
-      raise ValueError(f"unknown preset {self.preset!r}; choose one of: {', '.join(PRESETS)}")
+    check_choice("preset", self.preset, PRESETS)
     unknown = [m for m in self.methods if m not in ALL_METHODS]
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: {', '.join(ALL_METHODS)}")
@@ -171,11 +171,8 @@ class TrainArgs:
                        f"{', '.join(memory.DESIGNS)}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
-    if self.sim not in SIMS:
-      raise ValueError(f"unknown sim {self.sim!r}; choose one of: {', '.join(SIMS)}")
-    if self.eval_sim not in EVAL_SOURCES:
-      raise ValueError(f"unknown eval_sim {self.eval_sim!r}; choose one of: "
-                       f"{', '.join(EVAL_SOURCES)}")
+    check_choice("sim", self.sim, SIMS)
+    check_choice("eval_sim", self.eval_sim, EVAL_SOURCES)
     unknown = [p for p in self.reference_policies if p not in REFERENCE_POLICIES]
     if unknown:
       raise ValueError(f"unknown reference policies {unknown}; choose from: "
@@ -200,12 +197,8 @@ class TrainArgs:
     if self.sample_trials < 0:
       raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
     coordination.SoftSumConfig(self.soft_sum_temperature)  # Validates it.
-    if self.switch_rule not in coordination.SWITCH_RULES:
-      raise ValueError(f"unknown switch_rule {self.switch_rule!r}; choose one of: "
-                       f"{', '.join(coordination.SWITCH_RULES)}")
-    if self.enemy_mode not in ENEMY_MODES:
-      raise ValueError(f"unknown enemy_mode {self.enemy_mode!r}; choose one of: "
-                       f"{', '.join(ENEMY_MODES)}")
+    check_choice("switch_rule", self.switch_rule, coordination.SWITCH_RULES)
+    check_choice("enemy_mode", self.enemy_mode, ENEMY_MODES)
     if self.enemy_mode == LEARNED_ENEMY:
       self._check_learned_enemy()
     holding.check_discounting(self.qg_discounting)

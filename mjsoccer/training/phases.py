@@ -22,13 +22,16 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer import run_folder, tasks
 from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_io, traces
 from mjsoccer.learners.decisions import decision_space, split_job, with_design
 from mjsoccer.run_folder import done_path, eval_path, qtable_path, reference_path
 from mjsoccer.perception import memory, states
 from mjsoccer.tasks import memory_env, vector
-from mjsoccer.training import agents, episodes, files, greedy, loop
+from mjsoccer.rollout import episodes, greedy, loop
+from mjsoccer import files
+from mjsoccer.training import agents
 from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
@@ -514,8 +517,7 @@ TESTS = ("main", "easy")
 
 def test_distance(args: TrainArgs, test: str) -> float | None:
   """The mission distance of a test set (None: random placements anywhere)."""
-  if test not in TESTS:
-    raise ValueError(f"unknown test set {test!r}; choose one of: {', '.join(TESTS)}")
+  check_choice("test set", test, TESTS)
   return args.eval_mission_distance if test == "main" else args.easy_eval_distance
 
 

@@ -33,7 +33,8 @@ from mjsoccer.learners import decisions
 from mjsoccer.learners import coordination
 from mjsoccer.perception import memory
 from mjsoccer import stats
-from mjsoccer.training import files, phases, report, samples, selfplay, versions
+from mjsoccer import files
+from mjsoccer.training import phases, report, samples, selfplay, versions
 from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
 
 # Arguments that may differ between a run and its resumption.

@@ -11,7 +11,8 @@ from mjsoccer.learners import coordination
 from mjsoccer.perception import states
 from mjsoccer.recording import StepRecord, record_episode, write_episode_video
 from mjsoccer.tasks import CONTROL_TIMESTEP, action_label
-from mjsoccer.training import episodes, phases
+from mjsoccer.rollout import episodes
+from mjsoccer.training import phases
 from mjsoccer.training.config import TrainArgs
 
 OVERHEAD_SIZE = 256

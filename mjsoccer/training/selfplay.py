@@ -42,7 +42,9 @@ from mjsoccer import run_folder
 from mjsoccer.learners import coordination, exploration, qtable_io
 from mjsoccer.perception import states
 from mjsoccer.tasks import batched_env, vector
-from mjsoccer.training import agents, files, greedy, loop, phases
+from mjsoccer.rollout import greedy, loop
+from mjsoccer import files
+from mjsoccer.training import agents, phases
 from mjsoccer.training.config import TrainArgs
 
 JOB = "selfplay"

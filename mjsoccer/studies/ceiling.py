@@ -14,7 +14,7 @@ model keeps every round's data and is solved again. Collection runs on the
 batched, render-free simulator; each round's policy is tested both there and
 on the rendered camera, on the same placements.
 
-  python -m mjsoccer.training.ceiling --out runs/ceiling --rounds 4 --steps-per-round 2500000
+  python -m mjsoccer.studies.ceiling --out runs/ceiling --rounds 4 --steps-per-round 2500000
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ from mjsoccer.learners import exploration, holding, planning
 from mjsoccer.perception import states
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.training import files, greedy, loop
+from mjsoccer.rollout import greedy, loop
+from mjsoccer import files
 
 _arg = cli.arg
 
@@ -199,7 +200,7 @@ def run(args: CeilingArgs, echo=sys.stderr) -> dict:
 
 
 def main(argv=None) -> int:
-  run(cli.parse_scalar_args(CeilingArgs, "python -m mjsoccer.training.ceiling", __doc__, argv))
+  run(cli.parse_scalar_args(CeilingArgs, "python -m mjsoccer.studies.ceiling", __doc__, argv))
   return 0
 
 

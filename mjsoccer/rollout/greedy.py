@@ -14,7 +14,7 @@ import numpy as np
 
 from mjsoccer.learners import exploration
 from mjsoccer.tasks.vector import TrialStart, VectorEnv
-from mjsoccer.training import loop
+from mjsoccer.rollout import loop
 
 _TIE_SALT = 97
 

@@ -12,7 +12,7 @@ search placements. Selection on one fixed set of placements flatters the
 winner, so the result is the best table's shoot rate on held-out
 placements, batched and rendered.
 
-  python -m mjsoccer.training.table_search --out runs/table_search --generations 120
+  python -m mjsoccer.studies.table_search --out runs/table_search --generations 120
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ from mjsoccer import cli
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.tasks import NUM_ACTIONS
-from mjsoccer.training import files, greedy
+from mjsoccer.rollout import greedy
+from mjsoccer import files
 
 _arg = cli.arg
 
@@ -158,7 +159,7 @@ def test_table(args: SearchArgs, table: np.ndarray) -> dict:
 
 
 def main(argv=None) -> int:
-  run(cli.parse_scalar_args(SearchArgs, "python -m mjsoccer.training.table_search", __doc__, argv))
+  run(cli.parse_scalar_args(SearchArgs, "python -m mjsoccer.studies.table_search", __doc__, argv))
   return 0
 
 

@@ -1,6 +1,6 @@
 """How often projected states agree with rendered ones, and where they don't.
 
-  python -m mjsoccer.tasks.agreement --scenes 10000 --trajectory-steps 3000
+  python -m mjsoccer.studies.agreement --scenes 10000 --trajectory-steps 3000
 
 Prints JSON: the fraction of frames whose S^g, S^r and S^c agree between
 the rendered pipeline (render, segment, measure, quantise) and projection

@@ -1,7 +1,7 @@
 """One trial in one dm_control environment: `TrialRunner` with a batch of one.
 
 For callers that hold a single environment (the hardware-in-the-loop bench,
-recorders): the trial is stepped by `mjsoccer.training.loop`, like every
+recorders): the trial is stepped by `mjsoccer.rollout.loop`, like every
 other trial.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 from mjsoccer.perception import memory
 from mjsoccer.tasks import memory_env
 from mjsoccer.tasks.vector import STATE_KEYS, DmControlVectorEnv, TrialStart
-from mjsoccer.training.loop import StepBatch, TrialOutcome, TrialRunner
+from mjsoccer.rollout.loop import StepBatch, TrialOutcome, TrialRunner
 
 __all__ = ["StepInfo", "TrialOutcome", "run_trial"]
 
@@ -38,7 +38,7 @@ def run_trial(env, *, key: str, choose: Callable[[dict, int], int], max_hold_ste
   Args:
     env: a soccer dm_control environment; its task's generator and
       ``mission_distance`` decide the start, its time limit the end.
-    key: decision state, one of `mjsoccer.training.loop.DECISION_KEYS`.
+    key: decision state, one of `mjsoccer.rollout.loop.DECISION_KEYS`.
     choose: (observation, decision state) -> action.
     max_hold_steps: cap on a hold, in control steps.
     on_step: called after every control step (recording).

@@ -20,6 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer.learners import decisions, holding, modular
 from mjsoccer.learners.decisions import decision_states
 from mjsoccer.tasks import REWARD_COLLISION, REWARD_GOAL
@@ -88,8 +89,7 @@ class TrialRunner:
                max_hold_steps: int, time_limit_steps: int, learner=None,
                rewards: tuple[float, float] = REWARDS["combined"],
                on_step: Callable[[StepBatch], None] | None = None):
-    if key not in DECISION_KEYS:
-      raise ValueError(f"unknown decision key {key!r}; choose one of: {', '.join(DECISION_KEYS)}")
+    check_choice("decision key", key, DECISION_KEYS)
     if int(time_limit_steps) != time_limit_steps or time_limit_steps < 1:
       raise ValueError(f"time_limit_steps={time_limit_steps!r} must be a positive integer")
     self.env = env

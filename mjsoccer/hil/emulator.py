@@ -1,6 +1,6 @@
 """A simulated robot behind the real robot's interfaces: serial port and camera.
 
-  python -m mjsoccer.realrobot.emulator [--task shoot|shoot_avoid] [--seed N]
+  python -m mjsoccer.hil.emulator [--task shoot|shoot_avoid] [--seed N]
 
 `RobotEmulator` runs the firmware (`fake_robot.RobotFirmware`) on a
 pseudo-terminal and a MuJoCo soccer task behind it. The motor values the
@@ -49,6 +49,7 @@ import cv2
 import numpy as np
 from dm_control.rl import control
 
+from mjsoccer.checks import check_choice
 from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
@@ -97,9 +98,7 @@ class EmulatorConfig:
   firmware: FirmwareConfig = FirmwareConfig()
 
   def __post_init__(self):
-    if self.task not in soccer.TASK_KINDS:
-      raise ValueError(f"unknown task {self.task!r}; choose one of: "
-                       f"{', '.join(soccer.TASK_KINDS)}")
+    check_choice("task", self.task, soccer.TASK_KINDS)
     if not 0 < self.motor_full_scale <= protocol.MOTOR_VALUE_MAX:
       raise ValueError(f"motor_full_scale={self.motor_full_scale} must be in "
                        f"1..{protocol.MOTOR_VALUE_MAX}")
@@ -548,7 +547,7 @@ class CameraStream:
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   parser = argparse.ArgumentParser(
-      prog="python -m mjsoccer.realrobot.emulator",
+      prog="python -m mjsoccer.hil.emulator",
       description="A simulated robot on a pseudo-terminal, with its camera as "
                   "an MJPEG stream: drive it with mjsoccer.realrobot.run.")
   parser.add_argument("--task", default="shoot_avoid",

@@ -6,7 +6,7 @@ then its greedy policy is tested on held-out placements, from random starts
 and from easy missions. The table says, per device, what it changes, the
 training steps, and the greedy shoot rates with Wilson 95 % intervals.
 
-  python -m mjsoccer.training.ablation --out runs/ablation
+  python -m mjsoccer.studies.ablation --out runs/ablation
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ import sys
 
 from mjsoccer import cli
 from mjsoccer.stats import wilson_interval
-from mjsoccer.training import files, greedy, phases
+from mjsoccer.rollout import greedy
+from mjsoccer import files
+from mjsoccer.training import phases
 from mjsoccer.training.config import TrainArgs
 
 _arg = cli.arg
@@ -183,7 +185,7 @@ def _parse(text: str, field: dataclasses.Field):
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.training.ablation",
+  parser = argparse.ArgumentParser(prog="python -m mjsoccer.studies.ablation",
                                    description=__doc__,
                                    formatter_class=argparse.RawDescriptionHelpFormatter)
   fields = {f.name: f for f in dataclasses.fields(AblationArgs)}

@@ -1,7 +1,7 @@
 """Hardware-in-the-loop benchmark: the real-robot loop against the simulator.
 
-  python -m mjsoccer.realrobot.bench_hil --quick-train /tmp/hil --trials 20
-  python -m mjsoccer.realrobot.bench_hil --run runs/X --method sum --trials 50
+  python -m mjsoccer.hil.bench_hil --quick-train /tmp/hil --trials 20
+  python -m mjsoccer.hil.bench_hil --run runs/X --method sum --trials 50
 
 For each of N trials, from the simulator's test placements (trial i: task
 seed ``[eval_seed, i]``, tie-breaking stream ``[eval_seed, i, seed, 7]``, as
@@ -35,7 +35,6 @@ import contextlib
 import dataclasses
 import json
 import logging
-import math
 import pathlib
 import sys
 import threading
@@ -50,7 +49,7 @@ from mjsoccer import tasks
 from mjsoccer.learners import coordination
 from mjsoccer.perception import Perception
 from mjsoccer.perception import states
-from mjsoccer.realrobot import emulator as emulator_lib
+from mjsoccer.hil import emulator as emulator_lib
 from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import run as run_lib
@@ -59,7 +58,7 @@ from mjsoccer.stats import mcnemar_exact_p
 from mjsoccer.stats import two_proportion_p
 from mjsoccer.stats import wilson_interval
 from mjsoccer import paper
-from mjsoccer.training import episodes
+from mjsoccer.rollout import episodes
 from mjsoccer.training import phases
 from mjsoccer.training.config import QUICK_OVERRIDES
 from mjsoccer.training.config import TrainArgs
@@ -405,7 +404,7 @@ def quick_tables(out: str, method: str) -> None:
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   parser = argparse.ArgumentParser(
-      prog="python -m mjsoccer.realrobot.bench_hil",
+      prog="python -m mjsoccer.hil.bench_hil",
       description="Runs a policy in the simulator and through the real-robot "
                   "loop (emulator) from the same placements; compares them.")
   parser.add_argument("--policy", help="Q^g or Q^c table .npz")

@@ -1,0 +1,112 @@
+"""The house's layers run one way: a room imports only rooms below it.
+
+Every import of `mjsoccer/` counts, lazy ones inside functions included. A
+room is a subpackage (``mjsoccer/tasks/``) or a top-level module
+(``mjsoccer/stats.py``); a new room needs a floor here.
+"""
+
+import ast
+import pathlib
+
+import pytest
+
+PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "mjsoccer"
+
+# From the bottom. A room may import its own modules and any room of a lower
+# floor, never one of its own floor or above.
+FLOORS = (
+    # Small shared modules: atomic writes, the refusals, the CLI helpers, the
+    # paper's constants, the run folder's paths.
+    ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration"),
+    # JSON and npz run files, the statistics, the package's own __init__.
+    ("files", "stats", "mjsoccer"),
+    ("perception", "recording"),
+    ("learners",),
+    # The simulated world, and the real robot's hardware room beside it: camera,
+    # motors and the policy need perception, learners and recording, never MuJoCo.
+    ("tasks", "realrobot", "replay"),
+    ("rollout", "gym_envs"),  # The trial loop, episodes, greedy tests; Gymnasium.
+    ("baselines",),  # The reference policies the default run tests beside the learned.
+    ("training",),
+    ("studies", "sweep", "train"),
+    ("bench", "hil"),  # The benchmarks; the real robot's loop against the simulator.
+)
+FLOOR = {room: level for level, rooms in enumerate(FLOORS) for room in rooms}
+
+
+def _module_name(path: pathlib.Path) -> str:
+  parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+  return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _is_module(name: str) -> bool:
+  relative = pathlib.Path(*name.split("."))
+  root = PACKAGE.parent
+  return (root / relative).with_suffix(".py").exists() or (root / relative / "__init__.py").exists()
+
+
+def _room(module: str) -> str:
+  parts = module.split(".")
+  return parts[1] if len(parts) > 1 else parts[0]
+
+
+def _imports(path: pathlib.Path):
+  """Every mjsoccer module that ``path`` imports, anywhere in it."""
+  for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    if isinstance(node, ast.Import):
+      for alias in node.names:
+        if alias.name.split(".")[0] == "mjsoccer":
+          yield alias.name, node.lineno
+    elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and (
+        node.module.split(".")[0] == "mjsoccer"):
+      for alias in node.names:
+        full = f"{node.module}.{alias.name}"
+        yield (full if _is_module(full) else node.module), node.lineno
+
+
+def _edges():
+  for path in sorted(PACKAGE.rglob("*.py")):
+    source = _module_name(path)
+    for target, line in _imports(path):
+      yield path, line, _room(source), _room(target)
+
+
+def test_every_room_has_a_floor():
+  rooms = {_room(_module_name(path)) for path in PACKAGE.rglob("*.py")}
+  assert rooms - set(FLOOR) == set(), "give each new room a floor in FLOORS"
+  assert set(FLOOR) - rooms == set(), "a room of FLOORS no longer exists"
+
+
+def test_imports_run_down_the_floors_only():
+  upward = [f"{path.relative_to(PACKAGE.parent)}:{line}: {source} (floor {FLOOR[source]}) "
+            f"imports {target} (floor {FLOOR[target]})"
+            for path, line, source, target in _edges()
+            if source != target and FLOOR[target] >= FLOOR[source]]
+  assert upward == []
+
+
+def test_the_hardware_room_does_not_reach_the_simulator():
+  """The robot's host runs without MuJoCo: realrobot imports neither tasks nor training."""
+  reaches = {target for _, _, source, target in _edges() if source == "realrobot"}
+  assert not reaches & {"tasks", "rollout", "training", "hil"}
+
+
+@pytest.mark.parametrize("source, target", [("perception", "tasks"), ("learners", "training")])
+def test_the_check_sees_an_upward_import(tmp_path, source, target):
+  """The floor check reads lazy imports too: a function-level import of a
+  higher room is an upward edge."""
+  path = tmp_path / "probe.py"
+  path.write_text(f"def f():\n  from mjsoccer.{target} import x\n")
+  (target_module, _), = _imports(path)
+  assert FLOOR[_room(target_module)] > FLOOR[source]
+
+
+def test_the_robots_control_loop_loads_without_mujoco():
+  import subprocess
+  import sys
+  code = ("import sys, mjsoccer.realrobot.run, mjsoccer.realrobot.link; "
+          "loaded = [m for m in sys.modules if m.split('.')[0] in ('mujoco', 'dm_control')]; "
+          "print(loaded); sys.exit(1 if loaded else 0)")
+  result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=PACKAGE.parent, timeout=120)
+  assert result.returncode == 0, result.stdout + result.stderr
