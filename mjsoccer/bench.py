@@ -79,6 +79,7 @@ def _time_env(task: str, steps: int, width: int, height: int, seed: int,
 
 def _bare_model(task: str):
   import mujoco
+
   from mjsoccer.tasks import batched_bench
   model = batched_bench.scene_model(task)
   return model, mujoco.MjData(model)
@@ -90,6 +91,7 @@ class _BareLimit:
 
   def __init__(self, task: str, width: int, height: int):
     import mujoco
+
     from mjsoccer.tasks import model as names
     from mjsoccer.tasks.physics import vertical_fov_deg
     self.model, self.data = _bare_model(task)
@@ -103,6 +105,7 @@ class _BareLimit:
 
   def time(self, steps: int) -> float:
     import mujoco
+
     from mjsoccer.tasks import soccer
     substeps = soccer.substeps_for(self.model.opt.timestep)
     start = time.perf_counter()
@@ -174,11 +177,13 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
                   height: int, seed: int) -> float:
   """Seconds per control step of the batched training loop learning one table."""
   import numpy as np
+
   from mjsoccer.perception.states import STATE_SPACE_SIZES
+  from mjsoccer.rollout import loop
   from mjsoccer.tasks import batched_env
   from mjsoccer.tasks.vector import TrialStart
-  from mjsoccer.rollout import loop
-  from mjsoccer.training import config, phases
+  from mjsoccer.training import config
+  from mjsoccer.training import phases
   args = config.TrainArgs(num_envs=num_envs, sim_threads=threads)
   name = {"shoot": "qg", "avoid": "qr", "shoot_avoid": "scratch"}[task]
   job = phases.TABLE_JOBS[name]
@@ -265,6 +270,7 @@ def resolve_models(reference: str, stack) -> str:
   import pathlib
   import subprocess
   import tempfile
+
   from mjsoccer.tasks import model as names
   folder = pathlib.Path(reference)
   if folder.is_dir():
@@ -313,6 +319,7 @@ def main(argv=None) -> int:
   args = parser.parse_args(argv)
   if args.compare_models is not None:
     import contextlib
+
     from mjsoccer.tasks import batched_bench
     if args.rounds < 1 or args.steps < 10:
       parser.error("--rounds must be positive and --steps at least 10")

@@ -16,7 +16,6 @@ import numpy as np
 
 from mjsoccer import atomic
 
-
 write_bytes_atomic = atomic.write_bytes
 
 

@@ -20,7 +20,8 @@ from dm_env import specs
 from gymnasium import spaces
 
 from mjsoccer import tasks
-from mjsoccer.gym_registration import GYM_IDS, register
+from mjsoccer.gym_registration import GYM_IDS  # noqa: F401  (re-exported: gym_envs.GYM_IDS)
+from mjsoccer.gym_registration import register
 
 
 def _space(spec) -> spaces.Space:

@@ -12,12 +12,14 @@ cannot open, so the command prints how to view the file instead and exits 0.
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Mapping, Sequence
 import os
 import pathlib
 import shutil
 import subprocess
 import sys
+from collections.abc import Callable
+from collections.abc import Mapping
+from collections.abc import Sequence
 
 import rerun as rr
 

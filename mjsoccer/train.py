@@ -10,7 +10,8 @@ run; ``--help`` lists every argument.
 from __future__ import annotations
 
 from mjsoccer import cli
-from mjsoccer.training import config, pipeline
+from mjsoccer.training import config
+from mjsoccer.training import pipeline
 
 
 def main(argv=None) -> int:

@@ -8,12 +8,12 @@ import sys
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer import run_folder
 from mjsoccer.baselines import evaluate
 from mjsoccer.baselines import ground_truth
 from mjsoccer.baselines import state_policy
 from mjsoccer.perception import states
-from mjsoccer import paper
 
 
 def _g(ball, goal) -> int:
@@ -138,7 +138,8 @@ def test_evaluate_rejects_an_unknown_policy():
 
 def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
   from mjsoccer import files
-  from mjsoccer.training import config, phases
+  from mjsoccer.training import config
+  from mjsoccer.training import phases
   args = config.TrainArgs(out=str(tmp_path), eval_trials=8, easy_eval_distance=0.3,
                           time_limit_steps=400, num_envs=8)
   goals = {}

@@ -9,8 +9,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from mjsoccer import tasks
 from mjsoccer import paper
+from mjsoccer import tasks
 from mjsoccer.tasks import batched_bench
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import placement
@@ -324,7 +324,8 @@ def test_the_batch_keeps_the_tasks_timestep_and_substeps():
 
 
 @pytest.mark.parametrize("make,message", [
-    (lambda: BatchedSoccerPhysics("shot", 4), "unknown task 'shot'; choose one of: shoot, avoid, shoot_avoid"),
+    (lambda: BatchedSoccerPhysics("shot", 4),
+     "unknown task 'shot'; choose one of: shoot, avoid, shoot_avoid"),
     (lambda: BatchedSoccerPhysics("shoot", 0), "num_envs=0 is invalid; use an integer >= 1"),
     (lambda: BatchedSoccerPhysics("shoot", 2.5), r"num_envs=2.5 is invalid"),
     (lambda: BatchedSoccerPhysics("avoid", 2, enemy_mode="hunter"),

@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 
 from mjsoccer import tasks
+from mjsoccer.rollout import greedy
+from mjsoccer.rollout import loop
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.tasks.vector import DmControlVectorEnv, TrialStart
-from mjsoccer.rollout import greedy, loop
+from mjsoccer.tasks.vector import DmControlVectorEnv
+from mjsoccer.tasks.vector import TrialStart
 
 
 def _random_actions(seed, steps, n):

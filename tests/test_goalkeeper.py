@@ -6,12 +6,12 @@ import math
 import numpy as np
 import pytest
 
-from mjsoccer.baselines import ground_truth
 from mjsoccer import paper
+from mjsoccer.baselines import ground_truth
+from mjsoccer.rollout import greedy
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
-from mjsoccer.rollout import greedy
 
 TOUCH = names.ROBOT_RADIUS + names.BALL_RADIUS
 

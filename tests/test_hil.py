@@ -12,14 +12,13 @@ import pytest
 
 from mjsoccer import paper
 from mjsoccer import stats
-from mjsoccer.learners import qtable_io
-from mjsoccer.perception import states
 from mjsoccer.hil import bench_hil
 from mjsoccer.hil import emulator as emulator_lib
+from mjsoccer.learners import qtable_io
+from mjsoccer.perception import states
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot import run as run_lib
-
 
 SIZE = (80, 60)
 N_TRIALS = 3
@@ -62,7 +61,7 @@ def test_hil_trials_match_the_simulator_trial_for_trial(loaded):
 
 def result_line(printed, name):
   """What follows "<name> success:" in the bench's output."""
-  line = next(l for l in printed.splitlines() if f"{name} success:" in l)
+  line = next(row for row in printed.splitlines() if f"{name} success:" in row)
   return line.split("success:")[1].strip()
 
 

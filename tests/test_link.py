@@ -12,11 +12,15 @@ import serial
 from mjsoccer.realrobot import fake_robot
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import RobotFirmware
-from mjsoccer.realrobot.link import (AckTracker, LinkConfig, LinkLostError,
-                                     MotorLink, PortOpenError,
-                                     RobotNotRespondingError,
-                                     action_to_motor_values)
-from mjsoccer.realrobot.protocol import FrameDecoder, MessageType
+from mjsoccer.realrobot.link import AckTracker
+from mjsoccer.realrobot.link import LinkConfig
+from mjsoccer.realrobot.link import LinkLostError
+from mjsoccer.realrobot.link import MotorLink
+from mjsoccer.realrobot.link import PortOpenError
+from mjsoccer.realrobot.link import RobotNotRespondingError
+from mjsoccer.realrobot.link import action_to_motor_values
+from mjsoccer.realrobot.protocol import FrameDecoder
+from mjsoccer.realrobot.protocol import MessageType
 
 POLL_S = 0.002
 WAIT_S = 2.0  # Upper bound for conditions expected within milliseconds.
@@ -292,11 +296,11 @@ def test_heartbeat_keeps_the_robot_running_without_new_commands(robot):
 
 def test_sequence_numbers_wrap_without_losing_acks(robot):
   with MotorLink(LinkConfig(port=robot.port)) as link:
-    for batch in range(3):  # Batches of 100 keep < 256 frames in flight.
+    for _ in range(3):  # Batches of 100 keep < 256 frames in flight.
       done = robot.firmware.commands_received + 100
       for i in range(100):
         link.send(i, -i)
-      wait_for(lambda: robot.firmware.commands_received >= done)
+      wait_for(lambda done=done: robot.firmware.commands_received >= done)
     wait_for(lambda: link.stats.acks_received >= 300)
     stats = link.stats
   seqs = [frame.seq for frame, _ in robot.commands]

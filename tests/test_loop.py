@@ -2,13 +2,16 @@
 
 import numpy as np
 import pytest
+from chain_env import FORWARD
+from chain_env import ChainEnv
 
-from mjsoccer.learners import exploration, holding, q_learning
-from mjsoccer.tasks.vector import TrialStart, VectorStep
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
 from mjsoccer.rollout import loop
+from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.tasks.vector import VectorStep
 from mjsoccer.training import agents
-
-from chain_env import FORWARD, ChainEnv
 
 
 def _learner(gamma=0.8, discounting="decision", temperature=1.0, n_states=8):

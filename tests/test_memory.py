@@ -4,11 +4,15 @@ import numpy as np
 import pytest
 
 from mjsoccer.learners import qtable_io
-from mjsoccer.perception import memory, states
-from mjsoccer.tasks.memory_env import MemoryVectorEnv, with_memory
-from mjsoccer.tasks.vector import TrialStart, VectorStep
+from mjsoccer.perception import memory
+from mjsoccer.perception import states
 from mjsoccer.rollout import loop
-from mjsoccer.training import config, phases
+from mjsoccer.tasks.memory_env import MemoryVectorEnv
+from mjsoccer.tasks.memory_env import with_memory
+from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.tasks.vector import VectorStep
+from mjsoccer.training import config
+from mjsoccer.training import phases
 
 SPIN_LEFT, SPIN_RIGHT, FORWARD, BACKWARD = 2, 6, 8, 0
 LOST_LEFT = states.encode_g(states.BALL_LOST_LEFT, states.GOAL_LOST_LEFT)

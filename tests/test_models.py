@@ -11,7 +11,8 @@ import pytest
 
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
-from mjsoccer.tasks.physics import SoccerPhysics, vertical_fov_deg
+from mjsoccer.tasks.physics import SoccerPhysics
+from mjsoccer.tasks.physics import vertical_fov_deg
 
 MODELS = pathlib.Path(__file__).resolve().parents[1] / "models"
 VISIBLE_GROUP_MAX = 2  # MuJoCo's renderer shows geom groups 0-2 by default.
@@ -155,6 +156,7 @@ def test_contact_sensor_sees_every_robot_enemy_contact_and_leaves_the_dynamics_a
 def test_a_rolling_ball_stops_within_about_half_a_metre():
   """field.xml's rolling friction: 0.3 m/s of rolling stops in 0.4-0.8 m."""
   import mujoco
+
   from mjsoccer.tasks import model as names
   model = mujoco.MjModel.from_xml_string(names.scene_xml(with_ball=True, with_enemy=False))
   data = mujoco.MjData(model)

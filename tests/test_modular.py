@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from mjsoccer.learners import coordination, exploration, holding, modular
+from mjsoccer.learners import coordination
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import modular
 from mjsoccer.perception import states
 
 GAMMA_G, GAMMA_R = 0.8, 0.1

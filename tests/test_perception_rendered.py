@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer import tasks
 from mjsoccer.perception import states
-from mjsoccer import paper
 
 STOP = np.int32(paper.STOP_ACTION)
 

@@ -458,7 +458,7 @@ def test_percepts_do_not_share_or_expose_writable_masks():
     ([[0, 0, 0]], "numpy array; got list"),
 ])
 def test_bad_images_are_rejected_with_what_was_expected(image, expected):
-  with pytest.raises(ValueError, match=f"HxWx3 uint8|non-empty") as error:
+  with pytest.raises(ValueError, match="HxWx3 uint8|non-empty") as error:
     Perception()(image)
   assert error.match(expected)
 
@@ -609,7 +609,7 @@ def test_the_one_scene_quantiser_gives_the_batch_quantisers_codes(width, height)
   rng = np.random.default_rng(7)
   config = PerceptionConfig()
   occluded = 0
-  for episode in range(40):
+  for _ in range(40):
     side = int(rng.integers(2))
     batch_memory = ObjectMemory(1, side)
     memory = perception.SceneMemory(side, side, side, None)

@@ -9,7 +9,9 @@ import pytest
 import serial
 
 from mjsoccer.realrobot import protocol
-from mjsoccer.realrobot.protocol import FrameDecoder, MessageType, Telemetry
+from mjsoccer.realrobot.protocol import FrameDecoder
+from mjsoccer.realrobot.protocol import MessageType
+from mjsoccer.realrobot.protocol import Telemetry
 
 DOC = pathlib.Path(__file__).resolve().parents[1] / "docs" / "protocol.md"
 

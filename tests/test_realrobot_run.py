@@ -10,9 +10,11 @@ import time
 import numpy as np
 import pytest
 
-from mjsoccer.learners import decisions
+from mjsoccer import paper
 from mjsoccer import tasks
-from mjsoccer.learners import coordination, qtable_io
+from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
+from mjsoccer.learners import qtable_io
 from mjsoccer.perception import Perception
 from mjsoccer.perception import states
 from mjsoccer.perception.bench_perception import representative_frame
@@ -23,7 +25,6 @@ from mjsoccer.realrobot.fake_robot import RobotFirmware
 from mjsoccer.realrobot.link import LinkConfig
 from mjsoccer.realrobot.link import MotorLink
 from mjsoccer.recording import read_rrd_summary
-from mjsoccer import paper
 from mjsoccer.rollout import episodes
 from mjsoccer.training import phases
 

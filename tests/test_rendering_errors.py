@@ -20,6 +20,7 @@ def test_an_unknown_backend_names_mujoco_gl_and_the_choices():
 
 def test_a_backend_that_cannot_start_names_mujoco_gl(monkeypatch):
   import mujoco
+
   from mjsoccer import tasks
 
   def broken(*args, **kwargs):

@@ -6,12 +6,16 @@ import math
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer import run_folder
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
-from mjsoccer import paper
-from mjsoccer.tasks import batched_env, enemy as enemy_lib, vector
-from mjsoccer.training import config, phases, selfplay
+from mjsoccer.tasks import batched_env
+from mjsoccer.tasks import enemy as enemy_lib
+from mjsoccer.tasks import vector
+from mjsoccer.training import config
+from mjsoccer.training import phases
+from mjsoccer.training import selfplay
 
 N_C = states.N_STATES_C
 

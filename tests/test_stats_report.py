@@ -2,16 +2,15 @@
 
 import json
 import pathlib
-import re
 import time
 
 import matplotlib.image
 import numpy as np
 import pytest
 
-from mjsoccer.training import report
 from mjsoccer import stats
 from mjsoccer.stats import TrialResult
+from mjsoccer.training import report
 
 METHODS = ("only_qg", "sum", "switch", "learn", "scratch")
 TIME_LIMIT = 1000
@@ -269,7 +268,7 @@ def _md(values, **comparison_options):
 
 def _line(md, section, title):
   body = md.split(f"### ({section})")[1].split("###")[0]
-  [line] = [l for l in body.splitlines() if l.startswith(f"- {title}")]
+  [line] = [row for row in body.splitlines() if row.startswith(f"- {title}")]
   return line
 
 
@@ -278,10 +277,10 @@ def test_md_table_has_the_papers_figures_and_ours():
   for row in report.PAPER_TABLE_1.values():
     for value in row:
       assert str(value) in md
-  learn_row = [l for l in md.splitlines() if l.startswith("| `learn`")][0]
+  learn_row = [row for row in md.splitlines() if row.startswith("| `learn`")][0]
   assert "46.5 [41.9, 51.2]" in learn_row and "| 46.7 |" in learn_row
   assert "0.0040 [0.0036, 0.0044]" in learn_row and "| 0.0042 |" in learn_row
-  scratch_row = [l for l in md.splitlines() if l.startswith("| `scratch`")][0]
+  scratch_row = [row for row in md.splitlines() if row.startswith("| `scratch`")][0]
   assert scratch_row.count(f"| {report.NO_VALUE} ") == 3
   assert stats.INTERVALS_PARAGRAPH in md
   assert "- A step is 0.1 s of MuJoCo time." in md

@@ -10,9 +10,11 @@ import time
 import numpy as np
 import pytest
 
-from mjsoccer.learners import coordination
-from mjsoccer.sweep import config, grid, table
 from mjsoccer import stats
+from mjsoccer.learners import coordination
+from mjsoccer.sweep import config
+from mjsoccer.sweep import grid
+from mjsoccer.sweep import table
 
 TINY = ["--preset", "tiny"]
 

@@ -5,11 +5,12 @@ import unittest
 
 import numpy as np
 import pytest
-from dm_env import specs, test_utils
+from dm_env import specs
+from dm_env import test_utils
 
+from mjsoccer import paper
 from mjsoccer import tasks
 from mjsoccer.perception import states
-from mjsoccer import paper
 
 SHORT = dict(time_limit_steps=40)
 SOURCES = ("rendered", "projected")
@@ -199,7 +200,7 @@ def test_goal_ends_the_trial_with_reward_three():
   env.reset()
   env.physics.set_pose("robot", 0.0, 0.62, math.pi / 2)
   env.physics.set_pose("ball", 0.0, 0.8)
-  for step in range(120):
+  for _ in range(120):
     ts = env.step(np.int32(paper.FORWARD_ACTION))
     if ts.last():
       break
@@ -258,6 +259,7 @@ def test_paper_enemy_chases_a_robot_it_sees():
 
 def test_the_camera_angle_is_a_task_option_that_perception_follows():
   import math
+
   from mjsoccer.perception import PerceptionConfig
   env = tasks.load("shoot", seed=0, camera_fov_deg=60.0)
   env.reset()
@@ -275,6 +277,7 @@ def test_the_camera_angle_is_a_task_option_that_perception_follows():
 
 def test_a_wider_camera_sees_the_ball_from_more_starts():
   import numpy as np
+
   from mjsoccer.tasks.batched_env import BatchedVectorEnv
   from mjsoccer.tasks.vector import TrialStart
   seen = {}

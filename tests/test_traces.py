@@ -3,13 +3,14 @@ goal farther back per trial than one-step Q-learning."""
 
 import numpy as np
 import pytest
+from chain_env import FORWARD
+from chain_env import ChainEnv
 
-from mjsoccer.learners import q_learning, traces
-from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.learners import q_learning
+from mjsoccer.learners import traces
 from mjsoccer.rollout import loop
+from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.training import agents
-
-from chain_env import FORWARD, ChainEnv
 
 
 def test_lambda_zero_is_one_step_q_learning_batched():

@@ -13,11 +13,14 @@ import av
 import numpy as np
 import pytest
 
-from mjsoccer import run_folder
 from mjsoccer import cli
-from mjsoccer.learners import coordination, qtable_io
+from mjsoccer import run_folder
+from mjsoccer.learners import coordination
+from mjsoccer.learners import qtable_io
 from mjsoccer.recording import read_rrd_summary
-from mjsoccer.training import config, phases, pipeline
+from mjsoccer.training import config
+from mjsoccer.training import phases
+from mjsoccer.training import pipeline
 
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",

@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer import stats
 from mjsoccer.baselines import evaluate
-from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
 from mjsoccer.tasks import world_figures as figures

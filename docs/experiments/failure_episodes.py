@@ -55,11 +55,11 @@ def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dic
   """Test trial ``trial`` in the dm_control env with projected states."""
   env = phases.make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
   env.task.mission_distance = phases.test_distance(args, TEST)
-  env.task.reseed(phases.trial_seed(args, trial))
+  env.task.reseed(phases.trial_seed(args.eval_seed, trial))
   outcome = episodes.run_trial(
       env, key=decisions.DECISION_SPACES[method],
       choose=phases.decide(phases.build_policy(args, method, seed),
-                           phases.tie_breaking_rng(args, trial, seed)),
+                           phases.tie_breaking_rng(args.eval_seed, trial, seed)),
       max_hold_steps=args.max_hold_steps)
   return dataclasses.asdict(outcome)
 

@@ -49,7 +49,7 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
   final: dict[int, tuple[float, float]] = {}  # Robot to ball, ball to goal, at the last decision.
 
   def chooser(trial):
-    rng = phases.tie_breaking_rng(args, trial, seed)
+    rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
     seen = decisions.setdefault(trial, [])
 
     def act(g, r, c, poses):

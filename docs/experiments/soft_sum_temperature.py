@@ -36,7 +36,7 @@ def main(run_dir, trials):
         q_r = qtable_io.load_qtable(run_folder.qtable_path(run_dir, "qr", seed)).values
 
         def chooser(trial, q_g=q_g, q_r=q_r, seed=seed):
-          rng = phases.tie_breaking_rng(args, trial, seed)
+          rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
 
           def act(g, r, c, poses):
             values = q_g[g] + q_r[r]

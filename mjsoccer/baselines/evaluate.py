@@ -19,16 +19,16 @@ import typing
 
 import numpy as np
 
-from mjsoccer.checks import check_choice
 from mjsoccer import cli
 from mjsoccer import tasks
 from mjsoccer.baselines import ground_truth
 from mjsoccer.baselines import shadow
 from mjsoccer.baselines import state_policy
+from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
-from mjsoccer.stats import wilson_interval
 from mjsoccer.rollout import episodes
+from mjsoccer.stats import wilson_interval
 
 POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
 EVALUATED_TASKS = ("shoot", "shoot_avoid")

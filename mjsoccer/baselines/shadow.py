@@ -39,8 +39,8 @@ def play(make, trials: int, seed: int, *, task: str = "shoot", perception_config
   """Trials 0..trials-1 (placed by ``[seed, t]``) of fresh ``make()`` S^g
   policies on the batched simulator, from random starts; returns the
   outcomes and, if ``record``, each trial's (state, action) decisions."""
-  from mjsoccer.tasks.batched_env import BatchedVectorEnv
   from mjsoccer.rollout import greedy
+  from mjsoccer.tasks.batched_env import BatchedVectorEnv
   if trials < 1:
     raise ValueError(f"trials={trials} must be >= 1")
   env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,

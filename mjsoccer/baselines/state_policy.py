@@ -21,8 +21,8 @@ import dataclasses
 
 import numpy as np
 
-from mjsoccer.perception import states
 from mjsoccer import paper
+from mjsoccer.perception import states
 
 SPIN_LEFT = paper.action_from_signs(-1, 1)
 SPIN_RIGHT = paper.action_from_signs(1, -1)

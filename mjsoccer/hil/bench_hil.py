@@ -44,21 +44,21 @@ from typing import Any
 
 import numpy as np
 
-from mjsoccer.learners import decisions
+from mjsoccer import paper
 from mjsoccer import tasks
+from mjsoccer.hil import emulator as emulator_lib
 from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
 from mjsoccer.perception import Perception
 from mjsoccer.perception import states
-from mjsoccer.hil import emulator as emulator_lib
 from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import run as run_lib
 from mjsoccer.realrobot import video
+from mjsoccer.rollout import episodes
 from mjsoccer.stats import mcnemar_exact_p
 from mjsoccer.stats import two_proportion_p
 from mjsoccer.stats import wilson_interval
-from mjsoccer import paper
-from mjsoccer.rollout import episodes
 from mjsoccer.training import phases
 from mjsoccer.training.config import QUICK_OVERRIDES
 from mjsoccer.training.config import TrainArgs
@@ -100,10 +100,10 @@ class TrialSetup:
   """Seed of the tables (phases.evaluate's tie-breaking stream uses it)."""
 
   def task_seed(self, trial: int):
-    return phases.trial_seed(TrainArgs(eval_seed=self.eval_seed), trial)
+    return phases.trial_seed(self.eval_seed, trial)
 
   def tie_rng(self, trial: int) -> np.random.Generator:
-    return phases.tie_breaking_rng(TrainArgs(eval_seed=self.eval_seed), trial, self.table_seed)
+    return phases.tie_breaking_rng(self.eval_seed, trial, self.table_seed)
 
 
 def _image_size(loaded: policy_lib.LoadedPolicy) -> tuple[int, int]:
@@ -245,7 +245,7 @@ def _measure_stop(width: int, height: int, task: str) -> StopTimes:
                                        image_height=height)
   loaded = forward_policy(width, height)
   with emulator_lib.RobotEmulator(config) as emulator:
-    emulator.reset_trial(phases.trial_seed(TrainArgs(), 0), 0)
+    emulator.reset_trial(phases.trial_seed(TrainArgs.eval_seed, 0), 0)
     lost = threading.Event()
     motors = link_lib.MotorLink(
         link_lib.LinkConfig(port=emulator.port,

@@ -42,19 +42,20 @@ import queue
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from collections.abc import Sequence
 from typing import Any
 
 import cv2
 import numpy as np
 from dm_control.rl import control
 
+from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
 from mjsoccer.realrobot.fake_robot import RobotFirmware
-from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
 from mjsoccer.training import phases
@@ -585,8 +586,7 @@ def main(argv: Sequence[str] | None = None) -> int:
   emulator = RobotEmulator(config, on_trial_end=lambda report: (
       print(report.text(), flush=True), ended.set()))
   port = emulator.start()
-  seeds = TrainArgs(eval_seed=args.seed)
-  emulator.reset_trial(phases.trial_seed(seeds, 0), 0)  # Frames flow now.
+  emulator.reset_trial(phases.trial_seed(args.seed, 0), 0)  # Frames flow now.
   stream = CameraStream(emulator, args.camera_port)
   print(f"serial port: {port}")
   print(f"camera: {stream.url}")
@@ -604,7 +604,7 @@ def main(argv: Sequence[str] | None = None) -> int:
       if args.trials is not None and trial >= args.trials:
         break
       time.sleep(args.pause)
-      emulator.reset_trial(phases.trial_seed(seeds, trial), trial)
+      emulator.reset_trial(phases.trial_seed(args.seed, trial), trial)
   except KeyboardInterrupt:
     print("emulator stopped")
   finally:

@@ -28,9 +28,10 @@ The paper's methods are `PAPER_METHODS`; the others go beyond it. Fixed
 methods read plain perception, the pair (s^g, s^r) (``state_space`` "g");
 ``learn`` and ``scratch`` read the S^c index with occluded substates
 (``state_space`` "c"); ``w_learning`` and ``gm_sarsa`` learn in shoot_avoid
-on the pair, each module with its own reward (`mjsoccer.learners.modular`). A policy acts greedily by eq. 5 with random ties (``soft_sum`` by
-eq. 6). Each method's
-``decision_key`` names the state whose change ends a held action.
+on the pair, each module with its own reward (`mjsoccer.learners.modular`).
+A policy acts greedily by eq. 5 with random ties (``soft_sum`` by eq. 6).
+Each method's ``decision_key`` names the state whose change ends a held
+action.
 
 Learning a coordinated behaviour is assumed to use eq. 4 (max backup,
 gamma 0.8) on the reward of both tasks, 3 per goal plus -1 per collision, the
@@ -41,11 +42,10 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-
-from collections.abc import Mapping
 
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import exploration
@@ -53,7 +53,8 @@ from mjsoccer.learners import holding
 from mjsoccer.learners import modular
 from mjsoccer.learners import q_learning
 from mjsoccer.learners import qtable_io
-from mjsoccer.perception import memory, states
+from mjsoccer.perception import memory
+from mjsoccer.perception import states
 
 STATE_SPACE_PLAIN = "g"  # reads (s^g, s^r)
 STATE_SPACE_COMBINED = "c"  # reads s^c

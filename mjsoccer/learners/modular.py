@@ -31,7 +31,9 @@ import dataclasses
 
 import numpy as np
 
-from mjsoccer.learners import exploration, holding, q_learning
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
 from mjsoccer.perception import memory
 from mjsoccer.perception import states as state_spaces
 

@@ -110,7 +110,6 @@ class BlobMeasure:
             ObjectFeatureBatch(**rows(2)))
 
   def _measure(self, masks: np.ndarray, goal: bool):
-    n = masks.shape[0]
     counts = np.bitwise_count(masks)
     in_blob, area = self._largest_run(masks, counts)
     blob_counts = counts * in_blob

@@ -36,12 +36,14 @@ import math
 import os
 import pathlib
 import sys
-import tempfile
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable
+from collections.abc import Mapping
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
 
+from mjsoccer import atomic
 from mjsoccer.perception import DEFAULT_THRESHOLDS
 from mjsoccer.perception import ColourThresholds
 from mjsoccer.perception import HSVRange
@@ -389,15 +391,7 @@ def write_png(path: str | os.PathLike, image_rgb: np.ndarray) -> None:
   ok, data = cv2.imencode(".png", cv2.cvtColor(image_rgb, cv2.COLOR_RGB2BGR))
   if not ok:
     raise RuntimeError(f"could not encode the preview {path}")
-  descriptor, temporary = tempfile.mkstemp(dir=path.parent or ".",
-                                           prefix=f".{path.name}.", suffix=".tmp")
-  try:
-    with os.fdopen(descriptor, "wb") as file:
-      file.write(data.tobytes())
-    os.replace(temporary, path)
-  except BaseException:
-    pathlib.Path(temporary).unlink(missing_ok=True)
-    raise
+  atomic.write_bytes(path, data.tobytes(), make_parents=False)
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:

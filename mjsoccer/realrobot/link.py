@@ -30,7 +30,8 @@ import dataclasses
 import logging
 import threading
 import time
-from typing import Any, Callable
+from typing import Any
+from typing import Callable
 
 import serial
 import serial.tools.list_ports

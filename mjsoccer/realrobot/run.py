@@ -33,13 +33,16 @@ import sys
 import threading
 import time
 import typing
-from collections.abc import Callable, Sequence
-from typing import Any, Protocol
+from collections.abc import Callable
+from collections.abc import Sequence
+from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from mjsoccer import cli
 from mjsoccer.learners import coordination
+from mjsoccer.paper import action_label
 from mjsoccer.perception import Perception
 from mjsoccer.perception import PerceptionConfig
 from mjsoccer.perception import load_thresholds
@@ -49,7 +52,6 @@ from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import video
 from mjsoccer.recording import StepRecord
 from mjsoccer.recording import record_episode
-from mjsoccer.paper import action_label
 
 MS_PER_S = 1000.0
 DEFAULT_IMAGE_SIZE = (80, 60)

@@ -9,8 +9,8 @@ below).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 import dataclasses
+from collections.abc import Mapping
 
 import cv2
 import numpy as np

@@ -34,14 +34,15 @@ from +x.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
 import math
 import os
 import pathlib
 import re
-from typing import Any
 import uuid
 import warnings
+from collections.abc import Iterable
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import rerun as rr

@@ -11,10 +11,10 @@ is removed and `path` is left as it was.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 import os
 import pathlib
 import types
+from collections.abc import Iterable
 
 import av
 import numpy as np

@@ -13,9 +13,13 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer.perception import memory
+from mjsoccer.rollout.loop import StepBatch
+from mjsoccer.rollout.loop import TrialOutcome
+from mjsoccer.rollout.loop import TrialRunner
 from mjsoccer.tasks import memory_env
-from mjsoccer.tasks.vector import STATE_KEYS, DmControlVectorEnv, TrialStart
-from mjsoccer.rollout.loop import StepBatch, TrialOutcome, TrialRunner
+from mjsoccer.tasks.vector import STATE_KEYS
+from mjsoccer.tasks.vector import DmControlVectorEnv
+from mjsoccer.tasks.vector import TrialStart
 
 __all__ = ["StepInfo", "TrialOutcome", "run_trial"]
 

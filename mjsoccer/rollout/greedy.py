@@ -13,8 +13,9 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer.learners import exploration
-from mjsoccer.tasks.vector import TrialStart, VectorEnv
 from mjsoccer.rollout import loop
+from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.tasks.vector import VectorEnv
 
 _TIE_SALT = 97
 

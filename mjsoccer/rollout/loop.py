@@ -21,10 +21,15 @@ from collections.abc import Callable
 import numpy as np
 
 from mjsoccer.checks import check_choice
-from mjsoccer.learners import decisions, holding, modular
+from mjsoccer.learners import decisions
+from mjsoccer.learners import holding
+from mjsoccer.learners import modular
 from mjsoccer.learners.decisions import decision_states
-from mjsoccer.tasks import REWARD_COLLISION, REWARD_GOAL
-from mjsoccer.tasks.vector import TrialStart, VectorEnv, VectorStep
+from mjsoccer.tasks import REWARD_COLLISION
+from mjsoccer.tasks import REWARD_GOAL
+from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.tasks.vector import VectorEnv
+from mjsoccer.tasks.vector import VectorStep
 
 DECISION_KEYS = decisions.KEYS
 """Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""

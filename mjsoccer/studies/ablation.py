@@ -20,9 +20,9 @@ import pathlib
 import sys
 
 from mjsoccer import cli
-from mjsoccer.stats import wilson_interval
-from mjsoccer.rollout import greedy
 from mjsoccer import files
+from mjsoccer.rollout import greedy
+from mjsoccer.stats import wilson_interval
 from mjsoccer.training import phases
 from mjsoccer.training.config import TrainArgs
 

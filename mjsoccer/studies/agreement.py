@@ -31,7 +31,8 @@ import math
 import numpy as np
 
 from mjsoccer import perception
-from mjsoccer.perception import memory, states
+from mjsoccer.perception import memory
+from mjsoccer.perception import states
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected

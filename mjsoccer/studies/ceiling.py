@@ -30,12 +30,15 @@ import time
 import numpy as np
 
 from mjsoccer import cli
-from mjsoccer.learners import exploration, holding, planning
+from mjsoccer import files
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import planning
 from mjsoccer.perception import states
+from mjsoccer.rollout import greedy
+from mjsoccer.rollout import loop
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.rollout import greedy, loop
-from mjsoccer import files
 
 _arg = cli.arg
 

@@ -33,14 +33,17 @@ import numpy as np
 from mjsoccer import run_folder
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
-from mjsoccer.perception import memory, states
+from mjsoccer.perception import memory
+from mjsoccer.perception import states
+from mjsoccer.rollout import greedy
+from mjsoccer.rollout import loop
+from mjsoccer.stats import wilson_interval
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
-from mjsoccer.rollout import greedy, loop
-from mjsoccer.training import config, phases
-from mjsoccer.stats import wilson_interval
+from mjsoccer.training import config
+from mjsoccer.training import phases
 
 TEST_SEED = 20261220
 FIT_SEED = 777
@@ -180,7 +183,8 @@ def main(argv=None) -> int:
     print(json.dumps({design.name: row}), flush=True)
   from mjsoccer import files
   files.write_json_atomic(out / "results.json", dict(
-      task=options.task, camera_fov_deg=options.camera_fov, test_seed=TEST_SEED, fit_seed=FIT_SEED, qg_steps=options.qg_steps,
+      task=options.task, camera_fov_deg=options.camera_fov, test_seed=TEST_SEED, fit_seed=FIT_SEED,
+      qg_steps=options.qg_steps,
       args=dataclasses.asdict(args), designs=rows))
   return 0
 

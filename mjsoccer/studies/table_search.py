@@ -26,11 +26,11 @@ import time
 import numpy as np
 
 from mjsoccer import cli
+from mjsoccer import files
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
-from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.rollout import greedy
-from mjsoccer import files
+from mjsoccer.tasks import NUM_ACTIONS
 
 _arg = cli.arg
 

@@ -8,7 +8,8 @@ finished ones with 95% intervals across seeds (`table`). Finished runs are
 never redone; an interrupted run resumes from its checkpoints.
 """
 
-from mjsoccer.sweep.config import SweepArgs, parse_args
+from mjsoccer.sweep.config import SweepArgs
+from mjsoccer.sweep.config import parse_args
 from mjsoccer.sweep.runner import run
 
 __all__ = ["SweepArgs", "parse_args", "run"]

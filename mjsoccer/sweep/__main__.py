@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from mjsoccer import cli
-from mjsoccer.sweep import config, runner
+from mjsoccer.sweep import config
+from mjsoccer.sweep import runner
 
 
 def main(argv=None) -> int:

@@ -9,7 +9,8 @@ import pathlib
 import tempfile
 import time
 
-from mjsoccer.sweep import config, runner
+from mjsoccer.sweep import config
+from mjsoccer.sweep import runner
 
 # Runs of about half a minute on the 2-core machine: big enough that a
 # process's start (imports, model compile) is a small part of one.

@@ -6,8 +6,8 @@ import dataclasses
 import datetime
 import typing
 
-from mjsoccer.checks import check_choice
 from mjsoccer import cli
+from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.training import config as train_config
 

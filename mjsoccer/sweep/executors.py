@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import concurrent.futures
 import pathlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
+from collections.abc import Sequence
 
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import config as train_config
@@ -110,7 +111,7 @@ def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
     failures = _Failures()
     while pending:
       (ready,), _ = ray.wait(list(pending), num_returns=1)
-      failures.done(pending.pop(ready), lambda: ray.get(ready), on_done)
+      failures.done(pending.pop(ready), lambda ref=ready: ray.get(ref), on_done)
     failures.raise_any()
   except BaseException:
     for ref in pending:  # Each run resumes from its last checkpoint.

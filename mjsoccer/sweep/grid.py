@@ -6,7 +6,8 @@ import dataclasses
 import itertools
 import pathlib
 
-from mjsoccer.sweep.config import SweepArgs, parse_grid
+from mjsoccer.sweep.config import SweepArgs
+from mjsoccer.sweep.config import parse_grid
 from mjsoccer.training import config as train_config
 
 

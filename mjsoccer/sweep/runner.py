@@ -7,11 +7,13 @@ import pathlib
 import sys
 import time
 
-from mjsoccer import run_folder
 from mjsoccer import atomic
-from mjsoccer.sweep import executors, grid, table
-from mjsoccer.sweep.config import SweepArgs
 from mjsoccer import files
+from mjsoccer import run_folder
+from mjsoccer.sweep import executors
+from mjsoccer.sweep import grid
+from mjsoccer.sweep import table
+from mjsoccer.sweep.config import SweepArgs
 
 SWEEP_FILE = "sweep.json"
 # Arguments that may differ between a sweep and its resumption: where and how

@@ -11,12 +11,13 @@ from collections.abc import Sequence
 import numpy as np
 from scipy import stats as scipy_stats
 
-from mjsoccer import run_folder
 from mjsoccer import atomic
-from mjsoccer.sweep.grid import RunSpec
 from mjsoccer import files
-from mjsoccer.training import phases, report
+from mjsoccer import run_folder
 from mjsoccer import stats as train_stats
+from mjsoccer.sweep.grid import RunSpec
+from mjsoccer.training import phases
+from mjsoccer.training import report
 
 TESTS = phases.TESTS  # A run's tests, in the order tables list them.
 METRICS = train_stats.METRICS

@@ -7,9 +7,15 @@ import mjsoccer
 
 mjsoccer.check_mujoco_gl()  # Before mujoco is imported, which fails obscurely.
 
-from mjsoccer.paper import NUM_ACTIONS, action_label
-from mjsoccer.tasks.soccer import (CONTROL_TIMESTEP, REWARD_COLLISION, REWARD_GOAL,
-                                   TASK_KINDS, SoccerTask, TaskOptions, load)
+from mjsoccer.paper import NUM_ACTIONS
+from mjsoccer.paper import action_label
+from mjsoccer.tasks.soccer import CONTROL_TIMESTEP
+from mjsoccer.tasks.soccer import REWARD_COLLISION
+from mjsoccer.tasks.soccer import REWARD_GOAL
+from mjsoccer.tasks.soccer import TASK_KINDS
+from mjsoccer.tasks.soccer import SoccerTask
+from mjsoccer.tasks.soccer import TaskOptions
+from mjsoccer.tasks.soccer import load
 
 TASKS = tuple(TASK_KINDS)
 

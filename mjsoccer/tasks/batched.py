@@ -27,8 +27,8 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
-from mjsoccer.checks import check_choice
 from mjsoccer import paper
+from mjsoccer.checks import check_choice
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer

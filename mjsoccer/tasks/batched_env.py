@@ -23,13 +23,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjsoccer.checks import check_choice
+from mjsoccer import paper
 from mjsoccer import perception
+from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import states as state_spaces
-from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
-from mjsoccer.tasks import opponent, placement, projected
+from mjsoccer.tasks import opponent
+from mjsoccer.tasks import placement
+from mjsoccer.tasks import projected
 from mjsoccer.tasks.batched import BatchedSoccerPhysics
 from mjsoccer.tasks.vector import VectorStep
 

@@ -27,8 +27,8 @@ from typing import Protocol
 
 import numpy as np
 
-from mjsoccer.checks import check_choice
 from mjsoccer import paper
+from mjsoccer.checks import check_choice
 from mjsoccer.tasks import model as names
 
 Pose = tuple[float, float, float]

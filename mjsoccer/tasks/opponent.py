@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mjsoccer.learners import exploration, holding, q_learning
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
 
 
 class HeldTablePolicy:

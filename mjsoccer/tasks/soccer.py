@@ -42,16 +42,17 @@ from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
-from mjsoccer.checks import check_choice
+from mjsoccer import paper
 from mjsoccer import perception
+from mjsoccer.checks import check_choice
 from mjsoccer.perception import projection
 from mjsoccer.perception import states
-from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
-from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG, SoccerPhysics
+from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG
+from mjsoccer.tasks.physics import SoccerPhysics
 
 CONTROL_TIMESTEP = paper.CONTROL_TIMESTEP
 PHYSICS_SUBSTEPS = 5  # field.xml's timestep is 1/150 s (`substeps_for`).

@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import Any
+from typing import Protocol
 
 import numpy as np
 
 from mjsoccer.learners import decisions
-
 from mjsoccer.tasks.soccer import TASK_KINDS
 
 STATE_KEYS = decisions.OBSERVATION_KEYS

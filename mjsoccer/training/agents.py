@@ -20,7 +20,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.learners import dyna, exploration, holding, q_learning, traces
+from mjsoccer.learners import dyna
+from mjsoccer.learners import exploration
+from mjsoccer.learners import holding
+from mjsoccer.learners import q_learning
+from mjsoccer.learners import traces
 
 _BUFFER_FIELDS = ("state", "action", "reward", "bootstrap", "next_state", "terminal")
 

@@ -10,9 +10,10 @@ import dataclasses
 import datetime
 import typing
 
-from mjsoccer.checks import check_choice
 from mjsoccer import cli
-from mjsoccer.learners import coordination, holding
+from mjsoccer.checks import check_choice
+from mjsoccer.learners import coordination
+from mjsoccer.learners import holding
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.tasks import enemy as enemy_lib
@@ -181,8 +182,8 @@ class TrainArgs:
       raise ValueError(f"camera_fov_deg={self.camera_fov_deg} must be in (0, 180) degrees")
     if self.gap_trials < 0:
       raise ValueError(f"gap_trials={self.gap_trials} must be >= 0")
-    for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height", "time_limit_steps", "max_hold_steps",
-                 "train_time_limit_steps",
+    for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height",
+                 "time_limit_steps", "max_hold_steps", "train_time_limit_steps",
                  "qg_steps", "qr_steps", "coord_steps", "eval_trials", "mission_window",
                  "n_bootstrap", "curve_interval", "checkpoint_interval"):
       if getattr(self, name) < 1:

@@ -22,17 +22,33 @@ from collections.abc import Callable
 
 import numpy as np
 
-from mjsoccer.checks import check_choice
-from mjsoccer import run_folder, tasks
-from mjsoccer.learners import coordination, dyna, exploration, modular, qtable_io, traces
-from mjsoccer.learners.decisions import decision_space, split_job, with_design
-from mjsoccer.run_folder import done_path, eval_path, qtable_path, reference_path
-from mjsoccer.perception import memory, states
-from mjsoccer.tasks import memory_env, vector
-from mjsoccer.rollout import episodes, greedy, loop
 from mjsoccer import files
+from mjsoccer import run_folder
+from mjsoccer import tasks
+from mjsoccer.checks import check_choice
+from mjsoccer.learners import coordination
+from mjsoccer.learners import dyna
+from mjsoccer.learners import exploration
+from mjsoccer.learners import modular
+from mjsoccer.learners import qtable_io
+from mjsoccer.learners import traces
+from mjsoccer.learners.decisions import decision_space
+from mjsoccer.learners.decisions import split_job
+from mjsoccer.learners.decisions import with_design
+from mjsoccer.perception import memory
+from mjsoccer.perception import states
+from mjsoccer.rollout import episodes
+from mjsoccer.rollout import greedy
+from mjsoccer.rollout import loop
+from mjsoccer.run_folder import done_path
+from mjsoccer.run_folder import eval_path
+from mjsoccer.run_folder import qtable_path
+from mjsoccer.run_folder import reference_path
+from mjsoccer.tasks import memory_env
+from mjsoccer.tasks import vector
 from mjsoccer.training import agents
-from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
+from mjsoccer.training.config import LEARNED_ENEMY
+from mjsoccer.training.config import TrainArgs
 
 Progress = Callable[[int, dict], None]  # (steps done, live figures)
 
@@ -288,6 +304,26 @@ def batched_env(args: TrainArgs, task: str, num_envs: int, seed, enemy_mode: str
       camera_fov_deg=args.camera_fov_deg, max_hold_steps=args.max_hold_steps, **tables)
 
 
+@dataclasses.dataclass
+class CurveWindow:
+  """The training trials ended since the last point of a learning curve."""
+
+  trials: int = 0
+  successes: int = 0
+  steps: int = 0
+  collisions: int = 0
+
+  def add(self, outcome: loop.TrialOutcome) -> None:
+    self.trials += 1
+    self.successes += int(outcome.success)
+    self.steps += outcome.steps
+    self.collisions += outcome.collisions
+
+  def as_list(self) -> list[int]:
+    """For the checkpoint: [trials, successes, steps, collisions]."""
+    return [self.trials, self.successes, self.steps, self.collisions]
+
+
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
   base, design = split_job(name)
@@ -310,14 +346,15 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     saved = np.load(checkpoint, allow_pickle=False)
     meta = files.read_json(phase / "checkpoint.json")
     q = None if with_modules else np.array(saved["q"])
-    trials, curves, window = meta["trials"], meta["curves"], meta["curve_window"]
+    trials, curves = meta["trials"], meta["curves"]
+    window = CurveWindow(*meta["curve_window"])
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
     q = None if with_modules else _initial_table(args, name, seed)
     trials = 0
-    curves, window = [], [0, 0, 0, 0]  # trials, successes, steps, collisions
+    curves, window = [], CurveWindow()
     with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
   if with_modules:
@@ -329,11 +366,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     return vector.TrialStart(seed=None, mission_distance=curriculum.start(index, args))
 
   def on_trial_end(index, outcome):
-    nonlocal trials, window
+    nonlocal trials
     trials += 1
     curriculum.record(index, outcome.success, args)
-    window = [window[0] + 1, window[1] + outcome.success, window[2] + outcome.steps,
-              window[3] + outcome.collisions]
+    window.add(outcome)
 
   runner = loop.TrialRunner(
       env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
@@ -360,12 +396,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     if with_greedy and (steps >= next_greedy or done):
       curves.append(_greedy_point(args, job, greedy_env, learner.q, steps, trials))
       next_greedy = (steps // args.greedy_interval + 1) * args.greedy_interval
-    if (steps >= next_curve or done) and window[0]:
+    if (steps >= next_curve or done) and window.trials:
       curves.append(dict(step=steps, episodes=trials,
-                         shoot_rate=100.0 * window[1] / window[0] if job.task != "avoid" else None,
-                         collisions_per_step=window[3] / window[2] if job.task != "shoot" else None,
+                         shoot_rate=(100.0 * window.successes / window.trials
+                                     if job.task != "avoid" else None),
+                         collisions_per_step=(window.collisions / window.steps
+                                              if job.task != "shoot" else None),
                          mission_distance=curriculum.distance))
-      window = [0, 0, 0, 0]
+      window = CurveWindow()
     next_curve = (steps // args.curve_interval + 1) * args.curve_interval
     if progress is not None:
       progress(min(steps, budget), _live_figures(curves, curriculum))
@@ -374,7 +412,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
-          steps=steps, trials=trials, curves=curves, curve_window=window,
+          steps=steps, trials=trials, curves=curves, curve_window=window.as_list(),
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=getattr(learner, "decisions_since_planning", 0),
@@ -488,14 +526,15 @@ def method_config(args: TrainArgs, method: str):
                                           soft_sum_temperature=args.soft_sum_temperature)
 
 
-def trial_seed(args: TrainArgs, trial: int) -> list[int]:
-  """The task seed of test trial `trial`: the same for every method and seed."""
-  return [args.eval_seed, trial]
+def trial_seed(eval_seed: int, trial: int) -> list[int]:
+  """The task seed of test trial `trial` of a run whose test seed is
+  ``eval_seed``: the same for every method and seed (common trials)."""
+  return [eval_seed, trial]
 
 
-def tie_breaking_rng(args: TrainArgs, trial: int, seed: int) -> np.random.Generator:
+def tie_breaking_rng(eval_seed: int, trial: int, seed: int) -> np.random.Generator:
   """The generator that breaks a policy's ties in test trial `trial` of `seed`."""
-  return np.random.default_rng([args.eval_seed, trial, seed, _TIE_SALT])
+  return np.random.default_rng([eval_seed, trial, seed, _TIE_SALT])
 
 
 _TIE_SALT = 7
@@ -567,7 +606,7 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   batch's, so it is not (unlike the dm_control tests').
   """
   def chooser(trial):
-    rng = tie_breaking_rng(args, trial, seed)
+    rng = tie_breaking_rng(args.eval_seed, trial, seed)
     return lambda g, r, c, poses: policy.act(g, r, c, rng)
   return run_batched_trials(args, decision_space(method), chooser, trials, distance,
                             env_seed=[args.eval_seed, seed, _TIE_SALT], table_seed=seed,
@@ -628,8 +667,8 @@ def _evaluate_single(args: TrainArgs, method: str, seed: int, policy, trials: in
   steps = sum(t["steps"] for t in done)
   env.task.mission_distance = distance
   for index in range(len(done), trials):
-    env.task.reseed(trial_seed(args, index))
-    rng = tie_breaking_rng(args, index, seed)
+    env.task.reseed(trial_seed(args.eval_seed, index))
+    rng = tie_breaking_rng(args.eval_seed, index, seed)
     outcome = episodes.run_trial(env, key=decision_space(method), choose=decide(policy, rng),
                                  max_hold_steps=args.max_hold_steps,
                                  design=split_job(method)[1])
@@ -667,7 +706,7 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
     make = baselines.state_policy_maker(policy_name)
 
     def chooser(trial):
-      policy = make(tie_breaking_rng(args, trial, 0))
+      policy = make(tie_breaking_rng(args.eval_seed, trial, 0))
       return lambda g, r, c, poses: policy(g)
   outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
                                 env_seed=[args.eval_seed, _TIE_SALT], max_hold_steps=hold)

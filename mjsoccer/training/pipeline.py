@@ -28,14 +28,19 @@ import time
 import numpy as np
 from tqdm import tqdm
 
-from mjsoccer import run_folder
-from mjsoccer.learners import decisions
-from mjsoccer.learners import coordination
-from mjsoccer.perception import memory
-from mjsoccer import stats
 from mjsoccer import files
-from mjsoccer.training import phases, report, samples, selfplay, versions
-from mjsoccer.training.config import LEARNED_ENEMY, TrainArgs
+from mjsoccer import run_folder
+from mjsoccer import stats
+from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
+from mjsoccer.perception import memory
+from mjsoccer.training import phases
+from mjsoccer.training import report
+from mjsoccer.training import samples
+from mjsoccer.training import selfplay
+from mjsoccer.training import versions
+from mjsoccer.training.config import LEARNED_ENEMY
+from mjsoccer.training.config import TrainArgs
 
 # Arguments that may differ between a run and its resumption.
 _RESUMABLE_DIFFERENCES = {"out", "workers"}

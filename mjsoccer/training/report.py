@@ -16,15 +16,16 @@ import itertools
 import json
 import os
 import pathlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from mjsoccer import atomic
-from mjsoccer.learners import coordination
 from mjsoccer import stats
+from mjsoccer.learners import coordination
 
 # Table 1: (shoot rate %, collisions / step, steps to shoot).
 PAPER_TABLE_1 = {"only_qg": (46.7, 0.0232, 286.9),

@@ -6,12 +6,15 @@ import pathlib
 
 import numpy as np
 
-from mjsoccer.learners import decisions
 from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
 from mjsoccer.perception import states
-from mjsoccer.recording import StepRecord, record_episode, write_episode_video
-from mjsoccer.tasks import CONTROL_TIMESTEP, action_label
+from mjsoccer.recording import StepRecord
+from mjsoccer.recording import record_episode
+from mjsoccer.recording import write_episode_video
 from mjsoccer.rollout import episodes
+from mjsoccer.tasks import CONTROL_TIMESTEP
+from mjsoccer.tasks import action_label
 from mjsoccer.training import phases
 from mjsoccer.training.config import TrainArgs
 
@@ -25,8 +28,8 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
   policy = phases.build_policy(args, method, seed)
   env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
   env.task.mission_distance = phases.test_distance(args, test)
-  env.task.reseed(phases.trial_seed(args, trial))
-  rng = phases.tie_breaking_rng(args, trial, seed)
+  env.task.reseed(phases.trial_seed(args.eval_seed, trial))
+  rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
   space = coordination.get_coordination(method).record_space
   records = []
 

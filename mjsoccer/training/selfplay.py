@@ -38,13 +38,18 @@ import time
 
 import numpy as np
 
-from mjsoccer import run_folder
-from mjsoccer.learners import coordination, exploration, qtable_io
-from mjsoccer.perception import states
-from mjsoccer.tasks import batched_env, vector
-from mjsoccer.rollout import greedy, loop
 from mjsoccer import files
-from mjsoccer.training import agents, phases
+from mjsoccer import run_folder
+from mjsoccer.learners import coordination
+from mjsoccer.learners import exploration
+from mjsoccer.learners import qtable_io
+from mjsoccer.perception import states
+from mjsoccer.rollout import greedy
+from mjsoccer.rollout import loop
+from mjsoccer.tasks import batched_env
+from mjsoccer.tasks import vector
+from mjsoccer.training import agents
+from mjsoccer.training import phases
 from mjsoccer.training.config import TrainArgs
 
 JOB = "selfplay"
