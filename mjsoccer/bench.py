@@ -183,14 +183,15 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
   from mjsoccer.tasks import batched_env
   from mjsoccer.tasks.vector import TrialStart
   from mjsoccer.training import config
-  from mjsoccer.training import phases
+  from mjsoccer.training import factories
+  from mjsoccer.training import jobs
   args = config.TrainArgs(num_envs=num_envs, sim_threads=threads)
   name = {"shoot": "qg", "avoid": "qr", "shoot_avoid": "scratch"}[task]
-  job = phases.TABLE_JOBS[name]
+  job = jobs.TABLE_JOBS[name]
   env = batched_env.BatchedVectorEnv(task, num_envs, seed=seed, nthread=threads,
                                      image_width=width, image_height=height)
   n_states = STATE_SPACE_SIZES[job.space]
-  learner = phases.make_learner(args, name, np.zeros((n_states, tasks.NUM_ACTIONS)),
+  learner = factories.make_learner(args, name, np.zeros((n_states, tasks.NUM_ACTIONS)),
                             np.random.default_rng(seed))
   rng = np.random.default_rng(seed + 1)
   runner = loop.TrialRunner(

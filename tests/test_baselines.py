@@ -139,12 +139,12 @@ def test_evaluate_rejects_an_unknown_policy():
 def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
   from mjsoccer import files
   from mjsoccer.training import config
-  from mjsoccer.training import phases
+  from mjsoccer.training import evaluation
   args = config.TrainArgs(out=str(tmp_path), eval_trials=8, easy_eval_distance=0.3,
                           time_limit_steps=400, num_envs=8)
   goals = {}
   for policy in evaluate.POLICIES:
-    phases.evaluate_reference(args, policy, "easy")
+    evaluation.evaluate_reference(args, policy, "easy")
     trials = files.read_json(run_folder.reference_path(args.out, policy, "easy"))
     assert len(trials) == 8
     goals[policy] = sum(t["success"] for t in trials)

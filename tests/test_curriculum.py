@@ -1,13 +1,13 @@
 """Learning from easy missions: promotions judge whole cohorts, not the trials that end first."""
 
-from mjsoccer.training import phases
+from mjsoccer.training import curriculum as curriculum_lib
 from mjsoccer.training.config import TrainArgs
 
 ARGS = TrainArgs(mission_window=4, mission_threshold=0.5, mission_step=0.25)
 
 
 def test_quick_successes_alone_do_not_promote():
-  curriculum = phases.Curriculum(0.35)
+  curriculum = curriculum_lib.Curriculum(0.35)
   for env in range(8):  # Envs 0-3 run the cohort; 4-7 start after it is full.
     assert curriculum.start(env, ARGS) == 0.35
   for env in (0, 4, 5, 6, 7):  # The quick successes end first ...
@@ -19,7 +19,7 @@ def test_quick_successes_alone_do_not_promote():
 
 
 def test_a_cohort_at_the_threshold_promotes_and_a_new_cohort_starts():
-  curriculum = phases.Curriculum(0.35)
+  curriculum = curriculum_lib.Curriculum(0.35)
   for env in range(4):
     curriculum.start(env, ARGS)
   for env, success in zip(range(4), (True, False, True, False)):
@@ -29,10 +29,10 @@ def test_a_cohort_at_the_threshold_promotes_and_a_new_cohort_starts():
 
 
 def test_the_curriculum_graduates_to_random_starts_and_survives_a_checkpoint():
-  curriculum = phases.Curriculum(1.9)
+  curriculum = curriculum_lib.Curriculum(1.9)
   for env in range(4):
     curriculum.start(env, ARGS)
-  restored = phases.Curriculum(**curriculum.state())
+  restored = curriculum_lib.Curriculum(**curriculum.state())
   for env in range(4):
     restored.record(env, True, ARGS)
   assert restored.distance is None

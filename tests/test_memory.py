@@ -12,7 +12,7 @@ from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.tasks.vector import VectorStep
 from mjsoccer.training import config
-from mjsoccer.training import phases
+from mjsoccer.training import factories
 
 SPIN_LEFT, SPIN_RIGHT, FORWARD, BACKWARD = 2, 6, 8, 0
 LOST_LEFT = states.encode_g(states.BALL_LOST_LEFT, states.GOAL_LOST_LEFT)
@@ -235,7 +235,7 @@ def test_no_memoryless_table_passes_blind_and_q_learning_on_the_clock_does():
   args = config.TrainArgs(qg_steps=20_000)
   env = MemoryVectorEnv(BlindPassEnv(16), "clock")
   q = np.zeros((memory.space_size("g@clock"), 9))
-  learner = phases.make_learner(args, "qg", q, np.random.default_rng(1), num_envs=16)
+  learner = factories.make_learner(args, "qg", q, np.random.default_rng(1), num_envs=16)
   rng = np.random.default_rng(2)
   runner = loop.TrialRunner(
       env, key="g", decide=lambda s, decision, ids: learner.choose(decision[ids], rng, envs=ids),

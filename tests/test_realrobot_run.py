@@ -26,7 +26,7 @@ from mjsoccer.realrobot.link import LinkConfig
 from mjsoccer.realrobot.link import MotorLink
 from mjsoccer.recording import read_rrd_summary
 from mjsoccer.rollout import episodes
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
 
 SIZE = (80, 60)
 HYPER = {"image_size": list(SIZE), "max_hold_steps": 30}
@@ -185,7 +185,7 @@ def test_held_policy_acts_exactly_like_the_simulator_trial(tables):
   env = tasks.load("shoot_avoid", seed=0, time_limit_steps=60)
   env.task.reseed([1, 2])
   percepts, sim_actions = [], []
-  choose = phases.decide(loaded.policy, np.random.default_rng(7))
+  choose = evaluation.decide(loaded.policy, np.random.default_rng(7))
 
   def choose_and_note(observation, state):
     if not percepts:  # The trial's first percept; on_step notes the others.

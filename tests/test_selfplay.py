@@ -14,8 +14,10 @@ from mjsoccer.tasks import batched_env
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import vector
 from mjsoccer.training import config
-from mjsoccer.training import phases
+from mjsoccer.training import factories
+from mjsoccer.training import jobs
 from mjsoccer.training import selfplay
+from mjsoccer.training import tables
 
 N_C = states.N_STATES_C
 
@@ -138,7 +140,7 @@ def modules(tmp_path_factory):
   out = tmp_path_factory.mktemp("modules")
   args = _args(out)
   for name in ("qg", "qr"):
-    phases.train_table(args, name, 0)
+    tables.train_table(args, name, 0)
   return out
 
 
@@ -153,7 +155,7 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
   _copy_modules(modules, tmp_path)
   args = _args(tmp_path)
   selfplay.train_selfplay(args, 0)
-  assert phases.table_job_done(args.out, "selfplay", 0)
+  assert jobs.table_job_done(args.out, "selfplay", 0)
   curve = selfplay.read_curves(args)[0]
   assert [(p["round"], p["side"]) for p in curve] == [
       (0, None), (1, "enemy"), (1, "robot"), (2, "enemy"), (2, "robot")]
@@ -162,14 +164,14 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
     assert 800 <= point["learner_steps"] < 800 + args.num_envs and point["learner_trials"] > 0
     assert 0 <= point["shoot_rate"] <= 100 and point["collisions_per_step"] >= 0
   assert curve[-1]["step"] == sum(p["learner_steps"] for p in curve[1:])
-  enemy = phases.load_table(args, "enemy", 0)
+  enemy = factories.load_table(args, "enemy", 0)
   assert enemy.shape == (N_C, 9)
   robot = qtable_io.load_qtable(run_folder.qtable_path(args.out, "selfplay_robot", 0)).values
   assert robot.shape == (N_C, 9)
   # The enemy then plays the run's learning and tests.
-  env = phases.batched_env_for(args, "shoot_avoid", 2, 0, 0)
+  env = factories.batched_env_for(args, "shoot_avoid", 2, 0, 0)
   assert env.enemy_mode == "learned"
-  assert phases.batched_env_for(args, "avoid", 2, 0, 0).enemy_mode == "paper"
+  assert factories.batched_env_for(args, "avoid", 2, 0, 0).enemy_mode == "paper"
 
 
 def test_the_enemy_learns_that_the_robots_goals_cost_it(tmp_path):
@@ -198,7 +200,7 @@ def test_interrupted_self_play_resumes_at_its_last_half(modules, tmp_path, monke
   monkeypatch.setattr(selfplay, "_learn_half", dies_in_the_third_half)
   with pytest.raises(KeyboardInterrupt):
     selfplay.train_selfplay(interrupted, 0)
-  assert not phases.table_job_done(interrupted.out, "selfplay", 0)
+  assert not jobs.table_job_done(interrupted.out, "selfplay", 0)
   monkeypatch.setattr(selfplay, "_learn_half", learn_half)
   selfplay.train_selfplay(interrupted, 0)
   for table in ("enemy", "selfplay_robot"):

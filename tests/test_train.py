@@ -19,8 +19,10 @@ from mjsoccer.learners import coordination
 from mjsoccer.learners import qtable_io
 from mjsoccer.recording import read_rrd_summary
 from mjsoccer.training import config
-from mjsoccer.training import phases
+from mjsoccer.training import factories
+from mjsoccer.training import jobs
 from mjsoccer.training import pipeline
+from mjsoccer.training import tables
 
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
@@ -152,12 +154,12 @@ def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
   tables = []
   for name in ("a", "b"):
     args = _args(tmp_path / name, **budget)
-    phases.train_table(args, "qg", 0)
+    tables.train_table(args, "qg", 0)
     tables.append(qtable_io.load_qtable(run_folder.qtable_path(args.out, "qg", 0)).values)
   np.testing.assert_array_equal(tables[0], tables[1])
   assert np.abs(tables[0]).sum() > 0  # It learned something.
   other = _args(tmp_path / "c", **budget)
-  phases.train_table(other, "qg", 1)
+  tables.train_table(other, "qg", 1)
   assert not np.array_equal(tables[0], qtable_io.load_qtable(
       run_folder.qtable_path(other.out, "qg", 1)).values)
 
@@ -167,7 +169,7 @@ import json, sys
 from mjsoccer.training import config, phases
 values = dict(config.QUICK_OVERRIDES, train_time_limit_steps=150, curve_interval=500,
               out=sys.argv[1], **json.loads(sys.argv[2]))
-phases.train_table(config.TrainArgs(preset="quick", **values), sys.argv[3], 0)
+tables.train_table(config.TrainArgs(preset="quick", **values), sys.argv[3], 0)
 """
 # A modular learner's job (its held actions wait on the next decision) resumes as well.
 MODULAR_BUDGET = dict(sim="batched", num_envs=32, qg_steps=3_000, qr_steps=1_000,
@@ -185,7 +187,7 @@ def _kill_at_a_checkpoint(args, name: str, budget: dict, total: int) -> None:
   time.sleep(0.3)
   process.send_signal(signal.SIGKILL)
   process.wait()
-  assert not phases.table_job_done(args.out, name, 0)
+  assert not jobs.table_job_done(args.out, name, 0)
   steps_at_kill = json.loads(checkpoint.read_text())["steps"]
   assert 0 < steps_at_kill < total
 
@@ -194,12 +196,12 @@ def _kill_at_a_checkpoint(args, name: str, budget: dict, total: int) -> None:
 def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
   budget = SIM_BUDGETS[sim]
   reference = _args(tmp_path / "reference", **budget)
-  phases.train_table(reference, "qg", 0)
+  tables.train_table(reference, "qg", 0)
   expected = qtable_io.load_qtable(run_folder.qtable_path(reference.out, "qg", 0)).values
 
   killed = _args(tmp_path / "killed", **budget)
   _kill_at_a_checkpoint(killed, "qg", budget, budget["qg_steps"])
-  phases.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
+  tables.train_table(killed, "qg", 0)  # Resumes from the checkpoint.
   resumed = qtable_io.load_qtable(run_folder.qtable_path(killed.out, "qg", 0)).values
   np.testing.assert_array_equal(resumed, expected)
 
@@ -207,18 +209,18 @@ def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
 def test_a_modular_learner_resumes_after_kill_9_to_the_same_tables(tmp_path):
   reference = _args(tmp_path / "reference", **MODULAR_BUDGET)
   for name in ("qg", "qr", "gm_sarsa"):
-    phases.train_table(reference, name, 0)
+    tables.train_table(reference, name, 0)
   killed = _args(tmp_path / "killed", **MODULAR_BUDGET)
   shutil.copytree(pathlib.Path(reference.out) / "qtables", pathlib.Path(killed.out) / "qtables",
                   ignore=shutil.ignore_patterns("gm_sarsa*"))
   _kill_at_a_checkpoint(killed, "gm_sarsa", MODULAR_BUDGET, MODULAR_BUDGET["coord_steps"])
-  phases.train_table(killed, "gm_sarsa", 0)
+  tables.train_table(killed, "gm_sarsa", 0)
   for table in ("gm_sarsa_qg", "gm_sarsa_qr"):
     expected, resumed = (qtable_io.load_qtable(run_folder.qtable_path(a.out, table, 0)).values
                          for a in (reference, killed))
     np.testing.assert_array_equal(resumed, expected)
   learned = qtable_io.load_qtable(run_folder.qtable_path(killed.out, "gm_sarsa_qr", 0)).values
-  assert not np.array_equal(learned, phases.load_table(killed, "qr", 0))  # It relearned Q^r.
+  assert not np.array_equal(learned, factories.load_table(killed, "qr", 0))  # It relearned Q^r.
 
 
 def test_unknown_simulator_is_refused():
@@ -277,7 +279,7 @@ def test_a_table_without_greedy_tests_trains_past_the_greedy_interval(tmp_path):
   previous = signal.signal(signal.SIGALRM, give_up)
   signal.alarm(60)
   try:
-    phases.train_table(args, "qg", 0)
+    tables.train_table(args, "qg", 0)
   finally:
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)

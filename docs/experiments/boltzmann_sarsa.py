@@ -36,7 +36,7 @@ from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.rollout import greedy, loop
-from mjsoccer.training import phases
+from mjsoccer.training import curriculum
 
 N = states.N_STATES_G
 REWARD = 3.0
@@ -111,7 +111,7 @@ def main(steps, eval_every, alpha, gamma, trace_lambda, temperature, seed="0", s
                                                           rng), 1),
                         eval_085=round(evaluate(learner.q, test_temperature, 128, 8000, rng,
                                                 0.85), 1))), flush=True)
-  curriculum = phases.Curriculum(distance=0.35)
+  curriculum = curriculum.Curriculum(distance=0.35)
   lem = types.SimpleNamespace(mission_window=20, mission_threshold=0.5, mission_step=0.25)
   counter = iter(range(10**9))
   recent = []

@@ -5,7 +5,7 @@
 """
 import json, sys, time
 from mjsoccer import run_folder
-from mjsoccer.training import config, phases
+from mjsoccer.training import config, tables
 from mjsoccer.learners import qtable_io
 from mjsoccer import tasks
 from mjsoccer.tasks.vector import DmControlVectorEnv
@@ -14,7 +14,7 @@ name, sweeps, out = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 args = config.TrainArgs(out=out, qg_steps=600_000, planning_sweeps=sweeps, planning_interval=5000,
                         greedy_interval=200_000, greedy_trials=64, num_envs=128, sim_threads=1)
 start = time.time()
-phases.train_table(args, "qg", 0)
+tables.train_table(args, "qg", 0)
 q = qtable_io.load_qtable(run_folder.qtable_path(out, "qg", 0)).values
 env = DmControlVectorEnv([tasks.load("shoot", seed=0, time_limit_steps=1000)])
 rendered = greedy.run_greedy(env, q, key="g", trials=100, seed=1, max_hold_steps=30,

@@ -38,7 +38,7 @@ from mjsoccer.learners import decisions
 from mjsoccer.recording import record_episode, write_episode_video  # noqa: E402
 from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
 from mjsoccer.rollout import episodes
-from mjsoccer.training import phases, samples  # noqa: E402
+from mjsoccer.training import evaluation, factories, samples  # noqa: E402
 from mjsoccer.training.config import TrainArgs  # noqa: E402
 
 TEST = "easy"  # Set from --test.
@@ -53,13 +53,13 @@ def _longest_contact(trial: dict) -> int:
 
 def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dict:
   """Test trial ``trial`` in the dm_control env with projected states."""
-  env = phases.make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
-  env.task.mission_distance = phases.test_distance(args, TEST)
-  env.task.reseed(phases.trial_seed(args.eval_seed, trial))
+  env = factories.make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
+  env.task.mission_distance = evaluation.test_distance(args, TEST)
+  env.task.reseed(evaluation.trial_seed(args.eval_seed, trial))
   outcome = episodes.run_trial(
       env, key=decisions.DECISION_SPACES[method],
-      choose=phases.decide(phases.build_policy(args, method, seed),
-                           phases.tie_breaking_rng(args.eval_seed, trial, seed)),
+      choose=evaluation.decide(evaluation.build_policy(args, method, seed),
+                           evaluation.tie_breaking_rng(args.eval_seed, trial, seed)),
       max_hold_steps=args.max_hold_steps)
   return dataclasses.asdict(outcome)
 
@@ -115,7 +115,7 @@ def main(argv=None) -> None:
   parser.add_argument("--per-method", type=int, default=2)
   parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
   parser.add_argument("--trials", type=int, default=60, help="test trials screened per seed")
-  parser.add_argument("--test", default=TEST, choices=phases.TESTS, help="the test screened")
+  parser.add_argument("--test", default=TEST, choices=evaluation.TESTS, help="the test screened")
   parser.add_argument("--methods", default="sum,switch", help="the methods whose failures to find")
   parser.add_argument("--contrast", default="only_qg",
                       help="the method that must shoot in the same trial")
@@ -126,7 +126,7 @@ def main(argv=None) -> None:
   TEST = options.test
   missing = [m for m in methods + [contrast_method] if m not in ARGS.methods]
   seeds = [int(s) for s in options.seeds.split(",")]
-  if missing or TEST not in phases.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
+  if missing or TEST not in evaluation.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
     raise SystemExit(f"{options.run_dir} lacks methods {missing}, the {TEST} test or seeds "
                      f"{seeds}; train it with --method only_qg,sum,switch,...")
   out = pathlib.Path(options.out_dir)

@@ -28,7 +28,7 @@ from mjsoccer.learners import decisions as decision_keys
 from mjsoccer import paper
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
-from mjsoccer.training import config, phases
+from mjsoccer.training import config, evaluation
 
 ENEMIES = ("goalkeeper", "paper", "static")
 DEFAULT_METHODS = ("still", "only_qg", "sum", "soft_sum", "gm_sarsa")
@@ -44,12 +44,12 @@ IN_PLACE = 0.10  # metres from the guard point
 
 
 def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
-  policy = _Still() if method == STILL else phases.build_policy(args, method, seed)
+  policy = _Still() if method == STILL else evaluation.build_policy(args, method, seed)
   decisions: dict[int, list] = {}
   final: dict[int, tuple[float, float]] = {}  # Robot to ball, ball to goal, at the last decision.
 
   def chooser(trial):
-    rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
+    rng = evaluation.tie_breaking_rng(args.eval_seed, trial, seed)
     seen = decisions.setdefault(trial, [])
 
     def act(g, r, c, poses):
@@ -66,9 +66,9 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
       return policy.act(g, r, c, rng)
     return act
 
-  outcomes = phases.run_batched_trials(
+  outcomes = evaluation.run_batched_trials(
       args, decision_keys.DECISION_SPACES["only_qg" if method == STILL else method], chooser, args.eval_trials,
-      phases.test_distance(args, "main"), env_seed=[args.eval_seed, seed, phases._TIE_SALT],
+      evaluation.test_distance(args, "main"), env_seed=[args.eval_seed, seed, evaluation._TIE_SALT],
       table_seed=seed)
   goals = [t for t, o in enumerate(outcomes) if o["success"]]
   steps = sum(o["steps"] for o in outcomes)

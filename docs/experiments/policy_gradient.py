@@ -39,7 +39,7 @@ from mjsoccer.tasks.vector import TrialStart
 import types
 
 from mjsoccer.rollout import greedy, loop
-from mjsoccer.training import phases
+from mjsoccer.training import curriculum
 
 N = states.N_STATES_G
 REWARD = 3.0
@@ -101,7 +101,7 @@ def main(steps, eval_every, alpha, beta, gamma, mode, seed="0", starts="lem", in
   runner_box = []
   recent = []
 
-  curriculum = phases.Curriculum(distance=0.35)
+  curriculum = curriculum.Curriculum(distance=0.35)
   lem = types.SimpleNamespace(mission_window=20, mission_threshold=0.5, mission_step=0.25)
 
   def next_trial(index):

@@ -18,7 +18,7 @@ import numpy as np
 
 from mjsoccer import run_folder
 from mjsoccer.learners import exploration, qtable_io
-from mjsoccer.training import config, phases
+from mjsoccer.training import config, evaluation
 
 TEMPERATURES = (0.0, 0.003, 0.01, 0.03, 0.1)
 HELD_OUT_OFFSET = 100
@@ -36,7 +36,7 @@ def main(run_dir, trials):
         q_r = qtable_io.load_qtable(run_folder.qtable_path(run_dir, "qr", seed)).values
 
         def chooser(trial, q_g=q_g, q_r=q_r, seed=seed):
-          rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
+          rng = evaluation.tie_breaking_rng(args.eval_seed, trial, seed)
 
           def act(g, r, c, poses):
             values = q_g[g] + q_r[r]
@@ -44,7 +44,7 @@ def main(run_dir, trials):
               return int(exploration.greedy_actions(values[None], rng)[0])
             return int(exploration.boltzmann_action(values, temperature, rng))
           return act
-        outcomes += phases.run_batched_trials(args, "gr", chooser, trials, distance,
+        outcomes += evaluation.run_batched_trials(args, "gr", chooser, trials, distance,
                                               env_seed=[args.eval_seed, seed, 7])
       goals = [o for o in outcomes if o["success"]]
       steps = sum(o["steps"] for o in outcomes)

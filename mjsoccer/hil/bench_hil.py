@@ -5,9 +5,9 @@
 
 For each of N trials, from the simulator's test placements (trial i: task
 seed ``[eval_seed, i]``, tie-breaking stream ``[eval_seed, i, seed, 7]``, as
-`phases.evaluate`), the policy runs
+`evaluation.evaluate`), the policy runs
 
-* directly in the simulator: `episodes.run_trial`, as `phases.evaluate`;
+* directly in the simulator: `episodes.run_trial`, as `evaluation.evaluate`;
 * through the host loop (HIL): emulator camera -> `Camera` -> `Perception` ->
   `HeldPolicy` -> `MotorLink` over a pty -> firmware -> physics
   (`run.run_loop`, the code that drives the real robot), with the emulator
@@ -59,7 +59,9 @@ from mjsoccer.rollout import episodes
 from mjsoccer.stats import mcnemar_exact_p
 from mjsoccer.stats import two_proportion_p
 from mjsoccer.stats import wilson_interval
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
+from mjsoccer.training import jobs
+from mjsoccer.training import tables
 from mjsoccer.training.config import QUICK_OVERRIDES
 from mjsoccer.training.config import TrainArgs
 
@@ -97,13 +99,13 @@ class TrialSetup:
   """Easy missions (`TaskOptions.mission_distance`); None: anywhere."""
   eval_seed: int = TrainArgs.eval_seed
   table_seed: int = 0
-  """Seed of the tables (phases.evaluate's tie-breaking stream uses it)."""
+  """Seed of the tables (evaluation.evaluate's tie-breaking stream uses it)."""
 
   def task_seed(self, trial: int):
-    return phases.trial_seed(self.eval_seed, trial)
+    return evaluation.trial_seed(self.eval_seed, trial)
 
   def tie_rng(self, trial: int) -> np.random.Generator:
-    return phases.tie_breaking_rng(self.eval_seed, trial, self.table_seed)
+    return evaluation.tie_breaking_rng(self.eval_seed, trial, self.table_seed)
 
 
 def _image_size(loaded: policy_lib.LoadedPolicy) -> tuple[int, int]:
@@ -112,7 +114,7 @@ def _image_size(loaded: policy_lib.LoadedPolicy) -> tuple[int, int]:
 
 def simulate_trials(loaded: policy_lib.LoadedPolicy,
                     setup: TrialSetup) -> list[episodes.TrialOutcome]:
-  """The trials run directly in the simulator, as `phases.evaluate` does."""
+  """The trials run directly in the simulator, as `evaluation.evaluate` does."""
   width, height = _image_size(loaded)
   env = tasks.load(setup.task, seed=0, image_width=width, image_height=height,
                    time_limit_steps=setup.time_limit_steps,
@@ -123,7 +125,7 @@ def simulate_trials(loaded: policy_lib.LoadedPolicy,
     env.task.reseed(setup.task_seed(trial))
     outcomes.append(episodes.run_trial(
         env, key=decisions.decision_space(loaded.method),
-        choose=phases.decide(loaded.policy, setup.tie_rng(trial)),
+        choose=evaluation.decide(loaded.policy, setup.tie_rng(trial)),
         max_hold_steps=loaded.max_hold_steps, design=loaded.design))
   env.physics.close_renderers()
   return outcomes
@@ -245,7 +247,7 @@ def _measure_stop(width: int, height: int, task: str) -> StopTimes:
                                        image_height=height)
   loaded = forward_policy(width, height)
   with emulator_lib.RobotEmulator(config) as emulator:
-    emulator.reset_trial(phases.trial_seed(TrainArgs.eval_seed, 0), 0)
+    emulator.reset_trial(evaluation.trial_seed(TrainArgs.eval_seed, 0), 0)
     lost = threading.Event()
     motors = link_lib.MotorLink(
         link_lib.LinkConfig(port=emulator.port,
@@ -397,9 +399,9 @@ def quick_tables(out: str, method: str) -> None:
   spec = coordination.get_coordination(method)
   names = ["qg", "qr", method] if spec.learns else list(spec.tables)
   for name in names:
-    if not phases.table_job_done(out, name, 0):
+    if not jobs.table_job_done(out, name, 0):
       print(f"training quick {name} table in {out} ...", flush=True)
-      phases.train_table(args, name, 0)
+      tables.train_table(args, name, 0)
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:

@@ -28,7 +28,7 @@ Time runs one of two ways:
   it. All simulation runs in the thread that reads the camera.
 
 Trials. `reset_trial(seed)` places the objects as the simulator's evaluation
-does for that seed (``env.task.reseed``, `phases.trial_seed`); a trial ends
+does for that seed (``env.task.reseed``, `evaluation.trial_seed`); a trial ends
 with a goal or at the time limit, and its `TrialReport` (goal, steps,
 collision steps) goes to ``on_trial_end``.
 """
@@ -58,7 +58,7 @@ from mjsoccer.realrobot.fake_robot import FirmwareConfig
 from mjsoccer.realrobot.fake_robot import RobotFirmware
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
 from mjsoccer.training.config import TrainArgs
 
 DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
@@ -586,7 +586,7 @@ def main(argv: Sequence[str] | None = None) -> int:
   emulator = RobotEmulator(config, on_trial_end=lambda report: (
       print(report.text(), flush=True), ended.set()))
   port = emulator.start()
-  emulator.reset_trial(phases.trial_seed(args.seed, 0), 0)  # Frames flow now.
+  emulator.reset_trial(evaluation.trial_seed(args.seed, 0), 0)  # Frames flow now.
   stream = CameraStream(emulator, args.camera_port)
   print(f"serial port: {port}")
   print(f"camera: {stream.url}")
@@ -604,7 +604,7 @@ def main(argv: Sequence[str] | None = None) -> int:
       if args.trials is not None and trial >= args.trials:
         break
       time.sleep(args.pause)
-      emulator.reset_trial(phases.trial_seed(args.seed, trial), trial)
+      emulator.reset_trial(evaluation.trial_seed(args.seed, trial), trial)
   except KeyboardInterrupt:
     print("emulator stopped")
   finally:

@@ -23,7 +23,8 @@ from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.rollout import greedy
 from mjsoccer.stats import wilson_interval
-from mjsoccer.training import phases
+from mjsoccer.training import factories
+from mjsoccer.training import tables
 from mjsoccer.training.config import TrainArgs
 
 _arg = cli.arg
@@ -118,8 +119,8 @@ def run_variant(args: AblationArgs, name: str, seed: int) -> dict:
   if path.exists():
     return files.read_json(path)
   targs = train_args(args, name, seed)
-  phases.train_table(targs, "qg", seed)
-  q = phases.load_table(targs, "qg", seed)
+  tables.train_table(targs, "qg", seed)
+  q = factories.load_table(targs, "qg", seed)
   result = dict(variant=name, seed=seed, steps=targs.qg_steps)
   for label, distance in (("random", None), ("easy", args.easy_distance)):
     env = BatchedVectorEnv("shoot", min(128, args.test_trials), seed=[targs.eval_seed, seed, 5])

@@ -11,7 +11,7 @@ For each state design (`mjsoccer.perception.memory`) this study reports:
   (states never met take the hand-written memoryless table's action), tested
   greedily with the design's hold rule;
 * ``learned_qg``: what a greedy Q^g learned on it (eqs. 4-6, the run's
-  devices and easy missions, `mjsoccer.training.phases.train_table`) scores.
+  devices and easy missions, `mjsoccer.training.tables.train_table`) scores.
 
 Both tests are random starts in ``--task`` on common placements (trial i
 placed by ``[seed, i]``, the same for every design), on the batched simulator.
@@ -33,6 +33,7 @@ import numpy as np
 from mjsoccer import run_folder
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
+from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
 from mjsoccer.perception import states
 from mjsoccer.rollout import greedy
@@ -43,7 +44,7 @@ from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.training import config
-from mjsoccer.training import phases
+from mjsoccer.training import tables
 
 TEST_SEED = 20261220
 FIT_SEED = 777
@@ -141,8 +142,8 @@ def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int
 def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> np.ndarray:
   """Q^g of ``seed`` learned on ``design`` by the run's `train_table`."""
   name = "qg" if design.name == memory.PAPER else f"qg@{design.name}"
-  phases.train_table(args, name, seed)
-  return phases.qtable_io.load_qtable(run_folder.qtable_path(args.out, name, seed)).values
+  tables.train_table(args, name, seed)
+  return qtable_io.load_qtable(run_folder.qtable_path(args.out, name, seed)).values
 
 
 def main(argv=None) -> int:

@@ -16,10 +16,10 @@ from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer import stats as train_stats
 from mjsoccer.sweep.grid import RunSpec
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
 from mjsoccer.training import report
 
-TESTS = phases.TESTS  # A run's tests, in the order tables list them.
+TESTS = evaluation.TESTS  # A run's tests, in the order tables list them.
 METRICS = train_stats.METRICS
 
 

@@ -34,10 +34,12 @@ from mjsoccer import stats
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
 from mjsoccer.perception import memory
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
+from mjsoccer.training import jobs
 from mjsoccer.training import report
 from mjsoccer.training import samples
 from mjsoccer.training import selfplay
+from mjsoccer.training import tables
 from mjsoccer.training import versions
 from mjsoccer.training.config import LEARNED_ENEMY
 from mjsoccer.training.config import TrainArgs
@@ -70,7 +72,7 @@ class Job:
 
 def _enemy_needs(args: TrainArgs, seed: int) -> tuple[tuple[str, int], ...]:
   """The learned enemy's self-play, where the run's enemy is learned."""
-  return ((phases.SELFPLAY_JOB, seed),) if args.enemy_mode == LEARNED_ENEMY else ()
+  return ((jobs.SELFPLAY_JOB, seed),) if args.enemy_mode == LEARNED_ENEMY else ()
 
 
 def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
@@ -91,7 +93,7 @@ def plan(args: TrainArgs) -> list[Job]:
     jobs.append(Job("table", "qr", seed, args.qr_steps))
   if args.enemy_mode == LEARNED_ENEMY:
     for seed in args.seeds:
-      jobs.append(Job("table", phases.SELFPLAY_JOB, seed,
+      jobs.append(Job("table", jobs.SELFPLAY_JOB, seed,
                       2 * args.selfplay_rounds * args.selfplay_steps,
                       needs=(("qg", seed), ("qr", seed))))
   for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
@@ -104,7 +106,7 @@ def plan(args: TrainArgs) -> list[Job]:
         jobs.append(Job("table", decisions.with_design(method, design), seed, args.coord_steps,
                         needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
-  for test in phases.tests_run(args):
+  for test in evaluation.tests_run(args):
     for policy in args.reference_policies:
       jobs.append(Job("reference", policy, 0, eval_steps, test=test,
                       needs=_enemy_needs(args, args.seeds[0])))
@@ -115,12 +117,12 @@ def plan(args: TrainArgs) -> list[Job]:
   for seed in args.seeds:
     for method in args.all_methods:
       needs = _method_needs(args, method, seed)
-      for test in phases.tests_run(args):
+      for test in evaluation.tests_run(args):
         jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
-      if method == phases.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
+      if method == evaluation.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
         for source in ("rendered", "projected"):
           jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
-                          needs=needs, test=phases.gap_test(args), source=source))
+                          needs=needs, test=evaluation.gap_test(args), source=source))
   return jobs
 
 
@@ -154,22 +156,22 @@ def worker_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
 def _run_job(args: TrainArgs, job: Job, updates) -> str:
   def progress(steps, figures):
     updates.put((job.id, steps, figures))
-  if job.kind == "table" and job.name == phases.SELFPLAY_JOB:
+  if job.kind == "table" and job.name == jobs.SELFPLAY_JOB:
     selfplay.train_selfplay(args, job.seed, progress)
   elif job.kind == "table":
-    phases.train_table(args, job.name, job.seed, progress)
+    tables.train_table(args, job.name, job.seed, progress)
   elif job.kind == "reference":
-    phases.evaluate_reference(args, job.name, job.test, progress)
+    evaluation.evaluate_reference(args, job.name, job.test, progress)
   elif job.kind == "samples":
     samples.record_samples(args, job.name, job.seed)
   else:
-    phases.evaluate(args, job.name, job.seed, progress, test=job.test, gap_source=job.source)
+    evaluation.evaluate(args, job.name, job.seed, progress, test=job.test, gap_source=job.source)
   return job.id
 
 
 def _done(args: TrainArgs, job: Job) -> bool:
   if job.kind == "table":
-    return phases.table_job_done(args.out, job.name, job.seed)
+    return jobs.table_job_done(args.out, job.name, job.seed)
   if job.kind == "reference":
     return run_folder.reference_path(args.out, job.name, job.test).exists()
   if job.kind == "samples":
@@ -286,17 +288,17 @@ def _reference_trials(args: TrainArgs, test: str) -> dict:
 
 def transfer_gap(args: TrainArgs) -> dict | None:
   """The same greedy policy on the same trials, with projected and rendered states."""
-  method = phases.TRANSFER_METHOD
+  method = evaluation.TRANSFER_METHOD
   if method not in args.methods or not args.gap_trials:
     return None
-  seed, test = args.seeds[0], phases.gap_test(args)
+  seed, test = args.seeds[0], evaluation.gap_test(args)
   rendered = files.read_json(run_folder.eval_path(args.out, method, seed, test, "rendered"))
   projected = files.read_json(run_folder.eval_path(args.out, method, seed, test, "projected"))
   pairs = [(r["success"], p["success"]) for r, p in zip(rendered, projected)]
   rendered_rate = 100.0 * sum(r for r, _ in pairs) / len(pairs)
   projected_rate = 100.0 * sum(p for _, p in pairs) / len(pairs)
   return dict(method=method, seed=seed, test=test,
-              mission_distance=phases.test_distance(args, test), trials=len(pairs),
+              mission_distance=evaluation.test_distance(args, test), trials=len(pairs),
               rendered_shoot_rate=round(rendered_rate, 2),
               projected_shoot_rate=round(projected_rate, 2),
               same_outcome=sum(r == p for r, p in pairs))
@@ -426,9 +428,9 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
   else:
     notes.append("The tables were learned on the rendered camera (--sim rendered).")
   notes.append(EVAL_SOURCE_NOTES[args.eval_sim])
-  for test in phases.tests_run(args):
+  for test in evaluation.tests_run(args):
     notes.append(f"Table 1 {'(main)' if test == 'main' else 'again'}: "
-                 f"{distribution_text(phases.test_distance(args, test))}.")
+                 f"{distribution_text(evaluation.test_distance(args, test))}.")
   reached = {seed: [p for p in points if "mission_distance" in p][-1]["mission_distance"]
              for seed, points in curves.get("qg", {}).items()
              if any("mission_distance" in p for p in points)}
@@ -454,7 +456,7 @@ def _test_table(args: TrainArgs, test: str, records: dict,
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
                                 seed=args.eval_seed) if args.reference_policies else None)
-  distribution = distribution_text(phases.test_distance(args, test))
+  distribution = distribution_text(evaluation.test_distance(args, test))
   if args.memory_designs:
     distribution = f"{design_text(design)}; {distribution}"
   return report.TestTable(distribution, summary, comparisons, references)
@@ -480,7 +482,7 @@ def training_cost(args: TrainArgs) -> dict:
 
 def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   out = pathlib.Path(args.out)
-  records = {test: _eval_records(args, test) for test in phases.tests_run(args)}
+  records = {test: _eval_records(args, test) for test in evaluation.tests_run(args)}
   design_tables = {(test, design): _test_table(args, test,
                                                _design_records(args, records[test], design), design)
                    for design in args.states for test in records}
@@ -541,7 +543,7 @@ def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> report.TestT
              for design in args.states
              for method, entry in design_tables[(test, design)].summary.items()}
   lead = design_tables[(test, args.states[0])]
-  return report.TestTable(distribution_text(phases.test_distance(args, test)), summary,
+  return report.TestTable(distribution_text(evaluation.test_distance(args, test)), summary,
                           lead.comparisons, lead.references)
 
 

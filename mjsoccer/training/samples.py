@@ -15,7 +15,8 @@ from mjsoccer.recording import write_episode_video
 from mjsoccer.rollout import episodes
 from mjsoccer.tasks import CONTROL_TIMESTEP
 from mjsoccer.tasks import action_label
-from mjsoccer.training import phases
+from mjsoccer.training import evaluation
+from mjsoccer.training import factories
 from mjsoccer.training.config import TrainArgs
 
 OVERHEAD_SIZE = 256
@@ -25,11 +26,11 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
   """Test trial ``trial`` of ``test`` by ``method`` with ``seed``'s tables, in the
   rendered env: its `StepRecord`s (camera, masks, overhead, state, Q-values)
   and its `TrialOutcome`."""
-  policy = phases.build_policy(args, method, seed)
-  env = phases.make_env(args, "shoot_avoid", seed=0, training=False)
-  env.task.mission_distance = phases.test_distance(args, test)
-  env.task.reseed(phases.trial_seed(args.eval_seed, trial))
-  rng = phases.tie_breaking_rng(args.eval_seed, trial, seed)
+  policy = evaluation.build_policy(args, method, seed)
+  env = factories.make_env(args, "shoot_avoid", seed=0, training=False)
+  env.task.mission_distance = evaluation.test_distance(args, test)
+  env.task.reseed(evaluation.trial_seed(args.eval_seed, trial))
+  rng = evaluation.tie_breaking_rng(args.eval_seed, trial, seed)
   space = coordination.get_coordination(method).record_space
   records = []
 
@@ -52,7 +53,7 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
         poses={name: physics.pose(name) for name in physics.objects}))
 
   outcome = episodes.run_trial(env, key=decisions.DECISION_SPACES[method],
-                               choose=phases.decide(policy, rng),
+                               choose=evaluation.decide(policy, rng),
                                max_hold_steps=args.max_hold_steps, on_step=on_step)
   env.physics.close_renderers()
   return records, outcome

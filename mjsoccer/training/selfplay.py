@@ -49,7 +49,8 @@ from mjsoccer.rollout import loop
 from mjsoccer.tasks import batched_env
 from mjsoccer.tasks import vector
 from mjsoccer.training import agents
-from mjsoccer.training import phases
+from mjsoccer.training import factories
+from mjsoccer.training import jobs
 from mjsoccer.training.config import TrainArgs
 
 JOB = "selfplay"
@@ -96,14 +97,14 @@ def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.nda
   rng = np.random.default_rng(env_seed + [1])
   steps = args.selfplay_steps
   if side == "enemy":
-    env = phases.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
+    env = factories.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
                              batched_env.ENEMY_LEARNER, robot_table=q_robot)
     learner = _enemy_learner(args, q_enemy, steps)
     rewards = loop.REWARDS[ENEMY_REWARDS]
   else:
-    env = phases.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
+    env = factories.batched_env(args, "shoot_avoid", args.num_envs, env_seed,
                              batched_env.ENEMY_LEARNED, enemy_table=q_enemy)
-    learner = phases.make_learner(args, "learn", q_robot, np.random.default_rng(env_seed + [2]),
+    learner = factories.make_learner(args, "learn", q_robot, np.random.default_rng(env_seed + [2]),
                                   num_envs=env.num_envs)
     rewards = loop.REWARDS["combined"]
   tally = dict(trials=0, goals=0, steps=0, collisions=0)
@@ -131,7 +132,7 @@ def meet(args: TrainArgs, q_robot: np.ndarray, q_enemy: np.ndarray, trials: int,
          seed, distance: float | None) -> dict:
   """Both greedy tables on common trials 0..trials-1: the robot's shoot rate
   and collisions per step, and the enemy's return per trial."""
-  env = phases.batched_env(args, "shoot_avoid", min(args.num_envs, trials), [seed, _SALT],
+  env = factories.batched_env(args, "shoot_avoid", min(args.num_envs, trials), [seed, _SALT],
                            batched_env.ENEMY_LEARNED, enemy_table=q_enemy)
   result = greedy.run_greedy(env, q_robot.copy(), key="c", trials=trials, seed=seed,
                              max_hold_steps=args.max_hold_steps,
@@ -147,7 +148,7 @@ def meet(args: TrainArgs, q_robot: np.ndarray, q_enemy: np.ndarray, trials: int,
 def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
   """Self-play for ``seed`` from its Q^g and Q^r; writes the enemy's and the
   robot's last tables, the curve, and done.json. Resumes at the last half."""
-  if phases.table_job_done(args.out, JOB, seed):
+  if jobs.table_job_done(args.out, JOB, seed):
     return
   started = time.monotonic()
   folder = _folder(args.out, seed)
@@ -159,8 +160,8 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
     curve = files.read_json(curve_file)
     started -= curve[-1]["wall_s"]
   else:
-    q_robot = coordination.learn_initial_table(phases.load_table(args, "qg", seed),
-                                               phases.load_table(args, "qr", seed))
+    q_robot = coordination.learn_initial_table(factories.load_table(args, "qg", seed),
+                                               factories.load_table(args, "qr", seed))
     q_enemy = np.zeros((states.N_STATES_C, q_robot.shape[1]))
     curve = [dict(round=0, side=None, step=0, wall_s=0.0,
                   **meet(args, q_robot, q_enemy, args.selfplay_eval_trials,
