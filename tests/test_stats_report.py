@@ -10,7 +10,9 @@ import pytest
 
 from mjsoccer import stats
 from mjsoccer.stats import TrialResult
-from mjsoccer.training import report
+from mjsoccer.training import plots
+from mjsoccer.training import results_json
+from mjsoccer.training import results_md
 
 METHODS = ("only_qg", "sum", "switch", "learn", "scratch")
 TIME_LIMIT = 1000
@@ -260,7 +262,7 @@ def _comparisons(summary, tied=(), worse=()):
 
 def _md(values, **comparison_options):
   summary = _summary(values)
-  return report.render_results_md(
+  return results_md.render_results_md(
       summary, _comparisons(summary, **comparison_options),
       args={"n_seeds": 3}, wall_time_s=125.0,
       notes=["A step is 0.1 s of MuJoCo time."])
@@ -274,24 +276,24 @@ def _line(md, section, title):
 
 def test_md_table_has_the_papers_figures_and_ours():
   md = _md(_PAPER_LIKE, tied={("only_qg", "shoot_rate")})
-  for row in report.PAPER_TABLE_1.values():
+  for row in results_json.PAPER_TABLE_1.values():
     for value in row:
       assert str(value) in md
   learn_row = [row for row in md.splitlines() if row.startswith("| `learn`")][0]
   assert "46.5 [41.9, 51.2]" in learn_row and "| 46.7 |" in learn_row
   assert "0.0040 [0.0036, 0.0044]" in learn_row and "| 0.0042 |" in learn_row
   scratch_row = [row for row in md.splitlines() if row.startswith("| `scratch`")][0]
-  assert scratch_row.count(f"| {report.NO_VALUE} ") == 3
+  assert scratch_row.count(f"| {results_md.NO_VALUE} ") == 3
   assert stats.INTERVALS_PARAGRAPH in md
   assert "- A step is 0.1 s of MuJoCo time." in md
   assert "2.1 min" in md
 
 
 def test_paper_orderings():
-  assert report.paper_ordering("shoot_rate") == "learn = only_qg > switch > sum"
-  assert report.paper_ordering("collisions_per_step") == \
+  assert results_md.paper_ordering("shoot_rate") == "learn = only_qg > switch > sum"
+  assert results_md.paper_ordering("collisions_per_step") == \
       "learn < switch < sum < only_qg"
-  assert report.paper_ordering("steps_to_shoot") == \
+  assert results_md.paper_ordering("steps_to_shoot") == \
       "learn < sum < only_qg < switch"
 
 
@@ -367,9 +369,9 @@ def test_md_says_whether_the_papers_learn_row_is_beaten():
 def test_results_files_from_real_trials(tmp_path):
   trials = {m: _by_seed(i, 0.2 + 0.1 * i) for i, m in enumerate(METHODS)}
   summary = stats.summarise(trials, n_bootstrap=500)
-  compared = report.comparisons(trials, n_bootstrap=500)
+  compared = results_json.comparisons(trials, n_bootstrap=500)
   assert set(compared["versus"]) == {"only_qg", "sum", "switch", "scratch"}
-  json_path = report.write_results_json(
+  json_path = results_json.write_results_json(
       tmp_path / "results.json", summary,
       args={"out": tmp_path, "n_seeds": np.int64(3)},
       versions={"mujoco": "3.3.0"},
@@ -387,7 +389,7 @@ def test_results_files_from_real_trials(tmp_path):
   assert document["extra"]["comparisons"] == compared
   assert document["paper_table_1"]["learn"]["collisions_per_step"] == 0.0042
 
-  md_path = report.write_results_md(tmp_path / "results.md", summary,
+  md_path = results_md.write_results_md(tmp_path / "results.md", summary,
                                     compared, args={"n_seeds": 3},
                                     wall_time_s=3.0, notes=[])
   md = md_path.read_text()
@@ -399,10 +401,10 @@ def test_results_files_from_real_trials(tmp_path):
 def test_results_json_rejects_what_is_not_json(tmp_path):
   summary = stats.summarise({"learn": _by_seed(0, 0.5)}, n_bootstrap=10)
   with pytest.raises(TypeError, match="is not JSON"):
-    report.write_results_json(tmp_path / "r.json", summary,
+    results_json.write_results_json(tmp_path / "r.json", summary,
                               args={"x": object()}, versions={}, extra={})
   with pytest.raises(ValueError, match="lacks shoot_rate"):
-    report.write_results_json(tmp_path / "r.json", {"learn": {}}, args={},
+    results_json.write_results_json(tmp_path / "r.json", {"learn": {}}, args={},
                               versions={}, extra={})
   assert list(tmp_path.iterdir()) == []  # no partial or temporary file
 
@@ -410,9 +412,9 @@ def test_results_json_rejects_what_is_not_json(tmp_path):
 def test_comparisons_reject_unknown_methods():
   trials = {"learn": _by_seed(0, 0.5)}
   with pytest.raises(ValueError, match="unknown reference method 'best'"):
-    report.comparisons(trials, reference="best")
+    results_json.comparisons(trials, reference="best")
   with pytest.raises(ValueError, match="unknown methods"):
-    report.comparisons(trials, others=["sum"])
+    results_json.comparisons(trials, others=["sum"])
 
 
 def _curve(rng, n_points, last_step, with_distance=False):
@@ -425,7 +427,7 @@ def _curve(rng, n_points, last_step, with_distance=False):
 
 
 def _assert_png(path):
-  assert pathlib.Path(path).read_bytes()[:8] == report.PNG_SIGNATURE
+  assert pathlib.Path(path).read_bytes()[:8] == plots.PNG_SIGNATURE
   image = matplotlib.image.imread(path)
   assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
 
@@ -435,11 +437,11 @@ def test_plots_are_valid_pngs(tmp_path):
   curves = {name: {s: _curve(rng, 10 + s, 10_000 + 500 * s, name == "qg")
                    for s in range(3)}
             for name in ("qg", "qr", "learn", "scratch")}
-  _assert_png(report.plot_learning_curves(tmp_path / "learn.png", curves))
-  _assert_png(report.plot_behaviour_curves(tmp_path / "behaviours.png",
+  _assert_png(plots.plot_learning_curves(tmp_path / "learn.png", curves))
+  _assert_png(plots.plot_behaviour_curves(tmp_path / "behaviours.png",
                                            curves))
   # Missing curves and a single point still give a picture.
-  _assert_png(report.plot_learning_curves(
+  _assert_png(plots.plot_learning_curves(
       tmp_path / "sparse.png", {"learn": {0: curves["learn"][0][:1]}}))
   assert sorted(p.name for p in tmp_path.iterdir()) == [
       "behaviours.png", "learn.png", "sparse.png"]
@@ -462,7 +464,7 @@ def test_curves_are_averaged_on_the_common_step_grid():
              1: [{"step": 50, "shoot_rate": 10.0},
                  {"step": 150, "shoot_rate": 10.0}]}
   axis = _RecordingAxis()
-  assert report._draw_curve(axis, by_seed, "shoot_rate", "learn", "C0", "-")
+  assert plots._draw_curve(axis, by_seed, "shoot_rate", "learn", "C0", "-")
   [(grid, mean)] = axis.lines
   [(_, low, high)] = axis.bands
   np.testing.assert_array_equal(grid, [50, 100])  # where both seeds have data

@@ -17,7 +17,7 @@ from mjsoccer import run_folder
 from mjsoccer import stats as train_stats
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import evaluation
-from mjsoccer.training import report
+from mjsoccer.training import results_md
 
 TESTS = evaluation.TESTS  # A run's tests, in the order tables list them.
 METRICS = train_stats.METRICS
@@ -111,8 +111,8 @@ def rows(specs: Sequence[RunSpec], methods: Sequence[str]) -> tuple[list[Row], d
 
 def _cell(interval: dict, metric: str) -> str:
   """Mean [interval], written as Table 1's reports write them."""
-  return (f"{report.format_value(metric, interval['mean'])} "
-          f"{report.format_interval(metric, interval['ci95'])}").strip()
+  return (f"{results_md.format_value(metric, interval['mean'])} "
+          f"{results_md.format_interval(metric, interval['ci95'])}").strip()
 
 
 def _point_text(point: tuple) -> str:
@@ -140,7 +140,7 @@ def markdown(sweep_json: dict, table_rows: Sequence[Row], distributions: dict,
         "method", "seeds", "shoot rate (%)", "collisions / step", "steps to shoot",
         "training steps", "training wall (s)"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    order = {m: i for i, m in enumerate(report.METHOD_ORDER)}
+    order = {m: i for i, m in enumerate(results_md.METHOD_ORDER)}
     for row in sorted(mine, key=lambda r: (r.enemy, r.point, order.get(r.method, 99))):
       cells = [row.enemy] + ([_point_text(row.point)] if swept else []) + [
           f"`{row.method}`", str(row.metrics[train_stats.SHOOT_RATE]["n"])] + [
@@ -164,7 +164,7 @@ def plot(path, table_rows: Sequence[Row], test: str) -> bool:
   if not mine:
     return False
   groups = sorted({(r.enemy, r.point) for r in mine})
-  methods = [m for m in report.METHOD_ORDER if any(r.method == m for r in mine)]
+  methods = [m for m in results_md.METHOD_ORDER if any(r.method == m for r in mine)]
   markers = "osD^vP*Xph"
   figure = Figure(figsize=(3.6 * len(groups) + 1.8, 4.2))
   panels = figure.subplots(1, len(groups), sharey=True, squeeze=False)[0]

@@ -64,8 +64,6 @@ def decide(policy, rng):
 
 TRANSFER_METHOD = "only_qg"
 """The method tested with rendered and with projected states: the transfer gap."""
-
-
 TESTS = ("main", "easy")
 """Test sets: "main" (Table 1: random starts unless --eval-mission-distance) and
 "easy" (a second Table 1 from easy missions at --easy-eval-distance)."""

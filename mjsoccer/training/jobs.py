@@ -32,12 +32,8 @@ TABLE_JOBS = {
     "w_learning": TableJob("w_learning", "shoot_avoid", "gr", "collision_count"),
     "gm_sarsa": TableJob("gm_sarsa", "shoot_avoid", "gr", "collision_count"),
 }
-
-
 SELFPLAY_JOB = "selfplay"
 """Learns the enemy of ``--enemy-mode learned`` (`mjsoccer.training.selfplay`)."""
-
-
 MODULAR_JOBS = ("w_learning", "gm_sarsa")
 """Jobs of `mjsoccer.learners.modular` learners: fixed or relearned Q^g, Q^r."""
 

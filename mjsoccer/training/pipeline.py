@@ -36,7 +36,9 @@ from mjsoccer.learners import decisions
 from mjsoccer.perception import memory
 from mjsoccer.training import evaluation
 from mjsoccer.training import jobs
-from mjsoccer.training import report
+from mjsoccer.training import plots
+from mjsoccer.training import results_json
+from mjsoccer.training import results_md
 from mjsoccer.training import samples
 from mjsoccer.training import selfplay
 from mjsoccer.training import tables
@@ -368,7 +370,7 @@ def _transfer_note(gap: dict | None) -> list[str]:
           "the same way."]
 
 
-GREEDY_SUFFIX = report.GREEDY_SUFFIX
+GREEDY_SUFFIX = plots.GREEDY_SUFFIX
 """Curve name of a table's greedy tests (random starts), beside its exploring behaviour."""
 
 
@@ -446,12 +448,12 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
 
 
 def _test_table(args: TrainArgs, test: str, records: dict,
-                design: str = memory.PAPER) -> report.TestTable:
+                design: str = memory.PAPER) -> results_md.TestTable:
   """The summarised Table 1 of one test set and one design, from its
   `_design_records`."""
   trials = _trials(records)
   summary = stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
-  comparisons = (report.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
+  comparisons = (results_json.comparisons(trials, reference="learn", n_bootstrap=args.n_bootstrap,
                                     seed=args.eval_seed)
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
@@ -459,7 +461,7 @@ def _test_table(args: TrainArgs, test: str, records: dict,
   distribution = distribution_text(evaluation.test_distance(args, test))
   if args.memory_designs:
     distribution = f"{design_text(design)}; {distribution}"
-  return report.TestTable(distribution, summary, comparisons, references)
+  return results_md.TestTable(distribution, summary, comparisons, references)
 
 
 def training_cost(args: TrainArgs) -> dict:
@@ -493,13 +495,13 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   plots = []
   if args.learned_methods:
     names = [n for m in args.learned_methods for n in (m, m + GREEDY_SUFFIX) if n in curves]
-    report.plot_learning_curves(out / "learning_curves.png", curves, names=names)
+    plots.plot_learning_curves(out / "learning_curves.png", curves, names=names)
     plots.append("learning_curves.png")
   reference_lines = _reference_lines(tables["main"])
   shoot_names = [n for d in args.states
                  for n in (decisions.with_design("qg", d), decisions.with_design("qg", d) + GREEDY_SUFFIX)
                  if n in curves]
-  report.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
+  plots.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
                                reference_lines=reference_lines)
   plots.append("behaviour_curves.png")
   recorded = []
@@ -522,10 +524,10 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                        for t, table in tables.items() if t != "main"},
                recordings=recorded, curves=curves, selfplay=selfplay_curves or None,
                qtables=sorted(str(p.relative_to(out)) for p in run_folder.qtables_dir(out).glob("*.npz")))
-  report.write_results_json(run_folder.results_path(out), main.summary, args=args.to_json(),
+  results_json.write_results_json(run_folder.results_path(out), main.summary, args=args.to_json(),
                             versions=versions.versions(), extra=extra)
   first = shown[0]
-  report.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
+  results_md.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
                           wall_time_s=wall_time_s,
                           notes=_notes(args, curves) + _transfer_note(gap)
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
@@ -535,7 +537,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   return main.summary
 
 
-def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> report.TestTable:
+def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> results_md.TestTable:
   """Every design's rows of one test in one table, named ``method@design``
   beyond the paper's design; the paper's comparisons (each design's own are
   in results.json's ``design_comparisons``)."""
@@ -543,11 +545,11 @@ def _named_rows(args: TrainArgs, test: str, design_tables: dict) -> report.TestT
              for design in args.states
              for method, entry in design_tables[(test, design)].summary.items()}
   lead = design_tables[(test, args.states[0])]
-  return report.TestTable(distribution_text(evaluation.test_distance(args, test)), summary,
+  return results_md.TestTable(distribution_text(evaluation.test_distance(args, test)), summary,
                           lead.comparisons, lead.references)
 
 
-def _reference_lines(table: report.TestTable) -> dict[str, float]:
+def _reference_lines(table: results_md.TestTable) -> dict[str, float]:
   """Shoot rates of the reference policies in the main test, for the curves' plot."""
   return {f"{name} (main test)": entry[stats.SHOOT_RATE]["mean"]
           for name, entry in (table.references or {}).items()

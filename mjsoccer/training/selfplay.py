@@ -215,14 +215,14 @@ def plot_curves(path, curves: dict[int, list[dict]]):
   """Both sides' learning curves: the robot's greedy shoot rate and the
   collisions per step, and the enemy's return per trial, after each half."""
   from mjsoccer import stats
-  from mjsoccer.training import report
+  from mjsoccer.training import plots
   by_name = {CURVE_NAME: curves}
-  return report.plot_curves(path, by_name, [
-      report.CurvePanel("Robot: shooting against the enemy", stats.SHOOT_RATE,
+  return plots.plot_curves(path, by_name, [
+      plots.CurvePanel("Robot: shooting against the enemy", stats.SHOOT_RATE,
                         "shooting rate (%)", (CURVE_NAME,)),
-      report.CurvePanel("Contact", stats.COLLISIONS_PER_STEP, "collisions / step",
+      plots.CurvePanel("Contact", stats.COLLISIONS_PER_STEP, "collisions / step",
                         (CURVE_NAME,)),
-      report.CurvePanel("Enemy: its return per trial", "enemy_return",
+      plots.CurvePanel("Enemy: its return per trial", "enemy_return",
                         "+1 per contact step, -3 per goal", (CURVE_NAME,))])
 
 

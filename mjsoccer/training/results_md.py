@@ -1,55 +1,35 @@
-"""results.json, results.md and learning-curve plots for Table 1.
-
-results.md puts our figures (mean [95% CI], from `stats.summarise`) beside
-the paper's Table 1 and discusses them from the numbers alone: whether the
-paper's ordering is reproduced, whether ``learn`` is best or tied (paired
-differences from `comparisons`), what ``learn`` gains over ``scratch`` and
-whether the paper's ``learn`` row is beaten. Every file is written
-atomically: a temporary file in the same directory, then `os.replace`.
-"""
+"""results.md: our figures (mean [95% CI], from `stats.summarise`) beside the
+paper's Table 1, and what the numbers alone say: whether the paper's ordering
+is reproduced, whether ``learn`` is best or tied (paired differences from
+`results_json.comparisons`), what ``learn`` gains over ``scratch`` and whether
+the paper's ``learn`` row is beaten. Written atomically."""
 
 from __future__ import annotations
 
 import dataclasses
-import io
 import itertools
-import json
 import os
 import pathlib
 from collections.abc import Mapping
 from collections.abc import Sequence
 from typing import Any
 
-import numpy as np
-from matplotlib.figure import Figure
-
 from mjsoccer import atomic
 from mjsoccer import stats
 from mjsoccer.learners import coordination
+from mjsoccer.training.results_json import ABLATION
+from mjsoccer.training.results_json import METRIC_DEFINITIONS
+from mjsoccer.training.results_json import PAPER_TABLE_1
+from mjsoccer.training.results_json import REFERENCE
+from mjsoccer.training.results_json import check_summary
 
-# Table 1: (shoot rate %, collisions / step, steps to shoot).
-PAPER_TABLE_1 = {"only_qg": (46.7, 0.0232, 286.9),
-                 "sum": (33.2, 0.0129, 231.2),
-                 "switch": (39.2, 0.0102, 414.4),
-                 "learn": (46.7, 0.0042, 128.3)}
 PAPER_LABELS = {"only_qg": "only Q^g", "sum": "simple sum",
                 "switch": "switching", "learn": "learning",
                 "scratch": "ablation: learning from zeros"}
 METHOD_ORDER = tuple(coordination.COORDINATIONS)  # The registry's order: the paper's first.
-REFERENCE = "learn"
-ABLATION = "scratch"
-RESULTS_FORMAT = "mjsoccer-results"
-RESULTS_FORMAT_VERSION = 1
 METRIC_NAMES = {stats.SHOOT_RATE: "shoot rate (%)",
                 stats.COLLISIONS_PER_STEP: "collisions / step",
                 stats.STEPS_TO_SHOOT: "steps to shoot"}
-METRIC_DEFINITIONS = (
-    "Each figure is pooled over all evaluation trials of all training seeds: "
-    "shoot rate is the percentage of trials that ended with a goal, "
-    "collisions per step is the total number of control steps in which robot "
-    "and enemy touched divided by the total number of control steps (a ratio "
-    "estimator), and steps to shoot is the mean length, in control steps, of "
-    "the trials that ended with a goal.")
 METRIC_PLAIN = {stats.SHOOT_RATE: "shoot rate",
                 stats.COLLISIONS_PER_STEP: "collisions per step",
                 stats.STEPS_TO_SHOOT: "steps to shoot"}
@@ -57,104 +37,9 @@ NO_VALUE = "—"
 SECONDS_PER_MINUTE = 60.0
 SMALL_RATIO = 1e-3  # below this, ratios are written in scientific notation
 
-# Learning-curve point keys (the x axis and the plotted values).
-STEP_KEY = "step"
-MISSION_DISTANCE = "mission_distance"
-CURVE_COLORS = {"learn": "tab:blue", "scratch": "tab:orange",
-                "qg": "tab:green", "qr": "tab:red"}
-DESIGN_CURVE_COLORS = {"learn": "tab:cyan", "scratch": "tab:brown", "qg": "tab:purple"}
-"""The same tables learned on a memory design (``name@design``)."""
-BAND_ALPHA = 0.2
-FIGURE_DPI = 120
-PANEL_SIZE_INCHES = (5.5, 4.0)
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-
-# Learning curves: curve name -> training seed -> points, each a dict with
-# "step", "episodes" and the metrics ("shoot_rate" in %, None where absent).
-CurvePoints = Sequence[Mapping[str, Any]]
-Curves = Mapping[str, Mapping[int, CurvePoints]]
-
 
 # Files.
 
-_write_atomic = atomic.write_bytes
-
-
-def _json_default(value: Any) -> Any:
-  if isinstance(value, np.generic):
-    return value.item()
-  if isinstance(value, np.ndarray):
-    return value.tolist()
-  if isinstance(value, os.PathLike):
-    return os.fspath(value)
-  if dataclasses.is_dataclass(value) and not isinstance(value, type):
-    return dataclasses.asdict(value)
-  raise TypeError(f"{type(value).__name__} {value!r} is not JSON; pass plain "
-                  "numbers, strings, lists or dicts")
-
-
-def _check_summary(summary: Mapping[str, Mapping[str, Any]]) -> None:
-  required = (*stats.METRICS, "n_trials", "n_seeds")
-  for method, entry in summary.items():
-    missing = [key for key in required if key not in entry]
-    if missing:
-      raise ValueError(f"summary of {method!r} lacks {', '.join(missing)}; "
-                       "build it with stats.summarise")
-
-
-def write_results_json(path: str | os.PathLike,
-                       summary: Mapping[str, Mapping[str, Any]], *,
-                       args: Mapping[str, Any], versions: Mapping[str, Any],
-                       extra: Mapping[str, Any]) -> pathlib.Path:
-  """results.json: every method's metrics (mean, ci95), counts and context."""
-  _check_summary(summary)
-  document = {
-      "format": RESULTS_FORMAT,
-      "format_version": RESULTS_FORMAT_VERSION,
-      "methods": dict(summary),
-      "metric_definitions": METRIC_DEFINITIONS,
-      "intervals": stats.INTERVALS_PARAGRAPH,
-      "paper_table_1": {method: dict(zip(stats.METRICS, row))
-                        for method, row in PAPER_TABLE_1.items()},
-      "args": dict(args),
-      "versions": dict(versions),
-      "extra": dict(extra),
-  }
-  text = json.dumps(document, indent=2, allow_nan=False, default=_json_default)
-  return _write_atomic(path, (text + "\n").encode())
-
-
-# Paired comparisons.
-
-def comparisons(trials_by_method: Mapping[str, stats.TrialsBySeed],
-                reference: str = REFERENCE,
-                others: Sequence[str] | None = None, *,
-                n_bootstrap: int = stats.DEFAULT_N_BOOTSTRAP,
-                seed: int = stats.DEFAULT_BOOTSTRAP_SEED) -> dict[str, Any]:
-  """Paired differences reference - other for every metric (JSON types).
-
-  Returns ``{"reference", "n_bootstrap", "seed", "versus": {other: {metric:
-  {"difference", "ci95", "outcome"}}}}``; `others` defaults to every other
-  method. "outcome" is the reference against the other: "better", "worse",
-  "tied" (the CI includes 0) or "undefined".
-  """
-  if reference not in trials_by_method:
-    raise ValueError(f"unknown reference method {reference!r}; choose one "
-                     f"of: {', '.join(trials_by_method)}")
-  if others is None:
-    others = [m for m in trials_by_method if m != reference]
-  unknown = [m for m in others if m not in trials_by_method]
-  if unknown:
-    raise ValueError(f"unknown methods {unknown}; choose from: "
-                     f"{', '.join(trials_by_method)}")
-  versus = {}
-  for other in others:
-    differences = stats.paired_differences(
-        trials_by_method[reference], trials_by_method[other],
-        n_bootstrap=n_bootstrap, seed=seed)
-    versus[other] = {m: d.as_dict() for m, d in differences.items()}
-  return {"reference": reference, "n_bootstrap": int(n_bootstrap),
-          "seed": int(seed), "versus": versus}
 
 
 # Formatting.
@@ -552,7 +437,7 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
   ``extra_tables`` (another start distribution) gets its own table and
   discussion of the paper's claims.
   """
-  _check_summary(summary)
+  check_summary(summary)
   counts = sorted({(e["n_trials"], e["n_seeds"]) for e in summary.values()})
   count_text = "; ".join(f"{n} trials over {m} training seed"
                          f"{'s' if m != 1 else ''}" for n, m in counts)
@@ -585,7 +470,7 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
             *_scratch_section(summary, comparisons), "",
             *_paper_learn_section(summary), ""]
   for table in extra_tables:
-    _check_summary(table.summary)
+    check_summary(table.summary)
     lines += [*_table_section(f"Table 1 again, from {table.distribution}", table),
               "### Discussion of this table", "",
               *_ordering_section(table.summary, table.comparisons), "",
@@ -609,139 +494,4 @@ def write_results_md(path: str | os.PathLike,
   (``tables``: `render_results_md`'s distribution, references, extra_tables)."""
   text = render_results_md(summary, comparisons, args=args,
                            wall_time_s=wall_time_s, notes=notes, **tables)
-  return _write_atomic(path, text.encode())
-
-
-# Learning curves.
-
-@dataclasses.dataclass(frozen=True)
-class CurvePanel:
-  """One plot panel: a metric of some curves against training steps."""
-  title: str
-  metric: str  # a learning-curve point key
-  ylabel: str
-  names: tuple[str, ...]  # curve names, one line each
-  twin_metric: str | None = None  # drawn dashed on a right-hand axis
-  twin_ylabel: str = ""
-  lines: Mapping[str, float] = dataclasses.field(default_factory=dict)  # label -> level
-
-
-def _seed_series(points: CurvePoints,
-                 metric: str) -> tuple[np.ndarray, np.ndarray]:
-  kept = sorted((p[STEP_KEY], p[metric]) for p in points
-                if p.get(metric) is not None)
-  steps, values = zip(*kept) if kept else ((), ())
-  return np.asarray(steps, float), np.asarray(values, float)
-
-
-def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
-                metric: str, label: str, color: str, linestyle: str) -> bool:
-  """Mean over seeds on their common step range, min-max band; drew any?"""
-  series = [s for s in (_seed_series(p, metric) for p in by_seed.values())
-            if s[0].size]
-  if not series:
-    return False
-  start = max(steps[0] for steps, _ in series)
-  stop = min(steps[-1] for steps, _ in series)
-  if start > stop:  # no common range: draw the seeds one by one
-    for i, (steps, values) in enumerate(series):
-      axis.plot(steps, values, color=color, linestyle=linestyle,
-                label=label if i == 0 else None, alpha=0.7)
-    return True
-  grid = np.unique(np.concatenate([steps for steps, _ in series]))
-  grid = grid[(grid >= start) & (grid <= stop)]
-  values = np.stack([np.interp(grid, s, v) for s, v in series])
-  marker = "o" if grid.size == 1 else None
-  axis.plot(grid, values.mean(axis=0), color=color, linestyle=linestyle,
-            marker=marker, label=f"{label} (n={len(series)})")
-  if len(series) > 1:
-    axis.fill_between(grid, values.min(axis=0), values.max(axis=0),
-                      color=color, alpha=BAND_ALPHA, linewidth=0)
-  return True
-
-
-GREEDY_SUFFIX = " greedy"
-"""A table's greedy-test curve: drawn dash-dotted in its table's colour."""
-
-
-def _color(name: str, index: int) -> str:
-  table, design = name.split("@", 1) if "@" in name else (name, None)
-  colors = CURVE_COLORS if design is None else DESIGN_CURVE_COLORS
-  return colors.get(table, f"C{index % 10}")
-
-
-def plot_curves(path_png: str | os.PathLike,
-                curves: Curves,
-                panels: Sequence[CurvePanel]) -> pathlib.Path:
-  """A PNG with one panel per `CurvePanel`, side by side.
-
-  Each line is a curve's mean over seeds, interpolated onto the steps where
-  every seed has a value, with a shaded min-max band across seeds. Points
-  whose value is None are skipped; a panel without data says so.
-  """
-  if not panels:
-    raise ValueError("no panels to plot; pass at least one CurvePanel")
-  width, height = PANEL_SIZE_INCHES
-  figure = Figure(figsize=(width * len(panels), height), layout="constrained")
-  for axis, panel in zip(np.atleast_1d(figure.subplots(1, len(panels))),
-                         panels):
-    twin = axis.twinx() if panel.twin_metric else None
-    drawn = False
-    for i, name in enumerate(panel.names):
-      by_seed = curves.get(name, {})
-      base, greedy_curve = (name[:-len(GREEDY_SUFFIX)], True) if name.endswith(
-          GREEDY_SUFFIX) else (name, False)
-      drawn |= _draw_curve(axis, by_seed, panel.metric, name,
-                           _color(base, i), "-." if greedy_curve else "-")
-      if twin is not None:
-        drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
-                             f"{name} {panel.twin_ylabel}", _color(name, i),
-                             "--")
-    for j, (label, level) in enumerate(panel.lines.items()):
-      axis.axhline(level, color=f"C{(j + 5) % 10}", linestyle=":", linewidth=1.5,
-                   label=f"{label}: {level:.0f}")
-    axis.set(title=panel.title, xlabel="training control steps",
-             ylabel=panel.ylabel)
-    axis.grid(alpha=0.3)
-    if twin is not None:
-      twin.set_ylabel(panel.twin_ylabel)
-    if not drawn:
-      axis.text(0.5, 0.5, f"no data for {', '.join(panel.names)}",
-                ha="center", va="center", transform=axis.transAxes)
-      continue
-    handles, labels = axis.get_legend_handles_labels()
-    if twin is not None:
-      more_handles, more_labels = twin.get_legend_handles_labels()
-      handles, labels = handles + more_handles, labels + more_labels
-    axis.legend(handles, labels, loc="best", fontsize="small")
-  buffer = io.BytesIO()
-  figure.savefig(buffer, format="png", dpi=FIGURE_DPI)
-  return _write_atomic(path_png, buffer.getvalue())
-
-
-def plot_learning_curves(path_png: str | os.PathLike,
-                         curves: Curves, *,
-                         names: Sequence[str] = (REFERENCE, ABLATION)
-                         ) -> pathlib.Path:
-  """Shooting rate and collisions per step against training steps."""
-  names = tuple(names)
-  return plot_curves(path_png, curves, [
-      CurvePanel("Shooting rate", stats.SHOOT_RATE, "shooting rate (%)",
-                 names),
-      CurvePanel("Collisions with the enemy", stats.COLLISIONS_PER_STEP,
-                 "collisions / step", names)])
-
-
-def plot_behaviour_curves(path_png: str | os.PathLike,
-                          curves: Curves, *,
-                          shoot_names: Sequence[str] = ("qg",),
-                          avoid_name: str = "qr",
-                          reference_lines: Mapping[str, float] | None = None) -> pathlib.Path:
-  """Q^g: shooting rate and mission distance (twin axis), with reference
-  shoot rates as dotted lines; Q^r: collisions."""
-  return plot_curves(path_png, curves, [
-      CurvePanel("Shooting ($Q^g$)", stats.SHOOT_RATE, "shooting rate (%)",
-                 tuple(shoot_names), twin_metric=MISSION_DISTANCE,
-                 twin_ylabel="mission distance", lines=dict(reference_lines or {})),
-      CurvePanel("Avoiding ($Q^r$)", stats.COLLISIONS_PER_STEP,
-                 "collisions / step", (avoid_name,))])
+  return atomic.write_bytes(path, text.encode())
