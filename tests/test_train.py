@@ -21,7 +21,7 @@ from mjsoccer.recording import read_rrd_summary
 from mjsoccer.training import config
 from mjsoccer.training import factories
 from mjsoccer.training import jobs
-from mjsoccer.training import pipeline
+from mjsoccer.training import scheduler
 from mjsoccer.training import tables
 
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
@@ -166,7 +166,7 @@ def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
 
 KILLABLE = """
 import json, sys
-from mjsoccer.training import config, phases
+from mjsoccer.training import config, tables
 values = dict(config.QUICK_OVERRIDES, train_time_limit_steps=150, curve_interval=500,
               out=sys.argv[1], **json.loads(sys.argv[2]))
 tables.train_table(config.TrainArgs(preset="quick", **values), sys.argv[3], 0)
@@ -247,16 +247,15 @@ def test_killed_command_resumes_to_completion(tmp_path):
 
 
 def test_the_plan_records_samples_in_workers_after_their_tables():
-  from mjsoccer.training import pipeline
   args = config.TrainArgs(seeds=(3, 4))
-  jobs = pipeline.plan(args)
+  jobs = scheduler.plan(args)
   recorded = [job for job in jobs if job.kind == "samples"]
   assert [job.name for job in recorded] == list(args.methods)
   assert {job.seed for job in recorded} == {3}
   tables = {(job.name, job.seed) for job in jobs if job.kind == "table"}
   for job in recorded:
     assert job.needs and set(job.needs) <= tables
-  none = pipeline.plan(config.TrainArgs(seeds=(3,), sample_trials=0))
+  none = scheduler.plan(config.TrainArgs(seeds=(3,), sample_trials=0))
   assert not [job for job in none if job.kind == "samples"]
 
 
@@ -288,8 +287,8 @@ def test_a_table_without_greedy_tests_trains_past_the_greedy_interval(tmp_path):
 
 ORPHAN = """
 import os, sys
-from mjsoccer.training import pipeline
-pipeline.die_with_parent(parent_pid=int(sys.argv[1]))
+from mjsoccer.training import scheduler
+scheduler.die_with_parent(parent_pid=int(sys.argv[1]))
 print("working")
 """
 
@@ -303,7 +302,7 @@ def test_a_worker_whose_parent_died_before_it_started_exits():
   assert alive.returncode == 0 and alive.stdout.strip() == "working"
   orphan = subprocess.run([sys.executable, "-c", ORPHAN, str(parent + 1_000_000)],
                           capture_output=True, text=True, timeout=120)
-  assert orphan.returncode == pipeline.ORPHANED_EXIT and "working" not in orphan.stdout
+  assert orphan.returncode == scheduler.ORPHANED_EXIT and "working" not in orphan.stdout
 
 
 def test_an_interrupted_or_refused_command_says_how_to_go_on(capsys):
@@ -322,9 +321,8 @@ def test_an_interrupted_or_refused_command_says_how_to_go_on(capsys):
 
 
 def test_the_plan_learns_and_tests_each_state_design():
-  from mjsoccer.training import pipeline
   args = config.TrainArgs(seeds=(0,), states=("paper", "clock_near"), sample_trials=0)
-  jobs = pipeline.plan(args)
+  jobs = scheduler.plan(args)
   tables = {job.name: job for job in jobs if job.kind == "table"}
   assert set(tables) == {"qg", "qr", "learn", "scratch", "qg@clock_near", "learn@clock_near",
                          "scratch@clock_near"}  # Q^r is shared.

@@ -62,8 +62,8 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
   """
   if not specs:
     return
-  from mjsoccer.training import pipeline
-  pool = pipeline.worker_pool(workers)
+  from mjsoccer.training import scheduler
+  pool = scheduler.worker_pool(workers)
   futures = {pool.submit(execute_run, spec.args.to_json()): spec for spec in specs}
   try:
     failures = _Failures()
@@ -71,7 +71,7 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
       failures.done(futures[future], future.result, on_done)
     failures.raise_any()
   except BaseException:
-    pipeline.stop_workers(pool)  # Each run resumes from its last checkpoint.
+    scheduler.stop_workers(pool)  # Each run resumes from its last checkpoint.
     raise
   finally:
     pool.shutdown(wait=True, cancel_futures=True)

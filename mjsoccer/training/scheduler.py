@@ -1,0 +1,232 @@
+"""The run's job graph and its processes: which tables and tests a run needs
+(`plan`), each a resumable job; workers that run them in dependency order and
+die with their parent; the refusal of a folder made with other arguments."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import ctypes
+import dataclasses
+import multiprocessing
+import multiprocessing.managers
+import os
+import pathlib
+import queue
+import signal
+
+from tqdm import tqdm
+
+from mjsoccer import files
+from mjsoccer import run_folder
+from mjsoccer.learners import decisions
+from mjsoccer.training import evaluation
+from mjsoccer.training import jobs
+from mjsoccer.training import samples
+from mjsoccer.training import selfplay
+from mjsoccer.training import tables
+from mjsoccer.training.config import LEARNED_ENEMY
+from mjsoccer.training.config import TrainArgs
+
+# Arguments that may differ between a run and its resumption.
+_RESUMABLE_DIFFERENCES = {"out", "workers"}
+
+
+@dataclasses.dataclass(frozen=True)
+class Job:
+  kind: str  # "table", "eval", "gap" (the transfer-gap copy), "reference" or "samples"
+  name: str  # qg, qr, learn, scratch, a method, or a reference policy
+  seed: int
+  steps: int
+  needs: tuple[tuple[str, int], ...] = ()
+  test: str = "main"  # The test set of an eval, gap or reference job.
+  source: str | None = None  # A gap job's states: "rendered" or "projected".
+
+  @property
+  def id(self) -> str:
+    if self.kind == "table":
+      return f"{self.name}/seed{self.seed}"
+    if self.kind == "reference":
+      return f"reference/{self.test}/{self.name}"
+    if self.kind == "samples":
+      return f"samples/{self.name}"
+    kind = self.kind if self.source is None else f"{self.kind}_{self.source}"
+    return f"{kind}/{self.test}/{self.name}/seed{self.seed}"
+
+
+def _enemy_needs(args: TrainArgs, seed: int) -> tuple[tuple[str, int], ...]:
+  """The learned enemy's self-play, where the run's enemy is learned."""
+  return ((jobs.SELFPLAY_JOB, seed),) if args.enemy_mode == LEARNED_ENEMY else ()
+
+
+def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, int], ...]:
+  """The tables a method's policy of `seed` is built from (``method@design``:
+  that design's), and the enemy it plays."""
+  base, design = decisions.split_job(method)
+  tables = (((method, seed),) if base in args.learned_methods
+            else ((decisions.with_design("qg", design), seed), ("qr", seed)))
+  return tables + _enemy_needs(args, seed)
+
+
+def plan(args: TrainArgs) -> list[Job]:
+  """Every job of the run, in an order that respects their needs; the
+  shortest (the tests) come last, so the two workers finish together."""
+  jobs = []
+  for seed in args.seeds:
+    jobs.append(Job("table", "qg", seed, args.qg_steps))
+    jobs.append(Job("table", "qr", seed, args.qr_steps))
+  if args.enemy_mode == LEARNED_ENEMY:
+    for seed in args.seeds:
+      jobs.append(Job("table", jobs.SELFPLAY_JOB, seed,
+                      2 * args.selfplay_rounds * args.selfplay_steps,
+                      needs=(("qg", seed), ("qr", seed))))
+  for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
+    for seed in args.seeds:
+      jobs.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
+  for design in args.states:
+    for seed in args.seeds:
+      for method in args.learned_methods:
+        qg = decisions.with_design("qg", design)
+        jobs.append(Job("table", decisions.with_design(method, design), seed, args.coord_steps,
+                        needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
+  eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
+  for test in evaluation.tests_run(args):
+    for policy in args.reference_policies:
+      jobs.append(Job("reference", policy, 0, eval_steps, test=test,
+                      needs=_enemy_needs(args, args.seeds[0])))
+  if args.sample_trials:  # The report's recordings, in the workers.
+    for method in args.methods:
+      jobs.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
+                      needs=_method_needs(args, method, args.seeds[0])))
+  for seed in args.seeds:
+    for method in args.all_methods:
+      needs = _method_needs(args, method, seed)
+      for test in evaluation.tests_run(args):
+        jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
+      if method == evaluation.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
+        for source in ("rendered", "projected"):
+          jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
+                          needs=needs, test=evaluation.gap_test(args), source=source))
+  return jobs
+
+
+def die_with_parent(parent_pid: int | None = None) -> None:
+  """Worker initialiser: a worker must not outlive a killed parent (Linux).
+
+  A spawned worker runs this only after starting Python and importing
+  mjsoccer, seconds in which its parent may already have been killed;
+  given the parent's pid, a worker that finds itself orphaned exits.
+  """
+  try:
+    ctypes.CDLL("libc.so.6").prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+  except OSError:
+    pass
+  if parent_pid is not None and os.getppid() != parent_pid:
+    os._exit(ORPHANED_EXIT)  # The parent died before the line above could guard it.
+  signal.signal(signal.SIGINT, signal.SIG_IGN)  # The parent handles Ctrl-C.
+
+
+ORPHANED_EXIT = 3
+"""Exit status of a worker whose parent died before it started."""
+
+
+def worker_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
+  """``workers`` spawned processes that die with this one (`die_with_parent`)."""
+  return concurrent.futures.ProcessPoolExecutor(
+      max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+      initializer=die_with_parent, initargs=(os.getpid(),))
+
+
+def _run_job(args: TrainArgs, job: Job, updates) -> str:
+  def progress(steps, figures):
+    updates.put((job.id, steps, figures))
+  if job.kind == "table" and job.name == jobs.SELFPLAY_JOB:
+    selfplay.train_selfplay(args, job.seed, progress)
+  elif job.kind == "table":
+    tables.train_table(args, job.name, job.seed, progress)
+  elif job.kind == "reference":
+    evaluation.evaluate_reference(args, job.name, job.test, progress)
+  elif job.kind == "samples":
+    samples.record_samples(args, job.name, job.seed)
+  else:
+    evaluation.evaluate(args, job.name, job.seed, progress, test=job.test, gap_source=job.source)
+  return job.id
+
+
+def _done(args: TrainArgs, job: Job) -> bool:
+  if job.kind == "table":
+    return jobs.table_job_done(args.out, job.name, job.seed)
+  if job.kind == "reference":
+    return run_folder.reference_path(args.out, job.name, job.test).exists()
+  if job.kind == "samples":
+    return samples.recorded(args, job.name)
+  return run_folder.eval_path(args.out, job.name, job.seed, job.test, job.source).exists()
+
+
+def check_resumable(args: TrainArgs) -> None:
+  files.check_resumable(pathlib.Path(args.out) / "args.json", args.to_json(),
+                        _RESUMABLE_DIFFERENCES, "a run")
+
+
+def stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+  """Terminates a pool's worker processes now (their checkpoints stay)."""
+  for process in list(getattr(pool, "_processes", {}).values()):
+    process.terminate()
+
+
+def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
+  pending = [job for job in jobs if not _done(args, job)]
+  finished = {(job.name, job.seed) for job in jobs if job.kind == "table" and _done(args, job)}
+  if not pending:
+    return
+  # The progress queue's server process, which must die with this one too.
+  manager = multiprocessing.managers.SyncManager(ctx=multiprocessing.get_context("spawn"))
+  manager.start(die_with_parent, (os.getpid(),))
+  updates = manager.Queue()
+  total = sum(job.steps for job in pending)
+  bar = tqdm(total=total, desc="training and testing", unit="step", dynamic_ncols=True,
+             file=echo, mininterval=1.0, smoothing=0.05)
+  progress: dict[str, int] = {}
+  figures: dict[str, dict] = {}
+  running: dict[concurrent.futures.Future, Job] = {}
+  pool = worker_pool(args.workers)
+  try:
+    while pending or running:
+      for job in list(pending):
+        if len(running) >= args.workers:
+          break
+        if all(need in finished for need in job.needs):
+          pending.remove(job)
+          running[pool.submit(_run_job, args, job, updates)] = job
+      if not running:
+        raise RuntimeError(f"jobs {[j.id for j in pending]} wait on jobs that cannot run")
+      done, _ = concurrent.futures.wait(running, timeout=0.5,
+                                        return_when=concurrent.futures.FIRST_COMPLETED)
+      _drain(updates, progress, figures, bar)
+      for future in done:
+        job = running.pop(future)
+        future.result()  # Re-raises a worker's error here.
+        bar.update(max(job.steps - progress.get(job.id, 0), 0))
+        progress[job.id] = job.steps
+        if job.kind == "table":
+          finished.add((job.name, job.seed))
+        bar.write(f"done: {job.id} {figures.get(job.id, '')}", file=echo)
+      live = {job.id: figures.get(job.id, {}) for job in running.values()}
+      bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
+  except BaseException:
+    stop_workers(pool)  # The others' last checkpoints stay for a resume.
+    raise
+  finally:
+    pool.shutdown(wait=True, cancel_futures=True)
+    bar.close()
+    manager.shutdown()
+
+
+def _drain(updates, progress, figures, bar) -> None:
+  while True:
+    try:
+      job_id, steps, live = updates.get_nowait()
+    except queue.Empty:
+      return
+    bar.update(max(steps - progress.get(job_id, 0), 0))
+    progress[job_id] = max(steps, progress.get(job_id, 0))
+    figures[job_id] = live
