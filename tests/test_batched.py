@@ -11,7 +11,7 @@ import pytest
 
 from mjsoccer import paper
 from mjsoccer import tasks
-from mjsoccer.tasks import batched_bench
+from mjsoccer.bench import batched as batched_bench
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import soccer

@@ -10,8 +10,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from mjsoccer import bench
-from mjsoccer.tasks import batched_bench
+from mjsoccer.bench import batched as batched_bench
+from mjsoccer.bench import speed as bench
 from mjsoccer.tasks import model as names
 
 REPO = pathlib.Path(__file__).resolve().parents[1]

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from mjsoccer import perception
+from mjsoccer.bench.perception import time_perception
 from mjsoccer.perception import DEFAULT_THRESHOLDS
 from mjsoccer.perception import ColourThresholds
 from mjsoccer.perception import HSVRange
@@ -28,18 +29,17 @@ from mjsoccer.perception import save_thresholds
 from mjsoccer.perception import segment
 from mjsoccer.perception import state_label
 from mjsoccer.perception import states
-from mjsoccer.perception.bench_perception import BALL_RGB
-from mjsoccer.perception.bench_perception import DARKEST_SHADE
-from mjsoccer.perception.bench_perception import ENEMY_RGB
-from mjsoccer.perception.bench_perception import FLOOR_RGB
-from mjsoccer.perception.bench_perception import GOAL_RGB
-from mjsoccer.perception.bench_perception import WALL_RGB
-from mjsoccer.perception.bench_perception import representative_frame
-from mjsoccer.perception.bench_perception import time_perception
 from mjsoccer.perception.quantise import ENEMY_HEIGHT_M
 from mjsoccer.perception.quantise import post_height_ratio
 from mjsoccer.perception.quantise import sphere_angle_deg
 from mjsoccer.perception.quantise import upright_angle_deg
+from mjsoccer.perception.synthetic_frame import BALL_RGB
+from mjsoccer.perception.synthetic_frame import DARKEST_SHADE
+from mjsoccer.perception.synthetic_frame import ENEMY_RGB
+from mjsoccer.perception.synthetic_frame import FLOOR_RGB
+from mjsoccer.perception.synthetic_frame import GOAL_RGB
+from mjsoccer.perception.synthetic_frame import WALL_RGB
+from mjsoccer.perception.synthetic_frame import representative_frame
 
 REFERENCE_WIDTH, REFERENCE_HEIGHT = 160, 120
 FOV_DEG = 30.0

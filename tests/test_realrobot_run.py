@@ -17,7 +17,7 @@ from mjsoccer.learners import decisions
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import Perception
 from mjsoccer.perception import states
-from mjsoccer.perception.bench_perception import representative_frame
+from mjsoccer.perception.synthetic_frame import representative_frame
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import run as run_lib
 from mjsoccer.realrobot import video

@@ -46,7 +46,7 @@ from mjsoccer.paper import action_label
 from mjsoccer.perception import Perception
 from mjsoccer.perception import PerceptionConfig
 from mjsoccer.perception import load_thresholds
-from mjsoccer.perception.bench_perception import representative_frame
+from mjsoccer.perception.synthetic_frame import representative_frame
 from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
 from mjsoccer.realrobot import video

@@ -1,6 +1,6 @@
 """Speed of the batched physics against bare MuJoCo, in control steps per second.
 
-``python -m mjsoccer.tasks.batched_bench`` prints a JSON table for N in 64,
+``python -m mjsoccer.bench.batched`` prints a JSON table for N in 64,
 128 and 256 simulations. Every rate counts control steps (the model's substeps
 of 1/30 s: 5 of 1/150 s) summed over the simulations. Each measurement places the objects by
 `placement.random_placement` and drives the robots (and in the bare runs the

@@ -80,7 +80,7 @@ def _time_env(task: str, steps: int, width: int, height: int, seed: int,
 def _bare_model(task: str):
   import mujoco
 
-  from mjsoccer.tasks import batched_bench
+  from mjsoccer.bench import batched as batched_bench
   model = batched_bench.scene_model(task)
   return model, mujoco.MjData(model)
 
@@ -211,7 +211,7 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
 def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int = 128,
                 threads: int = 2, width: int = 80, height: int = 60, seed: int = 0) -> dict:
   """The batched simulator's measurements."""
-  from mjsoccer.tasks import batched_bench
+  from mjsoccer.bench import batched as batched_bench
   trainer_s = _time_trainer(task, steps, num_envs, threads, width, height, seed)
   bare_rate = batched_bench.bare_batch_steps_per_s(task, num_envs, threads, steps // 4)
   trainer_rate = 1 / trainer_s
@@ -233,7 +233,7 @@ def run(task: str = "shoot_avoid", steps: int = 2000, width: int | None = None,
         height: int | None = None, seed: int = 0, batched_steps: int = 100_000,
         num_envs: int = 128, threads: int = 2) -> dict:
   """Runs every measurement and returns the report as a dict."""
-  from mjsoccer.perception import bench_perception
+  from mjsoccer.bench import perception as bench_perception
   defaults = tasks.TaskOptions()
   width = width or defaults.image_width
   height = height or defaults.image_height
@@ -321,7 +321,7 @@ def main(argv=None) -> int:
   if args.compare_models is not None:
     import contextlib
 
-    from mjsoccer.tasks import batched_bench
+    from mjsoccer.bench import batched as batched_bench
     if args.rounds < 1 or args.steps < 10:
       parser.error("--rounds must be positive and --steps at least 10")
     with contextlib.ExitStack() as stack:
@@ -338,7 +338,7 @@ def main(argv=None) -> int:
   if args.sweep:
     if args.sweep_runs < 1:
       parser.error(f"--sweep-runs {args.sweep_runs} must be positive")
-    from mjsoccer.sweep import bench as sweep_bench
+    from mjsoccer.bench import sweep as sweep_bench
     print(json.dumps(sweep_bench.bench_sweep(args.sweep_runs), indent=2))
     return 0
   if args.steps < 10:
