@@ -30,6 +30,7 @@ GOAL_LOST_LEFT = states.GOAL_LOST_LEFT
 # Ground truth -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_ground_truth_scores_most_easy_missions():
   args = evaluate.EvaluateArgs(policy="ground_truth", trials=5, mission_distance=0.6,
                                time_limit_steps=400)
@@ -120,6 +121,7 @@ def test_orbit_policy_backs_off_turns_away_from_the_goal_passes_and_looks_back()
 # Command line -----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_evaluate_command_prints_the_rate_and_its_interval():
   command = [sys.executable, "-m", "mjsoccer.baselines.evaluate", "--policy", "state",
              "--trials", "2", "--time-limit-steps", "30"]
@@ -136,6 +138,7 @@ def test_evaluate_rejects_an_unknown_policy():
     evaluate.EvaluateArgs(policy="oracle")
 
 
+@pytest.mark.slow
 def test_reference_rows_run_every_policy_on_the_batched_common_trials(tmp_path):
   from mjsoccer import files
   from mjsoccer.training import config
@@ -166,6 +169,7 @@ def test_the_stochastic_shadow_draws_each_state_from_its_row():
     shadow.ShadowPolicy(np.full((319, 9), 0.5), np.random.default_rng(0))
 
 
+@pytest.mark.slow
 def test_a_shadow_fit_counts_the_orbit_policys_won_trials(tmp_path):
   from mjsoccer.baselines import shadow
   probabilities, figures = shadow.fit_shadow(trials=8, seed=3)

@@ -62,6 +62,7 @@ def _action_script(num_envs, steps, seed, openings=()):
   return script
 
 
+@pytest.mark.slow
 def test_trajectories_and_events_match_the_single_env():
   """Collision, goal and wandering scenes in one batch, static enemies, 300 steps."""
   scenes = [COLLISION, GOAL, WANDER]
@@ -103,6 +104,7 @@ def test_trajectories_and_events_match_the_single_env():
   assert running == [True, False, True]  # The goal ended the second trial.
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", ["shoot", "avoid"])
 def test_tasks_without_ball_or_enemy_match_the_single_env(task):
   kind = soccer.TASK_KINDS[task]
@@ -123,6 +125,7 @@ def test_tasks_without_ball_or_enemy_match_the_single_env(task):
         np.testing.assert_allclose(sims.poses()[name][i], env.physics.pose(name), atol=POSE_TOLERANCE)
 
 
+@pytest.mark.slow
 def test_paper_enemy_of_a_batch_of_one_matches_the_single_env():
   """The same draws from the same seed: the chase and the random moves agree."""
   poses = {"robot": (0.0, -0.5, 0.0), "enemy": (0.0, 0.3, -math.pi / 2)}  # In its view.

@@ -82,6 +82,7 @@ def test_each_task_gives_its_own_state_spaces(task, spaces):
   assert set(result.states) == spaces and result.goal.shape == (2,)
 
 
+@pytest.mark.slow
 def test_runner_trains_on_the_batch_and_counts_every_step():
   env = BatchedVectorEnv("shoot", 8, seed=1)
   outcomes = []
@@ -96,6 +97,7 @@ def test_runner_trains_on_the_batch_and_counts_every_step():
   assert all(o.steps <= 50 for o in outcomes)
 
 
+@pytest.mark.slow
 def test_perceiving_only_the_running_scenes_changes_no_state_or_memory():
   """Stepping projects only the running scenes and a trial start only the
   started ones; perceiving every scene instead would give the same states

@@ -65,11 +65,13 @@ def _goals(enemy_mode: str, act, trials: int = 40) -> int:
   return sum(o.success for o in outcomes)
 
 
+@pytest.mark.slow
 def test_the_keeper_scores_no_own_goals_against_a_robot_that_stands_still():
   # The old keeper, driving through the ball to its guard point, scored 18 of 40.
   assert _goals("goalkeeper", lambda poses, i: paper.STOP_ACTION) == 0
 
 
+@pytest.mark.slow
 def test_the_keeper_stops_shots_that_a_static_enemy_lets_in():
   def shooter(poses, i):
     return ground_truth.ground_truth_action(tuple(poses[names.ROBOT][i]),

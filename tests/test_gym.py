@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 from mjsoccer import gym_envs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gym_id", list(gym_envs.GYM_IDS))
 def test_check_env_passes_with_warnings_as_errors(gym_id):
   env = gym.make(gym_id, time_limit_steps=30)
@@ -52,6 +53,7 @@ def test_render_gives_the_overhead_view():
     "import gymnasium as gym, mjsoccer; gym.make('mjsoccer/ShootAvoid-v0', time_limit_steps=5)",
     "import gymnasium as gym; gym.make('mjsoccer.gym_envs:mjsoccer/ShootAvoid-v0')",
 ])
+@pytest.mark.slow
 def test_gym_ids_work_with_and_without_the_module_prefix(code):
   import subprocess
   import sys

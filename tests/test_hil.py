@@ -44,6 +44,7 @@ def loaded(tmp_path_factory):
   return policy_lib.load_policy(policy=path)
 
 
+@pytest.mark.slow
 def test_hil_trials_match_the_simulator_trial_for_trial(loaded):
   setup = bench_hil.TrialSetup(task="shoot_avoid", trials=N_TRIALS,
                                time_limit_steps=TRIAL_STEPS)
@@ -65,6 +66,7 @@ def result_line(printed, name):
   return line.split("success:")[1].strip()
 
 
+@pytest.mark.slow
 def test_the_bench_reports_rates_latency_and_stop_times(loaded, tmp_path,
                                                         capsys):
   out = tmp_path / "bench.json"
@@ -113,6 +115,7 @@ def test_wilson_and_mcnemar_figures():
   assert stats.two_proportion_p(5, 10, 5, 10) == 1.0
 
 
+@pytest.mark.slow
 def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
   """Two processes: the emulator, and the run command reading its stream."""
   process = subprocess.Popen(
@@ -142,6 +145,7 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
     process.wait(10)
 
 
+@pytest.mark.slow
 def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path):
   """The host keeps the design's memory from its frames and actions as the simulator does."""
   path = tmp_path / "qg@clock_near.npz"

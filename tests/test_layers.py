@@ -101,6 +101,7 @@ def test_the_check_sees_an_upward_import(tmp_path, source, target):
   assert FLOOR[_room(target_module)] > FLOOR[source]
 
 
+@pytest.mark.slow
 def test_the_robots_control_loop_loads_without_mujoco():
   import subprocess
   import sys

@@ -20,6 +20,7 @@ def wheel(tmp_path_factory):
   return path
 
 
+@pytest.mark.slow
 def test_wheel_contains_the_models_and_default_thresholds(wheel):
   names = set(zipfile.ZipFile(wheel).namelist())
   assert "mjsoccer/models/field.xml" in names
@@ -27,6 +28,7 @@ def test_wheel_contains_the_models_and_default_thresholds(wheel):
   assert "mjsoccer/perception/default_thresholds.json" in names
 
 
+@pytest.mark.slow
 def test_tasks_load_their_models_from_the_unpacked_wheel(wheel, tmp_path):
   zipfile.ZipFile(wheel).extractall(tmp_path / "site")
   script = (

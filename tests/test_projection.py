@@ -272,6 +272,7 @@ def test_batch_reset_rejects_a_side_that_is_not_one():
 
 # ------------------------------------------------------------ agreement --
 
+@pytest.mark.slow
 def test_projected_states_agree_with_rendered_ones():
   scenes = agreement.measure_scenes(AGREEMENT_SCENES, seed=1)
   trajectories = agreement.measure_trajectories(AGREEMENT_STEPS, seed=1,

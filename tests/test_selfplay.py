@@ -151,6 +151,7 @@ def _copy_modules(modules, out):
         (modules / "qtables" / f"{name}_seed0.npz").read_bytes())
 
 
+@pytest.mark.slow
 def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path):
   _copy_modules(modules, tmp_path)
   args = _args(tmp_path)
@@ -174,6 +175,7 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
   assert factories.batched_env_for(args, "avoid", 2, 0, 0).enemy_mode == "paper"
 
 
+@pytest.mark.slow
 def test_the_enemy_learns_that_the_robots_goals_cost_it(tmp_path):
   args = _args(tmp_path, selfplay_steps=3000)
   q_enemy = np.zeros((N_C, paper.NUM_ACTIONS))
@@ -183,6 +185,7 @@ def test_the_enemy_learns_that_the_robots_goals_cost_it(tmp_path):
   assert q_enemy.min() < 0  # Eq. 4 in place: -3 per goal, backed up.
 
 
+@pytest.mark.slow
 def test_interrupted_self_play_resumes_at_its_last_half(modules, tmp_path, monkeypatch):
   for name in ("reference", "interrupted"):
     _copy_modules(modules, tmp_path / name)

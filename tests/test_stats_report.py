@@ -432,6 +432,7 @@ def _assert_png(path):
   assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
 
 
+@pytest.mark.slow
 def test_plots_are_valid_pngs(tmp_path):
   rng = np.random.default_rng(0)
   curves = {name: {s: _curve(rng, 10 + s, 10_000 + 500 * s, name == "qg")

@@ -16,6 +16,8 @@ from mjsoccer.sweep import config
 from mjsoccer.sweep import grid
 from mjsoccer.sweep import table
 
+pytestmark = pytest.mark.slow  # Real commands and tiny runs, each seconds to a minute.
+
 TINY = ["--preset", "tiny"]
 
 

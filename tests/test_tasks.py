@@ -221,6 +221,7 @@ def test_collision_is_reported_with_reward_minus_one():
   assert collided[0] == (0, 0.0)  # 0.32 m apart at the start.
 
 
+@pytest.mark.slow
 def test_static_enemy_stays_and_goalkeeper_guards_the_goal():
   env = tasks.load("shoot_avoid", seed=0, enemy_mode="static")
   env.reset()

@@ -24,6 +24,8 @@ from mjsoccer.training import jobs
 from mjsoccer.training import scheduler
 from mjsoccer.training import tables
 
+pytestmark = pytest.mark.slow  # Real commands and tiny runs, each seconds to a minute.
+
 TINY = ["--preset", "quick", "--qg-steps", "1200", "--qr-steps", "600", "--coord-steps", "800",
         "--eval-trials", "2", "--time-limit-steps", "80", "--train-time-limit-steps", "80",
         "--curve-interval", "400", "--checkpoint-interval", "400", "--n-bootstrap", "200"]

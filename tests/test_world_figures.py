@@ -67,6 +67,7 @@ def test_driving_into_a_still_ball_pushes_it_as_before():
   assert push.ball_travel_m > push.robot_travel_m  # Pushed ahead, then rolled on.
 
 
+@pytest.mark.slow
 def test_a_chase_of_a_minute_neither_sinks_nor_gains_energy():
   episode = figures.random_episode(figures.make_physics("shoot_avoid"), seconds=60.0)
   assert episode.warnings == 0
@@ -185,7 +186,7 @@ def test_a_touch_of_one_substep_is_not_lost():
   assert single.tolist() == batched.tolist() == [True, False, False]
 
 
-@pytest.mark.slow
+@pytest.mark.rates
 @pytest.mark.parametrize("policy", [
     "ground_truth", "state",
     pytest.param("state_memoryless", marks=pytest.mark.xfail(
