@@ -14,6 +14,7 @@ from mjsoccer import paper
 from mjsoccer import stats
 from mjsoccer.hil import bench_hil
 from mjsoccer.hil import emulator as emulator_lib
+from mjsoccer.hil import trials as hil_trials_lib
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
 from mjsoccer.realrobot import policy as policy_lib
@@ -46,10 +47,10 @@ def loaded(tmp_path_factory):
 
 @pytest.mark.slow
 def test_hil_trials_match_the_simulator_trial_for_trial(loaded):
-  setup = bench_hil.TrialSetup(task="shoot_avoid", trials=N_TRIALS,
+  setup = hil_trials_lib.TrialSetup(task="shoot_avoid", trials=N_TRIALS,
                                time_limit_steps=TRIAL_STEPS)
-  simulated = bench_hil.simulate_trials(loaded, setup)
-  hil = bench_hil.hil_trials(loaded, setup)
+  simulated = hil_trials_lib.simulate_trials(loaded, setup)
+  hil = hil_trials_lib.hil_trials(loaded, setup)
   assert hil.stop_reasons == ["stopped"] * N_TRIALS
   assert [(r.success, r.steps, r.collisions) for r in hil.reports] == [
       (o.success, o.steps, o.collisions) for o in simulated]
@@ -155,13 +156,13 @@ def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path
   loaded = policy_lib.load_policy(policy=path)
   assert loaded.method == "only_qg@clock_near" and loaded.design == "clock_near"
   assert loaded.record_space_name == "g@clock_near"
-  setup = bench_hil.TrialSetup(task="shoot_avoid", trials=2, time_limit_steps=90)
-  simulated = bench_hil.simulate_trials(loaded, setup)
-  hil = bench_hil.hil_trials(loaded, setup)
+  setup = hil_trials_lib.TrialSetup(task="shoot_avoid", trials=2, time_limit_steps=90)
+  simulated = hil_trials_lib.simulate_trials(loaded, setup)
+  hil = hil_trials_lib.hil_trials(loaded, setup)
   assert [(r.success, r.steps, r.collisions) for r in hil.reports] == [
       (o.success, o.steps, o.collisions) for o in simulated]
   paper_policy = policy_lib.load_policy(policy=_paper_table(tmp_path, values[::2]))
-  assert [(o.steps, o.decisions) for o in bench_hil.simulate_trials(paper_policy, setup)] != [
+  assert [(o.steps, o.decisions) for o in hil_trials_lib.simulate_trials(paper_policy, setup)] != [
       (o.steps, o.decisions) for o in simulated]  # The memory changed what it did.
 
 

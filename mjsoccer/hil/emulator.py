@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import http.server
 import queue
 import sys
 import threading
@@ -46,12 +45,13 @@ from collections.abc import Callable
 from collections.abc import Sequence
 from typing import Any
 
-import cv2
 import numpy as np
 from dm_control.rl import control
 
 from mjsoccer import paper
 from mjsoccer.checks import check_choice
+from mjsoccer.hil.camera_stream import FRAME_TIMEOUT_S
+from mjsoccer.hil.camera_stream import CameraStream
 from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
@@ -64,11 +64,7 @@ from mjsoccer.training.config import TrainArgs
 DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
 DRAIN_FEEDS = 2  # Firmware polls that must finish after a lock-step read.
 DRAIN_TIMEOUT_S = 2.0  # Only a starved firmware thread takes this long.
-FRAME_TIMEOUT_S = 0.5  # Real time: a read waits this long for a new frame.
 MAX_LAG_STEPS = 3  # Real time: further behind than this, skip ahead.
-STREAM_PATH = "/camera.mjpg"
-JPEG_QUALITY = 95
-BOUNDARY = "mjsoccerframe"
 SIM_CALL_TIMEOUT_S = 10.0
 CLOSE_PORT_TIMEOUT_S = 10.0  # A starved firmware thread may take a while.
 STOP = np.int32(paper.STOP_ACTION)
@@ -490,57 +486,6 @@ class EmulatorCamera:
 
 
 # --- Camera stream for another process -----------------------------------------
-
-
-class CameraStream:
-  """Serves the emulator's camera as MJPEG over HTTP (real time only)."""
-
-  def __init__(self, emulator: RobotEmulator, port: int = 0,
-               host: str = "127.0.0.1"):
-    emulator_ref = emulator
-
-    class Handler(http.server.BaseHTTPRequestHandler):
-
-      def do_GET(self):  # pylint: disable=invalid-name
-        if self.path != STREAM_PATH:
-          self.send_error(404, f"the camera is at {STREAM_PATH}")
-          return
-        self.send_response(200)
-        self.send_header("Content-Type",
-                         f"multipart/x-mixed-replace; boundary={BOUNDARY}")
-        self.end_headers()
-        seq = 0
-        try:
-          while not emulator_ref.closed:
-            frame, seq = emulator_ref.newest_frame(seq, FRAME_TIMEOUT_S)
-            if frame is None:
-              continue
-            ok, jpeg = cv2.imencode(".jpg", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR),
-                                    [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-            if not ok:
-              continue
-            self.wfile.write(
-                f"--{BOUNDARY}\r\nContent-Type: image/jpeg\r\n"
-                f"Content-Length: {len(jpeg)}\r\n\r\n".encode() + jpeg.tobytes()
-                + b"\r\n")
-        except (BrokenPipeError, ConnectionResetError):
-          pass
-
-      def log_message(self, *args):  # Quiet.
-        pass
-
-    self._server = http.server.ThreadingHTTPServer((host, port), Handler)
-    self._server.daemon_threads = True
-    self.url = (f"http://{host}:{self._server.server_address[1]}"
-                f"{STREAM_PATH}")
-    self._thread = threading.Thread(target=self._server.serve_forever,
-                                    name="CameraStream", daemon=True)
-    self._thread.start()
-
-  def close(self) -> None:
-    self._server.shutdown()
-    self._server.server_close()
-    self._thread.join()
 
 
 # --- Command line --------------------------------------------------------------
