@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 
@@ -81,3 +82,24 @@ def run_resumable(prog: str, job, resume_note: str = "") -> int:
     print(f"{prog}: error: {error}", file=sys.stderr)
     return 2
   return 0
+
+
+def _number_list(text: str, kind, name: str) -> tuple:
+  try:
+    values = tuple(kind(part) for part in text.split(",") if part.strip())
+  except ValueError:
+    raise argparse.ArgumentTypeError(
+        f"{text!r} is not a comma list of {name}s (e.g. 1,2,3)") from None
+  if not values:
+    raise argparse.ArgumentTypeError(f"{text!r} is empty; give a comma list of {name}s")
+  return values
+
+
+def int_list(text: str) -> tuple[int, ...]:
+  """An argparse type: "10,30,60" -> (10, 30, 60)."""
+  return _number_list(text, int, "integer")
+
+
+def float_list(text: str) -> tuple[float, ...]:
+  """An argparse type: "0.3,0.6" -> (0.3, 0.6)."""
+  return _number_list(text, float, "number")

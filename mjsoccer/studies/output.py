@@ -1,0 +1,39 @@
+"""Where a study writes: ``docs/results/<study>/`` (relative to the folder it
+runs in, the repository root), or ``--out``; one results.json, atomically."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+from mjsoccer import files
+from mjsoccer.stats import wilson_interval
+
+RESULTS_ROOT = pathlib.Path("docs") / "results"
+
+
+def parser(study: str, description: str) -> argparse.ArgumentParser:
+  """A study's argument parser, with its ``--out``."""
+  result = argparse.ArgumentParser(prog=f"python -m mjsoccer.studies.{study}",
+                                   description=description,
+                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  result.add_argument("--out", default=str(RESULTS_ROOT / study),
+                      help="folder for results.json (default: %(default)s)")
+  return result
+
+
+def rate(goals: int, trials: int) -> dict:
+  """A shooting rate in % with its Wilson 95 % interval."""
+  interval = wilson_interval(goals, trials)
+  return dict(goals=goals, trials=trials, rate=round(100 * interval.rate, 1),
+              ci95=[round(100 * interval.low, 1), round(100 * interval.high, 1)])
+
+
+def write(out, results: dict, name: str = "results.json") -> pathlib.Path:
+  """``out/<name>``; also printed, for a reader at the terminal."""
+  path = files.write_json_atomic(pathlib.Path(out) / name, results)
+  json.dump(results, sys.stdout, indent=1)
+  print(f"\nwritten: {path}")
+  return path

@@ -1,0 +1,57 @@
+"""Each study runs end to end at a tiny size and writes its results file."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mjsoccer.studies import dyna_qg
+from mjsoccer.studies import easy_distance
+from mjsoccer.studies import hold_cap
+from mjsoccer.studies import mission_distances
+
+
+def _results(folder, name="results.json"):
+  return json.loads((folder / name).read_text())
+
+
+@pytest.mark.slow
+def test_hold_cap_tests_the_table_at_each_cap_and_start(tmp_path):
+  assert hold_cap.main(["--caps", "5,30", "--trials", "4", "--num-envs", "4",
+                        "--out", str(tmp_path)]) == 0
+  rows = _results(tmp_path)["rows"]
+  assert [(row["cap"], row["start"]) for row in rows] == [
+      (5, "random"), (5, "easy 0.6 m"), (30, "random"), (30, "easy 0.6 m")]
+  assert all(row["trials"] == 4 and 0 <= row["goals"] <= 4 for row in rows)
+
+
+def test_a_bad_list_is_refused_with_its_value(capsys):
+  with pytest.raises(SystemExit):
+    hold_cap.main(["--caps", "ten"])
+  assert "'ten' is not a comma list of integers" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_dyna_qg_learns_tests_and_reports_the_curve(tmp_path):
+  assert dyna_qg.main(["--work", str(tmp_path / "run"), "--planning-sweeps", "1",
+                       "--planning-interval", "200", "--qg-steps", "3000",
+                       "--greedy-interval", "1500", "--test-trials", "1",
+                       "--out", str(tmp_path)]) == 0
+  result = _results(tmp_path, "sweeps1.json")
+  assert result["planning_sweeps"] == 1 and result["greedy_curve"]
+  assert result["rendered_random_starts"]["trials"] == 1
+  # The learned table serves the next study as a run folder.
+  assert easy_distance.main(["--run", str(tmp_path / "run"), "--seeds", "0",
+                             "--distances", "0.3", "--trials", "2",
+                             "--out", str(tmp_path / "easy")]) == 0
+  assert [row["distance"] for row in _results(tmp_path / "easy")["rows"]] == [0.3]
+
+
+def test_mission_distances_rates_each_policy_and_a_given_table(tmp_path):
+  table = tmp_path / "q.npz"
+  np.savez(table, q=np.random.default_rng(0).normal(size=(319, 9)))
+  assert mission_distances.main(["--distances", "0.6", "--trials", "2", "--table", str(table),
+                                 "--out", str(tmp_path)]) == 0
+  [row] = _results(tmp_path)["rows"]
+  assert set(row) == {"distance", "orbit", "shadow", "memoryless", "table"}
+  assert all(0.0 <= row[p] <= 100.0 for p in ("orbit", "shadow", "memoryless", "table"))
