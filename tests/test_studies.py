@@ -5,10 +5,16 @@ import json
 import numpy as np
 import pytest
 
+from mjsoccer import run_folder
+from mjsoccer.learners import qtable_io
+from mjsoccer.perception import states
 from mjsoccer.studies import dyna_qg
 from mjsoccer.studies import easy_distance
 from mjsoccer.studies import hold_cap
 from mjsoccer.studies import mission_distances
+from mjsoccer.studies import soft_sum_temperature
+from mjsoccer.studies import w_learning_winners
+from mjsoccer.training import config
 
 
 def _results(folder, name="results.json"):
@@ -55,3 +61,39 @@ def test_mission_distances_rates_each_policy_and_a_given_table(tmp_path):
   [row] = _results(tmp_path)["rows"]
   assert set(row) == {"distance", "orbit", "shadow", "memoryless", "table"}
   assert all(0.0 <= row[p] <= 100.0 for p in ("orbit", "shadow", "memoryless", "table"))
+
+
+def _run_folder(folder, tables):
+  """A run folder holding random tables {name: (space, kind, columns)} of seed 0."""
+  rng = np.random.default_rng(3)
+  run_folder.qtables_dir(folder).mkdir(parents=True)
+  (folder / "args.json").write_text(json.dumps(config.TrainArgs(seeds=(0,)).to_json()))
+  for name, (space, kind, columns) in tables.items():
+    qtable_io.save_qtable(run_folder.qtable_path(folder, name, 0),
+                          rng.normal(size=(states.STATE_SPACE_SIZES[space], columns)),
+                          space=space, kind=kind, hyperparameters={}, seed=0)
+  return folder
+
+
+@pytest.mark.slow
+def test_soft_sum_temperature_tests_each_set_and_temperature(tmp_path):
+  run = _run_folder(tmp_path / "run", {"qg": ("g", qtable_io.KIND_Q, 9),
+                                       "qr": ("r", qtable_io.KIND_Q, 9)})
+  assert soft_sum_temperature.main(["--run", str(run), "--trials", "2", "--temperatures", "0,0.1",
+                                    "--out", str(tmp_path)]) == 0
+  rows = _results(tmp_path)["rows"]
+  assert [(row["test"], row["temperature"]) for row in rows] == [
+      ("easy", 0.0), ("easy", 0.1), ("main", 0.0), ("main", 0.1)]
+  assert all(row["trials"] == 2 for row in rows)
+
+
+def test_w_learning_winners_reads_every_seed_and_refuses_a_run_without_tables(tmp_path, capsys):
+  run = _run_folder(tmp_path / "run", {"w_learning_wg": ("g", qtable_io.KIND_W, 1),
+                                       "w_learning_wr": ("r", qtable_io.KIND_W, 1)})
+  assert w_learning_winners.main(["--runs", str(run), "--out", str(tmp_path)]) == 0
+  [row] = _results(tmp_path)["rows"]
+  assert row["seed"] == 0 and 0.0 <= row["r_chooses"] <= 1.0
+  assert len(row["r_chooses_by_s_r"]) == states.N_STATES_R
+  with pytest.raises(SystemExit):
+    w_learning_winners.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path)])
+  assert "has no W-learning tables" in capsys.readouterr().err
