@@ -11,6 +11,8 @@ from mjsoccer.perception import states
 from mjsoccer.studies import dyna_qg
 from mjsoccer.studies import easy_distance
 from mjsoccer.studies import hold_cap
+from mjsoccer.studies import mc_improvement
+from mjsoccer.studies import mc_policy_iteration
 from mjsoccer.studies import mission_distances
 from mjsoccer.studies import soft_sum_temperature
 from mjsoccer.studies import w_learning_winners
@@ -97,3 +99,35 @@ def test_w_learning_winners_reads_every_seed_and_refuses_a_run_without_tables(tm
   with pytest.raises(SystemExit):
     w_learning_winners.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path)])
   assert "has no W-learning tables" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_mc_improvement_collects_returns_and_tests_both_tables(tmp_path):
+  assert mc_improvement.main(["--steps", "600", "--seeds", "0", "--test-trials", "2",
+                              "--num-envs", "4", "--out", str(tmp_path)]) == 0
+  result = _results(tmp_path)
+  assert set(result["tests"]) == {"table", "mc_improved"}
+  assert all(row["trials"] == 2 for row in result["tests"].values())
+  assert 0 <= result["states_changed"] <= states.N_STATES_G
+
+
+def test_the_mc_improvement_keeps_the_table_where_a_pair_was_rarely_tried():
+  from mjsoccer.baselines import state_policy
+  sums = np.zeros((states.N_STATES_G, 9))
+  counts = np.zeros_like(sums)
+  counts[5, 2] = mc_improvement.MIN_COUNT  # Tried often enough, and the best there.
+  sums[5, 2] = 10.0
+  counts[6, 3] = mc_improvement.MIN_COUNT - 1  # Too rarely.
+  sums[6, 3] = 100.0
+  improved = mc_improvement.improved_table(sums, counts)
+  table = state_policy.memoryless_table()
+  assert improved[5] == 2 and improved[6] == table[6]
+  assert (np.delete(improved, 5) == np.delete(table, 5)).all()
+
+
+@pytest.mark.slow
+def test_mc_policy_iteration_reports_each_iteration(tmp_path):
+  assert mc_policy_iteration.main(["--iterations", "2", "--trials", "2",
+                                   "--out", str(tmp_path)]) == 0
+  rows = _results(tmp_path, "tau0.05_eta0.5.json")["rows"]
+  assert [row["iteration"] for row in rows] == [0, 1] and all(row["trials"] == 2 for row in rows)
