@@ -13,8 +13,10 @@ from mjsoccer.studies import easy_distance
 from mjsoccer.studies import hold_cap
 from mjsoccer.studies import mc_improvement
 from mjsoccer.studies import mc_policy_iteration
+from mjsoccer.studies import memory_projection
 from mjsoccer.studies import mission_distances
 from mjsoccer.studies import soft_sum_temperature
+from mjsoccer.studies import stochastic_policies
 from mjsoccer.studies import w_learning_winners
 from mjsoccer.training import config
 
@@ -131,3 +133,34 @@ def test_mc_policy_iteration_reports_each_iteration(tmp_path):
                                    "--out", str(tmp_path)]) == 0
   rows = _results(tmp_path, "tau0.05_eta0.5.json")["rows"]
   assert [row["iteration"] for row in rows] == [0, 1] and all(row["trials"] == 2 for row in rows)
+
+
+@pytest.mark.slow
+def test_memory_projection_tests_four_policies_per_variant(tmp_path):
+  assert memory_projection.main(["--variants", "default,goal_front_0.30", "--fit-trials", "2",
+                                 "--test-trials", "2", "--out", str(tmp_path)]) == 0
+  rows = _results(tmp_path)["rows"]
+  assert [row["variant"] for row in rows] == ["default"] * 4 + ["goal_front_0.30"] * 4
+  assert rows[3]["policy"] == "projected orbit (memoryless)" and "states_used" in rows[3]
+
+
+def test_memory_projection_refuses_an_unknown_variant(capsys):
+  with pytest.raises(SystemExit):
+    memory_projection.main(["--variants", "default,ball_huge"])
+  assert "unknown variant 'ball_huge'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_stochastic_policies_rates_a_runs_tables_greedy_and_by_eq6(tmp_path):
+  run = _run_folder(tmp_path / "run", {"qg": ("g", qtable_io.KIND_Q, 9)})
+  assert stochastic_policies.main(["--run", str(run), "--seeds", "0", "--trials", "2",
+                                   "--parts", "q", "--out", str(tmp_path)]) == 0
+  policies = [row["policy"] for row in _results(tmp_path)["rows"]]
+  assert policies == ["Q^g seed 0, greedy"] + [
+      f"Q^g seed 0, eq. 6, T={t}" for t in stochastic_policies.TEMPERATURES]
+
+
+def test_stochastic_policies_needs_a_run_for_the_q_part(capsys):
+  with pytest.raises(SystemExit):
+    stochastic_policies.main(["--parts", "q"])
+  assert "give --run RUN_DIR" in capsys.readouterr().err
