@@ -10,6 +10,8 @@ from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
 from mjsoccer.studies import dyna_qg
 from mjsoccer.studies import easy_distance
+from mjsoccer.studies import failure_episodes
+from mjsoccer.studies import goalkeeper_probe
 from mjsoccer.studies import hold_cap
 from mjsoccer.studies import mc_improvement
 from mjsoccer.studies import mc_policy_iteration
@@ -67,11 +69,11 @@ def test_mission_distances_rates_each_policy_and_a_given_table(tmp_path):
   assert all(0.0 <= row[p] <= 100.0 for p in ("orbit", "shadow", "memoryless", "table"))
 
 
-def _run_folder(folder, tables):
+def _run_folder(folder, tables, **args):
   """A run folder holding random tables {name: (space, kind, columns)} of seed 0."""
   rng = np.random.default_rng(3)
   run_folder.qtables_dir(folder).mkdir(parents=True)
-  (folder / "args.json").write_text(json.dumps(config.TrainArgs(seeds=(0,)).to_json()))
+  (folder / "args.json").write_text(json.dumps(config.TrainArgs(seeds=(0,), **args).to_json()))
   for name, (space, kind, columns) in tables.items():
     qtable_io.save_qtable(run_folder.qtable_path(folder, name, 0),
                           rng.normal(size=(states.STATE_SPACE_SIZES[space], columns)),
@@ -164,3 +166,31 @@ def test_stochastic_policies_needs_a_run_for_the_q_part(capsys):
   with pytest.raises(SystemExit):
     stochastic_policies.main(["--parts", "q"])
   assert "give --run RUN_DIR" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_goalkeeper_probe_tests_each_method_against_each_enemy(tmp_path):
+  run = _run_folder(tmp_path / "run", {"qg": ("g", qtable_io.KIND_Q, 9)}, eval_trials=2,
+                    time_limit_steps=200)
+  assert goalkeeper_probe.main(["--run", str(run), "--methods", "still,only_qg",
+                                "--enemies", "goalkeeper,static", "--out", str(tmp_path)]) == 0
+  rows = _results(tmp_path)["rows"]
+  assert [(row["method"], row["enemy"]) for row in rows] == [
+      ("still", "goalkeeper"), ("still", "static"), ("only_qg", "goalkeeper"),
+      ("only_qg", "static")]
+  assert all("keeper_in_place_share" in row for row in rows if row["enemy"] == "goalkeeper")
+
+
+@pytest.mark.slow
+def test_failure_episodes_screens_the_trials_and_writes_its_index(tmp_path, capsys):
+  run = _run_folder(tmp_path / "run", {"qg": ("g", qtable_io.KIND_Q, 9),
+                                       "qr": ("r", qtable_io.KIND_Q, 9)},
+                    eval_trials=2, time_limit_steps=60)
+  assert failure_episodes.main(["--run", str(run), "--methods", "sum", "--trials", "2",
+                                "--out", str(tmp_path / "episodes")]) == 0
+  recorded = json.loads((tmp_path / "episodes" / "episodes.json").read_text())
+  for episode in recorded:  # Each kept one: sum missed where only_qg shot, on camera.
+    assert not episode["success"] and episode["contrast"]["success"]
+  with pytest.raises(SystemExit):
+    failure_episodes.main(["--run", str(run), "--methods", "magic", "--out", str(tmp_path)])
+  assert "lacks methods ['magic']" in capsys.readouterr().err

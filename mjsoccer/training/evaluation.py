@@ -50,10 +50,11 @@ def trial_seed(eval_seed: int, trial: int) -> list[int]:
 
 def tie_breaking_rng(eval_seed: int, trial: int, seed: int) -> np.random.Generator:
   """The generator that breaks a policy's ties in test trial `trial` of `seed`."""
-  return np.random.default_rng([eval_seed, trial, seed, _TIE_SALT])
+  return np.random.default_rng([eval_seed, trial, seed, TIE_SALT])
 
 
-_TIE_SALT = 7
+TIE_SALT = 7
+"""Salts the test seeds of the tie-breaking and enemy streams."""
 
 
 def decide(policy, rng):
@@ -124,7 +125,7 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
     rng = tie_breaking_rng(args.eval_seed, trial, seed)
     return lambda g, r, c, poses: policy.act(g, r, c, rng)
   return run_batched_trials(args, decision_space(method), chooser, trials, distance,
-                            env_seed=[args.eval_seed, seed, _TIE_SALT], table_seed=seed,
+                            env_seed=[args.eval_seed, seed, TIE_SALT], table_seed=seed,
                             design=split_job(method)[1])
 
 
@@ -224,7 +225,7 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
       policy = make(tie_breaking_rng(args.eval_seed, trial, 0))
       return lambda g, r, c, poses: policy(g)
   outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
-                                env_seed=[args.eval_seed, _TIE_SALT], max_hold_steps=hold)
+                                env_seed=[args.eval_seed, TIE_SALT], max_hold_steps=hold)
   files.write_json_atomic(path, outcomes)
   if progress is not None:
     progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})

@@ -1,10 +1,10 @@
 """Recorded episodes of the situations where `sum` and `switch` fail.
 
-    python docs/experiments/failure_episodes.py RUN_DIR OUT_DIR [--per-method 2]
-        [--methods sum,switch] [--contrast only_qg] [--seeds 0] [--trials 60]
-        [--test easy]
+  python -m mjsoccer.studies.failure_episodes --run RUN_DIR [--out OUT_DIR] \
+      [--per-method 2] [--methods sum,switch] [--contrast only_qg] [--seeds 0] \
+      [--trials 60] [--test easy]
 
-RUN_DIR is a finished `python -m mjsoccer.train` run with `sum`, `switch`
+``--run`` is a finished `python -m mjsoccer.train` run with `sum`, `switch`
 and `only_qg` among its methods, and the test screened (``--test``: "easy",
 the easy-mission test, or "main", which the compare sweep's runs start from
 easy missions). Its test
@@ -17,31 +17,31 @@ easy trials it fails while the contrast (`--contrast`, default `only_qg`)
 shoots, longest contact first. Each candidate is then replayed with the camera; the first
 ``--per-method`` whose rendered replays agree (the method fails, the
 contrast shoots) are written with the contrast's replay beside them, as
-``OUT_DIR/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (15 s from shortly
+``<out>/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (15 s from shortly
 before the longest contact, or from the start; view a .rrd with
-``python -m mjsoccer.replay FILE``), and ``OUT_DIR/episodes.json`` says what
+``python -m mjsoccer.replay FILE``), and ``<out>/episodes.json`` says what
 happened in each: steps, goal, collision steps, the longest contact, and the
 projected screening's outcome.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
-import os
 import pathlib
 
-os.environ.setdefault("MUJOCO_GL", "egl")
-
+from mjsoccer import atomic
+from mjsoccer import paper
 from mjsoccer.learners import decisions
-from mjsoccer.recording import record_episode, write_episode_video  # noqa: E402
-from mjsoccer.tasks import CONTROL_TIMESTEP  # noqa: E402
+from mjsoccer.recording import record_episode
+from mjsoccer.recording import write_episode_video
 from mjsoccer.rollout import episodes
-from mjsoccer.training import evaluation, factories, samples  # noqa: E402
-from mjsoccer.training.config import TrainArgs  # noqa: E402
+from mjsoccer.studies import output
+from mjsoccer.training import evaluation
+from mjsoccer.training import factories
+from mjsoccer.training import samples
+from mjsoccer.training.config import TrainArgs
 
-TEST = "easy"  # Set from --test.
 MAX_CANDIDATES = 8  # Rendered replays tried per method.
 WINDOW_STEPS = 450  # Recorded: 15 s around the longest contact (the whole trial if shorter).
 LEAD_STEPS = 150  # ... starting this long before it.
@@ -51,10 +51,10 @@ def _longest_contact(trial: dict) -> int:
   return max(trial.get("contact_lengths") or [0])
 
 
-def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dict:
+def _projected_trial(args: TrainArgs, test: str, method: str, seed: int, trial: int) -> dict:
   """Test trial ``trial`` in the dm_control env with projected states."""
   env = factories.make_env(args, "shoot_avoid", seed=0, training=False, state_source="projected")
-  env.task.mission_distance = evaluation.test_distance(args, TEST)
+  env.task.mission_distance = evaluation.test_distance(args, test)
   env.task.reseed(evaluation.trial_seed(args.eval_seed, trial))
   outcome = episodes.run_trial(
       env, key=decisions.DECISION_SPACES[method],
@@ -64,15 +64,15 @@ def _projected_trial(args: TrainArgs, method: str, seed: int, trial: int) -> dic
   return dataclasses.asdict(outcome)
 
 
-def candidates(args: TrainArgs, method: str, contrast: str, seeds,
+def candidates(args: TrainArgs, test: str, method: str, contrast: str, seeds,
                trials: int) -> list[tuple[int, int, dict]]:
   """(seed, trial, projected record): ``method`` failed and ``contrast`` shot,
   longest contact first."""
   found = []
   for seed in seeds:
     for trial in range(trials):
-      mine = _projected_trial(args, method, seed, trial)
-      if not mine["success"] and _projected_trial(args, contrast, seed, trial)["success"]:
+      mine = _projected_trial(args, test, method, seed, trial)
+      if not mine["success"] and _projected_trial(args, test, contrast, seed, trial)["success"]:
         found.append((seed, trial, mine))
   return sorted(found, key=lambda c: (-_longest_contact(c[2]), c[0], c[1]))
 
@@ -93,9 +93,9 @@ def _window(records) -> tuple[int, int]:
   return start, min(len(records), start + WINDOW_STEPS)
 
 
-def _write(out: pathlib.Path, name: str, method: str, seed: int, trial: int,
-           window: tuple[int, int] | None = None):
-  records, outcome = samples.trial_records(ARGS, method, seed, trial, test=TEST)
+def _write(args: TrainArgs, test: str, out: pathlib.Path, name: str, method: str, seed: int,
+           trial: int, window: tuple[int, int] | None = None):
+  records, outcome = samples.trial_records(args, method, seed, trial, test=test)
   start, end = _window(records) if window is None else window
   summary = dict(method=method, seed=seed, trial=trial, success=outcome.success,
                  steps=outcome.steps, collisions=outcome.collisions,
@@ -103,42 +103,40 @@ def _write(out: pathlib.Path, name: str, method: str, seed: int, trial: int,
                  recorded_steps=[start, min(end, len(records))])
   record_episode(out / f"{name}.rrd", records[start:end], recording_name=f"mjsoccer {name}",
                  metadata=summary)
-  write_episode_video(out / f"{name}.mp4", records[start:end], fps=round(1 / CONTROL_TIMESTEP))
+  write_episode_video(out / f"{name}.mp4", records[start:end], fps=round(1 / paper.CONTROL_TIMESTEP))
   return summary
 
 
-def main(argv=None) -> None:
-  global ARGS, TEST
-  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  parser.add_argument("run_dir")
-  parser.add_argument("out_dir")
-  parser.add_argument("--per-method", type=int, default=2)
+def main(argv=None) -> int:
+  parser = output.parser("failure_episodes", __doc__)
+  parser.add_argument("--run", required=True, help="a finished run folder (args.json, qtables/)")
+  parser.add_argument("--per-method", type=int, default=2, help="episodes kept per method")
   parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
   parser.add_argument("--trials", type=int, default=60, help="test trials screened per seed")
-  parser.add_argument("--test", default=TEST, choices=evaluation.TESTS, help="the test screened")
+  parser.add_argument("--test", default="easy", choices=evaluation.TESTS, help="the test screened")
   parser.add_argument("--methods", default="sum,switch", help="the methods whose failures to find")
   parser.add_argument("--contrast", default="only_qg",
                       help="the method that must shoot in the same trial")
   options = parser.parse_args(argv)
-  ARGS = TrainArgs.from_json(json.loads((pathlib.Path(options.run_dir) / "args.json").read_text()))
-  ARGS = TrainArgs.from_json(ARGS.to_json() | dict(out=options.run_dir))
-  methods, contrast_method = options.methods.split(","), options.contrast
-  TEST = options.test
-  missing = [m for m in methods + [contrast_method] if m not in ARGS.methods]
+  args = TrainArgs.from_json(json.loads((pathlib.Path(options.run) / "args.json").read_text()))
+  args = TrainArgs.from_json(args.to_json() | dict(out=options.run))
+  methods, contrast_method, test = options.methods.split(","), options.contrast, options.test
+  missing = [m for m in methods + [contrast_method] if m not in args.methods]
   seeds = [int(s) for s in options.seeds.split(",")]
-  if missing or TEST not in evaluation.tests_run(ARGS) or not set(seeds) <= set(ARGS.seeds):
-    raise SystemExit(f"{options.run_dir} lacks methods {missing}, the {TEST} test or seeds "
-                     f"{seeds}; train it with --method only_qg,sum,switch,...")
-  out = pathlib.Path(options.out_dir)
+  if missing or test not in evaluation.tests_run(args) or not set(seeds) <= set(args.seeds):
+    parser.error(f"{options.run} lacks methods {missing}, the {test} test or seeds "
+                 f"{seeds}; train it with --method only_qg,sum,switch,...")
+  out = pathlib.Path(options.out)
   out.mkdir(parents=True, exist_ok=True)
   recorded = []
   for method in methods:
     kept = 0
-    found = candidates(ARGS, method, contrast_method, seeds, options.trials)
+    found = candidates(args, test, method, contrast_method, seeds, options.trials)
     for seed, trial, projected in found[:MAX_CANDIDATES]:
       names = [f"{m}_seed{seed}_trial{trial}" for m in (method, contrast_method)]
-      summary = _write(out, names[0], method, seed, trial)
-      contrast = _write(out, names[1], contrast_method, seed, trial, window=(0, WINDOW_STEPS))
+      summary = _write(args, test, out, names[0], method, seed, trial)
+      contrast = _write(args, test, out, names[1], contrast_method, seed, trial,
+                        window=(0, WINDOW_STEPS))
       if summary["success"] or not contrast["success"]:  # The camera saw it otherwise.
         for name in names:
           for suffix in (".rrd", ".mp4"):
@@ -156,8 +154,10 @@ def main(argv=None) -> None:
   earlier = json.loads(index.read_text()) if index.exists() else []
   keys = {(e["method"], e["seed"], e["trial"]) for e in recorded}
   recorded = [e for e in earlier if (e["method"], e["seed"], e["trial"]) not in keys] + recorded
-  index.write_text(json.dumps(recorded, indent=1) + "\n")
+  atomic.write_bytes(index, (json.dumps(recorded, indent=1) + "\n").encode())
+  print(f"written: {index} ({len(recorded)} episodes)")
+  return 0
 
 
 if __name__ == "__main__":
-  main()
+  raise SystemExit(main())

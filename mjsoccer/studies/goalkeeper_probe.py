@@ -1,8 +1,8 @@
 """How strong is the goalkeeper? One run's methods against each scripted enemy.
 
-    python docs/experiments/goalkeeper_probe.py RUN_DIR [METHOD ...] [--enemies=E1,E2]
+  python -m mjsoccer.studies.goalkeeper_probe --run RUN_DIR [--methods M1,M2] [--enemies E1,E2]
 
-RUN_DIR is a finished run (its args.json and qtables/). Each method
+``--run`` is a finished run (its args.json and qtables/). Each method
 (default: only_qg, sum, soft_sum, gm_sarsa; ``still`` is a robot that always
 stops, a control for goals the enemy scores itself) is tested with the run's tables on
 the run's own easy-mission placements (the same trials, the same ties) against
@@ -12,7 +12,7 @@ true poses at every decision: the share of decisions at which the keeper
 stands within `IN_PLACE` of its guard point (on the line from the goal's
 centre to the ball), and, for the goals, where the keeper was at the robot's
 last decision before the ball went in; for every enemy, where the robot and
-the ball were at the last decision of the trials that missed. Prints one JSON line per (seed,
+the ball were at the last decision of the trials that missed. One row per (seed,
 method, enemy).
 """
 
@@ -20,15 +20,16 @@ from __future__ import annotations
 
 import json
 import pathlib
-import sys
 
 import numpy as np
 
-from mjsoccer.learners import decisions as decision_keys
 from mjsoccer import paper
+from mjsoccer.learners import decisions as decision_keys
+from mjsoccer.studies import output
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
-from mjsoccer.training import config, evaluation
+from mjsoccer.training import config
+from mjsoccer.training import evaluation
 
 ENEMIES = ("goalkeeper", "paper", "static")
 DEFAULT_METHODS = ("still", "only_qg", "sum", "soft_sum", "gm_sarsa")
@@ -40,6 +41,8 @@ class _Still:
 
   def act(self, g, r, c, rng) -> int:
     return paper.STOP_ACTION
+
+
 IN_PLACE = 0.10  # metres from the guard point
 
 
@@ -66,10 +69,10 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
       return policy.act(g, r, c, rng)
     return act
 
+  key = decision_keys.DECISION_SPACES["only_qg" if method == STILL else method]
   outcomes = evaluation.run_batched_trials(
-      args, decision_keys.DECISION_SPACES["only_qg" if method == STILL else method], chooser, args.eval_trials,
-      evaluation.test_distance(args, "main"), env_seed=[args.eval_seed, seed, evaluation._TIE_SALT],
-      table_seed=seed)
+      args, key, chooser, args.eval_trials, evaluation.test_distance(args, "main"),
+      env_seed=[args.eval_seed, seed, evaluation.TIE_SALT], table_seed=seed)
   goals = [t for t, o in enumerate(outcomes) if o["success"]]
   steps = sum(o["steps"] for o in outcomes)
   record = dict(seed=seed, method=method, enemy=args.enemy_mode, trials=len(outcomes),
@@ -95,21 +98,28 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
   return record
 
 
-def main(argv: list[str]) -> None:
-  if not argv:
-    raise SystemExit(__doc__)
-  run_dir = pathlib.Path(argv[0])
-  options = [a for a in argv[1:] if a.startswith("--enemies=")]
-  enemies = tuple(options[-1].split("=", 1)[1].split(",")) if options else ENEMIES
-  methods = tuple(a for a in argv[1:] if a not in options) or DEFAULT_METHODS
+def main(argv=None) -> int:
+  parser = output.parser("goalkeeper_probe", __doc__)
+  parser.add_argument("--run", required=True, help="a finished run folder (args.json, qtables/)")
+  parser.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+                      help="comma list of the run's methods, and still")
+  parser.add_argument("--enemies", default=",".join(ENEMIES), help="comma list of: "
+                      + ", ".join(ENEMIES))
+  options = parser.parse_args(argv)
+  run_dir = pathlib.Path(options.run)
+  if not (run_dir / "args.json").exists():
+    parser.error(f"{run_dir} has no args.json; give the folder of a finished run")
   args = config.TrainArgs.from_json(json.loads((run_dir / "args.json").read_text()))
+  rows = []
   for seed in args.seeds:
-    for method in methods:
-      for enemy in enemies:
+    for method in options.methods.split(","):
+      for enemy in options.enemies.split(","):
         probed = config.TrainArgs.from_json(args.to_json() | dict(out=str(run_dir),
                                                                   enemy_mode=enemy))
-        print(json.dumps(probe(probed, method, seed)), flush=True)
+        rows.append(probe(probed, method, seed))
+  output.write(options.out, dict(run=options.run, rows=rows))
+  return 0
 
 
 if __name__ == "__main__":
-  main(sys.argv[1:])
+  raise SystemExit(main())
