@@ -8,6 +8,7 @@ import pytest
 from mjsoccer import run_folder
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
+from mjsoccer.studies import boltzmann_sarsa
 from mjsoccer.studies import dyna_qg
 from mjsoccer.studies import easy_distance
 from mjsoccer.studies import failure_episodes
@@ -194,3 +195,19 @@ def test_failure_episodes_screens_the_trials_and_writes_its_index(tmp_path, caps
   with pytest.raises(SystemExit):
     failure_episodes.main(["--run", str(run), "--methods", "magic", "--out", str(tmp_path)])
   assert "lacks methods ['magic']" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_boltzmann_sarsa_learns_tests_and_saves_a_table_mission_distances_reads(tmp_path):
+  assert boltzmann_sarsa.main([
+      "--steps", "400", "--eval-every", "200", "--alpha", "0.1", "--gamma", "0.99",
+      "--trace-lambda", "0.9", "--temperature", "0.05", "--num-envs", "4", "--eval-trials", "2",
+      "--time-limit", "100", "--out", str(tmp_path)]) == 0
+  name = "sarsa_expected_zero_lem_0.05_0"
+  rows = _results(tmp_path, f"{name}.json")["rows"]
+  assert [row["steps"] >= 0 for row in rows] == [True] * 3 and rows[-1]["steps"] >= 400
+  table = np.load(tmp_path / f"{name}.npz")["q"]
+  assert table.shape == (states.N_STATES_G, 9) and np.abs(table).sum() > 0  # It learned.
+  assert mission_distances.main(["--distances", "0.6", "--trials", "1", "--table",
+                                 str(tmp_path / f"{name}.npz"), "--temperature", "0.05",
+                                 "--out", str(tmp_path / "md")]) == 0
