@@ -18,6 +18,7 @@ from mjsoccer.studies import mc_improvement
 from mjsoccer.studies import mc_policy_iteration
 from mjsoccer.studies import memory_projection
 from mjsoccer.studies import mission_distances
+from mjsoccer.studies import policy_gradient
 from mjsoccer.studies import soft_sum_temperature
 from mjsoccer.studies import stochastic_policies
 from mjsoccer.studies import w_learning_winners
@@ -211,3 +212,17 @@ def test_boltzmann_sarsa_learns_tests_and_saves_a_table_mission_distances_reads(
   assert mission_distances.main(["--distances", "0.6", "--trials", "1", "--table",
                                  str(tmp_path / f"{name}.npz"), "--temperature", "0.05",
                                  "--out", str(tmp_path / "md")]) == 0
+
+
+@pytest.mark.slow
+def test_policy_gradient_learns_and_saves_its_policy(tmp_path):
+  mode = "natural"
+  assert policy_gradient.main([
+      "--steps", "400", "--eval-every", "200", "--alpha", "0.05", "--beta", "0.05",
+      "--gamma", "0.998", "--mode", mode, "--init", "hand", "--num-envs", "4",
+      "--eval-trials", "2", "--time-limit", "100", "--out", str(tmp_path)]) == 0
+  name = f"pg_{mode}_lem_0"
+  rows = _results(tmp_path, f"{name}.json")["rows"]
+  assert len(rows) == 3 and rows[-1]["steps"] >= 400
+  saved = np.load(tmp_path / f"{name}.npz")
+  assert saved["theta"].shape == saved["q"].shape == (states.N_STATES_G, 9)

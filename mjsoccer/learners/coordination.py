@@ -262,7 +262,7 @@ class MinWorstPolicy(CoordinatedPolicy):
 
 
 DEFAULT_SOFT_SUM_TEMPERATURE = 0.1
-"""Chosen on held-out placements (docs/experiments/soft_sum_temperature.py)."""
+"""Chosen on held-out placements (python -m mjsoccer.studies.soft_sum_temperature)."""
 
 
 @dataclasses.dataclass(frozen=True)
