@@ -12,6 +12,7 @@ import pytest
 
 from mjsoccer import paper
 from mjsoccer import tasks
+from mjsoccer.hil.trials import wait_until
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
 from mjsoccer.learners import qtable_io
@@ -30,7 +31,6 @@ from mjsoccer.training import evaluation
 
 SIZE = (80, 60)
 HYPER = {"image_size": list(SIZE), "max_hold_steps": 30}
-POLL_S = 0.002
 PORT_LOST_DEADLINE_S = 0.5  # The run must stop this soon after the port goes.
 WATCHDOG_S = 0.2  # LinkConfig's default watchdog, which the host configures.
 ZERO_WITHIN_S = 2.0  # The 200 ms watchdog, with room for a loaded machine.
@@ -320,13 +320,6 @@ def test_the_command_refuses_a_mismatched_policy(tables, capsys):
   assert "--port is required" in capsys.readouterr().err
 
 
-def _wait_until(condition, timeout_s):
-  start = time.monotonic()
-  while not condition():
-    if time.monotonic() - start > timeout_s:
-      return None
-    time.sleep(POLL_S)
-  return time.monotonic()
 
 
 @pytest.fixture
@@ -349,9 +342,9 @@ def test_a_lost_camera_stops_the_robot_at_once(tables, robot):
     assert report.exit_code == 3
     assert "ended after 10 good frames" in report.message
     # It was driving (the firmware thread may still be reading the pty).
-    assert _wait_until(lambda: (60, 60) in commands, STOP_DEADLINE_S) is not None, commands
+    assert wait_until(lambda: (60, 60) in commands, STOP_DEADLINE_S) is not None, commands
     # Well before the 2 s watchdog: the STOP did it.
-    assert _wait_until(lambda: firmware.motor_values == (0, 0),
+    assert wait_until(lambda: firmware.motor_values == (0, 0),
                        STOP_DEADLINE_S) is not None, firmware.motor_values
     assert link.is_open and link.command == (0, 0)
 
@@ -378,10 +371,10 @@ def test_a_vanished_port_stops_the_run_within_half_a_second(tables, robot):
   thread = threading.Thread(target=drive, daemon=True)
   thread.start()
   try:
-    assert _wait_until(lambda: firmware.motor_values == (60, 60), 2.0)
+    assert wait_until(lambda: firmware.motor_values == (60, 60), 2.0)
     pulled = time.monotonic()
     firmware.close_port()
-    zero = _wait_until(lambda: firmware.motor_values == (0, 0), ZERO_WITHIN_S)
+    zero = wait_until(lambda: firmware.motor_values == (0, 0), ZERO_WITHIN_S)
     thread.join(2.0)
   finally:
     link.close()
