@@ -6,12 +6,10 @@ from __future__ import annotations
 
 import http.server
 import threading
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import cv2
-
-if TYPE_CHECKING:
-  from mjsoccer.hil.emulator import RobotEmulator
+import numpy as np
 
 STREAM_PATH = "/camera.mjpg"
 JPEG_QUALITY = 95
@@ -19,10 +17,20 @@ BOUNDARY = "mjsoccerframe"
 FRAME_TIMEOUT_S = 0.5  # Real time: a read waits this long for a new frame.
 
 
+class Frames(Protocol):
+  """What the stream serves from (a `RobotEmulator`)."""
+
+  @property
+  def closed(self) -> bool: ...
+
+  def newest_frame(self, after_seq: int, timeout_s: float) -> tuple[np.ndarray | None, int]:
+    """The newest frame after ``after_seq`` and its number (None after the timeout)."""
+
+
 class CameraStream:
   """Serves the emulator's camera as MJPEG over HTTP (real time only)."""
 
-  def __init__(self, emulator: RobotEmulator, port: int = 0,
+  def __init__(self, emulator: Frames, port: int = 0,
                host: str = "127.0.0.1"):
     emulator_ref = emulator
 
