@@ -266,29 +266,29 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   main = tables["main"]
   shown = [design_tables[key] for key in design_tables]  # results.md: per design, per test.
   curves = _curves(args)
-  plots = []
+  written = []  # The plots' file names.
   if args.learned_methods:
     names = [n for m in args.learned_methods for n in (m, m + GREEDY_SUFFIX) if n in curves]
     plots.plot_learning_curves(out / "learning_curves.png", curves, names=names)
-    plots.append("learning_curves.png")
+    written.append("learning_curves.png")
   reference_lines = _reference_lines(tables["main"])
   shoot_names = [n for d in args.states
                  for n in (decisions.with_design("qg", d), decisions.with_design("qg", d) + GREEDY_SUFFIX)
                  if n in curves]
   plots.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
                                reference_lines=reference_lines)
-  plots.append("behaviour_curves.png")
+  written.append("behaviour_curves.png")
   recorded = []
   for method in args.methods:  # Written by the samples jobs.
     recorded += samples.sample_paths(args, method)
   selfplay_curves = selfplay.read_curves(args) if args.enemy_mode == LEARNED_ENEMY else {}
   if selfplay_curves:
     selfplay.plot_curves(out / "selfplay_curves.png", selfplay_curves)
-    plots.append("selfplay_curves.png")
+    written.append("selfplay_curves.png")
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
   extra = dict(wall_time_s=round(wall_time_s, 1), training_cost=training_cost(args),
-               comparisons=main.comparisons, plots=plots,
+               comparisons=main.comparisons, plots=written,
                design_comparisons={d: {t: design_tables[(t, d)].comparisons for t in records}
                                    for d in args.memory_designs} or None,
                transfer_gap=gap, collision_measures=collisions,
