@@ -8,7 +8,9 @@ import pytest
 from mjsoccer import run_folder
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
+from mjsoccer.studies import agreement
 from mjsoccer.studies import boltzmann_sarsa
+from mjsoccer.studies import ceiling
 from mjsoccer.studies import dyna_qg
 from mjsoccer.studies import easy_distance
 from mjsoccer.studies import failure_episodes
@@ -16,11 +18,13 @@ from mjsoccer.studies import goalkeeper_probe
 from mjsoccer.studies import hold_cap
 from mjsoccer.studies import mc_improvement
 from mjsoccer.studies import mc_policy_iteration
+from mjsoccer.studies import memory_designs
 from mjsoccer.studies import memory_projection
 from mjsoccer.studies import mission_distances
 from mjsoccer.studies import policy_gradient
 from mjsoccer.studies import soft_sum_temperature
 from mjsoccer.studies import stochastic_policies
+from mjsoccer.studies import table_search
 from mjsoccer.studies import w_learning_winners
 from mjsoccer.training import config
 
@@ -226,3 +230,40 @@ def test_policy_gradient_learns_and_saves_its_policy(tmp_path):
   assert len(rows) == 3 and rows[-1]["steps"] >= 400
   saved = np.load(tmp_path / f"{name}.npz")
   assert saved["theta"].shape == saved["q"].shape == (states.N_STATES_G, 9)
+
+
+@pytest.mark.slow
+def test_ceiling_collects_solves_and_tests_a_round(tmp_path):
+  assert ceiling.main(["--out", str(tmp_path), "--rounds", "1", "--steps-per-round", "800",
+                       "--workers", "1", "--num-envs", "4", "--batched-test-trials", "2",
+                       "--rendered-test-trials", "1", "--collect-time-limit-steps", "100",
+                       "--test-time-limit-steps", "100"]) == 0
+  [entry] = json.loads((tmp_path / "ceiling.json").read_text())["rounds"]
+  assert entry["test"] and (tmp_path / "q_round0.npz").exists()
+
+
+@pytest.mark.slow
+def test_table_search_tries_candidates_and_tests_the_winner(tmp_path):
+  assert table_search.main(["--out", str(tmp_path), "--generations", "1", "--search-trials", "2",
+                            "--test-trials", "2", "--rendered-test-trials", "1",
+                            "--time-limit-steps", "60"]) == 0
+  search = json.loads((tmp_path / "search.json").read_text())
+  assert len(search["history"]) >= 1 and 0 <= search["best_goals"] <= 2 and search["test"]
+  assert (tmp_path / "best_table.npz").exists()
+
+
+@pytest.mark.slow
+def test_memory_designs_reports_states_and_the_ceiling_proxy(tmp_path):
+  assert memory_designs.main(["--designs", "paper,clock", "--fit-trials", "2", "--test-trials", "2",
+                              "--qg-steps", "0", "--out", str(tmp_path)]) == 0
+  designs = _results(tmp_path)["designs"]
+  assert designs["paper"]["n_states_g"] == states.N_STATES_G
+  assert designs["clock"]["n_states_g"] == 2 * states.N_STATES_G
+  assert all(0 <= row["orbit_proxy"]["goals"] <= 2 for row in designs.values())
+
+
+@pytest.mark.slow
+def test_agreement_compares_still_scenes_and_trajectories(tmp_path):
+  assert agreement.main(["--scenes", "4", "--trajectory-steps", "10", "--designs", "clock",
+                         "--out", str(tmp_path)]) == 0
+  assert _results(tmp_path)

@@ -153,16 +153,16 @@ SIM_BUDGETS = {
 @pytest.mark.parametrize("sim", list(SIM_BUDGETS))
 def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
   budget = dict(SIM_BUDGETS[sim], qg_steps=SIM_BUDGETS[sim]["qg_steps"] // 2)
-  tables = []
+  learned = []
   for name in ("a", "b"):
     args = _args(tmp_path / name, **budget)
     tables.train_table(args, "qg", 0)
-    tables.append(qtable_io.load_qtable(run_folder.qtable_path(args.out, "qg", 0)).values)
-  np.testing.assert_array_equal(tables[0], tables[1])
-  assert np.abs(tables[0]).sum() > 0  # It learned something.
+    learned.append(qtable_io.load_qtable(run_folder.qtable_path(args.out, "qg", 0)).values)
+  np.testing.assert_array_equal(learned[0], learned[1])
+  assert np.abs(learned[0]).sum() > 0  # It learned something.
   other = _args(tmp_path / "c", **budget)
   tables.train_table(other, "qg", 1)
-  assert not np.array_equal(tables[0], qtable_io.load_qtable(
+  assert not np.array_equal(learned[0], qtable_io.load_qtable(
       run_folder.qtable_path(other.out, "qg", 1)).values)
 
 

@@ -22,10 +22,8 @@ how (e.g. ``goal orientation front|left``: rendered "front", projected
 
 from __future__ import annotations
 
-import argparse
 import collections
 import dataclasses
-import json
 import math
 
 import numpy as np
@@ -33,6 +31,7 @@ import numpy as np
 from mjsoccer import perception
 from mjsoccer.perception import memory
 from mjsoccer.perception import states
+from mjsoccer.studies import output
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
@@ -298,8 +297,8 @@ def report(scenes: Tally, trajectories: Tally) -> dict:
           "confusion": table}
 
 
-def main(argv=None) -> None:
-  parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv=None) -> int:
+  parser = output.parser("agreement", __doc__)
   parser.add_argument("--scenes", type=int, default=10_000,
                       help="still scenes to render and project")
   parser.add_argument("--trajectory-steps", type=int, default=3000,
@@ -317,8 +316,9 @@ def main(argv=None) -> None:
     memory.get_design(design)  # A clear error before any rendering.
   trajectories = measure_trajectories(args.trajectory_steps, args.seed,
                                       args.width, args.height, designs)
-  print(json.dumps(report(scenes, trajectories), indent=2))
+  output.write(args.out, report(scenes, trajectories))
+  return 0
 
 
 if __name__ == "__main__":
-  main()
+  raise SystemExit(main())

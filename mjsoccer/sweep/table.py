@@ -55,8 +55,8 @@ def _per_seed(results: dict, test: str, method: str, seed: int) -> dict | None:
 
 def _distribution(results: dict, test: str) -> str | None:
   if test == "main":
-    from mjsoccer.training import results
-    return results.distribution_text(results["args"].get("eval_mission_distance"))
+    from mjsoccer.training import results as run_results
+    return run_results.distribution_text(results["args"].get("eval_mission_distance"))
   return results["extra"]["tables"].get(test, {}).get("distribution")
 
 

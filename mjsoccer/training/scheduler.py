@@ -70,43 +70,43 @@ def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, i
 def plan(args: TrainArgs) -> list[Job]:
   """Every job of the run, in an order that respects their needs; the
   shortest (the tests) come last, so the two workers finish together."""
-  jobs = []
+  planned = []
   for seed in args.seeds:
-    jobs.append(Job("table", "qg", seed, args.qg_steps))
-    jobs.append(Job("table", "qr", seed, args.qr_steps))
+    planned.append(Job("table", "qg", seed, args.qg_steps))
+    planned.append(Job("table", "qr", seed, args.qr_steps))
   if args.enemy_mode == LEARNED_ENEMY:
     for seed in args.seeds:
-      jobs.append(Job("table", jobs.SELFPLAY_JOB, seed,
+      planned.append(Job("table", jobs.SELFPLAY_JOB, seed,
                       2 * args.selfplay_rounds * args.selfplay_steps,
                       needs=(("qg", seed), ("qr", seed))))
   for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
     for seed in args.seeds:
-      jobs.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
+      planned.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
   for design in args.states:
     for seed in args.seeds:
       for method in args.learned_methods:
         qg = decisions.with_design("qg", design)
-        jobs.append(Job("table", decisions.with_design(method, design), seed, args.coord_steps,
+        planned.append(Job("table", decisions.with_design(method, design), seed, args.coord_steps,
                         needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for test in evaluation.tests_run(args):
     for policy in args.reference_policies:
-      jobs.append(Job("reference", policy, 0, eval_steps, test=test,
+      planned.append(Job("reference", policy, 0, eval_steps, test=test,
                       needs=_enemy_needs(args, args.seeds[0])))
   if args.sample_trials:  # The report's recordings, in the workers.
     for method in args.methods:
-      jobs.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
+      planned.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
                       needs=_method_needs(args, method, args.seeds[0])))
   for seed in args.seeds:
     for method in args.all_methods:
       needs = _method_needs(args, method, seed)
       for test in evaluation.tests_run(args):
-        jobs.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
+        planned.append(Job("eval", method, seed, eval_steps, needs=needs, test=test))
       if method == evaluation.TRANSFER_METHOD and seed == args.seeds[0] and args.gap_trials:
         for source in ("rendered", "projected"):
-          jobs.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
+          planned.append(Job("gap", method, seed, args.gap_trials * args.time_limit_steps,
                           needs=needs, test=evaluation.gap_test(args), source=source))
-  return jobs
+  return planned
 
 
 def die_with_parent(parent_pid: int | None = None) -> None:
