@@ -111,3 +111,42 @@ def test_the_robots_control_loop_loads_without_mujoco():
   result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           cwd=PACKAGE.parent, timeout=120)
   assert result.returncode == 0, result.stdout + result.stderr
+
+
+def _hidden_modules(tree: ast.Module):
+  """(line, function, name) where a function's own variable or argument has the
+  name of a module it also reads attributes of: the module is out of reach there."""
+  imported = set()
+  for node in tree.body:
+    if isinstance(node, ast.Import):
+      imported |= {(alias.asname or alias.name).split(".")[0] for alias in node.names}
+    elif isinstance(node, ast.ImportFrom):
+      imported |= {alias.asname or alias.name for alias in node.names}
+  for function in ast.walk(tree):
+    if not isinstance(function, (ast.FunctionDef, ast.AsyncFunctionDef)):
+      continue
+    nodes = list(ast.walk(function))
+    local = {n.id for n in nodes if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+    local |= {n.arg for n in nodes if isinstance(n, ast.arg)}
+    lazy = {alias.asname or alias.name.split(".")[0] for n in nodes
+            if isinstance(n, (ast.Import, ast.ImportFrom)) for alias in n.names}
+    for name in local & (imported | lazy):
+      if any(isinstance(n, ast.Attribute) and isinstance(n.value, ast.Name) and n.value.id == name
+             for n in nodes):
+        yield function.lineno, function.name, name
+
+
+def test_no_function_hides_a_module_it_uses():
+  """A local ``tables = []`` in a function that calls ``tables.train_table``
+  fails only when it runs; the moves of modules made such names."""
+  hidden = [f"{path.relative_to(PACKAGE.parent)}:{line} {function}: {name}"
+            for path in sorted(PACKAGE.rglob("*.py")) + sorted(PACKAGE.parent.joinpath(
+                "tests").glob("*.py"))
+            for line, function, name in _hidden_modules(ast.parse(path.read_text()))]
+  assert hidden == []
+
+
+def test_the_hidden_module_check_sees_one():
+  tree = ast.parse("from mjsoccer.training import tables\n"
+                   "def f():\n  tables = []\n  tables.train_table()\n")
+  assert list(_hidden_modules(tree)) == [(2, "f", "tables")]
