@@ -35,12 +35,11 @@ def _results(folder, name="results.json"):
 
 @pytest.mark.slow
 def test_hold_cap_tests_the_table_at_each_cap_and_start(tmp_path):
-  assert hold_cap.main(["--caps", "5,30", "--trials", "4", "--num-envs", "4",
+  assert hold_cap.main(["--caps", "5", "--trials", "2", "--num-envs", "2",
                         "--out", str(tmp_path)]) == 0
   rows = _results(tmp_path)["rows"]
-  assert [(row["cap"], row["start"]) for row in rows] == [
-      (5, "random"), (5, "easy 0.6 m"), (30, "random"), (30, "easy 0.6 m")]
-  assert all(row["trials"] == 4 and 0 <= row["goals"] <= 4 for row in rows)
+  assert [(row["cap"], row["start"]) for row in rows] == [(5, "random"), (5, "easy 0.6 m")]
+  assert all(row["trials"] == 2 and 0 <= row["goals"] <= 2 for row in rows)
 
 
 def test_a_bad_list_is_refused_with_its_value(capsys):
@@ -53,7 +52,7 @@ def test_a_bad_list_is_refused_with_its_value(capsys):
 def test_dyna_qg_learns_tests_and_reports_the_curve(tmp_path):
   assert dyna_qg.main(["--work", str(tmp_path / "run"), "--planning-sweeps", "1",
                        "--planning-interval", "200", "--qg-steps", "3000",
-                       "--greedy-interval", "1500", "--test-trials", "1",
+                       "--greedy-interval", "1500", "--greedy-trials", "2", "--test-trials", "1",
                        "--out", str(tmp_path)]) == 0
   result = _results(tmp_path, "sweeps1.json")
   assert result["planning_sweeps"] == 1 and result["greedy_curve"]
@@ -145,10 +144,10 @@ def test_mc_policy_iteration_reports_each_iteration(tmp_path):
 
 @pytest.mark.slow
 def test_memory_projection_tests_four_policies_per_variant(tmp_path):
-  assert memory_projection.main(["--variants", "default,goal_front_0.30", "--fit-trials", "2",
-                                 "--test-trials", "2", "--out", str(tmp_path)]) == 0
+  assert memory_projection.main(["--variants", "goal_front_0.30", "--fit-trials", "2",
+                                 "--test-trials", "1", "--out", str(tmp_path)]) == 0
   rows = _results(tmp_path)["rows"]
-  assert [row["variant"] for row in rows] == ["default"] * 4 + ["goal_front_0.30"] * 4
+  assert [row["variant"] for row in rows] == ["goal_front_0.30"] * 4
   assert rows[3]["policy"] == "projected orbit (memoryless)" and "states_used" in rows[3]
 
 

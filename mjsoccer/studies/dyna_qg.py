@@ -61,10 +61,12 @@ def main(argv=None) -> int:
   parser.add_argument("--qg-steps", type=int, default=600_000, help="control steps of learning")
   parser.add_argument("--greedy-interval", type=int, default=200_000,
                       help="control steps between greedy tests")
+  parser.add_argument("--greedy-trials", type=int, default=64,
+                      help="trials of each greedy test along learning")
   parser.add_argument("--test-trials", type=int, default=100, help="rendered test trials")
   args = parser.parse_args(argv)
   result = run(args.work, args.planning_sweeps, args.qg_steps, args.planning_interval,
-               args.greedy_interval, test_trials=args.test_trials)
+               args.greedy_interval, args.greedy_trials, args.test_trials)
   output.write(args.out, result, f"sweeps{args.planning_sweeps}.json")
   return 0
 
