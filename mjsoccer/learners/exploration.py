@@ -138,10 +138,22 @@ def boltzmann_actions(q_rows: np.ndarray, temperatures: np.ndarray | float,
   temperatures = np.broadcast_to(np.asarray(temperatures, np.float64), q_rows.shape[:1])
   weights = np.exp((q_rows - q_rows.max(axis=1, keepdims=True))
                    / temperatures[:, None])  # eq. 6 numerators
+  return sample_actions(weights, rng)
+
+
+def boltzmann_rows(q_rows: np.ndarray, temperature: float) -> np.ndarray:
+  """Eq. 6's probabilities for many states at once: one distribution per row."""
+  weights = np.exp((q_rows - q_rows.max(axis=1, keepdims=True)) / temperature)
+  return weights / weights.sum(axis=1, keepdims=True)
+
+
+def sample_actions(weights: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+  """One action per row, drawn in proportion to the row's non-negative
+  ``weights`` (probabilities, or eq. 6's numerators), with one uniform draw a row."""
   cumulative = np.cumsum(weights, axis=1)
-  draws = rng.random(q_rows.shape[0]) * cumulative[:, -1]
+  draws = rng.random(weights.shape[0]) * cumulative[:, -1]
   actions = (cumulative <= draws[:, None]).sum(axis=1)
-  return np.minimum(actions, q_rows.shape[1] - 1)
+  return np.minimum(actions, weights.shape[1] - 1)
 
 
 def greedy_actions(q_rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:

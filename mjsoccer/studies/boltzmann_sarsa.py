@@ -56,11 +56,6 @@ EASY_EVAL_SEED = 8000
 EASY_EVAL_DISTANCE = 0.85
 
 
-def boltzmann(rows, temperature):
-  z = np.exp((rows - rows.max(axis=1, keepdims=True)) / temperature)
-  return z / z.sum(axis=1, keepdims=True)
-
-
 class ExpectedSarsa:
   """Expected Sarsa(lambda) over held actions, for many environments."""
 
@@ -79,7 +74,7 @@ class ExpectedSarsa:
       return
     rows = self.q[next_states]
     expected = (rows.max(axis=1) if self.backup == "max" else
-                (boltzmann(rows, self.temperature) * rows).sum(axis=1))
+                (exploration.boltzmann_rows(rows, self.temperature) * rows).sum(axis=1))
     delta = held.hold_return + np.where(terminal, 0.0, held.bootstrap * expected) \
         - self.q[held.state, held.action]
     traces = self.traces[held.env] * self.decay[held.env][:, None, None]

@@ -47,9 +47,7 @@ def shoot_rate(policy: str, distance: float, trials: int, q: np.ndarray | None =
     if policy == "memoryless":
       return table[s]
     if policy == "shadow":
-      cumulative = np.cumsum(probabilities[s], axis=1)
-      draws = rng.random(len(s))[:, None] * cumulative[:, -1:]
-      return np.minimum((cumulative <= draws).sum(axis=1), probabilities.shape[1] - 1)
+      return exploration.sample_actions(probabilities[s], rng)
     if temperature == 0:
       return exploration.greedy_actions(q[s], rng)
     return exploration.boltzmann_actions(q[s], temperature, rng)

@@ -39,6 +39,7 @@ import numpy as np
 
 from mjsoccer import atomic
 from mjsoccer import paper
+from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.rollout import greedy
@@ -57,21 +58,15 @@ EVAL_SEED = 9000
 
 
 def softmax(theta):
-  z = np.exp(theta - theta.max(axis=-1, keepdims=True))
-  return z / z.sum(axis=-1, keepdims=True)
-
-
-def sample(pi_rows, rng):
-  cumulative = np.cumsum(pi_rows, axis=1)
-  draws = rng.random(len(pi_rows)) * cumulative[:, -1]
-  return np.minimum((cumulative <= draws[:, None]).sum(axis=1), NUM_ACTIONS - 1)
+  """The policy of preferences ``theta`` (rows): eq. 6 at temperature 1."""
+  return exploration.boltzmann_rows(theta, 1.0)
 
 
 def evaluate(theta, trials, seed, rng):
   env = BatchedVectorEnv("shoot", min(128, trials), seed=[seed, 1], nthread=2)
 
   def decide(all_states, decision, ids):
-    return sample(softmax(theta[decision[ids]]), rng)
+    return exploration.sample_actions(softmax(theta[decision[ids]]), rng)
 
   outcomes = greedy.run_common_trials(env, key="g", decide=decide, trials=trials, seed=seed,
                                       max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
@@ -128,7 +123,7 @@ def learn(options) -> tuple[list[dict], np.ndarray, np.ndarray]:
 
   def decide(all_states, decision, ids):
     s = decision[ids]
-    a = sample(softmax(theta[s]), rng)
+    a = exploration.sample_actions(softmax(theta[s]), rng)
     t = runner_box[0].trial_steps[ids]
     for index, si, ai, ti in zip(ids.tolist(), s.tolist(), a.tolist(), t.tolist()):
       made[index].append((si, ai, ti))
