@@ -9,6 +9,7 @@ pipeline, the sweep and the real robot read or write under ``--out``.
   <out>/phases/eval[_<test>]/<method>/seed<k>.json
   <out>/phases/gap_<source>/<method>/seed<k>.json
   <out>/phases/reference/<test>/<policy>.json
+  <out>/phases/reference/tables/state@<design>.npz
 """
 
 from __future__ import annotations
@@ -63,3 +64,9 @@ def eval_path(out, method: str, seed: int, test: str = "main",
 def reference_path(out, policy: str, test: str) -> pathlib.Path:
   """A reference policy's test trials."""
   return pathlib.Path(out) / "phases" / "reference" / test / f"{policy}.json"
+
+
+def reference_table_path(out, policy: str) -> pathlib.Path:
+  """The table of a reference policy fitted in the run (``state@<design>``: the
+  orbit read through a memory design), a Q-table file the real robot loads."""
+  return pathlib.Path(out) / "phases" / "reference" / "tables" / f"{policy}.npz"

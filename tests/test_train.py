@@ -333,13 +333,19 @@ def test_the_plan_learns_and_tests_each_state_design():
   assert evaluated == set(args.methods) | {f"{m}@clock_near" for m in args.methods}
   sum_job = next(job for job in jobs if job.kind == "eval" and job.name == "sum@clock_near")
   assert set(sum_job.needs) == {("qg@clock_near", 0), ("qr", 0)}
+  references = {job.name for job in jobs if job.kind == "reference"}
+  assert references == set(config.REFERENCE_POLICIES) | {"state@clock_near"}
+  only_memoryless = config.TrainArgs(states=("paper", "clock_near"),
+                                     reference_policies=("state_memoryless",))
+  assert only_memoryless.reference_rows == ("state_memoryless",)  # state@ follows state.
   with pytest.raises(ValueError, match="give distinct state designs from: paper, clock"):
     config.TrainArgs(states=("paper", "nope"))
 
 
 def test_a_run_with_a_memory_design_names_its_rows_and_shows_a_table_per_design(tmp_path):
   result = _train(tmp_path, "--states", "paper,clock", "--method", "only_qg,learn,w_learning",
-                  "--sample-trials", "0", "--gap-trials", "0")
+                  "--sample-trials", "0", "--gap-trials", "0", "--reference-policies", "state",
+                  "--reference-fit-trials", "12")
   assert result.returncode == 0, result.stderr[-3000:]
   results = json.loads((tmp_path / "results.json").read_text())
   rows = ["only_qg", "learn", "w_learning", "only_qg@clock", "learn@clock", "w_learning@clock"]
@@ -350,8 +356,15 @@ def test_a_run_with_a_memory_design_names_its_rows_and_shows_a_table_per_design(
   loaded = qtable_io.load_qtable(run_folder.qtable_path(tmp_path, "learn@clock", 0))
   assert loaded.space == "c@clock" and loaded.values.shape == (7540, 9)
   assert not run_folder.qtable_path(tmp_path, "qr@clock", 0).exists()  # Q^r is shared.
+  # The orbit read through the design stands among the reference rows, its table kept.
+  for test in ("main", "easy"):
+    assert list(results["extra"]["references"][test]) == ["state", "state@clock"]
+  proxy = qtable_io.load_qtable(run_folder.reference_table_path(tmp_path, "state@clock"))
+  assert proxy.space == "g@clock" and proxy.values.shape == (638, 9)
+  assert (proxy.values.sum(axis=1) == 1).all() and proxy.metadata["extra"]["fit_trials"] == 12
   text = (tmp_path / "results.md").read_text()
   headings = [line for line in text.splitlines() if line.startswith("## Table 1")]
   assert len(headings) == 4  # Two designs x two start distributions.
   assert sum("state design clock" in h for h in headings) == 2
+  assert "`state@clock` (the orbit policy as a deterministic table on clock's states" in text
   assert "Table 1, ours beside the paper's" in headings[0]

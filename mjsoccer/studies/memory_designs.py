@@ -31,23 +31,21 @@ import time
 import numpy as np
 
 from mjsoccer import run_folder
-from mjsoccer.baselines import state_policy
+from mjsoccer.baselines.memory_proxy import FIT_SEED
+from mjsoccer.baselines.memory_proxy import orbit_counts
+from mjsoccer.baselines.memory_proxy import proxy_q
+from mjsoccer.baselines.memory_proxy import proxy_table
 from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
-from mjsoccer.perception import states
 from mjsoccer.rollout import greedy
-from mjsoccer.rollout import loop
 from mjsoccer.stats import wilson_interval
-from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
-from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.training import config
 from mjsoccer.training import tables
 
 TEST_SEED = 20261220
-FIT_SEED = 777
 TIME_LIMIT_STEPS = 1000
 
 
@@ -56,73 +54,10 @@ def _env(task: str, n: int, seed, design, nthread: int, camera_fov_deg: float = 
                                       camera_fov_deg=camera_fov_deg), design)
 
 
-def orbit_counts(design: memory.MemoryDesign, trials: int, seed: int = FIT_SEED, *,
-                 task: str = "shoot", nthread: int = 1,
-                 camera_fov_deg: float = 30.0) -> tuple[np.ndarray, dict]:
-  """(states, 9) counts of the orbit policy's actions per control step of its
-  won trials, in ``design``'s S^g; the orbit decides as it always does (on
-  the paper's S^g and its hold rule), the design only labels the steps."""
-  env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,
-                         camera_fov_deg=camera_fov_deg)
-  n = env.num_envs
-  counts = np.zeros((states.N_STATES_G * design.size, NUM_ACTIONS))
-  history = memory.PerceptHistory(n)
-  policies = [None] * n
-  trial_steps: list[list] = [[] for _ in range(n)]
-  assigned = np.full(n, -1)
-  counter = iter(range(trials))
-  goals = []
-
-  def next_trial(index):
-    trial = next(counter, None)
-    if trial is None:
-      return None
-    policies[index] = state_policy.OrbitPolicy()
-    assigned[index] = trial
-    trial_steps[index] = []
-    return TrialStart(seed=[seed, trial])
-
-  def decide(all_states, decision, ids):
-    return np.array([policies[i](int(decision[i])) for i in ids.tolist()], np.int64)
-
-  def on_step(batch: loop.StepBatch):
-    ids = np.flatnonzero(batch.running)
-    first = ids[batch.step[ids] == 1]
-    history.reset(first, batch.decision_state[first])
-    extended = memory.extend(batch.decision_state[ids], design.value(history)[ids], design)
-    for index, state, action in zip(ids.tolist(), extended.tolist(),
-                                    batch.action[ids].tolist()):
-      trial_steps[index].append((state, action))
-    history.record(ids, batch.vector_step.states["g"][ids], batch.action[ids])
-
-  def on_trial_end(index, outcome):
-    goals.append(outcome.success)
-    if outcome.success:
-      for state, action in trial_steps[index]:
-        counts[state, action] += 1
-
-  loop.TrialRunner(env, key="g", decide=decide, next_trial=next_trial,
-                   on_trial_end=on_trial_end, max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
-                   time_limit_steps=TIME_LIMIT_STEPS, on_step=on_step).run()
-  env.close()
-  return counts, dict(fit_trials=trials, fit_goals=int(sum(goals)),
-                      states_met=int((counts.sum(axis=1) > 0).sum()))
-
-
-def proxy_table(design: memory.MemoryDesign, counts: np.ndarray) -> np.ndarray:
-  """The deterministic table of each state's most counted action; states
-  never counted take the memoryless table's action for their paper state."""
-  paper, _ = memory.reduce(np.arange(len(counts)), design)
-  table = state_policy.memoryless_table()[paper]
-  met = counts.sum(axis=1) > 0
-  table[met] = counts[met].argmax(axis=1)
-  return table
-
-
 def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int,
                **options) -> dict:
   """Greedy test of a deterministic table (one action a state) from random starts."""
-  return test_q(design, np.eye(NUM_ACTIONS)[table], trials, **options)
+  return test_q(design, proxy_q(table), trials, **options)
 
 
 def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int = TEST_SEED,

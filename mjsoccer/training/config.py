@@ -149,6 +149,9 @@ class TrainArgs:
       REFERENCE_POLICIES, "hand-written reference rows tested on the same trials: ground_truth "
                           "(true poses), state (S^g + orbit memory), state_stochastic (the "
                           "orbit's memoryless stochastic shadow), state_memoryless (S^g table)")
+  reference_fit_trials: int = _arg(512, "orbit-policy trials (in shoot, placements apart from "
+                                        "the tests') that fit state@<design>, the orbit read "
+                                        "through each memory design's states")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between learning-curve points")
   greedy_interval: int = _arg(150_000, "training steps between greedy tests of the table being "
@@ -180,6 +183,8 @@ class TrainArgs:
                        f"{', '.join(REFERENCE_POLICIES)} (or none: --reference-policies '')")
     if not 0 < self.camera_fov_deg < 180:
       raise ValueError(f"camera_fov_deg={self.camera_fov_deg} must be in (0, 180) degrees")
+    if self.reference_fit_trials < 1:
+      raise ValueError(f"reference_fit_trials={self.reference_fit_trials} must be >= 1")
     if self.gap_trials < 0:
       raise ValueError(f"gap_trials={self.gap_trials} must be >= 0")
     for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height",
@@ -256,6 +261,15 @@ class TrainArgs:
     """The methods' row names under ``design``: ``method`` for the paper's
     states, ``method@design`` otherwise."""
     return tuple(with_design(m, design) for m in self.methods)
+
+  @property
+  def reference_rows(self) -> tuple[str, ...]:
+    """The reference policies tested: ``reference_policies``, and with "state"
+    among them ``state@<design>`` for each memory design (the orbit policy read
+    through the design's states: `mjsoccer.baselines.memory_proxy`)."""
+    extra = (tuple(f"state@{d}" for d in self.memory_designs)
+             if "state" in self.reference_policies else ())
+    return tuple(self.reference_policies) + extra
 
   @property
   def all_methods(self) -> tuple[str, ...]:

@@ -12,6 +12,7 @@ import numpy as np
 from mjsoccer import files
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
+from mjsoccer.learners import qtable_io
 from mjsoccer.learners.decisions import decision_space
 from mjsoccer.learners.decisions import split_job
 from mjsoccer.learners.decisions import with_design
@@ -20,6 +21,7 @@ from mjsoccer.rollout import episodes
 from mjsoccer.rollout import greedy
 from mjsoccer.run_folder import eval_path
 from mjsoccer.run_folder import reference_path
+from mjsoccer.run_folder import reference_table_path
 from mjsoccer.tasks import memory_env
 from mjsoccer.training.config import TrainArgs
 from mjsoccer.training.factories import batched_env_for
@@ -204,7 +206,8 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
   common trials of ``test``, in shoot_avoid (it ignores the enemy), on the
   batched simulator: the state policies read the projected S^g, the states
   Table 1's batched tests see; the ground-truth controller reads the true
-  poses and decides every step."""
+  poses and decides every step; ``state@<design>`` is the orbit policy read
+  through a memory design's S^g (`orbit_proxy_table`), on that design's states."""
   from mjsoccer.baselines import evaluate as baselines
   from mjsoccer.baselines import ground_truth
   path = reference_path(args.out, policy_name, test)
@@ -212,7 +215,13 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
     return
   distance = test_distance(args, test)
   hold = None
-  if policy_name == "ground_truth":
+  design = split_job(policy_name)[1]
+  if design != memory.PAPER:
+    table = orbit_proxy_table(args, design)
+
+    def chooser(trial):
+      return lambda g, r, c, poses: int(table[g])
+  elif policy_name == "ground_truth":
     hold = 1
 
     def chooser(trial):
@@ -225,7 +234,30 @@ def evaluate_reference(args: TrainArgs, policy_name: str, test: str,
       policy = make(tie_breaking_rng(args.eval_seed, trial, 0))
       return lambda g, r, c, poses: policy(g)
   outcomes = run_batched_trials(args, "g", chooser, args.eval_trials, distance,
-                                env_seed=[args.eval_seed, TIE_SALT], max_hold_steps=hold)
+                                env_seed=[args.eval_seed, TIE_SALT], max_hold_steps=hold,
+                                design=design)
   files.write_json_atomic(path, outcomes)
   if progress is not None:
     progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
+
+
+def orbit_proxy_table(args: TrainArgs, design: str) -> np.ndarray:
+  """The orbit policy as a deterministic table over ``design``'s S^g
+  (`mjsoccer.baselines.memory_proxy`), fitted once per run on the orbit's own
+  trials in shoot (placements apart from every test's) and kept as a Q-table
+  file: ``state@<design>``'s reference row, which the real robot loads too."""
+  from mjsoccer.baselines import memory_proxy
+  name = f"state@{design}"
+  path = reference_table_path(args.out, name)
+  space = memory.space_name("g", design)
+  if path.exists():
+    return qtable_io.load_qtable(path, expected_space=space).values.argmax(axis=1)
+  counts, fit = memory_proxy.orbit_counts(memory.get_design(design), args.reference_fit_trials,
+                                          nthread=args.sim_threads,
+                                          camera_fov_deg=args.camera_fov_deg)
+  table = memory_proxy.proxy_table(memory.get_design(design), counts)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  qtable_io.save_qtable(path, memory_proxy.proxy_q(table), space=space,
+                        hyperparameters=dict(fit_seed=memory_proxy.FIT_SEED), seed=None,
+                        extra=dict(fit, policy=name, task="shoot"))
+  return table

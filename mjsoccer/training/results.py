@@ -59,7 +59,7 @@ def _trials(records: dict) -> dict:
 
 def _reference_trials(args: TrainArgs, test: str) -> dict:
   return {policy: {0: _as_results(files.read_json(run_folder.reference_path(args.out, policy, test)))}
-          for policy in args.reference_policies}
+          for policy in args.reference_rows}
 
 
 def transfer_gap(args: TrainArgs) -> dict | None:
@@ -231,7 +231,7 @@ def _test_table(args: TrainArgs, test: str, records: dict,
                                     seed=args.eval_seed)
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
-                                seed=args.eval_seed) if args.reference_policies else None)
+                                seed=args.eval_seed) if args.reference_rows else None)
   distribution = distribution_text(evaluation.test_distance(args, test))
   if args.memory_designs:
     distribution = f"{design_text(design)}; {distribution}"

@@ -392,6 +392,15 @@ REFERENCE_LABELS = {
     "state_memoryless": "hand-written pure S^g table (what a greedy Q-table can express)"}
 
 
+def reference_label(name: str) -> str:
+  """What a reference row is; ``state@<design>`` is the orbit read through a design."""
+  base, _, design = name.partition("@")
+  if design and base == "state":
+    return (f"the orbit policy as a deterministic table on {design}'s states: each state's "
+            "most frequent orbit action in its won fitting trials (the design's ceiling proxy)")
+  return REFERENCE_LABELS.get(name, name)
+
+
 @dataclasses.dataclass(frozen=True)
 class TestTable:
   """One Table 1 of a run: its trials' start distribution and figures.
@@ -409,7 +418,7 @@ def _reference_table(references: Mapping[str, Mapping[str, Any]]) -> list[str]:
   lines = ["| reference policy | " + " | ".join(METRIC_NAMES[m] for m in stats.METRICS) + " |",
            "|---|" + "---|" * len(stats.METRICS)]
   for name, entry in references.items():
-    label = f"`{name}` ({REFERENCE_LABELS.get(name, name)})"
+    label = f"`{name}` ({reference_label(name)})"
     lines.append(f"| {label} | " + " | ".join(_mean_and_ci(m, entry) for m in stats.METRICS)
                  + " |")
   return lines

@@ -90,7 +90,7 @@ def plan(args: TrainArgs) -> list[Job]:
                         needs=((qg, seed), ("qr", seed)) + _enemy_needs(args, seed)))
   eval_steps = args.eval_trials * args.time_limit_steps  # An upper bound: failures run out.
   for test in evaluation.tests_run(args):
-    for policy in args.reference_policies:
+    for policy in args.reference_rows:
       planned.append(Job("reference", policy, 0, eval_steps, test=test,
                       needs=_enemy_needs(args, args.seeds[0])))
   if args.sample_trials:  # The report's recordings, in the workers.
