@@ -252,3 +252,58 @@ def test_clock_near3_tells_a_ball_lost_near_from_one_lost_far():
   far_loss = [MEDIUM_LEFT, LOST_LEFT]
   assert _memory_after("clock_near3", far_loss) == [0, 0]
   assert memory.space_size("g@clock_near3") == 957
+
+
+class RecordingEnv(ScriptedEnv):
+  """`ScriptedEnv` that keeps the actions it was stepped with."""
+
+  def __init__(self, sequence):
+    super().__init__(sequence)
+    self.actions = []
+
+  def step(self, actions, running):
+    self.actions.append(int(actions[0]))
+    return super().step(actions, running)
+
+
+def test_the_bit_design_steps_the_motor_part_and_remembers_the_bit_the_action_set():
+  inner = RecordingEnv([MEDIUM_LEFT] * 5)
+  env = MemoryVectorEnv(inner, "bit")
+  env.start_trials(np.array([0]), [TrialStart()])
+  assert env.observe()["g"].tolist() == [MEDIUM_LEFT * 2]  # No bit set yet.
+  after = env.step(np.array([FORWARD + 9]), np.array([True]))  # Forward, set the bit.
+  assert inner.actions == [FORWARD] and after.states["g"].tolist() == [MEDIUM_LEFT * 2 + 1]
+  assert env.step(np.array([SPIN_LEFT]), np.array([True])).states["g"].tolist() == [
+      MEDIUM_LEFT * 2]  # Spin left, clear the bit.
+  env.step(np.array([FORWARD + 9]), np.array([True]))
+  env.start_trials(np.array([0]), [TrialStart()])
+  assert env.observe()["g"].tolist() == [MEDIUM_LEFT * 2]  # A new trial clears it.
+  with pytest.raises(ValueError, match="takes actions 0..17"):
+    env.step(np.array([18]), np.array([True]))
+
+
+def test_a_bit_table_has_eighteen_actions_and_stays_out_of_runs_and_robots(tmp_path):
+  path = tmp_path / "qg.npz"
+  qtable_io.save_qtable(path, np.zeros((638, 18)), space="g@bit", hyperparameters={}, seed=0)
+  assert qtable_io.load_qtable(path, expected_space="g@bit").values.shape == (638, 18)
+  with pytest.raises(qtable_io.QTableShapeError, match="has shape \\(638, 18\\)"):
+    qtable_io.save_qtable(path, np.zeros((638, 9)), space="g@bit", hyperparameters={}, seed=0)
+  assert factories._initial_table(config.TrainArgs(), "qg@bit", 0).shape == (638, 18)
+  with pytest.raises(ValueError, match="design 'bit' sets its memory by the action"):
+    config.TrainArgs(states=("paper", "bit"))
+  from mjsoccer.realrobot import policy
+  with pytest.raises(policy.PolicyMismatchError, match="not a robot policy"):
+    policy.load_policy(policy=path)
+
+
+def test_no_table_on_the_bit_times_the_blind_pass():
+  # The bit changes only when a decision sets it, and every change ends the
+  # hold after a step: a pass held to the cap meets the same state again.
+  moves = [motor + 9 * bit for motor in (FORWARD, SPIN_LEFT, SPIN_RIGHT) for bit in (0, 1)]
+  for seen_bit in (0, 1):
+    for lost0 in moves:
+      for lost1 in moves:
+        table = np.zeros((memory.space_size("g@bit"), 18))
+        table[MEDIUM_LEFT * 2:MEDIUM_LEFT * 2 + 2, SPIN_RIGHT + 9 * seen_bit] = 1.0
+        table[LOST_LEFT * 2, lost0] = table[LOST_LEFT * 2 + 1, lost1] = 1.0
+        assert _greedy_goals(MemoryVectorEnv(BlindPassEnv(2), "bit"), table, trials=2) == 0

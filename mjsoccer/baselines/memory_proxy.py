@@ -34,16 +34,20 @@ FIT_TIME_LIMIT_STEPS = 1000
 def orbit_counts(design: memory.MemoryDesign, trials: int = FIT_TRIALS, seed: int = FIT_SEED, *,
                  task: str = "shoot", nthread: int = 1,
                  camera_fov_deg: float = 30.0) -> tuple[np.ndarray, dict]:
-  """(states, 9) counts of the orbit policy's actions per control step of its
-  won trials, in ``design``'s S^g, and the fit's figures; the orbit decides as
-  it always does (on the paper's S^g and its hold rule), the design only
-  labels the steps."""
+  """(states, actions) counts of the orbit policy's actions per control step
+  of its won trials, in ``design``'s S^g, and the fit's figures; the orbit
+  decides as it always does (on the paper's S^g and its hold rule), the
+  design only labels the steps. On a design whose action sets a memory bit
+  (``bit``), the orbit sets it to its own phase, 1 while it orbits (backing
+  off, turning away, passing, turning back) and 0 otherwise, and its action
+  counts as ``motor + 9 * bit``."""
   env = BatchedVectorEnv(task, min(128, trials), seed=[seed, 1], nthread=nthread,
                          camera_fov_deg=camera_fov_deg)
   n = env.num_envs
-  counts = np.zeros((states.N_STATES_G * design.size, NUM_ACTIONS))
+  counts = np.zeros((states.N_STATES_G * design.size, design.n_actions))
   history = memory.PerceptHistory(n)
   policies = [None] * n
+  bits = np.zeros(n, np.int64)  # The bit each env's orbit set at its last decision.
   trial_steps: list[list] = [[] for _ in range(n)]
   counter = iter(range(trials))
   goals = []
@@ -57,17 +61,20 @@ def orbit_counts(design: memory.MemoryDesign, trials: int = FIT_TRIALS, seed: in
     return TrialStart(seed=[seed, trial])
 
   def decide(all_states, decision, ids):
-    return np.array([policies[i](int(decision[i])) for i in ids.tolist()], np.int64)
+    actions = np.array([policies[i](int(decision[i])) for i in ids.tolist()], np.int64)
+    bits[ids] = [policies[i].phase != state_policy.REACT for i in ids.tolist()]
+    return actions
 
   def on_step(batch: loop.StepBatch):
     ids = np.flatnonzero(batch.running)
     first = ids[batch.step[ids] == 1]
     history.reset(first, batch.decision_state[first])
     extended = memory.extend(batch.decision_state[ids], design.value(history)[ids], design)
-    for index, state, action in zip(ids.tolist(), extended.tolist(),
-                                    batch.action[ids].tolist()):
+    column = batch.action[ids] + (NUM_ACTIONS * bits[ids] if design.action_bit else 0)
+    for index, state, action in zip(ids.tolist(), extended.tolist(), column.tolist()):
       trial_steps[index].append((state, action))
-    history.record(ids, batch.vector_step.states["g"][ids], batch.action[ids])
+    history.record(ids, batch.vector_step.states["g"][ids], batch.action[ids],
+                   bits[ids] if design.action_bit else None)
 
   def on_trial_end(index, outcome):
     goals.append(outcome.success)
@@ -93,7 +100,8 @@ def proxy_table(design: memory.MemoryDesign, counts: np.ndarray) -> np.ndarray:
   return table
 
 
-def proxy_q(table: np.ndarray) -> np.ndarray:
-  """A deterministic table as a Q-table: 1 at its action, 0 elsewhere, so
-  that a greedy test (eq. 5) or the real robot acts as the table says."""
-  return np.eye(NUM_ACTIONS)[np.asarray(table)]
+def proxy_q(table: np.ndarray, n_actions: int = NUM_ACTIONS) -> np.ndarray:
+  """A deterministic table as a Q-table of ``n_actions`` columns: 1 at its
+  action, 0 elsewhere, so that a greedy test (eq. 5) or the real robot acts
+  as the table says."""
+  return np.eye(n_actions)[np.asarray(table)]

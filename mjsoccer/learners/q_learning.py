@@ -38,14 +38,16 @@ check_gamma = holding.check_gamma
 
 
 def check_qtable(q: np.ndarray, n_states: int | None = None) -> np.ndarray:
-  """Checks that ``q`` is a float64 ``(n_states, N_ACTIONS)`` table."""
+  """Checks that ``q`` is a float64 ``(n_states, N_ACTIONS)`` table (or
+  ``(n_states, 2 * N_ACTIONS)``: a design whose action sets a memory bit,
+  `mjsoccer.perception.memory`)."""
   if not isinstance(q, np.ndarray) or q.dtype != np.float64 or q.ndim != 2:
     raise ValueError(
         f"a Q-table must be a 2-D float64 numpy array, got "
         f"{type(q).__name__} {getattr(q, 'dtype', '')} "
         f"{getattr(q, 'shape', '')}; create one with "
         f"np.zeros((n_states, {N_ACTIONS}))")
-  if q.shape[1] != N_ACTIONS or (n_states is not None and
+  if q.shape[1] not in (N_ACTIONS, 2 * N_ACTIONS) or (n_states is not None and
                                  q.shape[0] != n_states):
     expected = (n_states if n_states is not None else "n_states", N_ACTIONS)
     raise ValueError(f"Q-table has shape {q.shape}, expected {expected}")
@@ -74,7 +76,7 @@ def _update(q, s, a, reward, s_next, terminal, alpha, gamma, discounting,
   check_qtable(q)
   s = _check_index("s", s, q.shape[0])
   s_next = _check_index("s_next", s_next, q.shape[0])
-  a = _check_index("a", a, N_ACTIONS)
+  a = _check_index("a", a, q.shape[1])
   alpha, gamma = check_alpha(alpha), check_gamma(gamma)
   rewards = _as_rewards(reward)
   target = holding.hold_return(rewards, gamma, discounting)
@@ -210,7 +212,7 @@ def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.nd
     return
   next_values = q[s_next].max(axis=1) if backup == "max" else q[s_next].min(axis=1)
   target = hold_return + np.where(terminal, 0.0, bootstrap * next_values)  # eq. 4 / eq. 7
-  grouped_update(q.reshape(-1), s * N_ACTIONS + a, target, alpha)
+  grouped_update(q.reshape(-1), s * q.shape[1] + a, target, alpha)
 
 
 _DISTINCT_CHECK_MAX_SIZE = 256

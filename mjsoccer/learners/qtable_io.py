@@ -135,13 +135,19 @@ def _check_kind(kind: str, where: str) -> int:
   return COLUMNS[kind]
 
 
+def _columns(kind: str, space: str) -> int:
+  """A table's columns: a Q-table's are its space's actions (9, or 18 for a
+  design whose action also sets a memory bit), a W-table's one."""
+  return memory.space_actions(space) if kind == KIND_Q else COLUMNS[kind]
+
+
 def _check_values(values: Any, space: str, where: str, kind: str = KIND_Q) -> None:
   if not isinstance(values, np.ndarray) or values.dtype != np.float64:
     raise QTableDTypeError(
         f"{where}: Q-table dtype is {getattr(values, 'dtype', type(values))}, "
         "expected float64; tables are learned in float64, so re-save the "
         "original (do not cast from a lower precision)")
-  expected = (memory.space_size(space), COLUMNS[kind])
+  expected = (memory.space_size(space), _columns(kind, space))
   if values.shape != expected:
     raise QTableShapeError(
         f"{where}: {kind.upper()}-table has shape {values.shape}, but space {space!r} has "
@@ -189,7 +195,7 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
       "format": FORMAT_NAME,
       "format_version": FORMAT_VERSION,
       "state_space": {"name": space, "n_states": int(values.shape[0]),
-                      "n_actions": COLUMNS[kind], "layout": STATE_LAYOUT_VERSION},
+                      "n_actions": _columns(kind, space), "layout": STATE_LAYOUT_VERSION},
       "hyperparameters": dict(hyperparameters),
       "seed": None if seed is None else int(seed),
       "package_version": package_version(),
@@ -274,10 +280,11 @@ def _parse_metadata(text: str, where: str) -> dict[str, Any]:
 
 
 def _check_saved_space(metadata: dict[str, Any], expected_space: str | None,
-                       where: str, columns: int = N_ACTIONS) -> str:
+                       where: str, kind: str = KIND_Q) -> str:
   space = metadata["state_space"]
   name = space["name"]
   n_states = _check_space(name, where)
+  columns = _columns(kind, name)
   if expected_space is not None and name != expected_space:
     raise QTableSpaceError(
         f"{where}: table is for state space {name!r}, expected "
@@ -317,6 +324,6 @@ def load_qtable(path: str | os.PathLike, *, expected_space: str | None = None,
     raise QTableSpaceError(
         f"{where}: it holds a {kind.upper()}-table, expected a {expected_kind.upper()}-table; "
         "load the table this method reads (see CoordinationSpec.tables)")
-  space = _check_saved_space(metadata, expected_space, where, COLUMNS[kind])
+  space = _check_saved_space(metadata, expected_space, where, kind)
   _check_values(values, space, where, kind)
   return LoadedQTable(values=values, metadata=metadata)

@@ -29,6 +29,15 @@ The designs (`DESIGNS`; ``--states`` chooses them):
   while, lost long.
 * ``clocks``: a clock each for the ball and the goal (4 values).
 * ``turn``: the turning sense of the last action (left, none, right).
+* ``bit``: an external memory bit that the policy sets as part of its action
+  (Peshkin, Meuleau & Kaelbling 1999): 18 actions, each of the nine motor
+  pairs with "set the bit to 0" or "to 1" (action ``motor + 9 * bit``), and
+  ``m`` the bit last set (0 at a trial's start). The bit changes only when
+  a decision sets it, and a change ends the hold after one step, so it can
+  carry a phase (orbiting or not) but cannot time a hold: a blind pass held to
+  the cap meets the same state again at the cap. Only Q^g learns on it
+  (`mjsoccer.studies.memory_designs`); the coordination methods combine
+  9-action tables, so ``--states`` refuses it.
 
 At a trial's start nothing has been seen yet: an unseen object counts as lost
 for a long time (the top clock value), as if the robot had just searched.
@@ -41,6 +50,7 @@ import dataclasses
 import numpy as np
 
 from mjsoccer.checks import check_choice
+from mjsoccer.paper import NUM_ACTIONS
 from mjsoccer.perception import states
 
 CLOCK_EDGE_STEPS = 30
@@ -84,9 +94,26 @@ class MemoryDesign:
   """With ``near_steps``: a ball lost for less than the clock's edge also
   says whether it was near when it left the view (size 3: 0 far, 1 near, 2
   lost long)."""
+  action_bit: bool = False
+  """Whether ``m`` is a bit the action sets (Peshkin et al. 1999): the
+  design's actions are the nine motor pairs times the bit's two values."""
+
+  @property
+  def n_actions(self) -> int:
+    """The actions of a table on this design: 9, or 18 with an action bit."""
+    return NUM_ACTIONS * (2 if self.action_bit else 1)
+
+  def split_actions(self, actions):
+    """(motor actions, bits set) of this design's actions (bits 0 without one)."""
+    actions = np.asarray(actions)
+    if not self.action_bit:
+      return actions, np.zeros_like(actions)
+    return np.mod(actions, NUM_ACTIONS), np.floor_divide(actions, NUM_ACTIONS)
 
   def value(self, tracker: "PerceptHistory") -> np.ndarray:
     """``m`` of every scene of ``tracker``."""
+    if self.action_bit:
+      return tracker.bit.copy()
     if self.turn:
       return tracker.turn_sense()
     m = np.zeros(len(tracker), np.int64)
@@ -121,8 +148,10 @@ def _clock_labels(object_name: str, edges: tuple[int, ...]) -> tuple[str, ...]:
 
 
 def _design(name: str, description: str, ball_edges=(), goal_edges=(), turn=False,
-            near_steps=0, near_when_lost=False):
-  if near_steps:
+            near_steps=0, near_when_lost=False, action_bit=False):
+  if action_bit:
+    labels = ("bit:0", "bit:1")
+  elif near_steps:
     if len(ball_edges) != 1 or goal_edges:
       raise ValueError("a near flag pairs with one ball-clock edge and no goal clock")
     edge = ball_edges[0]
@@ -138,7 +167,7 @@ def _design(name: str, description: str, ball_edges=(), goal_edges=(), turn=Fals
   return MemoryDesign(name=name, size=max(len(labels), 1), labels=labels,
                       description=description, ball_edges=tuple(ball_edges),
                       goal_edges=tuple(goal_edges), turn=turn, near_steps=int(near_steps),
-                      near_when_lost=bool(near_when_lost))
+                      near_when_lost=bool(near_when_lost), action_bit=bool(action_bit))
 
 
 PAPER = "paper"
@@ -158,6 +187,8 @@ DESIGNS = {design.name: design for design in (
             f"{CLOCK_EDGE_STEPS} control steps", ball_edges=(CLOCK_EDGE_STEPS,),
             goal_edges=(CLOCK_EDGE_STEPS,)),
     _design("turn", "the turning sense of the last action", turn=True),
+    _design("bit", "a memory bit the action sets (Peshkin et al. 1999): 18 actions",
+            action_bit=True),
 )}
 
 
@@ -201,6 +232,11 @@ def space_name(base: str, design: str | MemoryDesign) -> str:
   if design.name == PAPER or base == "r":
     return base
   return f"{base}@{design.name}"
+
+
+def space_actions(space: str) -> int:
+  """Number of actions of a table over a space name: its design's `n_actions`."""
+  return split_space(space)[1].n_actions
 
 
 def space_size(space: str) -> int:
@@ -253,7 +289,7 @@ class PerceptHistory:
   actions it took. Pure numpy: the simulators and the real robot share it.
   """
 
-  ARRAYS = ("ball_lost_steps", "goal_lost_steps", "ball_large_steps", "last_action")
+  ARRAYS = ("ball_lost_steps", "goal_lost_steps", "ball_large_steps", "last_action", "bit")
 
   def __init__(self, n_scenes: int):
     self.ball_lost_steps = np.full(n_scenes, LONG_AGO, np.int64)
@@ -261,6 +297,8 @@ class PerceptHistory:
     self.ball_large_steps = np.full(n_scenes, LONG_AGO, np.int64)
     """Steps since the ball last looked large (0: it does now)."""
     self.last_action = np.full(n_scenes, -1, np.int64)
+    self.bit = np.zeros(n_scenes, np.int64)
+    """The memory bit the last action set (the ``bit`` design)."""
 
   def __len__(self) -> int:
     return len(self.last_action)
@@ -272,14 +310,18 @@ class PerceptHistory:
     self.goal_lost_steps[ids] = np.where(goal_seen, 0, LONG_AGO)
     self.ball_large_steps[ids] = np.where(ball_large, 0, LONG_AGO)
     self.last_action[ids] = -1
+    self.bit[ids] = 0
 
-  def record(self, ids, state_g, actions) -> None:
-    """Scenes ``ids`` took ``actions`` and now see ``state_g``."""
+  def record(self, ids, state_g, actions, bits=None) -> None:
+    """Scenes ``ids`` took motor ``actions`` (setting memory ``bits``, for the
+    ``bit`` design) and now see ``state_g``."""
     ball_seen, goal_seen, ball_large = self._seen(state_g)
     for since, now in ((self.ball_lost_steps, ball_seen), (self.goal_lost_steps, goal_seen),
                        (self.ball_large_steps, ball_large)):
       since[ids] = np.where(now, 0, np.minimum(since[ids] + 1, LONG_AGO))
     self.last_action[ids] = actions
+    if bits is not None:
+      self.bit[ids] = bits
 
   def turn_sense(self) -> np.ndarray:
     """0 turning left, 1 straight (or no action yet), 2 turning right, of the
@@ -301,4 +343,6 @@ class PerceptHistory:
 
   def restore(self, arrays) -> None:
     for name in self.ARRAYS:
+      if name == "bit" and name not in arrays:
+        continue  # Saved before the bit design: no bit was ever set.
       getattr(self, name)[:] = arrays[name]

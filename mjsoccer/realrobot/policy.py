@@ -232,6 +232,12 @@ def load_policy(*, method: str | None = None, policy: PathLike | None = None,
     elif "@" not in method:  # --method sum works on clock_near tables too.
       method = decisions.with_design(method, memory.split_space(space)[1].name)
   base, design = _split_method(method)
+  if memory.get_design(design).action_bit:
+    raise PolicyMismatchError(
+        f"{table_paths[0]}: design {design!r} sets a memory bit with each action (18 "
+        "actions), which the robot's nine motor commands and the coordination methods do "
+        "not take; it is a study (python -m mjsoccer.studies.memory_designs), not a robot "
+        "policy: load a clock_near or paper table instead")
   spec = coordination.get_coordination(base)
   wants_reflexive = len(spec.tables) > 1
   if wants_reflexive and len(table_paths) == 1:

@@ -57,7 +57,7 @@ def _env(task: str, n: int, seed, design, nthread: int, camera_fov_deg: float = 
 def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int,
                **options) -> dict:
   """Greedy test of a deterministic table (one action a state) from random starts."""
-  return test_q(design, proxy_q(table), trials, **options)
+  return test_q(design, proxy_q(table, design.n_actions), trials, **options)
 
 
 def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int = TEST_SEED,

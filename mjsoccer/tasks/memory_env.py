@@ -5,7 +5,9 @@ replaces its "g" and "c" states by ``s * size + m`` (`mjsoccer.perception.memory
 with ``m`` computed from the S^g states it returns and the actions it was
 given: what the robot has, never poses. "r" passes through. The trial loop
 then holds an action until the extended state changes: a change of the memory
-alone ends a hold, as a change of the percept does.
+alone ends a hold, as a change of the percept does. A design whose action
+sets a memory bit (``bit``) takes its 18 actions and steps the wrapped env
+with their motor part.
 """
 
 from __future__ import annotations
@@ -51,9 +53,15 @@ class MemoryVectorEnv:
     return self._extended(self.env.observe())
 
   def step(self, actions, running) -> VectorStep:
-    result = self.env.step(actions, running)
+    actions = np.asarray(actions)
+    if self.design.action_bit and ((actions < 0) | (actions >= self.design.n_actions)).any():
+      raise ValueError(f"design {self.design.name!r} takes actions 0..{self.design.n_actions - 1} "
+                       f"(motor + 9 * bit), got {actions.min()}..{actions.max()}")
+    motors, bits = self.design.split_actions(actions)
+    result = self.env.step(motors, running)
     ids = np.flatnonzero(running)
-    self.history.record(ids, result.states["g"][ids], np.asarray(actions)[ids])
+    self.history.record(ids, result.states["g"][ids], motors[ids],
+                        bits[ids] if self.design.action_bit else None)
     return VectorStep(self._extended(result.states), result.goal, result.collision,
                       result.truncated)
 

@@ -172,7 +172,13 @@ class TrainArgs:
     unknown = [d for d in self.states if d not in memory.DESIGNS]
     if unknown or not self.states or len(set(self.states)) != len(self.states):
       raise ValueError(f"states={self.states!r}: give distinct state designs from: "
-                       f"{', '.join(memory.DESIGNS)}")
+                       f"{', '.join(d for d in memory.DESIGNS if not memory.DESIGNS[d].action_bit)}")
+    with_bits = [d for d in self.states if memory.DESIGNS[d].action_bit]
+    if with_bits:
+      raise ValueError(f"states={self.states!r}: design {with_bits[0]!r} sets its memory by the "
+                       "action (18 actions), and the coordination methods combine 9-action "
+                       "tables; measure it with python -m mjsoccer.studies.memory_designs "
+                       f"--designs {with_bits[0]}")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
     check_choice("sim", self.sim, SIMS)

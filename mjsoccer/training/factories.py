@@ -145,7 +145,7 @@ def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
   if base in ("qg", "qr"):
     value = args.qg_initial_value if base == "qg" else 0.0
     space = memory.space_name(TABLE_JOBS[base].space, design)
-    return np.full((memory.space_size(space), tasks.NUM_ACTIONS), value)
+    return np.full((memory.space_size(space), memory.space_actions(space)), value)
   q_g = load_table(args, with_design("qg", design), seed)
   q_r = load_table(args, "qr", seed)
   return np.array(coordination.get_coordination(base).initial_table(q_g, q_r), dtype=np.float64)
