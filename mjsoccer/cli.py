@@ -103,3 +103,30 @@ def int_list(text: str) -> tuple[int, ...]:
 def float_list(text: str) -> tuple[float, ...]:
   """An argparse type: "0.3,0.6" -> (0.3, 0.6)."""
   return _number_list(text, float, "number")
+
+
+def choice_list(what: str, choices, *, allow_empty: bool = False):
+  """An argparse type for a comma list of ``choices``: "sum,switch" ->
+  ("sum", "switch"); an unknown name is refused with the choices."""
+  choices = tuple(choices)
+
+  def parse(text: str) -> tuple[str, ...]:
+    names = tuple(part.strip() for part in text.split(",") if part.strip())
+    if not names and not allow_empty:
+      raise argparse.ArgumentTypeError(f"{text!r} is empty; give a comma list of: "
+                                       f"{', '.join(choices)}")
+    for name in names:
+      if name not in choices:  # checks.check_choice's words (checks is this file's peer).
+        raise argparse.ArgumentTypeError(f"unknown {what} {name!r}; choose one of: "
+                                         f"{', '.join(choices)}")
+    return names
+  return parse
+
+
+def text_list(text: str) -> tuple[str, ...]:
+  """An argparse type: "runs/a,runs/b" -> ("runs/a", "runs/b"), for names the
+  command checks itself (a run's methods, folders)."""
+  parts = tuple(part.strip() for part in text.split(",") if part.strip())
+  if not parts:
+    raise argparse.ArgumentTypeError(f"{text!r} is empty; give a comma list")
+  return parts

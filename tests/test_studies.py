@@ -233,31 +233,36 @@ def test_policy_gradient_learns_and_saves_its_policy(tmp_path):
 
 @pytest.mark.slow
 def test_ceiling_collects_solves_and_tests_a_round(tmp_path):
-  assert ceiling.main(["--out", str(tmp_path), "--rounds", "1", "--steps-per-round", "800",
+  assert ceiling.main(["--work", str(tmp_path), "--out", str(tmp_path / "report"),
+                       "--rounds", "1", "--steps-per-round", "800",
                        "--workers", "1", "--num-envs", "4", "--batched-test-trials", "2",
                        "--rendered-test-trials", "1", "--collect-time-limit-steps", "100",
                        "--test-time-limit-steps", "100"]) == 0
   [entry] = json.loads((tmp_path / "ceiling.json").read_text())["rounds"]
   assert entry["test"] and (tmp_path / "q_round0.npz").exists()
+  assert _results(tmp_path / "report")["rounds"] == [entry]  # The summary, apart from the tables.
 
 
 @pytest.mark.slow
 def test_table_search_tries_candidates_and_tests_the_winner(tmp_path):
-  assert table_search.main(["--out", str(tmp_path), "--generations", "1", "--search-trials", "2",
+  assert table_search.main(["--work", str(tmp_path), "--out", str(tmp_path / "report"),
+                            "--generations", "1", "--search-trials", "2",
                             "--test-trials", "2", "--rendered-test-trials", "1",
                             "--time-limit-steps", "60"]) == 0
   search = json.loads((tmp_path / "search.json").read_text())
   assert len(search["history"]) >= 1 and 0 <= search["best_goals"] <= 2 and search["test"]
   assert (tmp_path / "best_table.npz").exists()
+  assert _results(tmp_path / "report")["test"] == search["test"]
 
 
 @pytest.mark.slow
 def test_memory_designs_reports_states_and_the_ceiling_proxy(tmp_path):
-  assert memory_designs.main(["--designs", "paper,clock", "--fit-trials", "2", "--test-trials", "2",
-                              "--qg-steps", "0", "--out", str(tmp_path)]) == 0
-  designs = _results(tmp_path)["designs"]
+  assert memory_designs.main(["--designs", "paper,clock,bit", "--fit-trials", "2",
+                              "--test-trials", "2", "--qg-steps", "0", "--work", str(tmp_path),
+                              "--out", str(tmp_path / "report")]) == 0
+  designs = _results(tmp_path / "report")["designs"]
   assert designs["paper"]["n_states_g"] == states.N_STATES_G
-  assert designs["clock"]["n_states_g"] == 2 * states.N_STATES_G
+  assert designs["clock"]["n_states_g"] == designs["bit"]["n_states_g"] == 2 * states.N_STATES_G
   assert all(0 <= row["orbit_proxy"]["goals"] <= 2 for row in designs.values())
 
 

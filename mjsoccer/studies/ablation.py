@@ -6,7 +6,7 @@ then its greedy policy is tested on held-out placements, from random starts
 and from easy missions. The table says, per device, what it changes, the
 training steps, and the greedy shoot rates with Wilson 95 % intervals.
 
-  python -m mjsoccer.studies.ablation --out runs/ablation
+  python -m mjsoccer.studies.ablation --work runs/ablation
 """
 
 from __future__ import annotations
@@ -19,10 +19,12 @@ import multiprocessing
 import pathlib
 import sys
 
+from mjsoccer import atomic
 from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.rollout import greedy
 from mjsoccer.stats import wilson_interval
+from mjsoccer.studies import output
 from mjsoccer.training import factories
 from mjsoccer.training import tables
 from mjsoccer.training.config import TrainArgs
@@ -88,14 +90,19 @@ VARIANTS = {
 @dataclasses.dataclass(frozen=True)
 class AblationArgs:
   """What the ablation runs."""
-  out: str = _arg("runs/ablation", "output folder (rerun to resume: finished variants are kept)")
+  work: str = _arg("runs/ablation", "working folder, a training run per variant and seed (rerun to "
+                                   "resume: finished variants are kept)")
+  out: str = _arg(output.report_dir("ablation"), "folder for the summary results.json and "
+                                                    "ablation.md (the runs stay in --work)")
   variants: tuple[str, ...] = _arg(tuple(VARIANTS), "variants to run, comma list of: "
                                                    + ", ".join(VARIANTS))
   seeds: tuple[int, ...] = _arg((0,), "training seeds to run for every variant (the table "
-                                     "pools every seed finished in --out)")
+                                     "pools every seed finished in --work)")
   test_trials: int = _arg(200, "greedy test trials per seed and start distribution")
   easy_distance: float = _arg(0.6, "the easy-mission test's ball-to-goal distance (m)")
   workers: int = _arg(2, "variants trained at once")
+  qg_steps: int = _arg(0, "training steps of every variant (0: each its own, 300k unless the "
+                          "variant says; a smaller figure makes a smoke run)")
 
   def __post_init__(self):
     unknown = [v for v in self.variants if v not in VARIANTS]
@@ -108,14 +115,15 @@ TEST_SEED_OFFSET = 7
 
 
 def train_args(args: AblationArgs, name: str, seed: int) -> TrainArgs:
-  return TrainArgs(out=str(pathlib.Path(args.out) / name), seeds=(seed,), sim_threads=1,
-                   **VARIANTS[name].overrides)
+  overrides = VARIANTS[name].overrides | ({"qg_steps": args.qg_steps} if args.qg_steps else {})
+  return TrainArgs(out=str(pathlib.Path(args.work) / name), seeds=(seed,), sim_threads=1,
+                   **overrides)
 
 
 def run_variant(args: AblationArgs, name: str, seed: int) -> dict:
   """Learns Q^g for one variant and seed; returns its greedy test figures."""
   from mjsoccer.tasks.batched_env import BatchedVectorEnv
-  path = pathlib.Path(args.out) / name / f"test_seed{seed}.json"
+  path = pathlib.Path(args.work) / name / f"test_seed{seed}.json"
   if path.exists():
     return files.read_json(path)
   targs = train_args(args, name, seed)
@@ -154,7 +162,7 @@ def render_table(args: AblationArgs, results: dict[str, list[dict]]) -> str:
 
 
 def run(args: AblationArgs, echo=sys.stderr) -> dict:
-  out = pathlib.Path(args.out)
+  out = pathlib.Path(args.work)
   out.mkdir(parents=True, exist_ok=True)
   jobs = [(name, seed) for name in args.variants for seed in args.seeds]
   results: dict[str, list[dict]] = {name: [] for name in args.variants}
@@ -172,8 +180,9 @@ def run(args: AblationArgs, echo=sys.stderr) -> dict:
   files.write_json_atomic(out / "ablation.json", dict(args=dataclasses.asdict(args),
                                                        results=results))
   table = render_table(args, results)
-  (out / "ablation.md.tmp").write_text(table)
-  (out / "ablation.md.tmp").replace(out / "ablation.md")
+  for folder in (out, pathlib.Path(args.out)):
+    atomic.write_bytes(folder / "ablation.md", table.encode())
+  output.write(args.out, dict(args=dataclasses.asdict(args), results=results))
   print(table, file=echo)
   return results
 

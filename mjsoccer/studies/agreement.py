@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import perception
 from mjsoccer.perception import memory
 from mjsoccer.perception import states
@@ -303,7 +304,10 @@ def main(argv=None) -> int:
                       help="still scenes to render and project")
   parser.add_argument("--trajectory-steps", type=int, default=3000,
                       help="frames of random-action trials")
-  parser.add_argument("--designs", default="",
+  parser.add_argument("--designs", default=(),
+                      type=cli.choice_list("state design", [d for d in memory.DESIGNS
+                                                            if d != memory.PAPER],
+                                           allow_empty=True),
                       help="memory designs whose states the trajectories also compare, comma "
                            "list of: " + ", ".join(d for d in memory.DESIGNS if d != memory.PAPER))
   parser.add_argument("--seed", type=int, default=0)
@@ -311,7 +315,7 @@ def main(argv=None) -> int:
   parser.add_argument("--height", type=int, default=60)
   args = parser.parse_args(argv)
   scenes = measure_scenes(args.scenes, args.seed, args.width, args.height)
-  designs = tuple(d for d in args.designs.split(",") if d)
+  designs = args.designs
   for design in designs:
     memory.get_design(design)  # A clear error before any rendering.
   trajectories = measure_trajectories(args.trajectory_steps, args.seed,

@@ -14,7 +14,7 @@ model keeps every round's data and is solved again. Collection runs on the
 batched, render-free simulator; each round's policy is tested both there and
 on the rendered camera, on the same placements.
 
-  python -m mjsoccer.studies.ceiling --out runs/ceiling --rounds 4 --steps-per-round 2500000
+  python -m mjsoccer.studies.ceiling --work runs/ceiling --rounds 4 --steps-per-round 2500000
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from mjsoccer.learners import planning
 from mjsoccer.perception import states
 from mjsoccer.rollout import greedy
 from mjsoccer.rollout import loop
+from mjsoccer.studies import output
 from mjsoccer.tasks import NUM_ACTIONS
 from mjsoccer.tasks.vector import TrialStart
 
@@ -46,7 +47,8 @@ _arg = cli.arg
 @dataclasses.dataclass(frozen=True)
 class CeilingArgs:
   """Everything a ceiling study depends on."""
-  out: str = _arg("runs/ceiling", "output folder")
+  work: str = _arg("runs/ceiling", "working folder: models, tables, ceiling.json (rerun to resume)")
+  out: str = _arg(output.report_dir("ceiling"), output.REPORT_HELP)
   rounds: int = _arg(4, "collection rounds (round 0: random behaviour)")
   steps_per_round: int = _arg(2_500_000, "control steps collected per round, all workers")
   workers: int = _arg(2, "collection processes")
@@ -146,7 +148,7 @@ def test_policy(args: CeilingArgs, q: np.ndarray) -> dict:
 
 def run(args: CeilingArgs, echo=sys.stderr) -> dict:
   """Every round: collect, solve, test; writes ``ceiling.json`` and the models."""
-  out = pathlib.Path(args.out)
+  out = pathlib.Path(args.work)
   out.mkdir(parents=True, exist_ok=True)
   model = planning.HeldActionModel(states.N_STATES_G, NUM_ACTIONS)
   q = None
@@ -155,11 +157,11 @@ def run(args: CeilingArgs, echo=sys.stderr) -> dict:
     raise ValueError(f"unknown teacher {args.teacher!r}; choose one of: none, memoryless")
   if (out / "ceiling.json").exists():  # Resume after the last finished round.
     saved = files.read_json(out / "ceiling.json")
-    differing = {k for k in args.to_json() if k not in ("rounds", "out")
+    differing = {k for k in args.to_json() if k not in ("rounds", "work", "out")
                  and saved["args"].get(k) != args.to_json()[k]}
     if differing:
       raise ValueError(f"{out} holds a study with other arguments ({', '.join(sorted(differing))}"
-                       "); use another --out")
+                       "); use another --work")
     rounds = saved["rounds"][:args.rounds]
     if rounds:
       last = rounds[-1]["round"]
@@ -199,6 +201,7 @@ def run(args: CeilingArgs, echo=sys.stderr) -> dict:
     files.write_npz_atomic(out / f"model_round{round_index}.npz", **model.outcomes)
     files.write_npz_atomic(out / f"q_round{round_index}.npz", q=q)
     files.write_json_atomic(out / "ceiling.json", dict(args=args.to_json(), rounds=rounds))
+  output.write(args.out, dict(args=args.to_json(), rounds=rounds))
   return dict(args=args.to_json(), rounds=rounds)
 
 

@@ -31,6 +31,7 @@ import json
 import pathlib
 
 from mjsoccer import atomic
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer.learners import decisions
 from mjsoccer.recording import record_episode
@@ -111,18 +112,20 @@ def main(argv=None) -> int:
   parser = output.parser("failure_episodes", __doc__)
   parser.add_argument("--run", required=True, help="a finished run folder (args.json, qtables/)")
   parser.add_argument("--per-method", type=int, default=2, help="episodes kept per method")
-  parser.add_argument("--seeds", default="0", help="comma list of the run's seeds to screen")
+  parser.add_argument("--seeds", type=cli.int_list, default=(0,),
+                      help="comma list of the run's seeds to screen")
   parser.add_argument("--trials", type=int, default=60, help="test trials screened per seed")
   parser.add_argument("--test", default="easy", choices=evaluation.TESTS, help="the test screened")
-  parser.add_argument("--methods", default="sum,switch", help="the methods whose failures to find")
+  parser.add_argument("--methods", type=cli.text_list,
+                      default=("sum", "switch"), help="the methods whose failures to find")
   parser.add_argument("--contrast", default="only_qg",
                       help="the method that must shoot in the same trial")
   options = parser.parse_args(argv)
   args = TrainArgs.from_json(json.loads((pathlib.Path(options.run) / "args.json").read_text()))
   args = TrainArgs.from_json(args.to_json() | dict(out=options.run))
-  methods, contrast_method, test = options.methods.split(","), options.contrast, options.test
+  methods, contrast_method, test = list(options.methods), options.contrast, options.test
   missing = [m for m in methods + [contrast_method] if m not in args.methods]
-  seeds = [int(s) for s in options.seeds.split(",")]
+  seeds = list(options.seeds)
   if missing or test not in evaluation.tests_run(args) or not set(seeds) <= set(args.seeds):
     parser.error(f"{options.run} lacks methods {missing}, the {test} test or seeds "
                  f"{seeds}; train it with --method only_qg,sum,switch,...")

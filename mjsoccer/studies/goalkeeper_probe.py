@@ -23,6 +23,7 @@ import pathlib
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer.learners import decisions as decision_keys
 from mjsoccer.studies import output
@@ -101,10 +102,11 @@ def probe(args: config.TrainArgs, method: str, seed: int) -> dict:
 def main(argv=None) -> int:
   parser = output.parser("goalkeeper_probe", __doc__)
   parser.add_argument("--run", required=True, help="a finished run folder (args.json, qtables/)")
-  parser.add_argument("--methods", default=",".join(DEFAULT_METHODS),
+  parser.add_argument("--methods", default=DEFAULT_METHODS,
+                      type=cli.choice_list("method", (STILL, *config.ALL_METHODS)),
                       help="comma list of the run's methods, and still")
-  parser.add_argument("--enemies", default=",".join(ENEMIES), help="comma list of: "
-                      + ", ".join(ENEMIES))
+  parser.add_argument("--enemies", default=ENEMIES, type=cli.choice_list("enemy", ENEMIES),
+                      help="comma list of: " + ", ".join(ENEMIES))
   options = parser.parse_args(argv)
   run_dir = pathlib.Path(options.run)
   if not (run_dir / "args.json").exists():
@@ -112,8 +114,8 @@ def main(argv=None) -> int:
   args = config.TrainArgs.from_json(json.loads((run_dir / "args.json").read_text()))
   rows = []
   for seed in args.seeds:
-    for method in options.methods.split(","):
-      for enemy in options.enemies.split(","):
+    for method in options.methods:
+      for enemy in options.enemies:
         probed = config.TrainArgs.from_json(args.to_json() | dict(out=str(run_dir),
                                                                   enemy_mode=enemy))
         rows.append(probe(probed, method, seed))

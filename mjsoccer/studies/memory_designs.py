@@ -16,8 +16,10 @@ For each state design (`mjsoccer.perception.memory`) this study reports:
 Both tests are random starts in ``--task`` on common placements (trial i
 placed by ``[seed, i]``, the same for every design), on the batched simulator.
 
-  python -m mjsoccer.studies.memory_designs --designs paper,clock,turn \\
-      --out runs/memory_designs
+  python -m mjsoccer.studies.memory_designs --designs paper,clock,turn
+
+writes its tables to ``--work`` (runs/memory_designs) and its figures to
+``--out`` (docs/results/memory_designs/results.json).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import time
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import run_folder
 from mjsoccer.baselines.memory_proxy import FIT_SEED
 from mjsoccer.baselines.memory_proxy import orbit_counts
@@ -40,6 +43,7 @@ from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
 from mjsoccer.rollout import greedy
 from mjsoccer.stats import wilson_interval
+from mjsoccer.studies import output
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.training import config
@@ -83,21 +87,26 @@ def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> 
 
 def main(argv=None) -> int:
   parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-  parser.add_argument("--designs", default=",".join(memory.DESIGNS),
+  parser.add_argument("--designs", default=tuple(memory.DESIGNS),
+                      type=cli.choice_list("state design", memory.DESIGNS),
                       help=f"comma list of: {', '.join(memory.DESIGNS)}")
   parser.add_argument("--fit-trials", type=int, default=512, help="orbit-policy trials counted")
   parser.add_argument("--test-trials", type=int, default=300, help="test trials per table")
   parser.add_argument("--qg-steps", type=int, default=300_000,
                       help="control steps to learn each Q^g (0: no learning)")
-  parser.add_argument("--seeds", default="0", help="comma list of training seeds")
+  parser.add_argument("--seeds", type=cli.int_list, default=(0,),
+                      help="comma list of training seeds")
   parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"))
   parser.add_argument("--camera-fov", type=float, default=30.0,
                       help="the camera's horizontal angle (degrees)")
-  parser.add_argument("--out", required=True, help="folder for tables and results.json")
+  parser.add_argument("--work", default="runs/memory_designs",
+                      help="working folder for the learned tables (default: %(default)s)")
+  parser.add_argument("--out", default=output.report_dir("memory_designs"),
+                      help=output.REPORT_HELP + " (default: %(default)s)")
   options = parser.parse_args(argv)
-  designs = [memory.get_design(name) for name in options.designs.split(",")]
-  seeds = [int(s) for s in options.seeds.split(",")]
-  out = pathlib.Path(options.out)
+  designs = [memory.get_design(name) for name in options.designs]
+  seeds = list(options.seeds)
+  out = pathlib.Path(options.work)
   out.mkdir(parents=True, exist_ok=True)
   args = config.TrainArgs(out=str(out / "training"), qg_steps=max(options.qg_steps, 1),
                           greedy_trials=0, camera_fov_deg=options.camera_fov)
@@ -117,8 +126,7 @@ def main(argv=None) -> int:
     row["wall_s"] = round(time.monotonic() - started, 1)
     rows[design.name] = row
     print(json.dumps({design.name: row}), flush=True)
-  from mjsoccer import files
-  files.write_json_atomic(out / "results.json", dict(
+  output.write(options.out, dict(
       task=options.task, camera_fov_deg=options.camera_fov, test_seed=TEST_SEED, fit_seed=FIT_SEED,
       qg_steps=options.qg_steps,
       args=dataclasses.asdict(args), designs=rows))

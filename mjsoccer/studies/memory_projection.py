@@ -26,6 +26,7 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import perception
 from mjsoccer.baselines import shadow
 from mjsoccer.baselines import state_policy
@@ -104,12 +105,13 @@ def variant_rows(variant: str, fit_trials: int, test_trials: int) -> list[dict]:
 
 def main(argv=None) -> int:
   parser = output.parser("memory_projection", __doc__)
-  parser.add_argument("--variants", default="default",
+  parser.add_argument("--variants", default=("default",),
+                      type=cli.choice_list("variant", VARIANTS),
                       help="quantiser variants, comma list of: " + ", ".join(VARIANTS))
   parser.add_argument("--fit-trials", type=int, default=512, help="orbit trials counted")
   parser.add_argument("--test-trials", type=int, default=256, help="test trials per policy")
   args = parser.parse_args(argv)
-  variants = args.variants.split(",")
+  variants = list(args.variants)
   for variant in variants:
     if variant not in VARIANTS:
       parser.error(f"unknown variant {variant!r}; choose one of: {', '.join(VARIANTS)}")

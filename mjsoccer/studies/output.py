@@ -1,5 +1,10 @@
 """Where a study writes: ``docs/results/<study>/`` (relative to the folder it
-runs in, the repository root), or ``--out``; one results.json, atomically."""
+runs in, the repository root), or ``--out``; one results.json, atomically.
+
+The studies that learn tables or keep checkpoints (ceiling, table_search,
+ablation, memory_designs, dyna_qg) keep them in a working folder ``--work``
+(``runs/<study>``, resumable) and write their summary to ``--out``
+(`report_dir`: ``docs/results/<study>/``)."""
 
 from __future__ import annotations
 
@@ -22,6 +27,14 @@ def parser(study: str, description: str) -> argparse.ArgumentParser:
   result.add_argument("--out", default=str(RESULTS_ROOT / study),
                       help="folder for results.json (default: %(default)s)")
   return result
+
+
+def report_dir(study: str) -> str:
+  """The default ``--report`` of a study with a working folder."""
+  return str(RESULTS_ROOT / study)
+
+
+REPORT_HELP = "folder for the summary results.json (the tables stay in --work)"
 
 
 def rate(goals: int, trials: int) -> dict:

@@ -129,13 +129,14 @@ def main(argv=None) -> int:
                       "(needed for the q part)")
   parser.add_argument("--seeds", type=cli.int_list, default=(0,), help="table seeds, comma list")
   parser.add_argument("--trials", type=int, default=256, help="test trials per policy")
-  parser.add_argument("--parts", default=",".join(PARTS), help="comma list of: " + ", ".join(PARTS))
+  parser.add_argument("--parts", default=PARTS, type=cli.choice_list("part", PARTS),
+                      help="comma list of: " + ", ".join(PARTS))
   parser.add_argument("--test-task", default="shoot", choices=("shoot", "shoot_avoid"),
                       help="task of the shadow's and the orbit policy's tests")
   parser.add_argument("--fit-seed", type=int, default=FIT_SEED,
                       help="seed of the orbit trials the shadow is fitted on")
   args = parser.parse_args(argv)
-  parts = tuple(args.parts.split(","))
+  parts = tuple(args.parts)
   unknown = [p for p in parts if p not in PARTS]
   if unknown:
     parser.error(f"unknown part {unknown[0]!r}; choose from: {', '.join(PARTS)}")

@@ -12,7 +12,7 @@ search placements. Selection on one fixed set of placements flatters the
 winner, so the result is the best table's shoot rate on held-out
 placements, batched and rendered.
 
-  python -m mjsoccer.studies.table_search --out runs/table_search --generations 120
+  python -m mjsoccer.studies.table_search --work runs/table_search --generations 120
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from mjsoccer import files
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
 from mjsoccer.rollout import greedy
+from mjsoccer.studies import output
 from mjsoccer.tasks import NUM_ACTIONS
 
 _arg = cli.arg
@@ -38,7 +39,9 @@ _arg = cli.arg
 @dataclasses.dataclass(frozen=True)
 class SearchArgs:
   """Everything a table search depends on."""
-  out: str = _arg("runs/table_search", "output folder (rerun to resume)")
+  work: str = _arg("runs/table_search", "working folder: search.json, best_table.npz (rerun to "
+                                       "resume)")
+  out: str = _arg(output.report_dir("table_search"), output.REPORT_HELP)
   generations: int = _arg(120, "candidate tables tried")
   start: str = _arg("memoryless", "start table: 'memoryless' (hand-written) or a .npz with q")
   search_trials: int = _arg(192, "random-start trials every candidate is judged on (fixed)")
@@ -105,7 +108,7 @@ def mutate(table: np.ndarray, visits: np.ndarray, rng: np.random.Generator,
 def run(args: SearchArgs, echo=sys.stderr) -> dict:
   """Searches, writing ``search.json`` and ``best_table.npz`` after every generation."""
   from mjsoccer.tasks.batched_env import BatchedVectorEnv
-  out = pathlib.Path(args.out)
+  out = pathlib.Path(args.work)
   out.mkdir(parents=True, exist_ok=True)
   record_path = out / "search.json"
   rng = np.random.default_rng([args.seed, 5])
@@ -113,8 +116,10 @@ def run(args: SearchArgs, echo=sys.stderr) -> dict:
   search_seed = args.seed + 2_000_003
   if record_path.exists():
     record = files.read_json(record_path)
-    if record["args"] != args.to_json() | {"generations": record["args"]["generations"]}:
-      raise ValueError(f"{record_path} was written with other arguments; use a new --out")
+    ignored = ("generations", "out")
+    if ({k: v for k, v in record["args"].items() if k not in ignored}
+        != {k: v for k, v in args.to_json().items() if k not in ignored}):
+      raise ValueError(f"{record_path} was written with other arguments; use a new --work")
     with np.load(out / "best_table.npz") as data:
       table = data["table"]
     rng.bit_generator.state = record["rng_state"]
@@ -146,6 +151,7 @@ def run(args: SearchArgs, echo=sys.stderr) -> dict:
     record["test"] = test_table(args, table)
     files.write_json_atomic(record_path, record)
   print(json.dumps(record["test"]), file=echo, flush=True)
+  output.write(args.out, {k: v for k, v in record.items() if k != "rng_state"})
   return record
 
 

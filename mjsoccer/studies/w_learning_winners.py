@@ -15,6 +15,7 @@ import re
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import run_folder
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import states
@@ -44,10 +45,10 @@ def seeds_of(run_dir: pathlib.Path) -> list[int]:
 
 def main(argv=None) -> int:
   parser = output.parser("w_learning_winners", __doc__)
-  parser.add_argument("--runs", required=True, help="run folders, comma list")
+  parser.add_argument("--runs", required=True, type=cli.text_list, help="run folders, comma list")
   args = parser.parse_args(argv)
   rows = []
-  for run in map(pathlib.Path, args.runs.split(",")):
+  for run in map(pathlib.Path, args.runs):
     seeds = seeds_of(run)
     if not seeds:
       parser.error(f"{run} has no W-learning tables (qtables/w_learning_wg_seed<k>.npz); "
