@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import queue
 import sys
 import threading
 import time
@@ -52,6 +51,8 @@ from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.hil.camera_stream import FRAME_TIMEOUT_S
 from mjsoccer.hil.camera_stream import CameraStream
+from mjsoccer.hil.sim_thread import FrameSlot
+from mjsoccer.hil.sim_thread import SimulationThread
 from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
@@ -64,8 +65,6 @@ from mjsoccer.training.config import TrainArgs
 DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
 DRAIN_FEEDS = 2  # Firmware polls that must finish after a lock-step read.
 DRAIN_TIMEOUT_S = 2.0  # Only a starved firmware thread takes this long.
-MAX_LAG_STEPS = 3  # Real time: further behind than this, skip ahead.
-SIM_CALL_TIMEOUT_S = 10.0
 CLOSE_PORT_TIMEOUT_S = 10.0  # A starved firmware thread may take a while.
 STOP = np.int32(paper.STOP_ACTION)
 
@@ -178,6 +177,34 @@ def initial_side(percept) -> int:
   return states.SIDE_LEFT
 
 
+@dataclasses.dataclass
+class _TrialRecord:
+  """The running trial's figures, and whether it is over."""
+
+  trial: int = -1
+  seed: Any = None
+  steps: int = 0
+  collisions: int = 0
+  success: bool = False
+  over: bool = True
+  first_percept: Any = None
+
+  def begin(self, trial: int, seed: Any, first_percept) -> None:
+    self.trial, self.seed, self.first_percept = trial, seed, first_percept
+    self.steps = self.collisions = 0
+    self.success, self.over = False, False
+
+  def add_step(self, collision: bool, goal: bool) -> None:
+    self.steps += 1
+    self.collisions += int(collision)
+    self.success = self.success or goal
+
+  def end(self, aborted: bool) -> TrialReport:
+    self.over = True
+    return TrialReport(self.trial, self.seed, self.success, self.steps, self.collisions,
+                       aborted)
+
+
 class RobotEmulator:
   """The simulated robot behind a pty and a camera (module doc).
 
@@ -200,21 +227,13 @@ class RobotEmulator:
     self.port: str | None = None
     self._env: control.Environment | None = None
     self._lock = threading.RLock()
-    self._frame_ready = threading.Condition(self._lock)
-    self._frame: np.ndarray | None = None
-    self._frame_seq = 0
+    self._frames = FrameSlot()
     self._serve_first_frame = False
-    self._trial = -1
-    self._trial_seed: Any = None
-    self._steps = self._collisions = 0
-    self._success = False
-    self._over = True
-    self._first_percept = None
+    self._record = _TrialRecord()
     self.reports: list[TrialReport] = []
     self._port_closed = False
-    self._calls: queue.Queue = queue.Queue()
-    self._stop = threading.Event()
-    self._thread: threading.Thread | None = None
+    self._closed = threading.Event()
+    self._thread: SimulationThread | None = None
     self.camera = EmulatorCamera(self)
 
   # --- Lifecycle --------------------------------------------------------------
@@ -225,24 +244,25 @@ class RobotEmulator:
       raise RuntimeError("the emulator is already started")
     self.port = self.firmware.serve_on_pty()
     if not self.config.lockstep:
-      self._thread = threading.Thread(target=self._realtime_loop,
-                                      name="RobotEmulator-physics", daemon=True)
+      self._thread = SimulationThread(self._tick, soccer.CONTROL_TIMESTEP,
+                                      on_exit=self._close_renderers)
       self._thread.start()
     return self.port
 
   def close(self) -> None:
     """Stops the physics, closes the pty and the renderers."""
-    self._stop.set()
+    self._closed.set()
     if self._thread is not None:
-      self._thread.join()  # The thread closes the renderers it made.
+      self._thread.stop()  # The thread closes the renderers it made.
       self._thread = None
     self.firmware.close()
     self._close_renderers()
 
   def _close_renderers(self) -> None:
-    if self._env is not None:
-      self._env.physics.close_renderers()
-      self._env = None
+    with self._lock:
+      if self._env is not None:
+        self._env.physics.close_renderers()
+        self._env = None
 
   def __enter__(self) -> RobotEmulator:
     if self.port is None:
@@ -272,7 +292,7 @@ class RobotEmulator:
 
   @property
   def trial_over(self) -> bool:
-    return self._over
+    return self._record.over
 
   def _count_command(self, frame: protocol.Frame, values) -> None:
     if frame.msg_type == protocol.MessageType.MOTOR:
@@ -286,17 +306,17 @@ class RobotEmulator:
   @property
   def closed(self) -> bool:
     """Whether `close` was called."""
-    return self._stop.is_set()
+    return self._closed.is_set()
 
   @property
   def steps(self) -> int:
     """Control steps of the current trial."""
-    return self._steps
+    return self._record.steps
 
   @property
   def first_percept(self):
     """The simulator's percept of the trial's first frame."""
-    return self._first_percept
+    return self._record.first_percept
 
   def poses(self) -> dict[str, tuple[float, float, float]]:
     """Ground-truth (x, y, yaw) of the objects (not known to the host)."""
@@ -317,16 +337,12 @@ class RobotEmulator:
       env.task.reseed(seed)
       timestep = env.reset()
       with self._lock:
-        self._trial = self._trial + 1 if trial is None else trial
-        self._trial_seed = seed
-        self._steps = self._collisions = 0
-        self._success = False
-        self._over = False
+        number = self._record.trial + 1 if trial is None else trial
+        self._record.begin(number, seed, env.task.last_percept)
         self._commands_at_reset = self._motor_commands
-        self._first_percept = env.task.last_percept
-        self._publish(timestep.observation["pixels"])
+        self._frames.publish(timestep.observation["pixels"])
         self._serve_first_frame = True
-      return initial_side(self._first_percept)
+      return initial_side(self._record.first_percept)
     return self._in_sim(reset)
 
   def _ensure_env(self) -> control.Environment:
@@ -344,35 +360,26 @@ class RobotEmulator:
     observation = timestep.observation
     with self._lock:
       self._total_steps += 1
-      self._steps += 1
-      self._collisions += int(observation.get("collision", 0))
-      self._success = self._success or bool(observation.get("goal_scored", 0))
-      self._publish(observation["pixels"])
+      self._record.add_step(bool(observation.get("collision", 0)),
+                            bool(observation.get("goal_scored", 0)))
+      self._frames.publish(observation["pixels"])
       if timestep.last():
         self._finish(aborted=False)
 
   def end_trial(self) -> TrialReport | None:
     """Ends the running trial now (marked aborted); None if none runs."""
     with self._lock:
-      if self._over:
+      if self._record.over:
         return None
       return self._finish(aborted=True)
 
   def _finish(self, aborted: bool) -> TrialReport:
     with self._lock:
-      self._over = True
-      report = TrialReport(self._trial, self._trial_seed, self._success,
-                           self._steps, self._collisions, aborted)
+      report = self._record.end(aborted)
       self.reports.append(report)
     if self._on_trial_end is not None:
       self._on_trial_end(report)
     return report
-
-  def _publish(self, pixels: np.ndarray) -> None:
-    with self._frame_ready:
-      self._frame = pixels
-      self._frame_seq += 1
-      self._frame_ready.notify_all()
 
   # --- Time -------------------------------------------------------------------
 
@@ -381,59 +388,36 @@ class RobotEmulator:
     if self.config.lockstep or self._thread is None:
       with self._lock:
         return call()
-    done: queue.Queue = queue.Queue()
-    self._calls.put((call, done))
-    ok, value = done.get(timeout=SIM_CALL_TIMEOUT_S)
-    if not ok:
-      raise value
-    return value
+    return self._thread.call(call)
 
-  def _realtime_loop(self) -> None:
-    try:
-      self._run_in_real_time()
-    finally:
-      with self._lock:
-        self._close_renderers()  # In the thread whose GL context they use.
-
-  def _run_in_real_time(self) -> None:
-    period = soccer.CONTROL_TIMESTEP
-    next_step = time.monotonic()
-    while not self._stop.is_set():
-      while not self._calls.empty():
-        call, done = self._calls.get()
-        try:
-          done.put((True, call()))
-        except Exception as error:  # pylint: disable=broad-except
-          done.put((False, error))
-      now = time.monotonic()
-      if now < next_step:
-        self._stop.wait(min(next_step - now, period))
-        continue
-      next_step = max(next_step + period, now - MAX_LAG_STEPS * period)
-      with self._lock:
-        if self._env is None:
-          continue
-        running = not self._over and (
-            not self.config.start_on_command
-            or self._motor_commands > self._commands_at_reset)
-        if not running:  # A camera keeps sending frames: the same one.
-          self._publish(self._frame)
-      if running:
-        self._step()
+  def _tick(self) -> None:
+    """Real time, every control period: a step if a trial runs (after the
+    host's first command, with ``start_on_command``), else the same frame
+    again, as a camera keeps sending."""
+    with self._lock:
+      if self._env is None:
+        return
+      running = not self._record.over and (
+          not self.config.start_on_command
+          or self._motor_commands > self._commands_at_reset)
+      if not running:
+        self._frames.publish(self._frames.frame)
+    if running:
+      self._step()
 
   def lockstep_frame(self) -> np.ndarray | None:
     """Lock-step: the next frame, stepping the physics after the host's
     command has been handled; None when no trial runs."""
     with self._lock:
-      if self._over and not self._serve_first_frame:
+      if self._record.over and not self._serve_first_frame:
         return None
       if self._serve_first_frame:
         self._serve_first_frame = False
-        return self._frame
+        return self._frames.frame
     self._drain_port()
     with self._lock:
       self._step()
-      return self._frame
+      return self._frames.frame
 
   def _drain_port(self) -> None:
     """Waits until the firmware has handled every byte written so far."""
@@ -447,12 +431,7 @@ class RobotEmulator:
 
   def newest_frame(self, after_seq: int, timeout_s: float):
     """Real time: (frame, seq) newer than ``after_seq``, or (None, seq)."""
-    with self._frame_ready:
-      self._frame_ready.wait_for(lambda: self._frame_seq > after_seq,
-                                 timeout_s)
-      if self._frame_seq > after_seq:
-        return self._frame, self._frame_seq
-      return None, after_seq
+    return self._frames.newest(after_seq, timeout_s)
 
 
 class EmulatorCamera:
