@@ -121,10 +121,13 @@ class BatchedVectorEnv:
     sides = np.zeros(ids.size, np.int64)
     for row, start in enumerate(starts):
       rng = self._rng if start.seed is None else np.random.default_rng(start.seed)
-      drawn = placement.random_placement(
-          rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
-          mission_distance=start.mission_distance if self._kind.with_ball else None)
-      drawn = enemy_lib.start_poses(self.enemy_mode, drawn)
+      if start.poses is not None:
+        drawn = _given_poses(start.poses, self.physics.objects)
+      else:
+        drawn = placement.random_placement(
+            rng, with_ball=self._kind.with_ball, with_enemy=self._kind.with_enemy,
+            mission_distance=start.mission_distance if self._kind.with_ball else None)
+        drawn = enemy_lib.start_poses(self.enemy_mode, drawn)
       for name, pose in drawn.items():
         poses[name][row] = pose
       sides[row] = rng.integers(2)  # The robot's "lost" memory starts on a random side.
@@ -230,3 +233,11 @@ class BatchedVectorEnv:
 
   def close(self) -> None:
     pass
+
+
+def _given_poses(poses, objects) -> dict:
+  """A `TrialStart`'s given poses, checked against the task's objects."""
+  if set(poses) != set(objects):
+    raise ValueError(f"a given start places {sorted(poses)}, but the task has "
+                     f"{sorted(objects)}: give (x, y, yaw) for each of them")
+  return {name: tuple(float(v) for v in poses[name]) for name in objects}

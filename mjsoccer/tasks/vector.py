@@ -36,6 +36,9 @@ class TrialStart:
   mission_distance: float | None = None
   """Easy missions ([8]): the ball within this distance (m) of the goal; None
   places everything at random on the field."""
+  poses: Any = None
+  """``{object: (x, y, yaw)}`` of every object the task has, at rest: a given
+  start instead of a drawn one (the batched simulator; None: drawn)."""
 
 
 @dataclasses.dataclass(frozen=True)
