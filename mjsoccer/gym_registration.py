@@ -14,6 +14,9 @@ Gymnasium versions that load such plugins.
 GYM_IDS = {"mjsoccer/Shoot-v0": "shoot", "mjsoccer/Avoid-v0": "avoid",
            "mjsoccer/ShootAvoid-v0": "shoot_avoid"}
 ENTRY_POINT = "mjsoccer.gym_envs:SoccerGymEnv"
+VECTOR_ENTRY_POINT = "mjsoccer.adapters.gym_vector:SoccerVectorEnv"
+"""``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point")``:
+the batched simulator (`mjsoccer.adapters`), not N copies of the env."""
 
 
 def register() -> None:
@@ -24,5 +27,5 @@ def register() -> None:
     return
   for gym_id, task in GYM_IDS.items():
     if gym_id not in gymnasium.registry:
-      gymnasium.register(gym_id, entry_point=ENTRY_POINT, kwargs={"task": task},
-                         max_episode_steps=None)
+      gymnasium.register(gym_id, entry_point=ENTRY_POINT, vector_entry_point=VECTOR_ENTRY_POINT,
+                         kwargs={"task": task}, max_episode_steps=None)

@@ -26,8 +26,11 @@ FLOORS = (
     # motors and the policy need perception, learners and recording, never MuJoCo.
     ("tasks", "realrobot", "replay"),
     ("rollout", "gym_envs"),  # The trial loop, episodes, greedy tests; Gymnasium.
-    ("baselines",),  # The reference policies the default run tests beside the learned.
+    # The reference policies the default run tests beside the learned; the
+    # batched simulator as Gymnasium's and Stable-Baselines3's vector envs.
+    ("baselines", "adapters"),
     ("training",),
+    ("deeprl",),  # The deep-RL reference agents, tested as training tests.
     ("studies", "sweep", "train"),
     ("bench", "hil"),  # The benchmarks; the real robot's loop against the simulator.
 )

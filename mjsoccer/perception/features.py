@@ -257,3 +257,41 @@ def extract_features(masks: Masks,
                        goal=_goal_features(masks.goal, min_pixels),
                        enemy=_object_features(masks.enemy, min_pixels),
                        width=width, height=height)
+
+
+# --- A fixed-length vector, for function approximators ---------------------------
+
+OBJECT_VECTOR_FIELDS = ("visible", "centroid_x", "area", "x0", "y0", "x1", "y1")
+GOAL_VECTOR_FIELDS = OBJECT_VECTOR_FIELDS + ("left_edge_height", "right_edge_height")
+VECTOR_FIELDS = (tuple(f"ball_{f}" for f in OBJECT_VECTOR_FIELDS)
+                 + tuple(f"goal_{f}" for f in GOAL_VECTOR_FIELDS)
+                 + tuple(f"enemy_{f}" for f in OBJECT_VECTOR_FIELDS))
+"""The names of `feature_vectors`' columns, in order."""
+
+
+def feature_vectors(batch: FeatureBatch) -> np.ndarray:
+  """(N, 23) float32: each scene's features, per colour, scaled to [0, 1].
+
+  Per object (ball, goal, enemy): visible (0 or 1), the centroid's x over the
+  image width, the area over the image's pixels, and the bounding box
+  ``x0, y0, x1, y1`` over width and height; the goal adds its left and right
+  edge heights over the image height (`VECTOR_FIELDS`). An object out of view
+  has every number 0. What the deep-RL agents read instead of the quantised
+  states (docs/comparison in docs/results).
+  """
+  width, height = float(batch.width), float(batch.height)
+  columns = []
+  for name in ("ball", "goal", "enemy"):
+    objects = getattr(batch, name)
+    seen = np.asarray(objects.visible, bool)
+    box = np.asarray(objects.bbox, np.float64).reshape(-1, 4)
+    parts = [seen.astype(np.float64), np.asarray(objects.centroid_x, np.float64) / width,
+             np.asarray(objects.area, np.float64) / (width * height),
+             box[:, 0] / width, box[:, 1] / height, box[:, 2] / width, box[:, 3] / height]
+    if name == "goal":
+      parts += [np.asarray(objects.left_edge_height, np.float64) / height,
+                np.asarray(objects.right_edge_height, np.float64) / height]
+    block = np.stack(parts, axis=1)
+    block[~seen] = 0.0
+    columns.append(block)
+  return np.clip(np.concatenate(columns, axis=1), 0.0, 1.0).astype(np.float32)

@@ -27,6 +27,7 @@ from mjsoccer import paper
 from mjsoccer import perception
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
+from mjsoccer.perception import features as feature_lib
 from mjsoccer.perception import states as state_spaces
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import opponent
@@ -60,6 +61,8 @@ class BatchedVectorEnv:
     max_hold_steps: the table player's hold cap.
     camera_fov_deg: the camera's horizontal angle (default: the perception
       config's, the paper's 30 degrees).
+    with_features: also keep the camera's features as vectors
+      (`feature_vectors`), for function approximators; off, they cost nothing.
   """
 
   def __init__(self, task: str, num_envs: int, *, seed=None, nthread: int = 1,
@@ -67,7 +70,7 @@ class BatchedVectorEnv:
                perception_config: perception.PerceptionConfig | None = None,
                enemy_table: np.ndarray | None = None, robot_table: np.ndarray | None = None,
                max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS,
-               camera_fov_deg: float | None = None):
+               camera_fov_deg: float | None = None, with_features: bool = False):
     perception_config = perception.pipeline.for_camera(perception_config, camera_fov_deg)
     self._rng = np.random.default_rng(seed)
     enemy_seed = self._rng.integers(2**63)
@@ -86,6 +89,8 @@ class BatchedVectorEnv:
         horizontal_fov_deg=perception_config.horizontal_fov_deg)
     self._perception = perception.BatchPerception(perception_config, n_scenes=num_envs)
     self._states = {space: np.zeros(self.num_envs, np.int64) for space in _SPACES[task]}
+    self._feature_vectors = (np.zeros((self.num_envs, len(feature_lib.VECTOR_FIELDS)),
+                                      np.float32) if with_features else None)
     self._kind = self.physics.kind
     self._enemy_perception = (None if self._player is None else
                               perception.BatchPerception(perception_config, n_scenes=num_envs))
@@ -155,6 +160,8 @@ class BatchedVectorEnv:
     percept = self._perception(features, ids)
     for space, values in self._states.items():
       values[scenes] = getattr(percept, f"state_{space}")
+    if self._feature_vectors is not None:
+      self._feature_vectors[scenes] = feature_lib.feature_vectors(features)
     if self._player is not None:  # The enemy's camera sees the robot as its enemy.
       cam_xpos, cam_xmat = self.physics.enemy_camera_poses()
       robot = frames["robot"]
@@ -169,6 +176,15 @@ class BatchedVectorEnv:
     if self.enemy_mode == ENEMY_LEARNER:
       return {"c": self._enemy_view.copy()}
     return {space: values.copy() for space, values in self._states.items()}
+
+  def feature_vectors(self) -> np.ndarray:
+    """(N, 23) the robot camera's features of every simulation, scaled
+    (`mjsoccer.perception.features.feature_vectors`): what the states are
+    quantised from; needs ``with_features``."""
+    if self._feature_vectors is None:
+      raise ValueError("this BatchedVectorEnv keeps no features: make it with "
+                       "with_features=True")
+    return self._feature_vectors.copy()
 
   def enemy_view(self) -> np.ndarray:
     """The enemy's S^c of every simulation (table enemy modes only)."""

@@ -1,0 +1,81 @@
+"""What a vectorised soccer environment for function approximators is."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from mjsoccer import cli
+from mjsoccer.checks import check_choice
+from mjsoccer.learners import holding
+from mjsoccer.perception import memory
+
+OBSERVATIONS = ("state", "onehot", "features", "pixels")
+"""``state``: the design's quantised state as `Discrete`; ``onehot``: the same
+as a one-hot vector; ``features``: the camera's features per colour, scaled
+(`mjsoccer.perception.features.feature_vectors`); ``pixels``: the rendered
+camera image (the rendered simulator: slower)."""
+TASKS = ("shoot", "avoid", "shoot_avoid")
+DECISION_SPACE = {"shoot": "g", "avoid": "r", "shoot_avoid": "c"}
+"""The state a task's agent acts on, as for the tabular learners."""
+REWARDS = {"shoot": "shoot", "avoid": "avoid", "shoot_avoid": "combined"}
+"""Each task's reward weights (`mjsoccer.rollout.loop.REWARDS`): the paper's."""
+_arg = cli.arg
+
+
+@dataclasses.dataclass(frozen=True)
+class AdapterConfig:
+  """A vectorised soccer environment for the deep-RL libraries."""
+
+  task: str = _arg("shoot", "shoot, avoid or shoot_avoid (against the paper's enemy)")
+  num_envs: int = _arg(64, "simulations stepped together")
+  observation: str = _arg("state", "state (Discrete), onehot, features (the camera's, per "
+                                   "colour) or pixels (rendered, slower)")
+  design: str = _arg(memory.PAPER, "state design of state/onehot (mjsoccer.perception.memory)")
+  hold: bool = _arg(False, "hold each action until the quantised state changes (or the cap), "
+                           "as the tabular methods do; else one action per control step")
+  max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
+  time_limit_steps: int = _arg(400, "control steps per episode (the tabular training trials')")
+  mission_distance: float | None = _arg(None, "easy missions: the ball within this distance "
+                                              "(m) of the goal; none: random starts")
+  camera_fov_deg: float = _arg(30.0, "the camera's horizontal angle (degrees)")
+  image_width: int = _arg(80, "camera image width (pixels)")
+  image_height: int = _arg(60, "camera image height (pixels)")
+  nthread: int = _arg(1, "physics threads")
+  view: str | None = _arg(None, "the task whose view the agent gets (its state space; shoot's "
+                                "features show no enemy); none: the task's own. A shoot agent "
+                                "is tested in shoot_avoid with view shoot, as only_qg is")
+
+  def __post_init__(self):
+    check_choice("task", self.task, TASKS)
+    check_choice("observation", self.observation, OBSERVATIONS)
+    design = memory.get_design(self.design)
+    if design.action_bit:
+      raise ValueError(f"design {self.design!r} sets a memory bit with its 18 actions; the "
+                       "adapter's actions are the nine motor pairs")
+    if design.size > 1 and (self.view or self.task) == "avoid":
+      raise ValueError("avoid acts on S^r, which takes no memory; use design 'paper'")
+    if design.size > 1 and self.observation not in ("state", "onehot"):
+      raise ValueError(f"design {self.design!r} shapes the quantised states only; "
+                       f"observation {self.observation!r} takes design 'paper'")
+    for name in ("num_envs", "max_hold_steps", "time_limit_steps", "image_width",
+                 "image_height", "nthread"):
+      if getattr(self, name) < 1:
+        raise ValueError(f"{name}={getattr(self, name)} must be a positive integer")
+    if self.mission_distance is not None and self.mission_distance <= 0:
+      raise ValueError(f"mission_distance={self.mission_distance} must be > 0 m (or None)")
+    if self.view is not None:
+      check_choice("view", self.view, TASKS)
+      if self.view != self.task and self.task != "shoot_avoid":
+        raise ValueError(f"view={self.view!r} in task {self.task!r}: a task shows only its own "
+                         "view; another view needs task shoot_avoid, which has them all")
+    if not 0 < self.camera_fov_deg < 180:
+      raise ValueError(f"camera_fov_deg={self.camera_fov_deg} must be in (0, 180) degrees")
+
+  @property
+  def viewed_task(self) -> str:
+    return self.view or self.task
+
+  @property
+  def space(self) -> str:
+    """The quantised state space the agent sees (and holds by)."""
+    return memory.space_name(DECISION_SPACE[self.viewed_task], self.design)

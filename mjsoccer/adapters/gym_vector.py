@@ -1,0 +1,240 @@
+"""`SoccerVectorEnv`: N soccer simulations as one Gymnasium `VectorEnv`.
+
+  import gymnasium as gym, mjsoccer
+  envs = gym.make_vec("mjsoccer/Shoot-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                      observation="features")
+
+It steps the batched simulator (`mjsoccer.tasks.batched_env`; the rendered
+one for ``observation="pixels"``) with the paper's nine actions, one per
+control step or, with ``hold``, each held until the quantised state changes
+(or the cap) as the tabular methods hold them. Rewards are the paper's
+(section 5: 3 for a goal, -1 for each step in contact with the enemy in
+shoot_avoid). An episode is one trial: it terminates with a goal and is
+truncated at ``time_limit_steps``.
+
+Autoreset is Gymnasium's same-step mode (``metadata["autoreset_mode"]``): an
+ended sub-environment starts its next trial within the same `step`, which
+returns the new trial's first observation, and ``infos["final_obs"]`` and
+``infos["final_info"]`` hold the ended one's (masked by ``"_final_obs"``).
+``final_info`` carries ``goal``, ``control_steps`` and ``collisions`` of the
+trial. Every step's ``infos`` also has ``goal``, ``collision`` and
+``control_steps`` (the control steps a held action lasted).
+
+Trials are placed from seeds: after ``reset(seed=s)`` sub-environment i's
+k-th trial is placed by ``[s, i, k]``, so a seeded run repeats exactly; with
+no seed, from a fresh seed.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector import VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from mjsoccer import paper
+from mjsoccer.adapters.config import REWARDS
+from mjsoccer.adapters.config import AdapterConfig
+from mjsoccer.perception import features as feature_lib
+from mjsoccer.perception import memory
+from mjsoccer.rollout import loop
+from mjsoccer.tasks.vector import TrialStart
+
+
+def make_inner_env(config: AdapterConfig, seed):
+  """The simulator behind the adapter: batched (projected states) or, for
+  pixels, rendered dm_control environments."""
+  if config.observation == "pixels":
+    from mjsoccer import tasks
+    from mjsoccer.tasks.vector import DmControlVectorEnv
+    envs = [tasks.load(config.task, seed=[seed, index], image_width=config.image_width,
+                       image_height=config.image_height, camera_fov_deg=config.camera_fov_deg,
+                       time_limit_steps=config.time_limit_steps + 1)  # The adapter ends trials.
+            for index in range(config.num_envs)]
+    return DmControlVectorEnv(envs)
+  from mjsoccer.tasks.batched_env import BatchedVectorEnv
+  from mjsoccer.tasks.memory_env import with_memory
+  env = BatchedVectorEnv(config.task, config.num_envs, seed=seed, nthread=config.nthread,
+                         image_width=config.image_width, image_height=config.image_height,
+                         camera_fov_deg=config.camera_fov_deg, max_hold_steps=config.max_hold_steps,
+                         with_features=config.observation == "features")
+  return with_memory(env, config.design)
+
+
+def single_observation_space(config: AdapterConfig) -> spaces.Space:
+  n_states = memory.space_size(config.space)
+  if config.observation == "state":
+    return spaces.Discrete(n_states)
+  if config.observation == "onehot":
+    return spaces.Box(0.0, 1.0, (n_states,), np.float32)
+  if config.observation == "features":
+    return spaces.Box(0.0, 1.0, (len(feature_lib.VECTOR_FIELDS),), np.float32)
+  return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
+
+
+FINAL_INFO = ("goal", "control_steps", "collisions")
+"""What ``infos["final_info"]`` holds of an ended trial."""
+_ENEMY_COLUMNS = [i for i, name in enumerate(feature_lib.VECTOR_FIELDS) if name.startswith("enemy_")]
+
+
+class SoccerVectorEnv(VectorEnv):
+  """N soccer trials at once (module doc); ``**options`` are `AdapterConfig`'s fields."""
+
+  metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+  def __init__(self, task: str = "shoot", num_envs: int = 64, **options):
+    self.config = AdapterConfig(task=task, num_envs=num_envs, **options)
+    self.num_envs = self.config.num_envs
+    self.render_mode = None
+    self.single_observation_space = single_observation_space(self.config)
+    self.single_action_space = spaces.Discrete(paper.NUM_ACTIONS)
+    self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+    self.action_space = batch_space(self.single_action_space, self.num_envs)
+    self._key = self.config.space.partition("@")[0]
+    self._weights = loop.REWARDS[REWARDS[self.config.task]]
+    self._n_states = memory.space_size(self.config.space)
+    self._env = None
+    self._seed: int | None = None
+    self._episodes = np.zeros(self.num_envs, np.int64)  # Trials started per sub-env.
+    self._steps = np.zeros(self.num_envs, np.int64)  # Control steps of the running trial.
+    self._collisions = np.zeros(self.num_envs, np.int64)
+
+  # --- Gymnasium's API ------------------------------------------------------------
+
+  def reset(self, *, seed: int | None = None, options: dict | None = None):
+    """Starts a trial in every sub-environment; ``options`` may set
+    ``mission_distance`` (m, or None) for the trials from now on."""
+    if options and set(options) - {"mission_distance"}:
+      raise ValueError(f"unknown reset options {sorted(set(options) - {'mission_distance'})}; "
+                       "the one option is mission_distance")
+    if options and "mission_distance" in options:
+      self.config = AdapterConfig(**{**self.config.__dict__,
+                                     "mission_distance": options["mission_distance"]})
+    if seed is None:
+      seed = int(np.random.SeedSequence().generate_state(1)[0])
+    self._seed = int(seed)
+    if self._env is None:
+      self._env = make_inner_env(self.config, [self._seed, 0])
+    self._episodes[:] = 0
+    ids = np.arange(self.num_envs)
+    self._start(ids)
+    return self._observations(), {}
+
+  def step(self, actions):
+    if self._env is None:
+      raise RuntimeError("call reset() before step()")
+    actions = np.asarray(actions, np.int64).reshape(-1)
+    if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() >= paper.NUM_ACTIONS:
+      raise ValueError(f"actions must be {self.num_envs} integers in 0..{paper.NUM_ACTIONS - 1}, "
+                       f"got {np.asarray(actions).tolist()[:8]}...")
+    rewards, goal, collision, taken = self._advance(actions)
+    terminated = goal
+    truncated = ~goal & (self._steps >= self.config.time_limit_steps)
+    infos: dict = {"goal": goal, "collision": collision, "control_steps": taken}
+    ended = np.flatnonzero(terminated | truncated)
+    if ended.size:
+      final_obs = self._observations()
+      for index in ended.tolist():
+        infos = self._add_info(infos, {
+            "final_obs": final_obs[index],
+            "final_info": {"goal": bool(goal[index]), "control_steps": int(self._steps[index]),
+                           "collisions": int(self._collisions[index])}}, index)
+      self._start(ended)
+    return self._observations(), rewards, terminated, truncated, infos
+
+  def close_extras(self, **kwargs) -> None:
+    if self._env is not None:
+      self._env.close()
+      self._env = None
+
+  # --- Inside -----------------------------------------------------------------------
+
+  def _start(self, ids: np.ndarray) -> None:
+    starts = [TrialStart(seed=[self._seed, int(i), int(self._episodes[i])],
+                         mission_distance=self.config.mission_distance) for i in ids.tolist()]
+    self._env.start_trials(ids, starts)
+    self._episodes[ids] += 1
+    self._steps[ids] = self._collisions[ids] = 0
+
+  def _advance(self, actions):
+    """One control step, or with ``hold`` as many as each action lasts."""
+    n = self.num_envs
+    rewards = np.zeros(n, np.float32)
+    goal = np.zeros(n, bool)
+    collision = np.zeros(n, bool)
+    taken = np.zeros(n, np.int64)
+    running = np.ones(n, bool)
+    decided_in = self._env.observe()[self._key]
+    while running.any():
+      result = self._env.step(actions, running)
+      ids = np.flatnonzero(running)
+      hit_goal, hit = result.goal[ids], result.collision[ids]
+      rewards[ids] += self._weights[0] * hit_goal + self._weights[1] * hit
+      goal[ids] |= hit_goal
+      collision[ids] |= hit
+      self._collisions[ids] += hit
+      self._steps[ids] += 1
+      taken[ids] += 1
+      if not self.config.hold:
+        break
+      over = (goal | (self._steps >= self.config.time_limit_steps)
+              | (result.states[self._key] != decided_in) | (taken >= self.config.max_hold_steps))
+      running &= ~over
+    return rewards, goal, collision, taken
+
+  def _observations(self) -> np.ndarray:
+    return observe(self.config, self._env)
+
+
+def observe(config: AdapterConfig, env) -> np.ndarray:
+  """The observations of every simulation of ``env`` (`make_inner_env`'s) as
+  ``config`` makes them: the batch of `single_observation_space`."""
+  kind = config.observation
+  if kind == "pixels":
+    return np.stack([obs["pixels"] for obs in env.observations]).astype(np.uint8)
+  if kind == "features":
+    vectors = env.feature_vectors()
+    if config.viewed_task == "shoot":
+      vectors[:, _ENEMY_COLUMNS] = 0.0  # Shoot has no enemy: its agent never saw one.
+    return vectors
+  states = env.observe()[config.space.partition("@")[0]]
+  if kind == "state":
+    return states.astype(np.int64)
+  onehot = np.zeros((len(states), memory.space_size(config.space)), np.float32)
+  onehot[np.arange(len(states)), states] = 1.0
+  return onehot
+
+
+class SoccerEnv(gymnasium.Env):
+  """One simulation of `SoccerVectorEnv` as a plain Gymnasium `Env` (no
+  autoreset: an ended trial's last observation is returned, then `reset`
+  starts the next), for tools that take a single env, such as the checkers of
+  Gymnasium and Stable-Baselines3 (``gymnasium.utils.env_checker.check_env``,
+  ``stable_baselines3.common.env_checker.check_env``)."""
+
+  metadata = {"render_modes": []}
+
+  def __init__(self, task: str = "shoot", **options):
+    self._vector = SoccerVectorEnv(task, 1, **options)
+    self.observation_space = self._vector.single_observation_space
+    self.action_space = self._vector.single_action_space
+
+  def reset(self, *, seed: int | None = None, options: dict | None = None):
+    super().reset(seed=seed)
+    if seed is None:
+      seed = int(self.np_random.integers(2**31))
+    observations, _ = self._vector.reset(seed=seed, options=options)
+    return observations[0], {}
+
+  def step(self, action):
+    observations, rewards, terminated, truncated, infos = self._vector.step([int(action)])
+    info = {"goal": bool(infos["goal"][0]), "collision": bool(infos["collision"][0]),
+            "control_steps": int(infos["control_steps"][0])}
+    if terminated[0] or truncated[0]:
+      return infos["final_obs"][0], float(rewards[0]), bool(terminated[0]), bool(truncated[0]), info
+    return observations[0], float(rewards[0]), False, False, info
+
+  def close(self) -> None:
+    self._vector.close()

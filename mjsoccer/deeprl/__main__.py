@@ -1,0 +1,87 @@
+"""python -m mjsoccer.deeprl: train and test one deep-RL agent into a run folder.
+
+  python -m mjsoccer.deeprl --algo ppo --task shoot --observation features --steps 300000
+
+For each seed it trains the agent (`mjsoccer.deeprl.learn`, resumable: rerun
+the same command after an interruption) and tests it on Table 1's common
+trials (`mjsoccer.deeprl.evaluate`), then writes results.json in
+`mjsoccer.train`'s layout (the agent's row in ``methods``, the easy-mission
+table in ``extra.tables``) and results.md. Needs the ``[deep]`` extra.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import pathlib
+import sys
+import time
+import typing
+
+from mjsoccer import cli
+from mjsoccer import files
+from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.training.config import parse_value
+
+PROG = "python -m mjsoccer.deeprl"
+
+
+def parse_args(argv=None) -> DeepArgs:
+  parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+  hints = typing.get_type_hints(DeepArgs)
+  for field in dataclasses.fields(DeepArgs):
+    default = field.default
+    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
+    parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,
+                        default=argparse.SUPPRESS, metavar=field.name.upper(),
+                        help=cli.help_text(field, shown))
+  given = vars(parser.parse_args(argv))
+  values = {}
+  for name, text in given.items():
+    try:
+      values[name] = parse_value(hints[name], text, name)
+    except ValueError as error:
+      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
+  try:
+    args = DeepArgs(**values)
+  except ValueError as error:
+    parser.error(str(error))
+  return args if args.out else dataclasses.replace(args, out=args.default_out())
+
+
+def _check_deep_extra() -> None:
+  try:
+    import sb3_contrib  # noqa: F401
+    import stable_baselines3  # noqa: F401
+    import torch  # noqa: F401
+  except ImportError as error:
+    raise RuntimeError(f"the deep-RL agents need the [deep] extra ({error.name} is missing): "
+                       "pip install -e \".[deep]\"") from None
+
+
+def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
+  """Trains and tests every seed of ``args`` into ``args.out``; returns results.json."""
+  _check_deep_extra()
+  from mjsoccer.deeprl import learn
+  from mjsoccer.deeprl import report
+  out = pathlib.Path(args.out)
+  out.mkdir(parents=True, exist_ok=True)
+  files.check_resumable(out / "args.json", args.to_json(), may_differ=(), what="a deep-RL run")
+  started = time.monotonic()
+  for seed in args.seeds:
+    learn.train_seed(args, out, seed, progress=lambda seed, state: print(
+        f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training shoot rate "
+        f"{state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
+    report.test_all(args, out, seed)
+  path = report.write(args, out, wall_time_s=time.monotonic() - started)
+  print(f"written: {path}", file=echo)
+  return path
+
+
+def main(argv=None) -> int:
+  args = parse_args(argv)
+  return cli.run_resumable(PROG, lambda: run(args))
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())

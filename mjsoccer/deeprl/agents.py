@@ -1,0 +1,70 @@
+"""The reference agents: Stable-Baselines3's PPO and DQN, sb3-contrib's RecurrentPPO.
+
+Each is the library's implementation with its documented defaults, except
+where this table says; the settings are written into every results.json.
+One setting serves every observation, task and budget, so the agents are
+compared, not tuned to each cell.
+
+* PPO (Schulman et al. 2017): rollouts of 128 steps per simulation, 4
+  epochs of minibatches of 1024, entropy bonus 0.01, gamma 0.99 per decision.
+* RecurrentPPO: the same, with an LSTM of 128 units before the heads, so
+  that it can carry the orbit's memory itself.
+* DQN (Mnih et al. 2015): a replay of 100k transitions, learning from 10k,
+  a gradient step per 4 steps of every simulation, target update every 10k
+  steps, exploration from 1 to 0.05 over the first 30 % of the budget. On
+  ``state`` observations the network reads the one-hot state (SB3's
+  preprocessing of a `Discrete` observation): the deep counterpart of eq. 4.
+
+Pixels use the libraries' CNN policies (Nature CNN), vectors their MLPs.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from mjsoccer.deeprl.config import DeepArgs
+
+HYPERPARAMETERS: dict[str, dict[str, Any]] = {
+    "ppo": dict(n_steps=128, batch_size=1024, n_epochs=4, ent_coef=0.01, gamma=0.99),
+    "recurrent_ppo": dict(n_steps=128, batch_size=1024, n_epochs=4, ent_coef=0.01, gamma=0.99,
+                          policy_kwargs=dict(lstm_hidden_size=128)),
+    "dqn": dict(buffer_size=100_000, learning_starts=10_000, train_freq=4, gradient_steps=1,
+                target_update_interval=10_000, exploration_fraction=0.3,
+                exploration_final_eps=0.05, gamma=0.99),
+}
+
+
+def algorithm_class(algo: str):
+  """The SB3 class of ``algo``."""
+  if algo == "recurrent_ppo":
+    from sb3_contrib import RecurrentPPO
+    return RecurrentPPO
+  from stable_baselines3 import DQN
+  from stable_baselines3 import PPO
+  return {"ppo": PPO, "dqn": DQN}[algo]
+
+
+def policy_name(args: DeepArgs) -> str:
+  cnn = args.observation == "pixels"
+  if args.algo == "recurrent_ppo":
+    return "CnnLstmPolicy" if cnn else "MlpLstmPolicy"
+  return "CnnPolicy" if cnn else "MlpPolicy"
+
+
+def rollout_steps(args: DeepArgs) -> int:
+  """Control steps (of all simulations) between two learning phases: a
+  checkpoint falls only on such a boundary."""
+  if args.algo == "dqn":
+    return HYPERPARAMETERS["dqn"]["train_freq"] * args.num_envs
+  return HYPERPARAMETERS[args.algo]["n_steps"] * args.num_envs
+
+
+def make_model(args: DeepArgs, env, seed: int):
+  """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv)."""
+  return algorithm_class(args.algo)(policy_name(args), env, seed=seed, device="cpu", verbose=0,
+                                    **HYPERPARAMETERS[args.algo])
+
+
+def load_model(args: DeepArgs, path, env):
+  """An agent saved by `model.save`, on ``env``."""
+  return algorithm_class(args.algo).load(path, env=env, device="cpu")

@@ -1,0 +1,81 @@
+"""`DeepArgs`: everything one deep-RL run depends on."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from mjsoccer import cli
+from mjsoccer.adapters.config import OBSERVATIONS
+from mjsoccer.checks import check_choice
+from mjsoccer.learners import holding
+from mjsoccer.perception import memory
+from mjsoccer.training.config import TrainArgs
+
+ALGOS = ("ppo", "recurrent_ppo", "dqn")
+TRAIN_TASKS = ("shoot", "shoot_avoid")
+_arg = cli.arg
+_TABULAR = TrainArgs()
+
+
+@dataclasses.dataclass(frozen=True)
+class DeepArgs:
+  """One agent, trained for ``steps`` control steps per seed and tested on
+  Table 1's common trials (random starts, and easy missions)."""
+
+  out: str = _arg("", "run folder (default: runs/deeprl-<algo>-<observation>-<task>-<steps>)")
+  algo: str = _arg("ppo", "ppo, recurrent_ppo (an LSTM policy: it may learn the orbit's "
+                          "memory) or dqn (the deep counterpart of eq. 4)")
+  task: str = _arg("shoot", "training task: shoot (tested in shoot_avoid with shoot's view, as "
+                            "only_qg is) or shoot_avoid (against the paper's enemy)")
+  observation: str = _arg("features", "state (the quantised state, one-hot encoded by the "
+                                      "network), onehot, features (the camera's, per colour) "
+                                      "or pixels (rendered 80x60, slower)")
+  design: str = _arg(memory.PAPER, "state design of state/onehot observations")
+  hold: bool = _arg(False, "hold each action until the quantised state changes (or the cap), "
+                           "as the tabular methods do")
+  steps: int = _arg(_TABULAR.qg_steps, "control steps of experience per seed (the tabular "
+                                       "Q^g's budget; 5x is the issue's second budget)")
+  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, comma list")
+  test_trials: int = _arg(_TABULAR.eval_trials, "test trials per seed and start distribution")
+  eval_seed: int = _arg(_TABULAR.eval_seed, "test trial i is placed by [eval_seed, i], as in "
+                                            "mjsoccer.train")
+  easy_eval_distance: float | None = _arg(_TABULAR.easy_eval_distance,
+                                          "the easy-mission test's ball-to-goal distance (m); "
+                                          "none: random starts only")
+  time_limit_steps: int = _arg(_TABULAR.time_limit_steps, "control steps per test trial")
+  train_time_limit_steps: int = _arg(_TABULAR.train_time_limit_steps,
+                                     "control steps per training episode")
+  train_mission_distance: float | None = _arg(None, "train from easy missions at this "
+                                                    "ball-to-goal distance (m); none: random "
+                                                    "starts")
+  max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
+  num_envs: int = _arg(64, "simulations stepped together while training")
+  checkpoint_steps: int = _arg(50_000, "control steps between checkpoints (a rerun resumes "
+                                       "from the last)")
+  n_bootstrap: int = _arg(_TABULAR.n_bootstrap, "bootstrap resamples for the 95% intervals")
+  torch_threads: int = _arg(1, "PyTorch threads (the simulator takes the other core)")
+
+  def __post_init__(self):
+    check_choice("algo", self.algo, ALGOS)
+    check_choice("task", self.task, TRAIN_TASKS)
+    check_choice("observation", self.observation, OBSERVATIONS)
+    memory.get_design(self.design)
+    if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
+      raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    for name in ("steps", "test_trials", "time_limit_steps", "train_time_limit_steps",
+                 "max_hold_steps", "num_envs", "checkpoint_steps", "n_bootstrap",
+                 "torch_threads"):
+      if getattr(self, name) < 1:
+        raise ValueError(f"{name}={getattr(self, name)} must be a positive integer")
+
+  @property
+  def row(self) -> str:
+    """The agent's row in results.json: ``<algo>_<observation>[_hold][@design]``."""
+    name = f"{self.algo}_{self.observation}" + ("_hold" if self.hold else "")
+    return name if self.design == memory.PAPER else f"{name}@{self.design}"
+
+  def default_out(self) -> str:
+    return f"runs/deeprl-{self.row.replace('@', '-')}-{self.task}-{self.steps}"
+
+  def to_json(self) -> dict:
+    return cli.to_json(self)

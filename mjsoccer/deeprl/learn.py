@@ -1,0 +1,156 @@
+"""`train_seed`: one agent's training, resumable at its checkpoints.
+
+Training runs in chunks of about `DeepArgs.checkpoint_steps` control steps;
+each chunk starts its simulations afresh (trial k of simulation i placed by
+``[seed, chunk, i, k]``) and ends at the first rollout boundary past its
+share, then the agent, its replay buffer (DQN) and every random generator it
+draws from are saved. A rerun after an interruption restores them and goes on
+from the last saved chunk; because an uninterrupted run also restarts its
+simulations at every chunk, both reach the same agent.
+
+The budget is in control steps: with held actions a decision lasts several,
+and the libraries' schedules (DQN's exploration) run over decisions.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import pickle
+import random
+import time
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from mjsoccer import atomic
+from mjsoccer import files
+from mjsoccer.deeprl import agents
+from mjsoccer.deeprl.config import DeepArgs
+
+
+def seed_dir(out, seed: int) -> pathlib.Path:
+  """Training seed ``seed``'s folder: model.zip, progress.json, done.json."""
+  return pathlib.Path(out) / "phases" / "deeprl" / f"seed{seed}"
+
+
+def model_path(out, seed: int) -> pathlib.Path:
+  return seed_dir(out, seed) / "model.zip"
+
+
+def make_train_env(args: DeepArgs):
+  """The SB3 vector environment the agent learns in (with episode statistics)."""
+  from stable_baselines3.common.vec_env import VecMonitor
+
+  from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
+  return VecMonitor(SoccerSB3VecEnv(
+      args.task, args.num_envs, observation=args.observation, design=args.design,
+      hold=args.hold, max_hold_steps=args.max_hold_steps,
+      time_limit_steps=args.train_time_limit_steps,
+      mission_distance=args.train_mission_distance))
+
+
+def _chunk_steps(args: DeepArgs) -> int:
+  rollout = agents.rollout_steps(args)
+  return max(rollout, args.checkpoint_steps // rollout * rollout)
+
+
+class _Budget(BaseCallback):
+  """Counts control steps and episode outcomes, and stops the learning at the
+  first rollout boundary past ``until`` control steps."""
+
+  def __init__(self, control_steps: int, until: int):
+    super().__init__()
+    self.control_steps, self.until = control_steps, until
+    self.episodes = self.goals = 0
+    self.stop = False
+
+  def _on_rollout_start(self) -> None:
+    self.stop = self.control_steps >= self.until
+
+  def _on_step(self) -> bool:
+    infos, dones = self.locals["infos"], self.locals["dones"]
+    self.control_steps += sum(info["control_steps"] for info in infos)
+    for info, done in zip(infos, dones):
+      if done:
+        self.episodes += 1
+        self.goals += bool(info["goal"])
+    return not self.stop
+
+
+def _generator_states(model) -> dict:
+  import torch
+  return dict(python=random.getstate(), numpy=np.random.get_state(),
+              torch=torch.get_rng_state(),
+              action_space=model.action_space.np_random.bit_generator.state)
+
+
+def _restore_generators(model, saved: dict) -> None:
+  import torch
+  random.setstate(saved["python"])
+  np.random.set_state(saved["numpy"])
+  torch.set_rng_state(saved["torch"])
+  model.action_space.np_random.bit_generator.state = saved["action_space"]
+
+
+def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
+               progress=None) -> None:
+  """Trains seed ``seed``'s agent into ``out``, resuming from its last
+  checkpoint (``max_chunks``: stop after that many chunks this call, as an
+  interruption would)."""
+  import torch
+  torch.set_num_threads(args.torch_threads)
+  folder = seed_dir(out, seed)
+  if (folder / "done.json").exists():
+    return
+  folder.mkdir(parents=True, exist_ok=True)
+  env = make_train_env(args)
+  started = time.monotonic()
+  state_path = folder / "progress.json"
+  if state_path.exists():
+    state = files.read_json(state_path)
+    model = agents.load_model(args, model_path(out, seed), env)
+    if args.algo == "dqn":
+      model.load_replay_buffer(folder / "replay.pkl")
+    _restore_generators(model, pickle.loads((folder / "generators.pkl").read_bytes()))
+    started -= state["wall_s"]
+  else:
+    state = dict(chunk=0, control_steps=0, curve=[], wall_s=0.0)
+    model = agents.make_model(args, env, seed)
+  chunk_steps = _chunk_steps(args)
+  chunks_run = 0
+  while state["control_steps"] < args.steps:
+    if max_chunks is not None and chunks_run >= max_chunks:
+      env.close()
+      return
+    until = min(args.steps, (state["chunk"] + 1) * chunk_steps)
+    budget = _Budget(state["control_steps"], until)
+    env.seed(int(np.random.SeedSequence([seed, state["chunk"]]).generate_state(1)[0]))
+    model._last_obs = None  # Every chunk restarts its simulations, resumed or not.
+    model.learn(total_timesteps=max(args.steps - model.num_timesteps, 1), callback=budget,
+                reset_num_timesteps=False, progress_bar=False)
+    state["chunk"] += 1
+    state["control_steps"] = budget.control_steps
+    state["curve"].append(dict(control_steps=budget.control_steps, episodes=budget.episodes,
+                               shoot_rate=(100.0 * budget.goals / budget.episodes
+                                           if budget.episodes else None)))
+    state["wall_s"] = time.monotonic() - started
+    _save(model, args, folder, state)
+    chunks_run += 1
+    if progress is not None:
+      progress(seed, state)
+  files.write_json_atomic(folder / "done.json", dict(
+      control_steps=state["control_steps"], decisions=int(model.num_timesteps),
+      wall_s=round(time.monotonic() - started, 1)))
+  env.close()
+
+
+def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:
+  """The checkpoint: agent, replay (DQN), generators, then the progress that
+  names them (written last, so a checkpoint is whole or the previous one)."""
+  model.save(folder / "model.partial.zip")
+  (folder / "model.partial.zip").replace(folder / "model.zip")
+  if args.algo == "dqn":
+    model.save_replay_buffer(folder / "replay.partial.pkl")
+    (folder / "replay.partial.pkl").replace(folder / "replay.pkl")
+  atomic.write_bytes(folder / "generators.pkl", pickle.dumps(_generator_states(model)))
+  files.write_json_atomic(folder / "progress.json", state)

@@ -1,0 +1,103 @@
+"""A deep-RL run's test files, results.json and results.md.
+
+results.json has `mjsoccer.train`'s layout (`results_json.write_results_json`):
+the agent's row in ``methods`` (random starts), its easy-mission table in
+``extra.tables["easy"]``, and in ``extra`` the training curves, control
+steps, hyperparameters and wall times.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import time
+
+from mjsoccer import atomic
+from mjsoccer import files
+from mjsoccer import stats
+from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import evaluate
+from mjsoccer.deeprl import learn
+from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.training import results_json
+from mjsoccer.training import results_md
+from mjsoccer.training.results import distribution_text
+from mjsoccer.training.versions import versions
+
+
+def test_path(out, test: str, seed: int) -> pathlib.Path:
+  return pathlib.Path(out) / "phases" / "deeprl_test" / test / f"seed{seed}.json"
+
+
+def test_all(args: DeepArgs, out, seed: int) -> None:
+  """Every test set of ``seed``'s trained agent, each written once."""
+  for test, distance in evaluate.tests(args).items():
+    path = test_path(out, test, seed)
+    if not path.exists():
+      files.write_json_atomic(path, evaluate.test_seed(args, out, seed, distance))
+
+
+def _summary(args: DeepArgs, out, test: str) -> dict:
+  trials = {args.row: {seed: [stats.TrialResult(t["success"], t["steps"], t["collisions"])
+                              for t in files.read_json(test_path(out, test, seed))]
+                       for seed in args.seeds}}
+  return stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
+
+
+def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
+  """results.json and results.md of a finished run; returns results.json's path."""
+  out = pathlib.Path(out)
+  wall = _add_invocation(out, wall_time_s)
+  summaries = {test: _summary(args, out, test) for test in evaluate.tests(args)}
+  training = {str(seed): dict(files.read_json(learn.seed_dir(out, seed) / "done.json"),
+                              curve=files.read_json(learn.seed_dir(out, seed)
+                                                    / "progress.json")["curve"])
+              for seed in args.seeds}
+  extra = dict(
+      kind="deeprl", algo=args.algo, hyperparameters=agents.HYPERPARAMETERS[args.algo],
+      policy=agents.policy_name(args), training=training, wall_time=wall,
+      tables={test: dict(distribution=distribution_text(distance), summary=summaries[test])
+              for test, distance in evaluate.tests(args).items() if test != "main"})
+  path = results_json.write_results_json(out / "results.json", summaries["main"],
+                                         args=args.to_json(), versions=_versions(), extra=extra)
+  atomic.write_bytes(out / "results.md", render_md(args, summaries, wall).encode())
+  return path
+
+
+def _versions() -> dict:
+  found = versions()
+  import importlib.metadata
+  for package in ("torch", "stable-baselines3", "sb3-contrib"):
+    try:
+      found[package] = importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+      found[package] = None
+  return found
+
+
+def _add_invocation(out: pathlib.Path, wall_time_s: float) -> dict:
+  """wall_time.json counts every invocation of a resumed run, and their total."""
+  path = out / "wall_time.json"
+  saved = files.read_json(path) if path.exists() else dict(invocations=[])
+  saved["invocations"].append(dict(seconds=round(wall_time_s, 1), ended=time.strftime("%FT%T")))
+  saved["total_s"] = round(sum(i["seconds"] for i in saved["invocations"]), 1)
+  files.write_json_atomic(path, saved)
+  return saved
+
+
+def render_md(args: DeepArgs, summaries: dict, wall: dict) -> str:
+  metrics = stats.METRICS
+  lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
+           f"{len(args.seeds)} seeds x {args.steps:,} control steps of experience each; "
+           f"{args.test_trials} common test trials per seed, in shoot_avoid against the "
+           f"paper's enemy, acting deterministically. Wall time "
+           f"{wall['total_s'] / 60:.1f} min over {len(wall['invocations'])} invocation(s).", ""]
+  for test, distance in evaluate.tests(args).items():
+    lines += [f"## {'Random starts' if distance is None else 'Easy missions'}", "",
+              f"Trials: {distribution_text(distance)}.", "",
+              "| agent | " + " | ".join(results_md.METRIC_NAMES[m] for m in metrics) + " |",
+              "|---|" + "---|" * len(metrics)]
+    entry = summaries[test][args.row]
+    lines.append(f"| `{args.row}` | "
+                 + " | ".join(results_md._mean_and_ci(m, entry) for m in metrics) + " |")
+    lines.append("")
+  return "\n".join(lines)

@@ -1,0 +1,72 @@
+"""python -m mjsoccer.deeprl: the agents train, resume exactly and report as training does."""
+
+import builtins
+import json
+
+import pytest
+import torch
+
+from mjsoccer.deeprl import __main__ as deeprl_main
+from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import learn
+from mjsoccer.deeprl.config import DeepArgs
+
+TINY = dict(steps=3000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2,
+            time_limit_steps=60, train_time_limit_steps=60, n_bootstrap=50)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, observation", [("ppo", "features"), ("dqn", "state"),
+                                               ("recurrent_ppo", "features")])
+def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path, algo,
+                                                                       observation):
+  args = DeepArgs(out=str(tmp_path), algo=algo, observation=observation, **TINY)
+  path = deeprl_main.run(args)
+  results = json.loads(path.read_text())
+  row = f"{algo}_{observation}"
+  assert list(results["methods"]) == [row] and results["methods"][row]["n_trials"] == 2
+  assert list(results["extra"]["tables"]["easy"]["summary"]) == [row]
+  training = results["extra"]["training"]["0"]
+  assert training["control_steps"] >= 3000 and training["curve"]
+  assert results["extra"]["wall_time"]["total_s"] > 0
+  assert f"`{row}`" in (tmp_path / "results.md").read_text()
+
+
+@pytest.mark.slow
+def test_a_resumed_run_reaches_the_same_agent(tmp_path):
+  args = DeepArgs(algo="ppo", observation="features", **TINY)
+  learn.train_seed(args, tmp_path / "whole", 0)
+  learn.train_seed(args, tmp_path / "resumed", 0, max_chunks=1)  # Interrupted after one.
+  assert not (learn.seed_dir(tmp_path / "resumed", 0) / "done.json").exists()
+  learn.train_seed(args, tmp_path / "resumed", 0)
+  whole, resumed = (agents.load_model(args, learn.model_path(tmp_path / name, 0), None)
+                    .policy.state_dict() for name in ("whole", "resumed"))
+  assert all(torch.equal(whole[key], resumed[key]) for key in whole)
+
+
+def test_bad_options_are_refused_naming_the_value(capsys):
+  with pytest.raises(SystemExit):
+    deeprl_main.parse_args(["--algo", "sac"])
+  assert "unknown algo 'sac'; choose one of: ppo, recurrent_ppo, dqn" in capsys.readouterr().err
+  with pytest.raises(SystemExit):
+    deeprl_main.parse_args(["--steps", "many"])
+  assert "--steps 'many'" in capsys.readouterr().err
+
+
+def test_the_default_folder_and_row_name_the_agent():
+  args = deeprl_main.parse_args(["--algo", "dqn", "--observation", "state", "--design",
+                                 "clock_near"])
+  assert args.row == "dqn_state@clock_near" and args.steps == 300_000
+  assert args.out == "runs/deeprl-dqn_state-clock_near-shoot-300000"
+
+
+def test_a_missing_deep_extra_is_named_with_its_install_command(monkeypatch, tmp_path):
+  real_import = builtins.__import__
+
+  def without_torch(name, *args, **kwargs):
+    if name == "torch":
+      raise ImportError("no torch", name="torch")
+    return real_import(name, *args, **kwargs)
+  monkeypatch.setattr(builtins, "__import__", without_torch)
+  with pytest.raises(RuntimeError, match=r'torch is missing\): pip install -e "\.\[deep\]"'):
+    deeprl_main.run(DeepArgs(out=str(tmp_path), **TINY))
