@@ -50,7 +50,7 @@ def test_an_ended_trial_restarts_in_the_same_step_and_hands_over_its_last_observ
   before = env._observations()
   observations, rewards, terminated, truncated, infos = env.step([0, 0, 0])
   assert truncated.all() and not terminated.any() and infos["_final_obs"].all()
-  assert infos["final_info"]["control_steps"].tolist() == [5, 5, 5]
+  assert infos["final_info"]["trial_steps"].tolist() == [5, 5, 5]
   assert all(obs.shape == before[0].shape for obs in infos["final_obs"])
   # The observations returned are the second trials' first: placed by [2, i, 1].
   second = SoccerVectorEnv("shoot", 3, observation="features")
@@ -128,7 +128,7 @@ def test_the_sb3_vec_env_reports_ends_as_sb3_expects():
   assert dones.all() and rewards.dtype == np.float32
   for info in infos:
     assert info["TimeLimit.truncated"] and info["terminal_observation"].shape == (23,)
-    assert info["episode"]["l"] == 6 and info["control_steps"] == 6
+    assert info["episode"]["l"] == info["trial_steps"] == 6 and info["control_steps"] == 1
   venv.seed(7)
   assert np.array_equal(venv.reset(), first)  # seed() takes effect at the next reset.
 

@@ -30,7 +30,7 @@ FLOORS = (
     # batched simulator as Gymnasium's and Stable-Baselines3's vector envs.
     ("baselines", "adapters"),
     ("training",),
-    ("deeprl",),  # The deep-RL reference agents, tested as training tests.
+    ("deeprl",),  # The deep-RL reference agents, tested as the training tests are.
     ("studies", "sweep", "train"),
     ("bench", "hil"),  # The benchmarks; the real robot's loop against the simulator.
 )

@@ -51,6 +51,32 @@ def test_a_bad_grid_is_refused_with_what_to_write(text, message):
     config.SweepArgs(grid=text)
 
 
+def test_a_deeprl_sweep_grids_the_agents_arguments_against_the_papers_enemy(tmp_path):
+  sweep = config.SweepArgs(kind="deeprl", seeds=(0, 1), grid="algo=ppo,dqn;steps=1000",
+                           out=str(tmp_path))
+  specs = grid.expand(sweep)
+  assert [(s.args.algo, s.args.seeds) for s in specs] == [
+      ("ppo", (0,)), ("ppo", (1,)), ("dqn", (0,)), ("dqn", (1,))]
+  assert {s.kind for s in specs} == {"deeprl"} and specs[0].args.steps == 1000
+  with pytest.raises(ValueError, match="'qg_alpha' is not an argument of python -m mjsoccer.deeprl"):
+    config.SweepArgs(kind="deeprl", grid="qg_alpha=0.1")
+  with pytest.raises(ValueError, match="paper's enemy only"):
+    config.SweepArgs(kind="deeprl", enemies=("goalkeeper",))
+  deep = config.SweepArgs(**config.PRESETS["deep"], out=str(tmp_path))
+  assert len(grid.expand(deep)) == 3 * 2 * 2 * 2 * 3  # Agents, views, tasks, budgets, seeds.
+
+
+def test_a_deeprl_sweep_runs_and_tabulates_its_agents(tmp_path):
+  sweep = config.SweepArgs(kind="deeprl", seeds=(0,), workers=1, out=str(tmp_path), grid=(
+      "algo=ppo,dqn;observation=state;steps=1024;num_envs=8;checkpoint_steps=1024;"
+      "test_trials=1;time_limit_steps=40;train_time_limit_steps=40;n_bootstrap=20"))
+  from mjsoccer.sweep import runner
+  summary = runner.run(sweep)
+  assert summary["finished"] == 2
+  assert {row["method"] for row in summary["rows"]} == {"ppo_state", "dqn_state"}
+  assert all(row["training_steps"] >= 1024 for row in summary["rows"])
+
+
 def test_the_runs_are_every_enemy_grid_point_and_seed_each_in_its_own_folder(tmp_path):
   sweep = config.SweepArgs(out=str(tmp_path), enemies=("paper", "goalkeeper"), seeds=(0, 3),
                            methods=("only_qg", "top_q"),

@@ -16,7 +16,7 @@ Autoreset is Gymnasium's same-step mode (``metadata["autoreset_mode"]``): an
 ended sub-environment starts its next trial within the same `step`, which
 returns the new trial's first observation, and ``infos["final_obs"]`` and
 ``infos["final_info"]`` hold the ended one's (masked by ``"_final_obs"``).
-``final_info`` carries ``goal``, ``control_steps`` and ``collisions`` of the
+``final_info`` carries ``goal``, ``trial_steps`` and ``collisions`` of the
 trial. Every step's ``infos`` also has ``goal``, ``collision`` and
 ``control_steps`` (the control steps a held action lasted).
 
@@ -74,7 +74,7 @@ def single_observation_space(config: AdapterConfig) -> spaces.Space:
   return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
 
 
-FINAL_INFO = ("goal", "control_steps", "collisions")
+FINAL_INFO = ("goal", "trial_steps", "collisions")
 """What ``infos["final_info"]`` holds of an ended trial."""
 _ENEMY_COLUMNS = [i for i, name in enumerate(feature_lib.VECTOR_FIELDS) if name.startswith("enemy_")]
 
@@ -139,7 +139,7 @@ class SoccerVectorEnv(VectorEnv):
       for index in ended.tolist():
         infos = self._add_info(infos, {
             "final_obs": final_obs[index],
-            "final_info": {"goal": bool(goal[index]), "control_steps": int(self._steps[index]),
+            "final_info": {"goal": bool(goal[index]), "trial_steps": int(self._steps[index]),
                            "collisions": int(self._collisions[index])}}, index)
       self._start(ended)
     return self._observations(), rewards, terminated, truncated, infos

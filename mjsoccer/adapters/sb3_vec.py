@@ -8,7 +8,8 @@ It wraps `gym_vector.SoccerVectorEnv` with SB3's conventions: `step_wait`
 returns ``(obs, rewards, dones, infos)`` with one info dict per environment;
 an ended episode's info holds its ``terminal_observation``,
 ``TimeLimit.truncated`` (true when the time limit, not a goal, ended it),
-and ``goal``, ``control_steps`` and ``collisions``; the returned observation
+and the trial's ``goal``, ``trial_steps`` and ``collisions``; every info has
+the step's ``control_steps`` (with held actions, more than one); the returned observation
 is then the next trial's first. `seed` takes effect at the next `reset`, as
 in SB3's own vector environments. Episode returns and lengths for SB3's
 logger come from wrapping it in ``VecMonitor``. Needs the ``[deep]`` extra.
@@ -53,7 +54,7 @@ class SoccerSB3VecEnv(VecEnv):
         for i in range(self.num_envs)]
     final = infos.get("final_info", {})
     for index in np.flatnonzero(dones).tolist():
-      per_env[index] = dict({key: final[key][index].item() for key in FINAL_INFO},
+      per_env[index] |= dict({key: final[key][index].item() for key in FINAL_INFO},
                             terminal_observation=infos["final_obs"][index],
                             **{"TimeLimit.truncated": bool(truncated[index] and
                                                            not terminated[index])})

@@ -21,6 +21,9 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
   the same model, N and threads, and ``trainer_over_bare`` their ratio of
   rates; ``single_mjdata_steps_per_s`` is one MjData for reference.
 
+``--adapter`` measures instead the deep-RL adapter (`mjsoccer.adapters`)
+against the batched trainer, interleaved round by round (`mjsoccer.bench.adapter`).
+
 ``--sweep`` measures instead the throughput of a small sweep (`mjsoccer.sweep`)
 with 1 and 2 local workers and on a local Ray with 2 CPUs, and the ratios.
 
@@ -308,6 +311,9 @@ def main(argv=None) -> int:
                       help="control steps to time the batched trainer")
   parser.add_argument("--num-envs", type=int, default=128, help="simulations per batch")
   parser.add_argument("--threads", type=int, default=2, help="physics threads of the batch")
+  parser.add_argument("--adapter", action="store_true",
+                      help="time the deep-RL adapter (random actions) against the batched "
+                           "trainer, interleaved; prints the ratios (target >= 0.7)")
   parser.add_argument("--sweep", action="store_true",
                       help="measure sweep throughput (1, 2 local workers; Ray on 2 CPUs)")
   parser.add_argument("--sweep-runs", type=int, default=4, help="runs of the --sweep sweep")
@@ -334,6 +340,12 @@ def main(argv=None) -> int:
           num_envs=args.num_envs, nthread=args.threads, seed=args.seed)
     report["reference"] = args.compare_models
     print(json.dumps(report, indent=2))
+    return 0
+  if args.adapter:
+    from mjsoccer.bench import adapter as adapter_bench
+    print(json.dumps(adapter_bench.run(args.task, args.batched_steps, args.num_envs,
+                                       args.threads, rounds=args.rounds, seed=args.seed),
+                     indent=2))
     return 0
   if args.sweep:
     if args.sweep_runs < 1:

@@ -55,6 +55,8 @@ def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
   extra = dict(
       kind="deeprl", algo=args.algo, hyperparameters=agents.HYPERPARAMETERS[args.algo],
       policy=agents.policy_name(args), training=training, wall_time=wall,
+      training_cost={args.row: {seed: dict(steps=entry["control_steps"], wall_s=entry["wall_s"])
+                                for seed, entry in training.items()}},
       tables={test: dict(distribution=distribution_text(distance), summary=summaries[test])
               for test, distance in evaluate.tests(args).items() if test != "main"})
   path = results_json.write_results_json(out / "results.json", summaries["main"],

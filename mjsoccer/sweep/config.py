@@ -12,21 +12,37 @@ from mjsoccer.learners import coordination
 from mjsoccer.training import config as train_config
 
 EXECUTORS = ("local", "ray")
+KINDS = ("train", "deeprl")
+"""What a sweep's runs are: `python -m mjsoccer.train` runs (`TrainArgs`) or
+`python -m mjsoccer.deeprl` runs (`DeepArgs`)."""
 _arg = cli.arg
 
 
-def parse_grid(text: str) -> dict[str, tuple]:
+def run_class(kind: str):
+  """The configuration class of a sweep kind's runs."""
+  check_choice("sweep kind", kind, KINDS)
+  if kind == "deeprl":
+    from mjsoccer.deeprl.config import DeepArgs
+    return DeepArgs
+  return train_config.TrainArgs
+
+
+def parse_grid(text: str, kind: str = "train") -> dict[str, tuple]:
   """``"qg_alpha=0.05,0.1;coord_steps=100000"`` -> {field: values}: one
-  `python -m mjsoccer.train` argument per ``;``-separated entry; an entry
-  with one value sets it for every run, one with several sweeps it."""
+  argument of the runs' command (`python -m mjsoccer.train`, or for a
+  ``deeprl`` sweep `python -m mjsoccer.deeprl`) per ``;``-separated entry; an
+  entry with one value sets it for every run, one with several sweeps it."""
+  hints = typing.get_type_hints(run_class(kind))
   grid: dict[str, tuple] = {}
   for entry in (e.strip() for e in text.split(";")):
     if not entry:
       continue
     name, sep, values = entry.partition("=")
     name = name.strip().replace("-", "_")
-    kind = typing.get_type_hints(train_config.TrainArgs).get(name)
-    is_list = typing.get_origin(kind) is tuple  # one value: the whole comma list
+    if name not in hints:
+      command = "python -m mjsoccer." + ("deeprl" if kind == "deeprl" else "train")
+      raise ValueError(f"{name!r} is not an argument of {command} (see its --help)")
+    is_list = typing.get_origin(hints[name]) is tuple  # one value: the whole comma list
     if not sep or not (values.strip() or is_list):
       raise ValueError(f"grid entry {entry!r} is not FIELD=VALUE[,VALUE...]; for example "
                        "'qg_alpha=0.05,0.1;coord_steps=100000'")
@@ -36,7 +52,7 @@ def parse_grid(text: str) -> dict[str, tuple]:
     if name in grid:
       raise ValueError(f"grid names {name!r} twice; give its values in one entry")
     parts = [values] if is_list else values.split(",")
-    grid[name] = tuple(train_config.parse_field(name, p.strip()) for p in parts)
+    grid[name] = tuple(train_config.parse_value(hints[name], p.strip(), name) for p in parts)
   return grid
 
 
@@ -65,6 +81,10 @@ class SweepArgs:
                                    "a local Ray)")
   workers: int = _arg(2, "runs at once: local worker processes, or CPUs of a local Ray "
                          "(one per run)")
+  kind: str = _arg("train", "the runs: 'train' (python -m mjsoccer.train) or 'deeprl' (python "
+                            "-m mjsoccer.deeprl agents, its grid over that command's "
+                            "arguments, tested against the paper's enemy; --methods and "
+                            "--run-preset are train's)")
 
   FIXED_BY_SWEEP: typing.ClassVar[dict[str, str]] = {
       "seeds": "seeds", "methods": "methods", "enemy_mode": "enemies", "out": "out",
@@ -72,6 +92,10 @@ class SweepArgs:
 
   def __post_init__(self):
     check_choice("preset", self.preset, PRESETS)
+    check_choice("kind", self.kind, KINDS)
+    if self.kind == "deeprl" and tuple(self.enemies) != ("paper",):
+      raise ValueError(f"a deeprl sweep tests against the paper's enemy only; drop --enemies "
+                       f"{','.join(self.enemies)}")
     unknown = [m for m in self.methods if m not in coordination.COORDINATIONS]
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: "
@@ -89,7 +113,7 @@ class SweepArgs:
     if self.address and self.executor != "ray":
       raise ValueError(f"--address {self.address} is a Ray cluster's: add --executor ray, "
                        "or drop --address to run here")
-    parse_grid(self.grid)  # Refuses a bad grid before anything runs.
+    parse_grid(self.grid, self.kind)  # Refuses a bad grid before anything runs.
 
   def sweep_name(self) -> str:
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -108,12 +132,17 @@ TINY_GRID = ("qg_steps=1200;qr_steps=600;coord_steps=800;eval_trials=2;time_limi
 # 0.4 m (from random starts none does, so there is nothing to compare), and
 # leaves out the rendered transfer-gap check (the default run measures it).
 COMPARE_GRID = "eval_mission_distance=0.4;easy_eval_distance=none;gap_trials=0"
+DEEP_GRID = ("algo=ppo,recurrent_ppo,dqn;observation=state,features;task=shoot,shoot_avoid;"
+             "steps=300000,1500000")
 PRESETS = {
     "default": {},
     "compare": dict(methods=tuple(coordination.COORDINATIONS),
                     enemies=("paper", "goalkeeper", train_config.LEARNED_ENEMY),
                     seeds=(0, 1, 2, 3, 4), grid=COMPARE_GRID),
     "tiny": dict(methods=("only_qg", "sum"), seeds=(0, 1), run_preset="quick", grid=TINY_GRID),
+    # The deep-RL comparison of issue 20: each agent on the paper's states and
+    # the camera's features, in shoot and shoot_avoid, at the tabular budget and 5x.
+    "deep": dict(kind="deeprl", seeds=(0, 1, 2), grid=DEEP_GRID),
 }
 
 

@@ -20,19 +20,25 @@ RUN_LOG = "run.log"
 OnDone = Callable[[RunSpec, dict], None]
 
 
-def execute_run(args_json: dict) -> dict:
-  """Runs (or resumes) one training run; returns what the sweep records of it.
+def execute_run(args_json: dict, kind: str = "train") -> dict:
+  """Runs (or resumes) one run of a sweep (a training run, or with ``kind``
+  "deeprl" a deep-RL agent's); returns what the sweep records of it.
 
   Its progress goes to ``<out>/run.log``. A pure function of ``args_json``:
   everything it writes is under ``args_json["out"]``.
   """
-  from mjsoccer.training import pipeline  # In the worker: MuJoCo loads there.
-  args = train_config.TrainArgs.from_json(args_json)
-  out = pathlib.Path(args.out)
+  out = pathlib.Path(args_json["out"])
   out.mkdir(parents=True, exist_ok=True)
   with open(out / RUN_LOG, "a", encoding="utf-8") as log:
-    pipeline.run(args, echo=log)
-  return dict(out=args.out)
+    if kind == "deeprl":
+      from mjsoccer.deeprl import __main__ as deeprl
+      from mjsoccer.deeprl.config import DeepArgs
+      deeprl.run(DeepArgs(**{k: tuple(v) if isinstance(v, list) else v
+                             for k, v in args_json.items()}), echo=log)
+    else:
+      from mjsoccer.training import pipeline  # In the worker: MuJoCo loads there.
+      pipeline.run(train_config.TrainArgs.from_json(args_json), echo=log)
+  return dict(out=str(out))
 
 
 class _Failures:
@@ -64,7 +70,7 @@ def run_local(specs: Sequence[RunSpec], workers: int, on_done: OnDone) -> None:
     return
   from mjsoccer.training import scheduler
   pool = scheduler.worker_pool(workers)
-  futures = {pool.submit(execute_run, spec.args.to_json()): spec for spec in specs}
+  futures = {pool.submit(execute_run, spec.args.to_json(), spec.kind): spec for spec in specs}
   try:
     failures = _Failures()
     for future in concurrent.futures.as_completed(futures):
@@ -107,7 +113,7 @@ def run_ray(specs: Sequence[RunSpec], workers: int, on_done: OnDone,
   pending: dict = {}
   try:
     remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
-    pending = {remote.remote(spec.args.to_json()): spec for spec in specs}
+    pending = {remote.remote(spec.args.to_json(), spec.kind): spec for spec in specs}
     failures = _Failures()
     while pending:
       (ready,), _ = ray.wait(list(pending), num_returns=1)

@@ -24,7 +24,11 @@ class RunSpec:
   enemy: str
   seed: int
   point: tuple[tuple[str, object], ...]
-  args: train_config.TrainArgs
+  args: train_config.TrainArgs  # Or a `DeepArgs`, in a deeprl sweep.
+
+  @property
+  def kind(self) -> str:
+    return "train" if isinstance(self.args, train_config.TrainArgs) else "deeprl"
 
   @property
   def run_id(self) -> str:
@@ -49,7 +53,7 @@ def runs_dir(out) -> pathlib.Path:
 
 def expand(sweep: SweepArgs) -> list[RunSpec]:
   """Every run of the sweep, in a fixed order: enemy, grid point, seed."""
-  grid = parse_grid(sweep.grid)
+  grid = parse_grid(sweep.grid, sweep.kind)
   fixed = {k: v[0] for k, v in grid.items() if len(v) == 1}
   swept = {k: v for k, v in grid.items() if len(v) > 1}
   base = dict(train_config.PRESETS[sweep.run_preset])
@@ -59,6 +63,12 @@ def expand(sweep: SweepArgs) -> list[RunSpec]:
       point = tuple(zip(swept, values))
       for seed in sweep.seeds:
         spec = RunSpec(enemy, seed, point, args=None)  # type: ignore[arg-type]
+        if sweep.kind == "deeprl":
+          from mjsoccer.deeprl.config import DeepArgs
+          args = DeepArgs(**(fixed | dict(point) | dict(
+              seeds=(seed,), out=str(runs_dir(sweep.out) / spec.run_id))))
+          specs.append(dataclasses.replace(spec, args=args))
+          continue
         args = train_config.TrainArgs(**(base | ENEMY_SETTINGS.get(enemy, {}) | fixed | dict(point) | dict(
             preset=sweep.run_preset, seeds=(seed,), methods=sweep.methods, enemy_mode=enemy,
             workers=1, out=str(runs_dir(sweep.out) / spec.run_id))))

@@ -34,7 +34,9 @@ def _check_resumable(sweep: SweepArgs) -> None:
 def write_tables(sweep: SweepArgs, specs) -> dict:
   """results.md, results.json and the shoot-vs-collisions plots of the finished runs."""
   out = pathlib.Path(sweep.out)
-  rows, distributions = table.rows(specs, sweep.methods)
+  methods = (sweep.methods if sweep.kind == "train"
+             else tuple(dict.fromkeys(s.args.row for s in specs)))  # A deeprl sweep: its agents.
+  rows, distributions = table.rows(specs, methods)
   n_finished = sum(finished(s) for s in specs)
   plots = [f"shoot_vs_collisions_{test}.png" for test in table.TESTS
            if table.plot(out / f"shoot_vs_collisions_{test}.png", rows, test)]
