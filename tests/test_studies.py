@@ -21,6 +21,7 @@ from mjsoccer.studies import mc_policy_iteration
 from mjsoccer.studies import memory_designs
 from mjsoccer.studies import memory_projection
 from mjsoccer.studies import mission_distances
+from mjsoccer.studies import orbit_missions
 from mjsoccer.studies import policy_gradient
 from mjsoccer.studies import soft_sum_temperature
 from mjsoccer.studies import stochastic_policies
@@ -271,3 +272,15 @@ def test_agreement_compares_still_scenes_and_trajectories(tmp_path):
   assert agreement.main(["--scenes", "4", "--trajectory-steps", "10", "--designs", "clock",
                          "--out", str(tmp_path)]) == 0
   assert _results(tmp_path)
+
+
+@pytest.mark.slow
+def test_orbit_missions_learns_from_the_orbits_starts_and_reports(tmp_path):
+  assert orbit_missions.main(["--steps", "1500", "--fit-trials", "6", "--test-trials", "2",
+                              "--bank-trials", "2", "--window", "2", "--work", str(tmp_path),
+                              "--out", str(tmp_path / "report")]) == 0
+  result = _results(tmp_path / "report")
+  assert [point["step"] for point in result["curve"]] == [500, 1000, 1500]
+  assert set(result["greedy_on_mission_starts"]) == {"60", "200", "455", "1000"}
+  assert result["from_random_starts"]["goals"]["trials"] == 2
+  assert (tmp_path / "bank_6.npz").exists() and (tmp_path / "q.npy").exists()
