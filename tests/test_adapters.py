@@ -160,3 +160,30 @@ def test_pixels_come_from_the_rendered_camera():
   assert frames.shape == (2, 60, 80, 3) and frames.dtype == np.uint8 and frames.any()
   assert env.observation_space.contains(env.step([0, 0])[0])
   env.close()
+
+
+class CountingStarts:
+  """A `starts` object: every trial at 0.3 m, and what it heard."""
+
+  def __init__(self):
+    self.started, self.ended, self.abandoned = [], [], 0
+
+  def start(self, index):
+    self.started.append(index)
+    return 0.3
+
+  def record(self, index, goal):
+    self.ended.append((index, goal))
+
+  def abandon(self):
+    self.abandoned += 1
+
+
+def test_a_starts_object_places_the_trials_and_hears_how_they_end():
+  starts = CountingStarts()
+  env = SoccerVectorEnv("shoot", 2, starts=starts, time_limit_steps=3)
+  env.reset(seed=0)
+  assert starts.started == [0, 1] and starts.abandoned == 1
+  for _ in range(3):
+    env.step([0, 0])
+  assert starts.ended == [(0, False), (1, False)] and starts.started == [0, 1, 0, 1]

@@ -70,3 +70,16 @@ def test_a_missing_deep_extra_is_named_with_its_install_command(monkeypatch, tmp
   monkeypatch.setattr(builtins, "__import__", without_torch)
   with pytest.raises(RuntimeError, match=r'torch is missing\): pip install -e "\.\[deep\]"'):
     deeprl_main.run(DeepArgs(out=str(tmp_path), **TINY))
+
+
+def test_the_curriculum_promotes_on_its_cohort_and_forgets_cut_trials():
+  curriculum = learn.MissionCurriculum()
+  assert [curriculum.start(i) for i in range(20)] == [0.35] * 20
+  curriculum.abandon()  # A reset cuts those 20 trials: the cohort refills.
+  assert curriculum.state()["started"] == 0 and curriculum.state()["members"] == []
+  for i in range(20):
+    curriculum.start(i)
+  for i in range(20):
+    curriculum.record(i, True)
+  assert curriculum.start(0) == pytest.approx(0.6)
+  assert learn.MissionCurriculum(curriculum.state()).state() == curriculum.state()

@@ -22,7 +22,12 @@ trial. Every step's ``infos`` also has ``goal``, ``collision`` and
 
 Trials are placed from seeds: after ``reset(seed=s)`` sub-environment i's
 k-th trial is placed by ``[s, i, k]``, so a seeded run repeats exactly; with
-no seed, from a fresh seed.
+no seed, from a fresh seed. Where each trial starts is ``mission_distance``'s
+(random starts, or easy missions at that distance), or a ``starts`` object's:
+``starts.start(i)`` gives the mission distance (or None) of sub-environment
+i's next trial and ``starts.record(i, goal)`` hears how it ended; ``starts.abandon()``
+at a reset forgets the trials that were running (a curriculum,
+`mjsoccer.deeprl.learn.MissionCurriculum`).
 """
 
 from __future__ import annotations
@@ -84,8 +89,9 @@ class SoccerVectorEnv(VectorEnv):
 
   metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
-  def __init__(self, task: str = "shoot", num_envs: int = 64, **options):
+  def __init__(self, task: str = "shoot", num_envs: int = 64, *, starts=None, **options):
     self.config = AdapterConfig(task=task, num_envs=num_envs, **options)
+    self.starts = starts
     self.num_envs = self.config.num_envs
     self.render_mode = None
     self.single_observation_space = single_observation_space(self.config)
@@ -118,6 +124,8 @@ class SoccerVectorEnv(VectorEnv):
     if self._env is None:
       self._env = make_inner_env(self.config, [self._seed, 0])
     self._episodes[:] = 0
+    if self.starts is not None:
+      self.starts.abandon()  # The trials that were running end unrecorded.
     ids = np.arange(self.num_envs)
     self._start(ids)
     return self._observations(), {}
@@ -141,6 +149,9 @@ class SoccerVectorEnv(VectorEnv):
             "final_obs": final_obs[index],
             "final_info": {"goal": bool(goal[index]), "trial_steps": int(self._steps[index]),
                            "collisions": int(self._collisions[index])}}, index)
+      if self.starts is not None:
+        for index in ended.tolist():
+          self.starts.record(index, bool(goal[index]))
       self._start(ended)
     return self._observations(), rewards, terminated, truncated, infos
 
@@ -153,7 +164,9 @@ class SoccerVectorEnv(VectorEnv):
 
   def _start(self, ids: np.ndarray) -> None:
     starts = [TrialStart(seed=[self._seed, int(i), int(self._episodes[i])],
-                         mission_distance=self.config.mission_distance) for i in ids.tolist()]
+                         mission_distance=(self.config.mission_distance if self.starts is None
+                                           else self.starts.start(int(i))))
+              for i in ids.tolist()]
     self._env.start_trials(ids, starts)
     self._episodes[ids] += 1
     self._steps[ids] = self._collisions[ids] = 0

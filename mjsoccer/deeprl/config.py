@@ -45,9 +45,13 @@ class DeepArgs:
   time_limit_steps: int = _arg(_TABULAR.time_limit_steps, "control steps per test trial")
   train_time_limit_steps: int = _arg(_TABULAR.train_time_limit_steps,
                                      "control steps per training episode")
-  train_mission_distance: float | None = _arg(None, "train from easy missions at this "
-                                                    "ball-to-goal distance (m); none: random "
-                                                    "starts")
+  curriculum: bool = _arg(True, "learn from easy missions as Q^g does (mjsoccer.train's "
+                                "curriculum: from 0.35 m, +0.25 m at 50 %% success over 20 "
+                                "trials, random starts past 2 m); false: "
+                                "--train-mission-distance or random starts")
+  train_mission_distance: float | None = _arg(None, "with --curriculum false: train from easy "
+                                                    "missions at this ball-to-goal distance "
+                                                    "(m); none: random starts")
   max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
   num_envs: int = _arg(64, "simulations stepped together while training")
   checkpoint_steps: int = _arg(50_000, "control steps between checkpoints (a rerun resumes "
@@ -60,6 +64,9 @@ class DeepArgs:
     check_choice("task", self.task, TRAIN_TASKS)
     check_choice("observation", self.observation, OBSERVATIONS)
     memory.get_design(self.design)
+    if self.curriculum and self.train_mission_distance is not None:
+      raise ValueError(f"train_mission_distance={self.train_mission_distance} fixes the "
+                       "training starts, which the curriculum moves: add --curriculum false")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
     for name in ("steps", "test_trials", "time_limit_steps", "train_time_limit_steps",

@@ -9,7 +9,9 @@ from the last saved chunk; because an uninterrupted run also restarts its
 simulations at every chunk, both reach the same agent.
 
 The budget is in control steps: with held actions a decision lasts several,
-and the libraries' schedules (DQN's exploration) run over decisions.
+and the libraries' schedules (DQN's exploration) run over decisions. The
+training trials start as Q^g's do, from easy missions that move out as the
+agent succeeds (`MissionCurriculum`; its state is part of the checkpoint).
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from mjsoccer import atomic
 from mjsoccer import files
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.training.config import TrainArgs
+from mjsoccer.training.curriculum import Curriculum
 
 
 def seed_dir(out, seed: int) -> pathlib.Path:
@@ -37,14 +41,39 @@ def model_path(out, seed: int) -> pathlib.Path:
   return seed_dir(out, seed) / "model.zip"
 
 
-def make_train_env(args: DeepArgs):
+class MissionCurriculum:
+  """Learning from easy missions ([8]) for an adapter's trials: Q^g's
+  curriculum (`mjsoccer.training.curriculum.Curriculum`, `TrainArgs`' settings),
+  the same for the deep agents as for the tabular ones."""
+
+  def __init__(self, state: dict | None = None):
+    self.settings = TrainArgs()
+    self.curriculum = (Curriculum(**state) if state is not None
+                       else Curriculum(self.settings.mission_start))
+
+  def start(self, index: int) -> float | None:
+    return self.curriculum.start(index, self.settings)
+
+  def record(self, index: int, success: bool) -> None:
+    self.curriculum.record(index, success, self.settings)
+
+  def abandon(self) -> None:
+    """Trials cut short by a reset leave their cohort (it fills with new ones)."""
+    self.curriculum.started -= len(self.curriculum.members)
+    self.curriculum.members = []
+
+  def state(self) -> dict:
+    return self.curriculum.state()
+
+
+def make_train_env(args: DeepArgs, curriculum: MissionCurriculum | None = None):
   """The SB3 vector environment the agent learns in (with episode statistics)."""
   from stable_baselines3.common.vec_env import VecMonitor
 
   from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
   return VecMonitor(SoccerSB3VecEnv(
-      args.task, args.num_envs, observation=args.observation, design=args.design,
-      hold=args.hold, max_hold_steps=args.max_hold_steps,
+      args.task, args.num_envs, starts=curriculum, observation=args.observation,
+      design=args.design, hold=args.hold, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps,
       mission_distance=args.train_mission_distance))
 
@@ -103,11 +132,13 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
   if (folder / "done.json").exists():
     return
   folder.mkdir(parents=True, exist_ok=True)
-  env = make_train_env(args)
   started = time.monotonic()
   state_path = folder / "progress.json"
-  if state_path.exists():
-    state = files.read_json(state_path)
+  state = files.read_json(state_path) if state_path.exists() else None
+  curriculum = (MissionCurriculum(state and state.get("curriculum")) if args.curriculum
+                else None)
+  env = make_train_env(args, curriculum)
+  if state is not None:
     model = agents.load_model(args, model_path(out, seed), env)
     if args.algo == "dqn":
       model.load_replay_buffer(folder / "replay.pkl")
@@ -132,7 +163,11 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
     state["control_steps"] = budget.control_steps
     state["curve"].append(dict(control_steps=budget.control_steps, episodes=budget.episodes,
                                shoot_rate=(100.0 * budget.goals / budget.episodes
-                                           if budget.episodes else None)))
+                                           if budget.episodes else None),
+                               mission_distance=(curriculum.curriculum.distance
+                                                 if curriculum else args.train_mission_distance)))
+    if curriculum is not None:
+      state["curriculum"] = curriculum.state()
     state["wall_s"] = time.monotonic() - started
     _save(model, args, folder, state)
     chunks_run += 1

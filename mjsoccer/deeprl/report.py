@@ -89,7 +89,10 @@ def _add_invocation(out: pathlib.Path, wall_time_s: float) -> dict:
 def render_md(args: DeepArgs, summaries: dict, wall: dict) -> str:
   metrics = stats.METRICS
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
-           f"{len(args.seeds)} seeds x {args.steps:,} control steps of experience each; "
+           f"{len(args.seeds)} seeds x {args.steps:,} control steps of experience each, "
+           + ("from easy missions moving out with success (Q^g's curriculum); " if args.curriculum
+              else "from random starts; " if args.train_mission_distance is None
+              else f"from easy missions within {args.train_mission_distance} m; ") +
            f"{args.test_trials} common test trials per seed, in shoot_avoid against the "
            f"paper's enemy, acting deterministically. Wall time "
            f"{wall['total_s'] / 60:.1f} min over {len(wall['invocations'])} invocation(s).", ""]
