@@ -61,6 +61,7 @@ def test_an_ended_trial_restarts_in_the_same_step_and_hands_over_its_last_observ
   assert env.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
 
 
+@pytest.mark.slow
 def test_a_seed_repeats_the_trials_exactly():
   def trajectory(seed):
     env = SoccerVectorEnv("shoot_avoid", 4, observation="features")
@@ -72,6 +73,7 @@ def test_a_seed_repeats_the_trials_exactly():
   assert not np.array_equal(trajectory(5), trajectory(6))
 
 
+@pytest.mark.slow
 def test_goals_pay_three_and_end_the_trial_and_contacts_cost_one():
   env = SoccerVectorEnv("shoot_avoid", 16, observation="state", mission_distance=0.3,
                         time_limit_steps=300)
@@ -87,6 +89,7 @@ def test_goals_pay_three_and_end_the_trial_and_contacts_cost_one():
   assert goals > 0  # Driving straight from behind a near ball scores in some trials.
 
 
+@pytest.mark.slow
 def test_a_held_action_lasts_until_the_state_changes_or_the_cap():
   env = SoccerVectorEnv("shoot", 8, hold=True, max_hold_steps=30)
   states_now = env.reset(seed=4)[0]
@@ -111,6 +114,7 @@ def test_make_vec_builds_the_batched_env_and_episode_statistics_follow():
   assert infos["episode"]["l"].tolist() == [20] * 4
 
 
+@pytest.mark.slow
 def test_the_single_env_view_passes_the_libraries_checkers():
   gym_check_env(SoccerEnv("shoot", observation="features", time_limit_steps=40),
                 skip_render_check=True)
