@@ -40,7 +40,8 @@ def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description
   """``cls`` (a dataclass with a ``preset`` field and `arg` help on every
   field) from the command line: the preset's values, then each given
   ``--field-name`` parsed by ``parse_value(type, text, name)``. Bad values
-  exit through argparse with a message naming the flag."""
+  exit through argparse with a message naming the flag. With ``presets``
+  None, ``cls`` has no preset: its defaults, then the given flags."""
   import argparse
   import typing
   parser = argparse.ArgumentParser(prog=prog, description=description)
@@ -53,16 +54,16 @@ def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description
                         metavar=field.name.upper(), help=help_text(field, shown))
   given = vars(parser.parse_args(argv))
   preset = given.pop("preset", "default")
-  if preset not in presets:
+  if presets is not None and preset not in presets:
     parser.error(f"unknown preset {preset!r}; choose one of: {', '.join(presets)}")
-  values = dict(presets[preset])
+  values = dict(presets[preset]) if presets is not None else {}
   for name, text in given.items():
     try:
       values[name] = parse_value(hints[name], text, name)
     except ValueError as error:
       parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
   try:
-    return cls(preset=preset, **values)
+    return cls(preset=preset, **values) if presets is not None else cls(**values)
   except ValueError as error:
     parser.error(str(error))
 

@@ -11,12 +11,10 @@ table in ``extra.tables``) and results.md. Needs the ``[deep]`` extra.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import pathlib
 import sys
 import time
-import typing
 
 from mjsoccer import cli
 from mjsoccer import files
@@ -27,25 +25,8 @@ PROG = "python -m mjsoccer.deeprl"
 
 
 def parse_args(argv=None) -> DeepArgs:
-  parser = argparse.ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
-  hints = typing.get_type_hints(DeepArgs)
-  for field in dataclasses.fields(DeepArgs):
-    default = field.default
-    shown = ",".join(map(str, default)) if isinstance(default, tuple) else default
-    parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,
-                        default=argparse.SUPPRESS, metavar=field.name.upper(),
-                        help=cli.help_text(field, shown))
-  given = vars(parser.parse_args(argv))
-  values = {}
-  for name, text in given.items():
-    try:
-      values[name] = parse_value(hints[name], text, name)
-    except ValueError as error:
-      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
-  try:
-    args = DeepArgs(**values)
-  except ValueError as error:
-    parser.error(str(error))
+  args = cli.parse_preset_args(DeepArgs, None, parse_value, prog=PROG,
+                               description=__doc__.split("\n\n")[0], argv=argv)
   return args if args.out else dataclasses.replace(args, out=args.default_out())
 
 
