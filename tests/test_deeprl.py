@@ -11,7 +11,7 @@ from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
 
-TINY = dict(steps=3000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2,
+TINY = dict(steps=2000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2,
             time_limit_steps=60, train_time_limit_steps=60, n_bootstrap=50)
 
 
@@ -27,7 +27,7 @@ def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path,
   assert list(results["methods"]) == [row] and results["methods"][row]["n_trials"] == 2
   assert list(results["extra"]["tables"]["easy"]["summary"]) == [row]
   training = results["extra"]["training"]["0"]
-  assert training["control_steps"] >= 3000 and training["curve"]
+  assert training["control_steps"] >= 2000 and training["curve"]
   assert results["extra"]["wall_time"]["total_s"] > 0
   assert f"`{row}`" in (tmp_path / "results.md").read_text()
 
