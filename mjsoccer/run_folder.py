@@ -10,6 +10,11 @@ pipeline, the sweep and the real robot read or write under ``--out``.
   <out>/phases/gap_<source>/<method>/seed<k>.json
   <out>/phases/reference/<test>/<policy>.json
   <out>/phases/reference/tables/state@<design>.npz
+
+A deep-RL run (`python -m mjsoccer.deeprl`) keeps the same top files and::
+
+  <out>/phases/deeprl/seed<k>/model.zip, progress.json, generators.pkl, done.json
+  <out>/phases/deeprl_test/<test>/seed<k>.json
 """
 
 from __future__ import annotations
@@ -70,3 +75,13 @@ def reference_table_path(out, policy: str) -> pathlib.Path:
   """The table of a reference policy fitted in the run (``state@<design>``: the
   orbit read through a memory design), a Q-table file the real robot loads."""
   return pathlib.Path(out) / "phases" / "reference" / "tables" / f"{policy}.npz"
+
+
+def deeprl_seed_dir(out, seed: int) -> pathlib.Path:
+  """A deep-RL agent's training folder for ``seed``: its checkpoint and done mark."""
+  return pathlib.Path(out) / "phases" / "deeprl" / f"seed{seed}"
+
+
+def deeprl_test_path(out, test: str, seed: int) -> pathlib.Path:
+  """A deep-RL agent's test trials."""
+  return pathlib.Path(out) / "phases" / "deeprl_test" / test / f"seed{seed}.json"

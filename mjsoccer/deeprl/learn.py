@@ -26,6 +26,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from mjsoccer import atomic
 from mjsoccer import files
+from mjsoccer import run_folder
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.training.config import TrainArgs
@@ -34,7 +35,7 @@ from mjsoccer.training.curriculum import Curriculum
 
 def seed_dir(out, seed: int) -> pathlib.Path:
   """Training seed ``seed``'s folder: model.zip, progress.json, done.json."""
-  return pathlib.Path(out) / "phases" / "deeprl" / f"seed{seed}"
+  return run_folder.deeprl_seed_dir(out, seed)
 
 
 def model_path(out, seed: int) -> pathlib.Path:

@@ -13,6 +13,7 @@ import time
 
 from mjsoccer import atomic
 from mjsoccer import files
+from mjsoccer import run_folder
 from mjsoccer import stats
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import evaluate
@@ -25,7 +26,7 @@ from mjsoccer.training.versions import versions
 
 
 def test_path(out, test: str, seed: int) -> pathlib.Path:
-  return pathlib.Path(out) / "phases" / "deeprl_test" / test / f"seed{seed}.json"
+  return run_folder.deeprl_test_path(out, test, seed)
 
 
 def test_all(args: DeepArgs, out, seed: int) -> None:
@@ -59,7 +60,7 @@ def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
                                 for seed, entry in training.items()}},
       tables={test: dict(distribution=distribution_text(distance), summary=summaries[test])
               for test, distance in evaluate.tests(args).items() if test != "main"})
-  path = results_json.write_results_json(out / "results.json", summaries["main"],
+  path = results_json.write_results_json(run_folder.results_path(out), summaries["main"],
                                          args=args.to_json(), versions=_versions(), extra=extra)
   atomic.write_bytes(out / "results.md", render_md(args, summaries, wall).encode())
   return path
@@ -78,7 +79,7 @@ def _versions() -> dict:
 
 def _add_invocation(out: pathlib.Path, wall_time_s: float) -> dict:
   """wall_time.json counts every invocation of a resumed run, and their total."""
-  path = out / "wall_time.json"
+  path = run_folder.wall_time_path(out)
   saved = files.read_json(path) if path.exists() else dict(invocations=[])
   saved["invocations"].append(dict(seconds=round(wall_time_s, 1), ended=time.strftime("%FT%T")))
   saved["total_s"] = round(sum(i["seconds"] for i in saved["invocations"]), 1)
