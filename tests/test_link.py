@@ -452,7 +452,8 @@ def test_stop_on_exception_inside_the_block(robot, exception):
       raise exception("camera crashed")
   assert robot.firmware.motor_values == (0, 0)
   assert robot.last_command_type() == MessageType.STOP
-  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
+  # The fake robot's reader thread may still be decoding the last repeats.
+  wait_for(lambda: robot.stops_since_last_motor() >= LinkConfig.stop_repeats)
   assert robot.firmware.watchdog_trips == 0
 
 
@@ -494,5 +495,6 @@ def test_stop_at_interpreter_exit_without_close(robot):
   assert process.returncode == 0
   assert robot.firmware.motor_values == (0, 0)
   assert robot.last_command_type() == MessageType.STOP
-  assert robot.stops_since_last_motor() >= LinkConfig.stop_repeats
+  # The fake robot's reader thread may still be decoding the last repeats.
+  wait_for(lambda: robot.stops_since_last_motor() >= LinkConfig.stop_repeats)
   assert robot.firmware.watchdog_trips == 0
