@@ -76,6 +76,11 @@ class AdapterConfig:
     return self.view or self.task
 
   @property
+  def key(self) -> str:
+    """The state key ("g", "r" or "c") the agent sees: its design's states under it."""
+    return DECISION_SPACE[self.viewed_task]
+
+  @property
   def space(self) -> str:
     """The quantised state space the agent sees (and holds by)."""
-    return memory.space_name(DECISION_SPACE[self.viewed_task], self.design)
+    return memory.space_name(self.key, self.design)

@@ -32,6 +32,8 @@ at a reset forgets the trials that were running (a curriculum,
 
 from __future__ import annotations
 
+import dataclasses
+
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -42,6 +44,7 @@ from gymnasium.vector.utils import batch_space
 from mjsoccer import paper
 from mjsoccer.adapters.config import REWARDS
 from mjsoccer.adapters.config import AdapterConfig
+from mjsoccer.learners import holding
 from mjsoccer.perception import features as feature_lib
 from mjsoccer.perception import memory
 from mjsoccer.rollout import loop
@@ -98,9 +101,7 @@ class SoccerVectorEnv(VectorEnv):
     self.single_action_space = spaces.Discrete(paper.NUM_ACTIONS)
     self.observation_space = batch_space(self.single_observation_space, self.num_envs)
     self.action_space = batch_space(self.single_action_space, self.num_envs)
-    self._key = self.config.space.partition("@")[0]
     self._weights = loop.REWARDS[REWARDS[self.config.task]]
-    self._n_states = memory.space_size(self.config.space)
     self._env = None
     self._seed: int | None = None
     self._episodes = np.zeros(self.num_envs, np.int64)  # Trials started per sub-env.
@@ -116,8 +117,8 @@ class SoccerVectorEnv(VectorEnv):
       raise ValueError(f"unknown reset options {sorted(set(options) - {'mission_distance'})}; "
                        "the one option is mission_distance")
     if options and "mission_distance" in options:
-      self.config = AdapterConfig(**{**self.config.__dict__,
-                                     "mission_distance": options["mission_distance"]})
+      self.config = dataclasses.replace(self.config,
+                                        mission_distance=options["mission_distance"])
     if seed is None:
       seed = int(np.random.SeedSequence().generate_state(1)[0])
     self._seed = int(seed)
@@ -172,30 +173,27 @@ class SoccerVectorEnv(VectorEnv):
     self._steps[ids] = self._collisions[ids] = 0
 
   def _advance(self, actions):
-    """One control step, or with ``hold`` as many as each action lasts."""
+    """One control step, or with ``hold`` as many as each action lasts: the
+    trial loop's hold rule (`holding.HeldActions`: until the state changes
+    or the cap), or to the trial's end. Returns each action's summed rewards,
+    whether it scored or touched the enemy, and its control steps."""
     n = self.num_envs
-    rewards = np.zeros(n, np.float32)
+    holds = holding.HeldActions(n, self.config.max_hold_steps if self.config.hold else 1)
+    holds.start(np.ones(n, bool), self._env.observe()[self.config.key], actions)
     goal = np.zeros(n, bool)
     collision = np.zeros(n, bool)
-    taken = np.zeros(n, np.int64)
-    running = np.ones(n, bool)
-    decided_in = self._env.observe()[self._key]
-    while running.any():
-      result = self._env.step(actions, running)
-      ids = np.flatnonzero(running)
-      hit_goal, hit = result.goal[ids], result.collision[ids]
-      rewards[ids] += self._weights[0] * hit_goal + self._weights[1] * hit
-      goal[ids] |= hit_goal
-      collision[ids] |= hit
-      self._collisions[ids] += hit
-      self._steps[ids] += 1
-      taken[ids] += 1
-      if not self.config.hold:
-        break
-      over = (goal | (self._steps >= self.config.time_limit_steps)
-              | (result.states[self._key] != decided_in) | (taken >= self.config.max_hold_steps))
-      running &= ~over
-    return rewards, goal, collision, taken
+    while holds.active.any():
+      running = holds.active.copy()
+      result = self._env.step(holds.action, running)
+      hit_goal, hit = result.goal & running, result.collision & running
+      holds.tick(self._weights[0] * hit_goal + self._weights[1] * hit)
+      goal |= hit_goal
+      collision |= hit
+      self._collisions += hit
+      self._steps += running
+      holds.drop(running & (goal | (self._steps >= self.config.time_limit_steps)
+                            | holds.needs_decision(result.states[self.config.key])))
+    return holds.hold_return.astype(np.float32), goal, collision, holds.steps.copy()
 
   def _observations(self) -> np.ndarray:
     return observe(self.config, self._env)
@@ -212,7 +210,7 @@ def observe(config: AdapterConfig, env) -> np.ndarray:
     if config.viewed_task == "shoot":
       vectors[:, _ENEMY_COLUMNS] = 0.0  # Shoot has no enemy: its agent never saw one.
     return vectors
-  states = env.observe()[config.space.partition("@")[0]]
+  states = env.observe()[config.key]
   if kind == "state":
     return states.astype(np.int64)
   onehot = np.zeros((len(states), memory.space_size(config.space)), np.float32)

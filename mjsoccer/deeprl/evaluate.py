@@ -75,7 +75,7 @@ def test_seed(args: DeepArgs, out, seed: int, distance: float | None) -> list[di
     return np.asarray(actions, np.int64).reshape(-1)
 
   outcomes = greedy.run_common_trials(
-      env, key=config.space.partition("@")[0], decide=decide, trials=args.test_trials,
+      env, key=config.key, decide=decide, trials=args.test_trials,
       seed=args.eval_seed, max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
   env.close()
