@@ -17,6 +17,16 @@ def to_json(config) -> dict:
           for f in dataclasses.fields(config) for v in [getattr(config, f.name)]}
 
 
+def from_json(cls, values: dict):
+  """``cls`` from `to_json`'s values (lists back to tuples); unknown fields are refused."""
+  names = {f.name for f in dataclasses.fields(cls)}
+  unknown = sorted(set(values) - names)
+  if unknown:
+    raise ValueError(f"unknown {cls.__name__} fields {unknown}; is the file from another "
+                     "version of mjsoccer?")
+  return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+
+
 def help_text(field: dataclasses.Field, shown_default) -> str:
   """A field's help with its default, escaped for argparse's % formatting."""
   return f"{field.metadata['help']} (default: {shown_default})".replace("%", "%%")

@@ -86,3 +86,8 @@ class DeepArgs:
 
   def to_json(self) -> dict:
     return cli.to_json(self)
+
+  @classmethod
+  def from_json(cls, values: dict) -> "DeepArgs":
+    """The inverse of `to_json`; unknown fields are refused."""
+    return cli.from_json(cls, values)

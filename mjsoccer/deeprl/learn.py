@@ -59,9 +59,7 @@ class MissionCurriculum:
     self.curriculum.record(index, success, self.settings)
 
   def abandon(self) -> None:
-    """Trials cut short by a reset leave their cohort (it fills with new ones)."""
-    self.curriculum.started -= len(self.curriculum.members)
-    self.curriculum.members = []
+    self.curriculum.abandon()
 
   def state(self) -> dict:
     return self.curriculum.state()

@@ -24,6 +24,9 @@ from mjsoccer.training import results_md
 from mjsoccer.training.results import distribution_text
 from mjsoccer.training.versions import versions
 
+DEEP_PACKAGES = ("torch", "stable-baselines3", "sb3-contrib")
+"""Recorded in results.json's versions beside the run's own packages."""
+
 
 def test_path(out, test: str, seed: int) -> pathlib.Path:
   return run_folder.deeprl_test_path(out, test, seed)
@@ -61,20 +64,9 @@ def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
       tables={test: dict(distribution=distribution_text(distance), summary=summaries[test])
               for test, distance in evaluate.tests(args).items() if test != "main"})
   path = results_json.write_results_json(run_folder.results_path(out), summaries["main"],
-                                         args=args.to_json(), versions=_versions(), extra=extra)
+                                         args=args.to_json(), versions=versions(DEEP_PACKAGES), extra=extra)
   atomic.write_bytes(out / "results.md", render_md(args, summaries, wall).encode())
   return path
-
-
-def _versions() -> dict:
-  found = versions()
-  import importlib.metadata
-  for package in ("torch", "stable-baselines3", "sb3-contrib"):
-    try:
-      found[package] = importlib.metadata.version(package)
-    except importlib.metadata.PackageNotFoundError:
-      found[package] = None
-  return found
 
 
 def _add_invocation(out: pathlib.Path, wall_time_s: float) -> dict:

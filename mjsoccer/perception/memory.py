@@ -280,6 +280,14 @@ _G_BALL_CODE = np.array([states.decode_g(s)[0] for s in range(states.N_STATES_G)
 _G_GOAL_CODE = np.array([states.decode_g(s)[1] for s in range(states.N_STATES_G)])
 
 
+def percept_flags(state_g):
+  """(ball seen, goal seen, ball looks large) of paper S^g states, as arrays."""
+  ball = _G_BALL_CODE[np.asarray(state_g)]
+  ball_seen = ball < states.N_BALL_VISIBLE
+  return (ball_seen, _G_GOAL_CODE[np.asarray(state_g)] < states.N_GOAL_VISIBLE,
+          ball_seen & (ball % len(states.SIZES) == states.LARGE))
+
+
 class PerceptHistory:
   """What every design reads, for N scenes: how long the ball and the goal
   have been out of view (control steps) and the last action.
@@ -305,7 +313,7 @@ class PerceptHistory:
 
   def reset(self, ids, state_g) -> None:
     """New trials in scenes ``ids``, which now see ``state_g``."""
-    ball_seen, goal_seen, ball_large = self._seen(state_g)
+    ball_seen, goal_seen, ball_large = percept_flags(state_g)
     self.ball_lost_steps[ids] = np.where(ball_seen, 0, LONG_AGO)
     self.goal_lost_steps[ids] = np.where(goal_seen, 0, LONG_AGO)
     self.ball_large_steps[ids] = np.where(ball_large, 0, LONG_AGO)
@@ -315,7 +323,7 @@ class PerceptHistory:
   def record(self, ids, state_g, actions, bits=None) -> None:
     """Scenes ``ids`` took motor ``actions`` (setting memory ``bits``, for the
     ``bit`` design) and now see ``state_g``."""
-    ball_seen, goal_seen, ball_large = self._seen(state_g)
+    ball_seen, goal_seen, ball_large = percept_flags(state_g)
     for since, now in ((self.ball_lost_steps, ball_seen), (self.goal_lost_steps, goal_seen),
                        (self.ball_large_steps, ball_large)):
       since[ids] = np.where(now, 0, np.minimum(since[ids] + 1, LONG_AGO))
@@ -330,13 +338,6 @@ class PerceptHistory:
     left, right = np.divmod(np.maximum(self.last_action, 0), 3)
     sense = 1 - np.sign(right - left)
     return np.where(self.last_action < 0, 1, sense).astype(np.int64)
-
-  @staticmethod
-  def _seen(state_g):
-    ball = _G_BALL_CODE[np.asarray(state_g)]
-    ball_seen = ball < states.N_BALL_VISIBLE
-    return (ball_seen, _G_GOAL_CODE[np.asarray(state_g)] < states.N_GOAL_VISIBLE,
-            ball_seen & (ball % len(states.SIZES) == states.LARGE))
 
   def arrays(self) -> dict[str, np.ndarray]:
     return {name: getattr(self, name).copy() for name in self.ARRAYS}

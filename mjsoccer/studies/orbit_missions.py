@@ -31,7 +31,6 @@ from mjsoccer.baselines import state_policy
 from mjsoccer.baselines.memory_proxy import FIT_SEED
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory
-from mjsoccer.perception import states
 from mjsoccer.rollout import loop
 from mjsoccer.studies import output
 from mjsoccer.studies.memory_designs import TEST_SEED
@@ -150,7 +149,6 @@ def reach_from_random_starts(q: np.ndarray, design, trials: int) -> dict:
   seen, large = np.zeros(n, bool), np.zeros(n, bool)
   rows = []
   counter = iter(range(trials))
-  ball_code = np.array([states.decode_g(s)[0] for s in range(states.N_STATES_G)])
 
   def next_trial(index):
     trial = next(counter, None)
@@ -161,10 +159,10 @@ def reach_from_random_starts(q: np.ndarray, design, trials: int) -> dict:
 
   def on_step(batch: loop.StepBatch):
     ids = np.flatnonzero(batch.running)
-    ball = ball_code[batch.vector_step.states["g"][ids] // design.size]
-    visible = ball < states.N_BALL_VISIBLE
+    paper_states, _ = memory.reduce(batch.vector_step.states["g"][ids], design)
+    visible, _, looks_large = memory.percept_flags(paper_states)
     seen[ids] |= visible
-    large[ids] |= visible & (ball % len(states.SIZES) == states.LARGE)
+    large[ids] |= looks_large
 
   loop.TrialRunner(env, key="g", decide=lambda s, d, ids: q[d[ids]].argmax(axis=1),
                    next_trial=next_trial,

@@ -33,8 +33,7 @@ def execute_run(args_json: dict, kind: str = "train") -> dict:
     if kind == "deeprl":
       from mjsoccer.deeprl import __main__ as deeprl
       from mjsoccer.deeprl.config import DeepArgs
-      deeprl.run(DeepArgs(**{k: tuple(v) if isinstance(v, list) else v
-                             for k, v in args_json.items()}), echo=log)
+      deeprl.run(DeepArgs.from_json(args_json), echo=log)
     else:
       from mjsoccer.training import pipeline  # In the worker: MuJoCo loads there.
       pipeline.run(train_config.TrainArgs.from_json(args_json), echo=log)

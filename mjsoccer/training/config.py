@@ -292,12 +292,7 @@ class TrainArgs:
   @classmethod
   def from_json(cls, values: dict) -> "TrainArgs":
     """The inverse of `to_json`; unknown fields are refused."""
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - names)
-    if unknown:
-      raise ValueError(f"unknown TrainArgs fields {unknown}; is the file from another "
-                       "version of mjsoccer?")
-    return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in values.items()})
+    return cli.from_json(cls, values)
 
 
 QUICK_OVERRIDES = dict(

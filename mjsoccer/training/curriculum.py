@@ -44,6 +44,12 @@ class Curriculum:
       if self.distance > MISSION_FULL_FIELD:
         self.distance = None  # Graduated: placements anywhere on the field.
 
+  def abandon(self) -> None:
+    """The running cohort trials were cut short, unrecorded (a reset of the
+    environments): they leave the cohort, which fills with new ones."""
+    self.started -= len(self.members)
+    self.members = []
+
   def state(self) -> dict:
     return dict(distance=self.distance, started=self.started, results=self.results,
                 members=self.members)
