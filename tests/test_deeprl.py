@@ -12,7 +12,7 @@ from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
 
 TINY = dict(steps=2000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2,
-            time_limit_steps=60, train_time_limit_steps=60, n_bootstrap=50)
+            time_limit_steps=60, train_time_limit_steps=60, n_bootstrap=50, greedy_trials=3)
 
 
 @pytest.mark.slow
@@ -42,6 +42,24 @@ def test_a_resumed_run_reaches_the_same_agent(tmp_path):
   whole, resumed = (agents.load_model(args, learn.model_path(tmp_path / name, 0), None)
                     .policy.state_dict() for name in ("whole", "resumed"))
   assert all(torch.equal(whole[key], resumed[key]) for key in whole)
+
+
+@pytest.mark.slow
+def test_the_greedy_curve_tests_each_checkpoint_without_changing_the_training(tmp_path):
+  with_curve = DeepArgs(algo="dqn", observation="state", **TINY)
+  without = DeepArgs(algo="dqn", observation="state", **(TINY | dict(greedy_trials=0)))
+  learn.train_seed(with_curve, tmp_path / "curve", 0)
+  learn.train_seed(without, tmp_path / "plain", 0)
+  curve = json.loads((learn.seed_dir(tmp_path / "curve", 0) / "progress.json").read_text())["curve"]
+  assert len(curve) >= 2 and all(0 <= point["greedy_shoot_rate"] <= 100
+                                 and 0 <= point["greedy_easy_shoot_rate"] <= 100
+                                 for point in curve)
+  plain = json.loads((learn.seed_dir(tmp_path / "plain", 0) / "progress.json").read_text())
+  assert all("greedy_shoot_rate" not in point for point in plain["curve"])
+  models = (agents.load_model(with_curve, learn.model_path(tmp_path / name, 0), None)
+            .policy.state_dict() for name in ("curve", "plain"))
+  first, second = models
+  assert all(torch.equal(first[key], second[key]) for key in first)
 
 
 def test_bad_options_are_refused_naming_the_value(capsys):

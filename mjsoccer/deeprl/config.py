@@ -56,6 +56,9 @@ class DeepArgs:
   num_envs: int = _arg(64, "simulations stepped together while training")
   checkpoint_steps: int = _arg(50_000, "control steps between checkpoints (a rerun resumes "
                                        "from the last)")
+  greedy_trials: int = _arg(32, "trials per greedy test at each checkpoint (the learning "
+                                "curve): held-out random starts and easy missions in the "
+                                "training task, acting deterministically; 0: no curve")
   n_bootstrap: int = _arg(_TABULAR.n_bootstrap, "bootstrap resamples for the 95% intervals")
   torch_threads: int = _arg(1, "PyTorch threads (the simulator takes the other core)")
 
@@ -69,6 +72,8 @@ class DeepArgs:
                        "training starts, which the curriculum moves: add --curriculum false")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    if self.greedy_trials < 0:
+      raise ValueError(f"greedy_trials={self.greedy_trials} must be >= 0 (0: no greedy curve)")
     for name in ("steps", "test_trials", "time_limit_steps", "train_time_limit_steps",
                  "max_hold_steps", "num_envs", "checkpoint_steps", "n_bootstrap",
                  "torch_threads"):

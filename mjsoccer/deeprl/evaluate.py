@@ -19,7 +19,6 @@ from mjsoccer.adapters.config import AdapterConfig
 from mjsoccer.adapters.gym_vector import make_inner_env
 from mjsoccer.adapters.gym_vector import observe
 from mjsoccer.deeprl import agents
-from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.rollout import greedy
 from mjsoccer.training import evaluation
@@ -43,13 +42,25 @@ def test_config(args: DeepArgs, trials: int) -> AdapterConfig:
                        view=args.task if args.task != "shoot_avoid" else None)
 
 
-def test_seed(args: DeepArgs, out, seed: int, distance: float | None) -> list[dict]:
-  """Seed ``seed``'s agent on the common trials: one outcome dict per trial."""
+def test_seed(args: DeepArgs, model_path, seed: int, distance: float | None) -> list[dict]:
+  """Seed ``seed``'s agent (saved at ``model_path``) on the common trials: one
+  outcome dict per trial."""
   import torch
   torch.set_num_threads(args.torch_threads)
-  model = agents.load_model(args, learn.model_path(out, seed), env=None)
+  model = agents.load_model(args, model_path, env=None)
   config = test_config(args, args.test_trials)
   env = make_inner_env(config, seed=[args.eval_seed, seed, evaluation.TIE_SALT])
+  outcomes = play(args, model, config, env, trials=args.test_trials, placement_seed=args.eval_seed,
+                  distance=distance)
+  env.close()
+  return [dataclasses.asdict(o) for o in outcomes]
+
+
+def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, placement_seed: int,
+         distance: float | None) -> tuple:
+  """``model`` acting deterministically on trials 0..trials-1 of ``env``, trial i
+  placed by ``[placement_seed, i]``; the outcomes in trial order. It draws from
+  no random generator, so it may run in the middle of training."""
   recurrent = args.algo == "recurrent_ppo"
   memory_state = None
   if recurrent:
@@ -74,9 +85,42 @@ def test_seed(args: DeepArgs, out, seed: int, distance: float | None) -> list[di
     fresh[ids] = False
     return np.asarray(actions, np.int64).reshape(-1)
 
-  outcomes = greedy.run_common_trials(
-      env, key=config.key, decide=decide, trials=args.test_trials,
-      seed=args.eval_seed, max_hold_steps=args.max_hold_steps if args.hold else 1,
+  return greedy.run_common_trials(
+      env, key=config.key, decide=decide, trials=trials, seed=placement_seed,
+      max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
-  env.close()
-  return [dataclasses.asdict(o) for o in outcomes]
+
+
+GREEDY_SEED_OFFSET = 1
+"""Greedy curve points test on placements seeded eval_seed + this, held out
+from the test's (as `mjsoccer.train`'s greedy curves are)."""
+
+
+class GreedyCurve:
+  """The learning curve's test: at each checkpoint the agent acts
+  deterministically on ``greedy_trials`` held-out trials of its training task,
+  from random starts and from easy missions at the easy test's distance."""
+
+  def __init__(self, args: DeepArgs, seed: int):
+    self.args = args
+    self.config = AdapterConfig(task=args.task, num_envs=min(64, args.greedy_trials),
+                                observation=args.observation, design=args.design,
+                                hold=args.hold, max_hold_steps=args.max_hold_steps,
+                                time_limit_steps=args.time_limit_steps)
+    self.env = make_inner_env(self.config, seed=[args.eval_seed + GREEDY_SEED_OFFSET, seed])
+
+  def point(self, model) -> dict:
+    """``greedy_shoot_rate`` (random starts) and ``greedy_easy_shoot_rate`` (%)."""
+    point = {}
+    for name, distance in (("greedy_shoot_rate", None),
+                           ("greedy_easy_shoot_rate", self.args.easy_eval_distance)):
+      if name == "greedy_easy_shoot_rate" and distance is None:
+        continue
+      outcomes = play(self.args, model, self.config, self.env, trials=self.args.greedy_trials,
+                      placement_seed=self.args.eval_seed + GREEDY_SEED_OFFSET,
+                      distance=distance)
+      point[name] = 100.0 * sum(o.success for o in outcomes) / len(outcomes)
+    return point
+
+  def close(self) -> None:
+    self.env.close()

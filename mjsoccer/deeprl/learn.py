@@ -8,6 +8,9 @@ draws from are saved. A rerun after an interruption restores them and goes on
 from the last saved chunk; because an uninterrupted run also restarts its
 simulations at every chunk, both reach the same agent.
 
+After each chunk the agent is tested deterministically on held-out trials
+(`evaluate.GreedyCurve`): the learning curve in control steps of experience.
+
 The budget is in control steps: with held actions a decision lasts several,
 and the libraries' schedules (DQN's exploration) run over decisions. The
 training trials start as Q^g's do, from easy missions that move out as the
@@ -28,6 +31,7 @@ from mjsoccer import atomic
 from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.training.config import TrainArgs
 from mjsoccer.training.curriculum import Curriculum
@@ -147,10 +151,13 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
     state = dict(chunk=0, control_steps=0, curve=[], wall_s=0.0)
     model = agents.make_model(args, env, seed)
   chunk_steps = _chunk_steps(args)
+  greedy_curve = evaluate.GreedyCurve(args, seed) if args.greedy_trials else None
   chunks_run = 0
   while state["control_steps"] < args.steps:
     if max_chunks is not None and chunks_run >= max_chunks:
       env.close()
+      if greedy_curve is not None:
+        greedy_curve.close()
       return
     until = min(args.steps, (state["chunk"] + 1) * chunk_steps)
     budget = _Budget(state["control_steps"], until)
@@ -165,6 +172,10 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
                                            if budget.episodes else None),
                                mission_distance=(curriculum.curriculum.distance
                                                  if curriculum else args.train_mission_distance)))
+    if greedy_curve is not None:
+      testing = time.monotonic()
+      state["curve"][-1] |= greedy_curve.point(model)
+      state["greedy_s"] = state.get("greedy_s", 0.0) + time.monotonic() - testing
     if curriculum is not None:
       state["curriculum"] = curriculum.state()
     state["wall_s"] = time.monotonic() - started
@@ -174,8 +185,11 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
       progress(seed, state)
   files.write_json_atomic(folder / "done.json", dict(
       control_steps=state["control_steps"], decisions=int(model.num_timesteps),
-      wall_s=round(time.monotonic() - started, 1)))
+      wall_s=round(time.monotonic() - started, 1),
+      greedy_curve_s=round(state.get("greedy_s", 0.0), 1)))
   env.close()
+  if greedy_curve is not None:
+    greedy_curve.close()
 
 
 def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:

@@ -37,7 +37,8 @@ def test_all(args: DeepArgs, out, seed: int) -> None:
   for test, distance in evaluate.tests(args).items():
     path = test_path(out, test, seed)
     if not path.exists():
-      files.write_json_atomic(path, evaluate.test_seed(args, out, seed, distance))
+      files.write_json_atomic(path, evaluate.test_seed(args, learn.model_path(out, seed), seed,
+                                                        distance))
 
 
 def _summary(args: DeepArgs, out, test: str) -> dict:
