@@ -265,6 +265,10 @@ def test_greedy_curves_test_the_chosen_tables_every_interval(tiny_run):
   qg = json.loads((tiny_run / "phases" / "qg" / "seed0" / "curve.json").read_text())
   tests = [point["step"] for point in qg if "greedy_shoot_rate" in point]
   assert tests and tests[0] > 0 and tests[-1] >= 1200  # Every interval, and at the end.
+  easy = [point["greedy_easy_shoot_rate"] for point in qg if "greedy_shoot_rate" in point]
+  assert len(easy) == len(tests) and all(0 <= rate <= 100 for rate in easy)  # Easy missions too.
+  curves = json.loads((tiny_run / "results.json").read_text())["extra"]["curves"]
+  assert "qg greedy, easy missions" in curves and "qg greedy" in curves
   learn = json.loads((tiny_run / "phases" / "learn" / "seed0" / "curve.json").read_text())
   assert not [point for point in learn if "greedy_shoot_rate" in point]  # Not by default.
 

@@ -87,7 +87,18 @@ def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
 
 
 GREEDY_SUFFIX = " greedy"
-"""A table's greedy-test curve: drawn dash-dotted in its table's colour."""
+"""A table's greedy-test curve (random starts): drawn dash-dotted in its table's colour."""
+EASY_GREEDY_SUFFIX = " greedy, easy missions"
+"""A table's greedy tests from easy missions: drawn dotted in its table's colour."""
+_LINESTYLES = {EASY_GREEDY_SUFFIX: ":", GREEDY_SUFFIX: "-."}
+
+
+def _base_and_style(name: str) -> tuple[str, str]:
+  """A curve's table name and line style, from its suffix."""
+  for suffix, style in _LINESTYLES.items():
+    if name.endswith(suffix):
+      return name[:-len(suffix)], style
+  return name, "-"
 
 
 def _color(name: str, index: int) -> str:
@@ -115,10 +126,8 @@ def plot_curves(path_png: str | os.PathLike,
     drawn = False
     for i, name in enumerate(panel.names):
       by_seed = curves.get(name, {})
-      base, greedy_curve = (name[:-len(GREEDY_SUFFIX)], True) if name.endswith(
-          GREEDY_SUFFIX) else (name, False)
-      drawn |= _draw_curve(axis, by_seed, panel.metric, name,
-                           _color(base, i), "-." if greedy_curve else "-")
+      base, style = _base_and_style(name)
+      drawn |= _draw_curve(axis, by_seed, panel.metric, name, _color(base, i), style)
       if twin is not None:
         drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
                              f"{name} {panel.twin_ylabel}", _color(name, i),

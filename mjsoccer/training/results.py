@@ -146,6 +146,8 @@ def _transfer_note(gap: dict | None) -> list[str]:
 
 GREEDY_SUFFIX = plots.GREEDY_SUFFIX
 """Curve name of a table's greedy tests (random starts), beside its exploring behaviour."""
+EASY_GREEDY_SUFFIX = plots.EASY_GREEDY_SUFFIX
+"""Curve name of a table's greedy tests from easy missions."""
 
 
 def _greedy_curve(points: list[dict]) -> list[dict]:
@@ -154,18 +156,26 @@ def _greedy_curve(points: list[dict]) -> list[dict]:
           for p in points if "greedy_shoot_rate" in p]
 
 
+def _easy_greedy_curve(points: list[dict]) -> list[dict]:
+  return [dict(step=p["step"], shoot_rate=p["greedy_easy_shoot_rate"])
+          for p in points if "greedy_easy_shoot_rate" in p]
+
+
 def _curves(args: TrainArgs) -> dict:
   """Learning curves by name and seed: each table's exploring behaviour in
-  training, and its greedy policy's tests under "<name> greedy"."""
+  training, and its greedy policy's tests under "<name> greedy" (random
+  starts) and "<name> greedy, easy missions"."""
   curves = {}
   names = ("qg", "qr", *args.learned_methods) + tuple(
       decisions.with_design(n, d) for d in args.memory_designs for n in ("qg", *args.learned_methods))
   for name in names:
     curves[name] = {seed: files.read_json(run_folder.curve_path(args.out, name, seed))
                     for seed in args.seeds}
-    greedy_points = {seed: _greedy_curve(points) for seed, points in curves[name].items()}
-    if any(greedy_points.values()):
-      curves[name + GREEDY_SUFFIX] = greedy_points
+    for suffix, select in ((GREEDY_SUFFIX, _greedy_curve),
+                           (EASY_GREEDY_SUFFIX, _easy_greedy_curve)):
+      greedy_points = {seed: select(points) for seed, points in curves[name].items()}
+      if any(greedy_points.values()):
+        curves[name + suffix] = greedy_points
   return curves
 
 
@@ -268,12 +278,14 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
   curves = _curves(args)
   written = []  # The plots' file names.
   if args.learned_methods:
-    names = [n for m in args.learned_methods for n in (m, m + GREEDY_SUFFIX) if n in curves]
+    names = [n for m in args.learned_methods
+             for n in (m, m + GREEDY_SUFFIX, m + EASY_GREEDY_SUFFIX) if n in curves]
     plots.plot_learning_curves(out / "learning_curves.png", curves, names=names)
     written.append("learning_curves.png")
   reference_lines = _reference_lines(tables["main"])
   shoot_names = [n for d in args.states
-                 for n in (decisions.with_design("qg", d), decisions.with_design("qg", d) + GREEDY_SUFFIX)
+                 for n in (decisions.with_design("qg", d) + suffix
+                           for suffix in ("", GREEDY_SUFFIX, EASY_GREEDY_SUFFIX))
                  if n in curves]
   plots.plot_behaviour_curves(out / "behaviour_curves.png", curves, shoot_names=shoot_names,
                                reference_lines=reference_lines)

@@ -218,7 +218,8 @@ def _greedy_env(args: TrainArgs, job: TableJob, seed: int,
 
 def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.ndarray,
                   steps: int, trials: int) -> dict:
-  """A learning-curve point: the greedy policy of ``q`` from random starts.
+  """A learning-curve point: the greedy policy of ``q`` from random starts, and
+  from easy missions at the easy test's distance (``greedy_easy_shoot_rate``).
 
   Every trial starts from its own seed, so the point depends on ``q`` only,
   not on what ``env`` ran before.
@@ -229,9 +230,17 @@ def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.n
                              time_limit_steps=args.time_limit_steps)
   collisions = sum(o.collisions for o in result.outcomes)
   total = sum(o.steps for o in result.outcomes)
-  return dict(step=steps, episodes=trials, greedy_shoot_rate=result.shoot_rate,
-              greedy_collisions_per_step=collisions / total if job.task == "shoot_avoid" else None,
-              greedy_steps_to_shoot=result.steps_to_shoot)
+  point = dict(step=steps, episodes=trials, greedy_shoot_rate=result.shoot_rate,
+               greedy_collisions_per_step=collisions / total if job.task == "shoot_avoid" else None,
+               greedy_steps_to_shoot=result.steps_to_shoot)
+  if args.easy_eval_distance is not None:
+    easy = greedy.run_greedy(env, q.copy(), key=job.space, trials=args.greedy_trials,
+                             seed=args.eval_seed + GREEDY_SEED_OFFSET,
+                             max_hold_steps=args.max_hold_steps,
+                             time_limit_steps=args.time_limit_steps,
+                             mission_distance=args.easy_eval_distance)
+    point["greedy_easy_shoot_rate"] = easy.shoot_rate
+  return point
 
 
 def _live_figures(curves, curriculum) -> dict:
