@@ -17,14 +17,34 @@ __version__ = "0.1.0"
 MUJOCO_GL_BACKENDS = ("egl", "osmesa", "glfw", "glx")
 
 
+def _mujoco_gl_problem() -> str | None:
+  value = _os.environ.get("MUJOCO_GL", "").lower().strip()
+  if value in MUJOCO_GL_BACKENDS:
+    return None
+  return (f"MUJOCO_GL={value!r} is not a rendering backend mjsoccer can use; set "
+          "MUJOCO_GL to one of: egl (headless, GPU or Mesa), osmesa (software), "
+          "glfw or glx (a display)")
+
+
 def check_mujoco_gl() -> None:
   """Raises a clear error if MUJOCO_GL names no rendering backend."""
-  value = _os.environ.get("MUJOCO_GL", "").lower().strip()
-  if value not in MUJOCO_GL_BACKENDS:
-    raise RuntimeError(
-        f"MUJOCO_GL={value!r} is not a rendering backend mjsoccer can use; set "
-        "MUJOCO_GL to one of: egl (headless, GPU or Mesa), osmesa (software), "
-        "glfw or glx (a display)")
+  problem = _mujoco_gl_problem()
+  if problem is not None:
+    raise RuntimeError(problem)
+
+
+def _check_mujoco_gl_of_a_command() -> None:
+  """For ``python -m mjsoccer...``: a bad MUJOCO_GL ends the command with its
+  message alone, before any import could fail on it; ``--help`` renders
+  nothing, so it works whatever MUJOCO_GL says."""
+  import sys
+  if sys.argv[:1] != ["-m"] or _mujoco_gl_problem() is None:  # "-m": runpy, finding the module.
+    return
+  if {"-h", "--help"} & set(sys.argv[1:]):
+    _os.environ["MUJOCO_GL"] = "egl"
+    return
+  print(f"mjsoccer: error: {_mujoco_gl_problem()}", file=sys.stderr)
+  raise SystemExit(2)
 
 
 def _register_gymnasium_ids() -> None:
@@ -32,4 +52,5 @@ def _register_gymnasium_ids() -> None:
   gym_registration.register()
 
 
+_check_mujoco_gl_of_a_command()
 _register_gymnasium_ids()

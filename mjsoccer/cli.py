@@ -6,6 +6,13 @@ import argparse
 import dataclasses
 
 
+class Parser(argparse.ArgumentParser):
+  """argparse's parser whose error is one line and a hint, not the whole usage."""
+
+  def error(self, message: str):
+    self.exit(2, f"{self.prog}: error: {message}\n{self.prog} --help lists the options.\n")
+
+
 def arg(default, help: str):
   """A dataclass field whose `help` becomes its command-line help text."""
   return dataclasses.field(default=default, metadata={"help": help})
@@ -35,9 +42,8 @@ def help_text(field: dataclasses.Field, shown_default) -> str:
 def parse_scalar_args(cls, prog: str, description: str, argv=None):
   """``cls`` (a dataclass of int, float and str fields with `arg` help) from
   the command line: one ``--field-name`` flag per field, typed as its default."""
-  import argparse
-  parser = argparse.ArgumentParser(prog=prog, description=description,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser = Parser(prog=prog, description=description,
+                  formatter_class=argparse.RawDescriptionHelpFormatter)
   for field in dataclasses.fields(cls):
     parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,
                         type=type(field.default), default=field.default,
@@ -52,9 +58,8 @@ def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description
   ``--field-name`` parsed by ``parse_value(type, text, name)``. Bad values
   exit through argparse with a message naming the flag. With ``presets``
   None, ``cls`` has no preset: its defaults, then the given flags."""
-  import argparse
   import typing
-  parser = argparse.ArgumentParser(prog=prog, description=description)
+  parser = Parser(prog=prog, description=description)
   hints = typing.get_type_hints(cls)
   for field in dataclasses.fields(cls):
     default = field.default

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import rerun as rr
 
+from mjsoccer import cli
 from mjsoccer.recording.rerun_episode import read_rrd_summary
 
 DISPLAY_VARIABLES = ("DISPLAY", "WAYLAND_DISPLAY")
@@ -81,7 +82,7 @@ def viewing_instructions(path: pathlib.Path) -> str:
 
 
 def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
-  parser = argparse.ArgumentParser(
+  parser = cli.Parser(
       prog="python -m mjsoccer.replay",
       description="Open a recorded mjsoccer episode (.rrd) in the Rerun "
                   "viewer.")

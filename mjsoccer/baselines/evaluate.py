@@ -145,8 +145,8 @@ def _parse(text: str, hint, name: str):
 
 
 def parse_args(argv=None) -> EvaluateArgs:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.baselines.evaluate",
-                                   description=__doc__.splitlines()[0])
+  parser = cli.Parser(prog="python -m mjsoccer.baselines.evaluate",
+                      description=__doc__.splitlines()[0])
   hints = typing.get_type_hints(EvaluateArgs)
   for field in dataclasses.fields(EvaluateArgs):
     parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,

@@ -20,11 +20,11 @@ on the batched `shoot` task from random starts; its arrays record the fit.
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer.baselines import state_policy
 from mjsoccer.learners import holding
 from mjsoccer.perception import states
@@ -133,7 +133,7 @@ class ShadowPolicy:
 
 
 def main(argv=None) -> None:
-  parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  parser = cli.Parser(description=__doc__.split("\n\n")[0])
   parser.add_argument("--trials", type=int, default=1024, help="orbit-policy trials to count")
   parser.add_argument("--seed", type=int, default=777, help="trial t is placed by [seed, t]")
   parser.add_argument("--out", default=str(SHIPPED), help="the .npz to write")

@@ -21,7 +21,6 @@ ratio of their rates in each round.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 
@@ -29,6 +28,7 @@ import mujoco
 import numpy as np
 from mujoco import batch as mj_batch
 
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
@@ -243,10 +243,13 @@ def compare(task: str = "shoot_avoid", num_envs: int = 128, nthread: int = 2,
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-  parser.add_argument("--task", default="shoot_avoid", choices=list(soccer.TASK_KINDS))
-  parser.add_argument("--num-envs", type=int, nargs="+", default=list(DEFAULT_NUM_ENVS))
-  parser.add_argument("--nthread", type=int, default=2)
+  parser = cli.Parser(description=__doc__.splitlines()[0])
+  parser.add_argument("--task", default="shoot_avoid", choices=list(soccer.TASK_KINDS),
+                      help="task to step (default: shoot_avoid)")
+  parser.add_argument("--num-envs", type=int, nargs="+", default=list(DEFAULT_NUM_ENVS),
+                      help="batch sizes to measure, one row each")
+  parser.add_argument("--nthread", type=int, default=2,
+                      help="threads of mujoco.batch stepping the batch")
   parser.add_argument("--steps", type=int, default=200, help="control steps per measurement")
   args = parser.parse_args(argv)
   rows = [compare(args.task, n, args.nthread, args.steps) for n in args.num_envs]

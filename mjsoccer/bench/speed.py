@@ -54,6 +54,7 @@ import statistics
 import time
 
 import mjsoccer
+from mjsoccer import cli
 from mjsoccer import tasks
 
 ENV_TARGET_STEPS_PER_S = 500
@@ -298,15 +299,16 @@ def resolve_models(reference: str, stack) -> str:
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.bench", description=__doc__,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
-  parser.add_argument("--task", default="shoot_avoid", choices=tasks.TASKS)
+  parser = cli.Parser(prog="python -m mjsoccer.bench", description=__doc__,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser.add_argument("--task", default="shoot_avoid", choices=tasks.TASKS,
+                      help="task to time (default: shoot_avoid)")
   parser.add_argument("--steps", type=int, default=2000, help="control steps to time")
   parser.add_argument("--width", type=int, default=None,
                       help="robot camera width (px); default: the tasks' default")
   parser.add_argument("--height", type=int, default=None,
                       help="robot camera height (px); default: the tasks' default")
-  parser.add_argument("--seed", type=int, default=0)
+  parser.add_argument("--seed", type=int, default=0, help="seed of the timed episodes' placements")
   parser.add_argument("--batched-steps", type=int, default=100_000,
                       help="control steps to time the batched trainer")
   parser.add_argument("--num-envs", type=int, default=128, help="simulations per batch")

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer.hil import emulator as emulator_lib
 from mjsoccer.hil.stop_test import measure_stop
 from mjsoccer.hil.stop_test import summary_ms
@@ -169,7 +170,7 @@ def quick_tables(out: str, method: str) -> None:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-  parser = argparse.ArgumentParser(
+  parser = cli.Parser(
       prog="python -m mjsoccer.hil.bench_hil",
       description="Runs a policy in the simulator and through the real-robot "
                   "loop (emulator) from the same placements; compares them.")
@@ -181,15 +182,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                       help="train quick tables into DIR first and use them")
   parser.add_argument("--seed", type=int, default=0, help="table seed")
   parser.add_argument("--method", default=None, help="coordination method")
-  parser.add_argument("--trials", type=int, default=20)
+  parser.add_argument("--trials", type=int, default=20,
+                      help="trials, each run in the simulator and through the emulator")
   parser.add_argument("--task", default="shoot_avoid",
-                      choices=("shoot", "shoot_avoid"))
-  parser.add_argument("--time-limit-steps", type=int, default=1000)
-  parser.add_argument("--enemy-mode", default="paper")
+                      choices=("shoot", "shoot_avoid"), help="task of the trials")
+  parser.add_argument("--time-limit-steps", type=int, default=1000,
+                      help="control steps per trial")
+  parser.add_argument("--enemy-mode", default="paper",
+                      help="the enemy's behaviour (as mjsoccer.train's --enemy-mode)")
   parser.add_argument("--mission-distance", type=float, default=None,
                       help="easy missions: ball within this distance (m) of "
                            "the goal, robot behind it")
-  parser.add_argument("--eval-seed", type=int, default=TrainArgs.eval_seed)
+  parser.add_argument("--eval-seed", type=int, default=TrainArgs.eval_seed,
+                      help="trial i is placed by [eval-seed, i], as in mjsoccer.train's tests")
   parser.add_argument("--realtime", action="store_true",
                       help="run the emulator in real time (default lock-step)")
   parser.add_argument("--stop-repeats", type=int, default=3,

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 from dm_control.rl import control
 
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.hil.camera_stream import FRAME_TIMEOUT_S
@@ -471,7 +472,7 @@ class EmulatorCamera:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-  parser = argparse.ArgumentParser(
+  parser = cli.Parser(
       prog="python -m mjsoccer.hil.emulator",
       description="A simulated robot on a pseudo-terminal, with its camera as "
                   "an MJPEG stream: drive it with mjsoccer.realrobot.run.")

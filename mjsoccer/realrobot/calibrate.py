@@ -44,6 +44,7 @@ import cv2
 import numpy as np
 
 from mjsoccer import atomic
+from mjsoccer import cli
 from mjsoccer.perception import DEFAULT_THRESHOLDS
 from mjsoccer.perception import ColourThresholds
 from mjsoccer.perception import HSVRange
@@ -395,7 +396,7 @@ def write_png(path: str | os.PathLike, image_rgb: np.ndarray) -> None:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
-  parser = argparse.ArgumentParser(
+  parser = cli.Parser(
       prog="python -m mjsoccer.realrobot.calibrate",
       description="Fit the ball (red), goal (blue) and enemy (yellow) colour "
                   "thresholds to your camera and lighting.")

@@ -24,7 +24,6 @@ codes: 0 done, 2 bad setup (arguments, policy, camera, port), 3 camera lost,
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import queue
@@ -430,7 +429,7 @@ class RunArgs:
 
 
 def parse_args(argv: Sequence[str] | None = None) -> RunArgs:
-  parser = argparse.ArgumentParser(
+  parser = cli.Parser(
       prog="python -m mjsoccer.realrobot.run",
       description="Drive the robot with a trained policy: camera -> "
                   "perception -> policy -> motors (docs/realrobot.md).")

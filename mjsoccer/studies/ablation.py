@@ -195,9 +195,9 @@ def _parse(text: str, field: dataclasses.Field):
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.studies.ablation",
-                                   description=__doc__,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  parser = cli.Parser(prog="python -m mjsoccer.studies.ablation",
+                      description=__doc__,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
   fields = {f.name: f for f in dataclasses.fields(AblationArgs)}
   for field in fields.values():
     parser.add_argument("--" + field.name.replace("_", "-"), dest=field.name,

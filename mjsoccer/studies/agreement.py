@@ -310,9 +310,9 @@ def main(argv=None) -> int:
                                            allow_empty=True),
                       help="memory designs whose states the trajectories also compare, comma "
                            "list of: " + ", ".join(d for d in memory.DESIGNS if d != memory.PAPER))
-  parser.add_argument("--seed", type=int, default=0)
-  parser.add_argument("--width", type=int, default=80)
-  parser.add_argument("--height", type=int, default=60)
+  parser.add_argument("--seed", type=int, default=0, help="seed of the trajectories")
+  parser.add_argument("--width", type=int, default=80, help="camera image width (px)")
+  parser.add_argument("--height", type=int, default=60, help="camera image height (px)")
   args = parser.parse_args(argv)
   scenes = measure_scenes(args.scenes, args.seed, args.width, args.height)
   designs = args.designs

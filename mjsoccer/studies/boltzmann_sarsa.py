@@ -173,7 +173,7 @@ def main(argv=None) -> int:
   parser.add_argument("--trace-lambda", type=float, required=True, help="trace decay")
   parser.add_argument("--temperature", type=float, required=True,
                       help="eq. 6's temperature, of the behaviour and the test")
-  parser.add_argument("--seed", type=int, default=0)
+  parser.add_argument("--seed", type=int, default=0, help="seed of the learning and its tests")
   parser.add_argument("--starts", default="lem", choices=STARTS, help="training starts")
   parser.add_argument("--time-limit", type=int, default=1000, help="training trial steps")
   parser.add_argument("--backup", default="expected", choices=BACKUPS, help="the backed-up value")

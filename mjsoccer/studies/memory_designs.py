@@ -24,7 +24,6 @@ writes its tables to ``--work`` (runs/memory_designs) and its figures to
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import pathlib
@@ -86,7 +85,7 @@ def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> 
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+  parser = cli.Parser(description=__doc__.split("\n\n")[0])
   parser.add_argument("--designs", default=tuple(memory.DESIGNS),
                       type=cli.choice_list("state design", memory.DESIGNS),
                       help=f"comma list of: {', '.join(memory.DESIGNS)}")
@@ -96,7 +95,8 @@ def main(argv=None) -> int:
                       help="control steps to learn each Q^g (0: no learning)")
   parser.add_argument("--seeds", type=cli.int_list, default=(0,),
                       help="comma list of training seeds")
-  parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"))
+  parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"),
+                      help="task the designs are learned and tested in")
   parser.add_argument("--camera-fov", type=float, default=30.0,
                       help="the camera's horizontal angle (degrees)")
   parser.add_argument("--work", default="runs/memory_designs",

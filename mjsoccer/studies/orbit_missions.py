@@ -243,7 +243,8 @@ def main(argv=None) -> int:
   parser.add_argument("--work", default="runs/orbit_missions",
                       help="working folder: the orbit's bank of starts, the learned Q^g")
   parser.add_argument("--design", default="clock_near",
-                      choices=[d for d in memory.DESIGNS if not memory.DESIGNS[d].action_bit])
+                      choices=[d for d in memory.DESIGNS if not memory.DESIGNS[d].action_bit],
+                      help="memory design of the learned Q^g's state")
   parser.add_argument("--steps", type=int, default=1_500_000, help="control steps of learning")
   parser.add_argument("--gamma", type=float, default=0.999, help="discount per control step")
   parser.add_argument("--start-level", type=float, default=40.0,
@@ -261,7 +262,7 @@ def main(argv=None) -> int:
   parser.add_argument("--test-trials", type=int, default=300, help="random-start test trials")
   parser.add_argument("--bank-trials", type=int, default=200,
                       help="test trials per level from the missions' starts")
-  parser.add_argument("--seed", type=int, default=0)
+  parser.add_argument("--seed", type=int, default=0, help="seed of the learning and its tests")
   options = parser.parse_args(argv)
   if not (0 <= options.random_mix + options.lem_mix <= 1 and options.grow > 1
           and options.steps >= 3 and options.window >= 1):

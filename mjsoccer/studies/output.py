@@ -13,6 +13,7 @@ import json
 import pathlib
 import sys
 
+from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.stats import wilson_interval
 
@@ -21,9 +22,9 @@ RESULTS_ROOT = pathlib.Path("docs") / "results"
 
 def parser(study: str, description: str) -> argparse.ArgumentParser:
   """A study's argument parser, with its ``--out``."""
-  result = argparse.ArgumentParser(prog=f"python -m mjsoccer.studies.{study}",
-                                   description=description,
-                                   formatter_class=argparse.RawDescriptionHelpFormatter)
+  result = cli.Parser(prog=f"python -m mjsoccer.studies.{study}",
+                      description=description,
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
   result.add_argument("--out", default=str(RESULTS_ROOT / study),
                       help="folder for results.json (default: %(default)s)")
   return result

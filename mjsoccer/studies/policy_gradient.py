@@ -184,7 +184,7 @@ def main(argv=None) -> int:
   parser.add_argument("--beta", type=float, required=True, help="the policy's step")
   parser.add_argument("--gamma", type=float, required=True, help="discount per control step")
   parser.add_argument("--mode", required=True, choices=MODES, help="the policy step")
-  parser.add_argument("--seed", type=int, default=0)
+  parser.add_argument("--seed", type=int, default=0, help="seed of the learning and its tests")
   parser.add_argument("--starts", default="lem", choices=STARTS, help="training starts")
   parser.add_argument("--init", default="zero",
                       help="zero, hand, shadow or a Q-table file: the initial policy")

@@ -17,7 +17,6 @@ same simulated times.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -25,6 +24,7 @@ import math
 import mujoco
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import soccer
@@ -252,8 +252,8 @@ def measure_all(models: str | None = None, seed: int = 0) -> dict:
 
 
 def main(argv=None) -> int:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.tasks.world_figures",
-                                   description=__doc__.splitlines()[0])
+  parser = cli.Parser(prog="python -m mjsoccer.tasks.world_figures",
+                      description=__doc__.splitlines()[0])
   parser.add_argument("--models", default=None,
                       help="folder with field.xml and robot.xml (default: the package's)")
   parser.add_argument("--seed", type=int, default=0, help="the random episode's seed")

@@ -330,7 +330,10 @@ def parse_value(kind, text: str, name: str):
     item = typing.get_args(kind)[0]
     parts = [p for p in text.split(",") if p.strip()]
     if name == "seeds" and len(parts) == 1:
-      return tuple(range(int(parts[0])))
+      count = int(parts[0])
+      if count < 1:
+        raise ValueError("a count of seeds must be at least 1 (or give a comma list, e.g. 0,3)")
+      return tuple(range(count))
     return tuple(item(p.strip()) for p in parts)
   raise TypeError(f"no parser for {name}: {kind}")
 

@@ -1,0 +1,74 @@
+"""A command's bad input ends in one clear line: no usage dump, no traceback."""
+
+import ast
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+from mjsoccer.training import config
+
+PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "mjsoccer"
+
+
+def _command(args, cwd=None, **env):
+  return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True,
+                        env=dict(os.environ, **env), cwd=cwd, timeout=120)
+
+
+def test_an_argument_error_is_one_line_and_a_hint_not_the_usage(capsys):
+  with pytest.raises(SystemExit) as exit_:
+    config.parse_args(["--qg-steps", "many"])
+  err = capsys.readouterr().err
+  assert exit_.value.code == 2 and "usage:" not in err
+  assert err.splitlines() == ["python -m mjsoccer.train: error: --qg-steps 'many': invalid literal "
+                              "for int() with base 10: 'many'",
+                              "python -m mjsoccer.train --help lists the options."]
+
+
+def test_a_refused_seed_count_names_the_value(capsys):
+  with pytest.raises(SystemExit):
+    config.parse_args(["--seeds", "-2"])
+  assert "--seeds '-2': a count of seeds must be at least 1" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_bad_mujoco_gl_ends_a_command_with_its_message_alone_and_help_still_works():
+  refused = _command(["mjsoccer.train", "--qg-steps", "10"], MUJOCO_GL="nonsense")
+  assert refused.returncode == 2 and "Traceback" not in refused.stderr
+  assert refused.stderr.startswith("mjsoccer: error: MUJOCO_GL='nonsense' is not a rendering")
+  helped = _command(["mjsoccer.train", "--help"], MUJOCO_GL="nonsense")
+  assert helped.returncode == 0 and "--qg-steps" in helped.stdout
+
+
+@pytest.mark.slow
+def test_from_the_clones_parent_folder_the_package_is_found_not_the_clone(tmp_path):
+  # A folder named like the package in the current folder once shadowed an
+  # editable install (AttributeError: module 'mjsoccer' has no attribute ...).
+  (tmp_path / "mjsoccer").symlink_to(PACKAGE.parent, target_is_directory=True)
+  imported = subprocess.run(
+      [sys.executable, "-c", "import mjsoccer, mjsoccer.tasks.model as m; "
+                             "print(mjsoccer.__file__); print(m.models_dir())"],
+      capture_output=True, text=True, cwd=tmp_path, timeout=120)
+  assert imported.returncode == 0, imported.stderr
+  package_file, models = imported.stdout.splitlines()
+  assert package_file.endswith("__init__.py") and (pathlib.Path(models) / "field.xml").exists()
+  assert _command(["mjsoccer.train", "--help"], cwd=tmp_path).returncode == 0
+
+
+def test_every_command_line_option_has_help_text():
+  missing = []
+  for path in sorted(PACKAGE.rglob("*.py")):
+    for node in ast.walk(ast.parse(path.read_text())):
+      if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "add_argument"
+          and not any(keyword.arg == "help" for keyword in node.keywords)):
+        missing.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+  assert not missing, missing
+
+
+def test_every_parser_is_the_one_line_error_parser():
+  plain = [str(path.relative_to(PACKAGE.parent)) for path in sorted(PACKAGE.rglob("*.py"))
+           if "argparse.ArgumentParser(" in path.read_text() and path.name != "cli.py"]
+  assert not plain, plain
