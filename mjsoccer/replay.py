@@ -119,12 +119,16 @@ def main(argv: Sequence[str] | None = None, *,
   if not summary["has_footer"]:
     print("warning: the file has no footer; its writer may not have finished",
           file=sys.stderr)
-  if args.web:
-    return launch([rerun_executable(), "--serve-web", str(path)])
-  if not has_display(environ, platform):
+  command = ([rerun_executable(), "--serve-web", str(path)] if args.web
+             else [rerun_executable(), str(path)])
+  if not args.web and not has_display(environ, platform):
     print(viewing_instructions(path))
     return EXIT_OK
-  return launch([rerun_executable(), str(path)])
+  try:
+    return launch(command)
+  except KeyboardInterrupt:  # Ctrl-C is how a served viewer is stopped.
+    print("viewer stopped (Ctrl-C)", file=sys.stderr)
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -147,6 +147,38 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
 
 
 @pytest.mark.slow
+def test_the_emulators_last_trial_ends_the_clients_run_normally(loaded, capsys):
+  """With --trials the emulator sends END when done: the client stops its
+  motors and exits 0 (not 'link lost', not 'camera lost')."""
+  process = subprocess.Popen(
+      [sys.executable, "-m", "mjsoccer.hil.emulator", "--task", "shoot",
+       "--trials", "1", "--time-limit-steps", "20"],
+      stdout=subprocess.PIPE, text=True)
+  try:
+    lines = {}
+    deadline = time.monotonic() + EMULATOR_START_TIMEOUT_S
+    while len(lines) < 2 and time.monotonic() < deadline:
+      line = process.stdout.readline()
+      if not line:
+        break
+      key, _, value = line.partition(": ")
+      if key in ("serial port", "camera"):
+        lines[key] = value.strip()
+    code = run_lib.main([
+        "--camera", lines["camera"], "--port", lines["serial port"],
+        "--policy", loaded.tables[0], "--action-speed", "100", "--duration", "60",
+        "--status-hz", "0", "--ack-timeout", "2", "--write-timeout", "1"])
+    out = capsys.readouterr().out
+    assert code == run_lib.EXIT_OK, out
+    assert "run ended (robot_ended)" in out and "motors stopped: yes" in out
+    assert "camera lost" not in out
+    assert process.wait(30) == 0
+  finally:
+    process.terminate()
+    process.wait(10)
+
+
+@pytest.mark.slow
 def test_a_memory_designs_tables_drive_the_emulator_as_in_the_simulator(tmp_path):
   """The host keeps the design's memory from its frames and actions as the simulator does."""
   path = tmp_path / "qg@clock_near.npz"

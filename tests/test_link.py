@@ -255,6 +255,20 @@ def test_robot_that_never_answers_fails_the_open(robot):
   assert time.monotonic() - start < 0.2 + 2 * config.ack_timeout_s
   assert f"'{robot.port}'" in str(info.value)
   assert "expect_acks=False" in str(info.value)
+  assert "--no-acks" in str(info.value)  # The command line's way, for its users.
+
+
+def test_the_robots_end_ends_the_session_as_a_normal_end(robot):
+  from mjsoccer.realrobot.link import SessionEnded
+  with MotorLink(LinkConfig(port=robot.port)) as link:
+    link.send(10, 10)
+    robot.firmware.end_session()
+    deadline = time.monotonic() + 2.0
+    with pytest.raises(SessionEnded, match="ended the session"):
+      while time.monotonic() < deadline:
+        link.check()
+        time.sleep(0.01)
+    assert link.error is None and link.stop()  # Not a lost link: STOP still goes out.
 
 
 def test_one_way_link_on_a_loop_url_opens_and_sends():

@@ -358,3 +358,11 @@ def test_replay_with_display_opens_the_viewer(rrd_path, monkeypatch):
   assert commands == [[exe, str(rrd_path)],
                       [exe, "--serve-web", str(rrd_path)]]
   assert pathlib.Path(exe).is_file()
+
+
+def test_ctrl_c_stops_the_served_web_viewer_cleanly(rrd_path, capsys):
+  def served_until_ctrl_c(command):
+    raise KeyboardInterrupt
+
+  assert replay.main(["--web", str(rrd_path)], launch=served_until_ctrl_c) == replay.EXIT_OK
+  assert "viewer stopped (Ctrl-C)" in capsys.readouterr().err

@@ -67,6 +67,8 @@ DEFAULT_EVAL_SEED = TrainArgs.eval_seed  # The simulator's test placements.
 DRAIN_FEEDS = 2  # Firmware polls that must finish after a lock-step read.
 DRAIN_TIMEOUT_S = 2.0  # Only a starved firmware thread takes this long.
 CLOSE_PORT_TIMEOUT_S = 10.0  # A starved firmware thread may take a while.
+END_QUIET_S = 0.5  # After END: the host has hung up once its commands pause this long,
+END_GRACE_S = 5.0  # or at the latest after this.
 STOP = np.int32(paper.STOP_ACTION)
 
 
@@ -272,6 +274,21 @@ class RobotEmulator:
 
   def __exit__(self, *exc_info) -> None:
     self.close()
+
+  def end_session(self, quiet_s: float = END_QUIET_S, grace_s: float = END_GRACE_S) -> None:
+    """Tells the host the session is over (the firmware's END) and waits until
+    it has stopped and hung up (its commands pause ``quiet_s``), at most
+    ``grace_s``: a host that ends on END sees a normal end, not a lost link."""
+    self.firmware.end_session()
+    deadline = time.monotonic() + grace_s
+    seen, since = self.firmware.commands_received, time.monotonic()
+    while time.monotonic() < deadline:
+      time.sleep(0.05)
+      now_seen = self.firmware.commands_received
+      if now_seen != seen:
+        seen, since = now_seen, time.monotonic()
+      elif time.monotonic() - since >= quiet_s:
+        return
 
   def close_port(self, timeout_s: float = CLOSE_PORT_TIMEOUT_S) -> None:
     """Closes the pty as if the cable were pulled; the watchdog still runs."""
@@ -483,7 +500,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                            "simulator's test trial [seed, i] (default: the "
                            "evaluation's, %(default)s)")
   parser.add_argument("--trials", type=int, default=None,
-                      help="stop after this many trials (default: run on)")
+                      help="stop after this many trials, ending the client's run normally "
+                           "(the protocol's END) (default: run on)")
   parser.add_argument("--enemy-mode", default="paper",
                       help="paper, static or goalkeeper")
   parser.add_argument("--time-limit-steps", type=int,
@@ -527,6 +545,7 @@ def main(argv: Sequence[str] | None = None) -> int:
       ended.clear()
       trial += 1
       if args.trials is not None and trial >= args.trials:
+        emulator.end_session()  # The client ends normally, not on a lost link.
         break
       time.sleep(args.pause)
       emulator.reset_trial(evaluation.trial_seed(args.seed, trial), trial)

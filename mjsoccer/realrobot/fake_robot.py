@@ -203,6 +203,11 @@ class RobotFirmware:
     with self._lock:
       self._outbox += frame[:n_bytes]
 
+  def end_session(self) -> None:
+    """Queues an END frame: the session is over (protocol.md, section 3)."""
+    with self._lock:
+      self._outbox += protocol.encode_end()
+
   def drop_next_acks(self, count: int = 1) -> None:
     """Applies the next `count` commands but sends no ACK for them."""
     with self._lock:

@@ -68,6 +68,10 @@ class LinkLostError(LinkError):
   """The link failed while running; the motors were sent STOP (best effort)."""
 
 
+class SessionEnded(LinkError):
+  """The robot sent END: it ended the session, a normal end (not a fault)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class LinkConfig:
   """Settings of the host side of the link."""
@@ -272,6 +276,7 @@ class MotorLink:
     self._watchdog_trips = 0
     self._telemetry: protocol.Telemetry | None = None
     self._error: LinkLostError | None = None
+    self._ended: SessionEnded | None = None  # The robot's END, once received.
     self._lost = threading.Event()
     self._acked = threading.Event()
     self._stop_seqs: set[int] = set()  # STOP frames sent by stop()/close().
@@ -367,7 +372,9 @@ class MotorLink:
             f"at {config.baudrate} baud). Check that the robot is powered and "
             "runs the mjsoccer firmware (docs/protocol.md), that the baudrate "
             "matches and no other program holds the port; for a one-way link "
-            "use LinkConfig(expect_acks=False).")
+            "(a robot that sends no ACKs) pass --no-acks to "
+            "python -m mjsoccer.realrobot.run, or LinkConfig(expect_acks=False) "
+            "from Python.")
 
   def close(self) -> None:
     """Sends STOP (best effort, a few times), then closes the port."""
@@ -413,9 +420,12 @@ class MotorLink:
   # --- Commands ---------------------------------------------------------------
 
   def check(self) -> None:
-    """Raises the `LinkLostError` if the link failed, or if it is not open."""
+    """Raises the `LinkLostError` if the link failed, `SessionEnded` if the
+    robot ended the session, or `LinkError` if it is not open."""
     if self._error is not None:
       raise self._error
+    if self._ended is not None:
+      raise self._ended
     if not self._is_open:
       raise LinkError(
           "the link is not open; call open() or use `with MotorLink(...)`")
@@ -554,6 +564,9 @@ class MotorLink:
     now = time.monotonic()
     with self._lock:
       for frame in self._decoder.feed(data):
+        if frame.msg_type == protocol.MessageType.END:
+          self._ended = SessionEnded(f"the robot on '{self._config.port}' ended the session")
+          continue
         if frame.msg_type != protocol.MessageType.ACK:
           self._ignored_frames += 1
           continue

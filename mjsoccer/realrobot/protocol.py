@@ -62,6 +62,7 @@ class MessageType(enum.IntEnum):
   STOP = 0x02
   CONFIG = 0x03
   ACK = 0x81
+  END = 0x82  # Robot -> host: the session is over (a normal end, not a fault).
 
 
 # Valid payload sizes per type; a frame of a known type with another LEN is
@@ -71,6 +72,7 @@ PAYLOAD_SIZES = {
     MessageType.STOP: (0,),
     MessageType.CONFIG: (2,),
     MessageType.ACK: (0, TELEMETRY_SIZE),
+    MessageType.END: (0,),
 }
 
 
@@ -136,6 +138,12 @@ def encode_motor(seq: int, left: float, right: float) -> bytes:
 def encode_stop(seq: int) -> bytes:
   """A STOP frame: both motors to zero at once."""
   return encode_frame(MessageType.STOP, seq)
+
+
+def encode_end(seq: int = 0) -> bytes:
+  """An END frame: the robot ends the session (its operator, or an emulator
+  whose trials are done); the host stops its motors and exits normally."""
+  return encode_frame(MessageType.END, seq)
 
 
 def encode_config(seq: int, watchdog_ms: int) -> bytes:

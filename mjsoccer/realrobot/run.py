@@ -16,8 +16,10 @@ call: what the host adds beyond perception (frame conversion, policy, link).
 
 Stopping. The motors are stopped (the link's STOP) whenever the loop ends:
 ``--max-frames``/``--duration`` reached, Ctrl-C or SIGTERM, an exception, a
-lost camera (`CameraLostError`), or a lost link (`LinkLostError`: the port
-vanished or the robot stopped answering; noticed within one frame). Exit
+lost camera (`CameraLostError`), a lost link (`LinkLostError`: the port
+vanished or the robot stopped answering; noticed within one frame), or the
+robot's END (`SessionEnded`: it ended the session, as the emulator does
+when its ``--trials`` are done; a normal end). Exit
 codes: 0 done, 2 bad setup (arguments, policy, camera, port), 3 camera lost,
 4 link lost, 130 interrupted.
 """
@@ -62,7 +64,7 @@ RECORD_QUEUE_FRAMES = 900  # 30 s at 30 fps waiting to be written; then dropped.
 EXIT_OK, EXIT_SETUP, EXIT_CAMERA_LOST, EXIT_LINK_LOST = 0, 2, 3, 4
 EXIT_INTERRUPTED = 130
 STOP_REASONS = {  # reason -> exit code
-    "stopped": EXIT_OK, "max_frames": EXIT_OK, "duration": EXIT_OK,
+    "stopped": EXIT_OK, "max_frames": EXIT_OK, "duration": EXIT_OK, "robot_ended": EXIT_OK,
     "camera_lost": EXIT_CAMERA_LOST, "link_lost": EXIT_LINK_LOST,
     "interrupted": EXIT_INTERRUPTED,
 }
@@ -344,6 +346,8 @@ def run_loop(camera: video.Camera, perception: Perception,
     reason, message = "link_lost", f"{error}: the motor link was lost"
   except link_lib.LinkLostError as error:
     reason, message = "link_lost", str(error)
+  except link_lib.SessionEnded as error:
+    reason, message = "robot_ended", f"{error} (a normal end)"
   except KeyboardInterrupt:
     reason, message = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
   finally:
@@ -414,6 +418,8 @@ class RunArgs:
                            "motor value of 'forward' (percent; 100 matches "
                            "the emulator's full simulated speed)")
   baudrate: int = _arg(link_lib.LinkConfig.baudrate, "serial line speed")
+  no_acks: bool = _arg(False, "a one-way link: the robot sends no ACKs, so none "
+                              "are waited for (nor a lost link noticed from them)")
   ack_timeout: float = _arg(link_lib.LinkConfig.ack_timeout_s,
                             "seconds an ACK may take; raise it for a slow "
                             "radio link or a loaded host")
@@ -498,7 +504,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           link_lib.LinkConfig(port=args.port, baudrate=args.baudrate,
                               action_speed=args.action_speed,
                               ack_timeout_s=args.ack_timeout,
-                              write_timeout_s=args.write_timeout),
+                              write_timeout_s=args.write_timeout,
+                              expect_acks=not args.no_acks),
           on_lost=lambda error: lost.set()).open()
     except (link_lib.LinkError, ValueError) as error:
       source.close()
