@@ -246,6 +246,9 @@ def test_killed_command_resumes_to_completion(tmp_path):
   result = _train(out, "--qg-steps", "4000")
   assert result.returncode == 0, result.stderr[-3000:]
   assert json.loads((out / "results.json").read_text())["args"]["qg_steps"] == 4000
+  wall = json.loads((out / "wall_time.json").read_text())  # Both invocations, the killed one too.
+  assert [i["outcome"] for i in wall["invocations"]] == ["running", "finished"]
+  assert "over 2 invocations" in (out / "results.md").read_text()
 
 
 def test_the_plan_records_samples_in_workers_after_their_tables():

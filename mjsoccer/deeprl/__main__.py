@@ -14,10 +14,10 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 import sys
-import time
 
 from mjsoccer import cli
 from mjsoccer import files
+from mjsoccer import wall_time
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.training.config import parse_value
 
@@ -48,13 +48,13 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   out = pathlib.Path(args.out)
   out.mkdir(parents=True, exist_ok=True)
   files.check_resumable(out / "args.json", args.to_json(), may_differ=(), what="a deep-RL run")
-  started = time.monotonic()
-  for seed in args.seeds:
-    learn.train_seed(args, out, seed, progress=lambda seed, state: print(
-        f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training shoot rate "
-        f"{state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
-    report.test_all(args, out, seed)
-  path = report.write(args, out, wall_time_s=time.monotonic() - started)
+  with wall_time.InvocationClock(out) as clock:
+    for seed in args.seeds:
+      learn.train_seed(args, out, seed, progress=lambda seed, state: print(
+          f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training shoot "
+          f"rate {state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
+      report.test_all(args, out, seed)
+    path = report.write(args, out, wall=clock.summary())
   print(f"written: {path}", file=echo)
   return path
 

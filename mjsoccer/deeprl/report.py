@@ -9,12 +9,12 @@ steps, hyperparameters and wall times.
 from __future__ import annotations
 
 import pathlib
-import time
 
 from mjsoccer import atomic
 from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer import stats
+from mjsoccer import wall_time
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
@@ -48,10 +48,10 @@ def _summary(args: DeepArgs, out, test: str) -> dict:
   return stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
 
 
-def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
-  """results.json and results.md of a finished run; returns results.json's path."""
+def write(args: DeepArgs, out, wall: dict) -> pathlib.Path:
+  """results.json and results.md of a finished run (``wall``: its
+  wall_time.json as of now); returns results.json's path."""
   out = pathlib.Path(out)
-  wall = _add_invocation(out, wall_time_s)
   summaries = {test: _summary(args, out, test) for test in evaluate.tests(args)}
   training = {str(seed): dict(files.read_json(learn.seed_dir(out, seed) / "done.json"),
                               curve=files.read_json(learn.seed_dir(out, seed)
@@ -70,16 +70,6 @@ def write(args: DeepArgs, out, wall_time_s: float) -> pathlib.Path:
   return path
 
 
-def _add_invocation(out: pathlib.Path, wall_time_s: float) -> dict:
-  """wall_time.json counts every invocation of a resumed run, and their total."""
-  path = run_folder.wall_time_path(out)
-  saved = files.read_json(path) if path.exists() else dict(invocations=[])
-  saved["invocations"].append(dict(seconds=round(wall_time_s, 1), ended=time.strftime("%FT%T")))
-  saved["total_s"] = round(sum(i["seconds"] for i in saved["invocations"]), 1)
-  files.write_json_atomic(path, saved)
-  return saved
-
-
 def render_md(args: DeepArgs, summaries: dict, wall: dict) -> str:
   metrics = stats.METRICS
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
@@ -89,7 +79,7 @@ def render_md(args: DeepArgs, summaries: dict, wall: dict) -> str:
               else f"from easy missions within {args.train_mission_distance} m; ") +
            f"{args.test_trials} common test trials per seed, in shoot_avoid against the "
            f"paper's enemy, acting deterministically. Wall time "
-           f"{wall['total_s'] / 60:.1f} min over {len(wall['invocations'])} invocation(s).", ""]
+           f"{wall_time.text(wall)}.", ""]
   for test, distance in evaluate.tests(args).items():
     lines += [f"## {'Random starts' if distance is None else 'Easy missions'}", "",
               f"Trials: {distribution_text(distance)}.", "",

@@ -19,7 +19,7 @@ import sys
 import time
 
 from mjsoccer import files
-from mjsoccer import run_folder
+from mjsoccer import wall_time
 from mjsoccer.training.config import TrainArgs
 from mjsoccer.training.results import write_report
 from mjsoccer.training.scheduler import check_resumable
@@ -35,15 +35,10 @@ def run(args: TrainArgs, echo=sys.stderr) -> dict:
   start = time.monotonic()
   with files.RunLock(out):
     check_resumable(args)
-    print(f"mjsoccer: writing to {out}", file=echo)
-    run_jobs(args, plan(args), echo)
-    # Wall time over every invocation that worked on this folder (resumes add up).
-    timing_path = run_folder.wall_time_path(out)
-    before = files.read_json(timing_path) if timing_path.exists() else {
-        "seconds": 0.0, "invocations": 0}
-    summary = write_report(args, before["seconds"] + time.monotonic() - start, echo)
-    files.write_json_atomic(timing_path, {"seconds": before["seconds"] + time.monotonic() - start,
-                                          "invocations": before["invocations"] + 1})
+    with wall_time.InvocationClock(out) as clock:  # Every invocation, resumes included.
+      print(f"mjsoccer: writing to {out}", file=echo)
+      run_jobs(args, plan(args), echo)
+      summary = write_report(args, clock.summary(), echo)
   print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s "
         "this invocation)", file=echo)
   return summary

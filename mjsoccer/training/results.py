@@ -266,7 +266,9 @@ def training_cost(args: TrainArgs) -> dict:
   return cost
 
 
-def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
+def write_report(args: TrainArgs, wall: dict, echo) -> dict:
+  """results.json, results.md and the plots of a finished run (``wall``: its
+  wall_time.json as of now, every invocation listed)."""
   out = pathlib.Path(args.out)
   records = {test: _eval_records(args, test) for test in evaluation.tests_run(args)}
   design_tables = {(test, design): _test_table(args, test,
@@ -299,7 +301,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
     written.append("selfplay_curves.png")
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
-  extra = dict(wall_time_s=round(wall_time_s, 1), training_cost=training_cost(args),
+  extra = dict(wall_time_s=wall["total_s"], wall_time=wall, training_cost=training_cost(args),
                comparisons=main.comparisons, plots=written,
                design_comparisons={d: {t: design_tables[(t, d)].comparisons for t in records}
                                    for d in args.memory_designs} or None,
@@ -314,7 +316,7 @@ def write_report(args: TrainArgs, wall_time_s: float, echo) -> dict:
                             versions=versions.versions(), extra=extra)
   first = shown[0]
   results_md.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
-                          wall_time_s=wall_time_s,
+                          wall_time_s=wall["total_s"], invocations=len(wall["invocations"]),
                           notes=_notes(args, curves) + _transfer_note(gap)
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]),

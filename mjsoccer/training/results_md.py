@@ -437,7 +437,8 @@ def _table_section(title: str, table: TestTable) -> list[str]:
 def render_results_md(summary: Mapping[str, Mapping[str, Any]],
                       comparisons: Mapping[str, Any] | None, *,
                       args: Mapping[str, Any], wall_time_s: float,
-                      notes: Sequence[str], distribution: str | None = None,
+                      notes: Sequence[str], invocations: int = 1,
+                      distribution: str | None = None,
                       references: Mapping[str, Mapping[str, Any]] | None = None,
                       extra_tables: Sequence[TestTable] = ()) -> str:
   """The text of results.md (see `write_results_md`).
@@ -455,7 +456,9 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
   main = TestTable(distribution or "as in the notes", summary, comparisons, references)
   lines = ["# Results: coordinating shooting and avoiding (Table 1)", "",
            f"Each method was evaluated on the same initial placements "
-           f"({count_text}); the run took {_format_duration(wall_time_s)}.", ""]
+           f"({count_text}); the run took {_format_duration(wall_time_s)}"
+           + (f" over {invocations} invocations (it was resumed; wall_time.json lists "
+              "each)" if invocations > 1 else "") + ".", ""]
   if extra_tables:
     lines += ["Tables in this file: the main test (" + main.distribution + ")"
               + "".join(f"; then {t.distribution}" for t in extra_tables) + ".", ""]
