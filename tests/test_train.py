@@ -94,12 +94,33 @@ def test_outputs_are_readable(tiny_run):
   assert (tiny_run / "results.md").read_text().count("46.7") >= 2
   for png in ("learning_curves.png", "behaviour_curves.png"):
     assert (tiny_run / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-  summary = read_rrd_summary(tiny_run / "episodes" / "learn_trial0.rrd")
-  assert "/camera/image" in summary["entity_paths"]
-  with av.open(str(tiny_run / "videos" / "learn.mp4")) as video:
-    frames = sum(1 for _ in video.decode(video=0))
-  assert frames > 0
   assert not list(tiny_run.rglob("*.tmp"))
+
+
+def test_each_method_records_a_labelled_goal_and_failure_shown_in_results_md(tiny_run):
+  results = json.loads((tiny_run / "results.json").read_text())
+  text = (tiny_run / "results.md").read_text()
+  for method in results["args"]["methods"]:
+    entries = json.loads((tiny_run / "episodes" / f"{method}.json").read_text())
+    assert [entry["outcome"] for entry in entries] == ["goal", "fail"]
+    tests = {test: json.loads(run_folder.eval_path(tiny_run, method, 0, test).read_text())
+             for test in ("main", "easy")}
+    for entry in entries:
+      if "missing" in entry:  # Only when no test trial ended that way.
+        wanted = entry["outcome"] == "goal"
+        assert entry["missing"] in text
+        assert not any(t["success"] == wanted for trials in tests.values() for t in trials) \
+            or "rendered camera" in entry["missing"]
+        continue
+      name = f"{method}_{entry['test']}_{entry['outcome']}_trial{entry['trial']}"
+      assert entry["video"] == f"videos/{name}.mp4" and entry["rrd"] == f"episodes/{name}.rrd"
+      word = "goal in" if entry["outcome"] == "goal" else "no goal in"
+      assert f"{word} {entry['steps']} steps" in entry["caption"]
+      assert f"![{entry['caption']}]({entry['strip']})" in text
+      assert (tiny_run / entry["strip"]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+      assert "/camera/image" in read_rrd_summary(tiny_run / entry["rrd"])["entity_paths"]
+      with av.open(str(tiny_run / entry["video"])) as video:
+        assert sum(1 for _ in video.decode(video=0)) == entry["steps"]
 
 
 def test_a_rerun_of_a_finished_run_redoes_nothing(tiny_run):
@@ -251,15 +272,17 @@ def test_killed_command_resumes_to_completion(tmp_path):
   assert "over 2 invocations" in (out / "results.md").read_text()
 
 
-def test_the_plan_records_samples_in_workers_after_their_tables():
+def test_the_plan_records_samples_in_workers_after_their_tests():
   args = config.TrainArgs(seeds=(3, 4))
   jobs = scheduler.plan(args)
   recorded = [job for job in jobs if job.kind == "samples"]
   assert [job.name for job in recorded] == list(args.methods)
   assert {job.seed for job in recorded} == {3}
-  tables = {(job.name, job.seed) for job in jobs if job.kind == "table"}
-  for job in recorded:
-    assert job.needs and set(job.needs) <= tables
+  tests = {(scheduler.eval_need(job.test, job.name), job.seed) for job in jobs
+           if job.kind == "eval"}
+  for job in recorded:  # After the method's tests, whose trials it picks from.
+    assert set(job.needs) == {(scheduler.eval_need(test, job.name), 3)
+                              for test in ("main", "easy")} and set(job.needs) <= tests
   none = scheduler.plan(config.TrainArgs(seeds=(3,), sample_trials=0))
   assert not [job for job in none if job.kind == "samples"]
 

@@ -293,6 +293,7 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
                                reference_lines=reference_lines)
   written.append("behaviour_curves.png")
   recorded = []
+  recordings = {method: samples.manifest(args, method) for method in args.methods}
   for method in args.methods:  # Written by the samples jobs.
     recorded += samples.sample_paths(args, method)
   selfplay_curves = selfplay.read_curves(args) if args.enemy_mode == LEARNED_ENEMY else {}
@@ -321,7 +322,7 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]),
                           distribution=first.distribution, references=first.references,
-                          extra_tables=shown[1:])
+                          extra_tables=shown[1:], recordings=recordings)
   return main.summary
 
 

@@ -439,6 +439,7 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
                       args: Mapping[str, Any], wall_time_s: float,
                       notes: Sequence[str], invocations: int = 1,
                       distribution: str | None = None,
+                      recordings: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
                       references: Mapping[str, Mapping[str, Any]] | None = None,
                       extra_tables: Sequence[TestTable] = ()) -> str:
   """The text of results.md (see `write_results_md`).
@@ -489,12 +490,32 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
               *_best_section(table.summary, table.comparisons), "",
               *_scratch_section(table.summary, table.comparisons), "",
               *_paper_learn_section(table.summary), ""]
+  lines += _recordings_section(recordings or {})
   lines += ["## Notes: how this run differs from the paper", ""]
   lines += [f"- {note}" for note in notes] or ["- None recorded."]
   lines += ["", "## Per-seed figures", "", *_per_seed_table(summary), "",
             "## Arguments", ""]
   lines += [f"- `{key}`: `{value}`" for key, value in args.items()]
   return "\n".join(lines) + "\n"
+
+
+def _recordings_section(recordings: Mapping[str, Sequence[Mapping[str, Any]]]) -> list[str]:
+  """Each method's recorded goal and failure: caption, files and frame strip."""
+  if not any(recordings.values()):
+    return []
+  lines = ["## What the robot saw: a goal and a failure of each method", "",
+           "Recorded with the rendered camera from the test's own placements (the first "
+           "seed's tables). Each strip: the field from above, and the robot's view with its "
+           "segmentation, at five moments of the trial. `python -m mjsoccer.replay FILE.rrd` "
+           "opens a trial in Rerun.", ""]
+  for method, entries in recordings.items():
+    for entry in entries:
+      if "missing" in entry:
+        lines += [f"- `{method}`: {entry['missing']}.", ""]
+        continue
+      lines += [f"**{entry['caption']}** ([video]({entry['video']}), [replay]({entry['rrd']}))",
+                "", f"![{entry['caption']}]({entry['strip']})", ""]
+  return lines
 
 
 def write_results_md(path: str | os.PathLike,

@@ -1,4 +1,5 @@
-"""Recorded sample trials: an MP4 and a Rerun .rrd per method."""
+"""Recorded test trials of each method, a goal and a failure: an MP4, a Rerun
+.rrd and a frame strip each, labelled with start distribution, outcome and steps."""
 
 from __future__ import annotations
 
@@ -6,12 +7,16 @@ import pathlib
 
 import numpy as np
 
+from mjsoccer import atomic
+from mjsoccer import files
+from mjsoccer import run_folder
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
 from mjsoccer.perception import states
 from mjsoccer.recording import StepRecord
 from mjsoccer.recording import record_episode
 from mjsoccer.recording import write_episode_video
+from mjsoccer.recording.frames import video_frame
 from mjsoccer.rollout import episodes
 from mjsoccer.tasks import CONTROL_TIMESTEP
 from mjsoccer.tasks import action_label
@@ -59,35 +64,109 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
   return records, outcome
 
 
+OUTCOMES = ("goal", "fail")
+"""What each method's recordings show: its first goal in its tests, and a failure."""
+MAX_ATTEMPTS = 3
+"""Trials rendered per outcome at most: the test's trials ran on the batched
+simulator, whose states agree with the camera's on about 98 % of steps, so a
+rendered trial may end otherwise; it is then not shown under that outcome."""
+STRIP_FRAMES = 5
+STRIP_SCALE = 0.5
+TEST_WORDS = {"main": "random starts", "easy": "easy missions"}
+
+
+def manifest_path(args: TrainArgs, method: str) -> pathlib.Path:
+  """``episodes/<method>.json``: the method's recordings, written last."""
+  return pathlib.Path(args.out) / "episodes" / f"{method}.json"
+
+
+def manifest(args: TrainArgs, method: str) -> list[dict]:
+  """The method's recordings, one entry per outcome: its test, trial, steps,
+  caption and files (``video``, ``rrd``, ``strip``, relative to the run
+  folder), or ``missing`` saying why there is none."""
+  path = manifest_path(args, method)
+  return files.read_json(path) if path.exists() else []
+
+
 def sample_paths(args: TrainArgs, method: str) -> list[str]:
-  """The recordings of `method`, relative to the run folder: the .rrd files, then the video."""
-  return ([f"episodes/{method}_trial{trial}.rrd" for trial in range(args.sample_trials)]
-          + ([f"videos/{method}.mp4"] if args.sample_trials else []))
+  """The recordings of `method`, relative to the run folder."""
+  return [entry[key] for entry in manifest(args, method) for key in ("rrd", "video", "strip")
+          if key in entry]
 
 
 def recorded(args: TrainArgs, method: str) -> bool:
-  """Whether every recording of `method` exists (trivially so with none asked for)."""
-  return all((pathlib.Path(args.out) / path).exists() for path in sample_paths(args, method))
+  """Whether `method`'s recordings are done (trivially so with none asked for)."""
+  return not args.sample_trials or manifest_path(args, method).exists()
+
+
+def candidates(args: TrainArgs, method: str, seed: int, outcome: str) -> list[tuple[str, int]]:
+  """(test, trial) whose batched outcome was ``outcome``, in the order they are
+  tried: a goal from random starts first, else from easy missions; a failure
+  from random starts first."""
+  found = []
+  for test in evaluation.tests_run(args):
+    trials = files.read_json(run_folder.eval_path(args.out, method, seed, test))
+    found += [(test, k) for k, t in enumerate(trials) if t["success"] == (outcome == "goal")]
+  return found
+
+
+def caption(method: str, test: str, trial: int, success: bool, steps: int) -> str:
+  end = f"goal in {steps} steps" if success else f"no goal in {steps} steps"
+  return f"{method}, {TEST_WORDS[test]}, trial {trial}: {end}"
 
 
 def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
-  """Writes videos/<method>.mp4 and episodes/<method>_trial<k>.rrd; returns their paths."""
+  """Records ``sample_trials`` goals and failures of ``method`` (seed
+  ``seed``'s tables) in the rendered env: per trial an MP4, an .rrd and a
+  frame strip named ``<method>_<test>_<goal|fail>_trial<k>``; then the
+  manifest. Returns the recordings' paths."""
   out = pathlib.Path(args.out)
-  paths = sample_paths(args, method)
   if recorded(args, method):
-    return paths  # Recorded before (or nothing to record).
+    return sample_paths(args, method)
   (out / "videos").mkdir(parents=True, exist_ok=True)
   (out / "episodes").mkdir(parents=True, exist_ok=True)
-  all_records = []
-  for trial, rrd in enumerate(out / path for path in paths[:-1]):
-    records, outcome = trial_records(args, method, seed, trial)
-    if not rrd.exists():
-      record_episode(rrd, records, recording_name=f"mjsoccer {method} trial {trial}",
-                     metadata=dict(method=method, seed=seed, trial=trial,
+  entries = []
+  for wanted in OUTCOMES:
+    found = 0
+    tried = candidates(args, method, seed, wanted)[:MAX_ATTEMPTS * args.sample_trials]
+    for test, trial in tried:
+      if found == args.sample_trials:
+        break
+      records, outcome = trial_records(args, method, seed, trial, test=test)
+      if outcome.success != (wanted == "goal"):
+        continue
+      found += 1
+      name = f"{method}_{test}_{wanted}_trial{trial}"
+      entry = dict(outcome=wanted, test=test, trial=trial, seed=seed, steps=outcome.steps,
+                   collisions=outcome.collisions,
+                   caption=caption(method, test, trial, outcome.success, outcome.steps),
+                   rrd=f"episodes/{name}.rrd", video=f"videos/{name}.mp4",
+                   strip=f"videos/{name}_strip.png")
+      record_episode(out / entry["rrd"], records, recording_name=f"mjsoccer {entry['caption']}",
+                     metadata=dict(method=method, seed=seed, trial=trial, test=test,
                                    success=outcome.success, steps=outcome.steps,
                                    collisions=outcome.collisions))
-    all_records.extend(records)
-  video = out / paths[-1]
-  if not video.exists():
-    write_episode_video(video, all_records, fps=round(1 / CONTROL_TIMESTEP))
-  return paths
+      write_episode_video(out / entry["video"], records, fps=round(1 / CONTROL_TIMESTEP))
+      atomic.write_bytes(out / entry["strip"], frame_strip(records))
+      entries.append(entry)
+    if found < args.sample_trials:
+      entries.append(dict(outcome=wanted, missing=(
+          f"no {'goal' if wanted == 'goal' else 'failure'} to show: "
+          + (f"none of its {len(tried)} test trials tried ended so in the rendered camera"
+             if tried else f"no test trial of seed {seed} ended so"))))
+  files.write_json_atomic(manifest_path(args, method), entries)
+  return sample_paths(args, method)
+
+
+def frame_strip(records) -> bytes:
+  """A PNG of `STRIP_FRAMES` video frames spread over the trial, side by side."""
+  import cv2
+  picks = np.unique(np.linspace(0, len(records) - 1, STRIP_FRAMES).round().astype(int))
+  tiles = [video_frame(records[i]) for i in picks]
+  height = min(tile.shape[0] for tile in tiles)
+  tiles = [cv2.resize(tile[:height], None, fx=STRIP_SCALE, fy=STRIP_SCALE,
+                      interpolation=cv2.INTER_AREA) for tile in tiles]
+  ok, png = cv2.imencode(".png", cv2.cvtColor(np.concatenate(tiles, axis=1), cv2.COLOR_RGB2BGR))
+  if not ok:
+    raise RuntimeError("could not encode a frame strip as PNG")
+  return png.tobytes()

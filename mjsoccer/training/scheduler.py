@@ -67,6 +67,20 @@ def _method_needs(args: TrainArgs, method: str, seed: int) -> tuple[tuple[str, i
   return tables + _enemy_needs(args, seed)
 
 
+def eval_need(test: str, method: str) -> str:
+  """The name under which a job needs ``method``'s test ``test`` (of a seed)."""
+  return f"eval/{test}/{method}"
+
+
+def _finished_key(job: Job) -> tuple[str, int] | None:
+  """What a finished job provides to the jobs that need it."""
+  if job.kind == "table":
+    return (job.name, job.seed)
+  if job.kind == "eval":
+    return (eval_need(job.test, job.name), job.seed)
+  return None
+
+
 def plan(args: TrainArgs) -> list[Job]:
   """Every job of the run, in an order that respects their needs; the
   shortest (the tests) come last, so the two workers finish together."""
@@ -93,10 +107,13 @@ def plan(args: TrainArgs) -> list[Job]:
     for policy in args.reference_rows:
       planned.append(Job("reference", policy, 0, eval_steps, test=test,
                       needs=_enemy_needs(args, args.seeds[0])))
-  if args.sample_trials:  # The report's recordings, in the workers.
+  if args.sample_trials:  # The report's recordings, in the workers, after their tests.
     for method in args.methods:
-      planned.append(Job("samples", method, args.seeds[0], args.sample_trials * args.time_limit_steps,
-                      needs=_method_needs(args, method, args.seeds[0])))
+      seed = args.seeds[0]
+      planned.append(Job("samples", method, seed,
+                         len(samples.OUTCOMES) * args.sample_trials * args.time_limit_steps,
+                         needs=tuple((eval_need(test, method), seed)
+                                     for test in evaluation.tests_run(args))))
   for seed in args.seeds:
     for method in args.all_methods:
       needs = _method_needs(args, method, seed)
@@ -175,7 +192,7 @@ def stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
 
 def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
   pending = [job for job in jobs if not _done(args, job)]
-  finished = {(job.name, job.seed) for job in jobs if job.kind == "table" and _done(args, job)}
+  finished = {_finished_key(job) for job in jobs if _done(args, job)} - {None}
   if not pending:
     return
   # The progress queue's server process, which must die with this one too.
@@ -207,8 +224,8 @@ def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
         future.result()  # Re-raises a worker's error here.
         bar.update(max(job.steps - progress.get(job.id, 0), 0))
         progress[job.id] = job.steps
-        if job.kind == "table":
-          finished.add((job.name, job.seed))
+        if _finished_key(job) is not None:
+          finished.add(_finished_key(job))
         bar.write(f"done: {job.id} {figures.get(job.id, '')}", file=echo)
       live = {job.id: figures.get(job.id, {}) for job in running.values()}
       bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
