@@ -310,7 +310,7 @@ def test_md_says_the_ordering_is_not_reproduced_when_it_is_not():
   values = dict(_PAPER_LIKE, sum=(33.0, 0.0130, 500.0))  # sum slowest
   md = _md(values, tied={("only_qg", "shoot_rate")})
   steps = _line(md, "a", "Steps to shoot")
-  assert "is not reproduced: 4 of 6 pairwise orderings agree" in steps
+  assert "is reproduced only in part: 4 of its 6 pairwise orderings agree, and 2 do not" in steps
   assert "we measured only_qg (290.0) < sum (500.0)" in steps
   assert "we measured switch (410.0) < sum (500.0)" in steps
   assert "is reproduced." in _line(md, "a", "Collisions per step")
@@ -321,7 +321,7 @@ def test_md_paper_tie_needs_a_tie_in_the_paired_interval():
                "Shoot rate")
   assert "is reproduced" in tied and "a tie" in tied
   resolved = _line(_md(_PAPER_LIKE), "a", "Shoot rate")
-  assert "is not reproduced: 5 of 6" in resolved
+  assert "is reproduced only in part: 5 of its 6" in resolved
   assert "the paper has learn (46.7%) = only_qg (46.7%)" in resolved
 
 
@@ -472,3 +472,22 @@ def test_curves_are_averaged_on_the_common_step_grid():
   np.testing.assert_allclose(mean, [30.0, 55.0])
   np.testing.assert_allclose(low, [10.0, 10.0])
   np.testing.assert_allclose(high, [50.0, 100.0])
+
+
+def test_a_smoke_run_says_so_and_draws_no_verdicts():
+  values = {m: (46.7, 0.05, 100.0) for m in ("learn", "sum", "switch", "only_qg")}
+  summary = _summary(values)
+  smoke = results_md.render_results_md(
+      summary, _comparisons(summary), args={"preset": "quick", "eval_trials": 4, "seeds": [0]},
+      wall_time_s=60.0, notes=[])
+  assert smoke.splitlines()[2].startswith("> **A smoke run** (the quick preset: 4 test trials "
+                                          "per seed and 1 seed)")
+  assert "No verdicts: a smoke run" in smoke and "### (a)" not in smoke
+  full = results_md.render_results_md(
+      summary, _comparisons(summary), args={"eval_trials": 100, "seeds": [0, 1, 2]},
+      wall_time_s=60.0, notes=[])
+  assert "smoke run" not in full and "### (a)" in full
+
+
+def test_a_zero_bound_is_written_without_a_sign():
+  assert results_md.format_interval("shoot_rate", (-0.00001, 75.0), signed=True) == "[0.0, +75.0]"

@@ -56,11 +56,13 @@ def format_value(metric: str, value: float | None) -> str:
 def _format_difference(metric: str, value: float | None) -> str:
   if value is None:
     return NO_VALUE
+  if metric != stats.COLLISIONS_PER_STEP and round(value, 1) == 0:
+    value = 0.0  # Neither "-0.0" nor "+0.0" for a zero.
   if metric == stats.COLLISIONS_PER_STEP:
     return (f"{value:+.2e}" if 0 < abs(value) < SMALL_RATIO
             else f"{value:+.4f}")
   unit = " points" if metric == stats.SHOOT_RATE else " steps"
-  return f"{value:+.1f}{unit}"
+  return f"{value:+.1f}{unit}" if value else f"0.0{unit}"
 
 
 def format_interval(metric: str, ci95: Sequence[float | None],
@@ -231,9 +233,12 @@ def _ordering_line(metric: str, summary, comparisons_) -> str:
           f"{_ordering_text(_tiers(ours, metric), metric, ours)}; the paper "
           f"has {_ordering_text(_tiers(paper, metric), metric, paper)}. ")
   if disagree:
-    text += (f"The paper's ordering is not reproduced: "
-             f"{len(verdicts) - len(disagree)} of {len(verdicts)} pairwise "
-             "orderings agree; " + "; ".join(disagree) + ".")
+    agree = len(verdicts) - len(disagree)
+    text += (("The paper's ordering is not reproduced: " if not agree else
+              f"The paper's ordering is reproduced only in part: {agree} of its "
+              f"{len(verdicts)} pairwise orderings agree, and ")
+             + f"{len(disagree)} {'does' if len(disagree) == 1 else 'do'} not: "
+             + "; ".join(disagree) + ".")
   else:
     text += "The paper's ordering is reproduced."
   if tie_notes:
@@ -434,6 +439,35 @@ def _table_section(title: str, table: TestTable) -> list[str]:
   return lines
 
 
+SMOKE_MAX_TRIALS = 30
+"""A run with fewer test trials per seed than this resolves none of the paper's
+claims: results.md says so in a banner and draws no verdicts."""
+
+
+def smoke_banner(args: Mapping[str, Any]) -> list[str]:
+  """The banner of a run too small to resolve its claims (none otherwise)."""
+  trials = args.get("eval_trials")
+  quick = args.get("preset") == "quick"
+  if not quick and (trials is None or trials >= SMOKE_MAX_TRIALS):
+    return []
+  seeds = len(args.get("seeds", ()))
+  size = f"{trials} test trial{'s' if trials != 1 else ''} per seed and {seeds} seed" + (
+      "s" if seeds != 1 else "")
+  return [f"> **A smoke run** ({'the quick preset: ' if quick else ''}{size}). That is too "
+          "few to resolve any of the paper's claims: this file shows that the pipeline runs "
+          "from training to report, and no verdict is drawn from its numbers. The "
+          "reproduction is the default run, `python -m mjsoccer.train`.", ""]
+
+
+def _discussion(summary, comparisons_, smoke: bool) -> list[str]:
+  if smoke:
+    return ["No verdicts: a smoke run (see the banner at the top).", ""]
+  return [*_ordering_section(summary, comparisons_), "",
+          *_best_section(summary, comparisons_), "",
+          *_scratch_section(summary, comparisons_), "",
+          *_paper_learn_section(summary), ""]
+
+
 def render_results_md(summary: Mapping[str, Mapping[str, Any]],
                       comparisons: Mapping[str, Any] | None, *,
                       args: Mapping[str, Any], wall_time_s: float,
@@ -455,7 +489,8 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
   boot = sorted({(e.get("n_bootstrap"), e.get("bootstrap_seed"))
                  for e in summary.values()}, key=str)
   main = TestTable(distribution or "as in the notes", summary, comparisons, references)
-  lines = ["# Results: coordinating shooting and avoiding (Table 1)", "",
+  banner = smoke_banner(args)
+  lines = ["# Results: coordinating shooting and avoiding (Table 1)", "", *banner,
            f"Each method was evaluated on the same initial placements "
            f"({count_text}); the run took {_format_duration(wall_time_s)}"
            + (f" over {invocations} invocations (it was resumed; wall_time.json lists "
@@ -477,19 +512,12 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
     lines.append(f"{', '.join(single)} had a single training seed, so "
                  f"{own} intervals cover placements only, not the spread "
                  "between training runs.")
-  lines += ["", "## Discussion", "",
-            *_ordering_section(summary, comparisons), "",
-            *_best_section(summary, comparisons), "",
-            *_scratch_section(summary, comparisons), "",
-            *_paper_learn_section(summary), ""]
+  lines += ["", "## Discussion", "", *_discussion(summary, comparisons, bool(banner))]
   for table in extra_tables:
     check_summary(table.summary)
     lines += [*_table_section(f"Table 1 again, from {table.distribution}", table),
               "### Discussion of this table", "",
-              *_ordering_section(table.summary, table.comparisons), "",
-              *_best_section(table.summary, table.comparisons), "",
-              *_scratch_section(table.summary, table.comparisons), "",
-              *_paper_learn_section(table.summary), ""]
+              *_discussion(table.summary, table.comparisons, bool(banner))]
   lines += _recordings_section(recordings or {})
   lines += ["## Notes: how this run differs from the paper", ""]
   lines += [f"- {note}" for note in notes] or ["- None recorded."]
