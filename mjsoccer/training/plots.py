@@ -27,6 +27,8 @@ CURVE_COLORS = {"learn": "tab:blue", "scratch": "tab:orange",
 DESIGN_CURVE_COLORS = {"learn": "tab:cyan", "scratch": "tab:brown", "qg": "tab:purple"}
 """The same tables learned on a memory design (``name@design``)."""
 BAND_ALPHA = 0.2
+MISSION_DISTANCE_LIMITS_M = (0.0, 2.5)
+"""The mission-distance axis: from the goal to past the curriculum's 2 m."""
 FIGURE_DPI = 120
 PANEL_SIZE_INCHES = (5.5, 4.0)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -49,6 +51,7 @@ class CurvePanel:
   names: tuple[str, ...]  # curve names, one line each
   twin_metric: str | None = None  # drawn dashed on a right-hand axis
   twin_ylabel: str = ""
+  twin_ylim: tuple[float, float] | None = None  # fixed, so a flat line is not zoomed into
   lines: Mapping[str, float] = dataclasses.field(default_factory=dict)  # label -> level
 
 
@@ -58,6 +61,23 @@ def _seed_series(points: CurvePoints,
                 if p.get(metric) is not None)
   steps, values = zip(*kept) if kept else ((), ())
   return np.asarray(steps, float), np.asarray(values, float)
+
+
+TRIALS_KEY = "trials"
+"""A behaviour point's trial count: a point resting on one trial is circled."""
+
+
+def _draw_single_trial_points(axis, by_seed: Mapping[int, CurvePoints], metric: str,
+                              color: str, labelled: list[bool]) -> None:
+  """Hollow circles on the points that rest on a single trial (0 or 100 %)."""
+  points = [(p[STEP_KEY], p[metric]) for seed_points in by_seed.values() for p in seed_points
+            if p.get(TRIALS_KEY) == 1 and p.get(metric) is not None]
+  if not points:
+    return
+  steps, values = zip(*points)
+  axis.scatter(steps, values, s=30, facecolors="none", edgecolors=color, linewidths=1.0,
+               label=None if labelled[0] else "a point resting on one trial")
+  labelled[0] = True
 
 
 def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
@@ -79,7 +99,8 @@ def _draw_curve(axis, by_seed: Mapping[int, CurvePoints],
   values = np.stack([np.interp(grid, s, v) for s, v in series])
   marker = "o" if grid.size == 1 else None
   axis.plot(grid, values.mean(axis=0), color=color, linestyle=linestyle,
-            marker=marker, label=f"{label} (n={len(series)})")
+            marker=marker, label=f"{label} (n={len(series)})" + (
+                ": one point, its trials all started in one interval" if grid.size == 1 else ""))
   if len(series) > 1:
     axis.fill_between(grid, values.min(axis=0), values.max(axis=0),
                       color=color, alpha=BAND_ALPHA, linewidth=0)
@@ -124,10 +145,12 @@ def plot_curves(path_png: str | os.PathLike,
                          panels):
     twin = axis.twinx() if panel.twin_metric else None
     drawn = False
+    single_labelled = [False]
     for i, name in enumerate(panel.names):
       by_seed = curves.get(name, {})
       base, style = _base_and_style(name)
       drawn |= _draw_curve(axis, by_seed, panel.metric, name, _color(base, i), style)
+      _draw_single_trial_points(axis, by_seed, panel.metric, _color(base, i), single_labelled)
       if twin is not None:
         drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
                              f"{name} {panel.twin_ylabel}", _color(name, i),
@@ -139,7 +162,9 @@ def plot_curves(path_png: str | os.PathLike,
              ylabel=panel.ylabel)
     axis.grid(alpha=0.3)
     if twin is not None:
-      twin.set_ylabel(panel.twin_ylabel)
+      twin.set_ylabel(f"{panel.twin_ylabel} (dashed)")
+      if panel.twin_ylim is not None:
+        twin.set_ylim(*panel.twin_ylim)
     if not drawn:
       axis.text(0.5, 0.5, f"no data for {', '.join(panel.names)}",
                 ha="center", va="center", transform=axis.transAxes)
@@ -177,6 +202,7 @@ def plot_behaviour_curves(path_png: str | os.PathLike,
   return plot_curves(path_png, curves, [
       CurvePanel("Shooting ($Q^g$)", stats.SHOOT_RATE, "shooting rate (%)",
                  tuple(shoot_names), twin_metric=MISSION_DISTANCE,
-                 twin_ylabel="mission distance", lines=dict(reference_lines or {})),
+                 twin_ylabel="mission distance (m)", twin_ylim=MISSION_DISTANCE_LIMITS_M,
+                 lines=dict(reference_lines or {})),
       CurvePanel("Avoiding ($Q^r$)", stats.COLLISIONS_PER_STEP,
                  "collisions / step", (avoid_name,))])

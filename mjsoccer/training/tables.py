@@ -12,7 +12,6 @@ for bit.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
@@ -32,6 +31,7 @@ from mjsoccer.run_folder import qtable_path
 from mjsoccer.tasks import memory_env
 from mjsoccer.tasks import vector
 from mjsoccer.training import agents
+from mjsoccer.training import curve_bins
 from mjsoccer.training.config import TrainArgs
 from mjsoccer.training.curriculum import Curriculum
 from mjsoccer.training.factories import _budget
@@ -46,26 +46,6 @@ from mjsoccer.training.jobs import MODULAR_JOBS
 from mjsoccer.training.jobs import TABLE_JOBS
 from mjsoccer.training.jobs import Progress
 from mjsoccer.training.jobs import TableJob
-
-
-@dataclasses.dataclass
-class CurveWindow:
-  """The training trials ended since the last point of a learning curve."""
-
-  trials: int = 0
-  successes: int = 0
-  steps: int = 0
-  collisions: int = 0
-
-  def add(self, outcome: loop.TrialOutcome) -> None:
-    self.trials += 1
-    self.successes += int(outcome.success)
-    self.steps += outcome.steps
-    self.collisions += outcome.collisions
-
-  def as_list(self) -> list[int]:
-    """For the checkpoint: [trials, successes, steps, collisions]."""
-    return [self.trials, self.successes, self.steps, self.collisions]
 
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
@@ -91,14 +71,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     meta = files.read_json(phase / "checkpoint.json")
     q = None if with_modules else np.array(saved["q"])
     trials, curves = meta["trials"], meta["curves"]
-    window = CurveWindow(*meta["curve_window"])
+    bins_state = meta["curve_bins"]
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
     q = None if with_modules else _initial_table(args, name, seed)
     trials = 0
-    curves, window = [], CurveWindow()
+    curves, bins_state = [], None
     with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
   if with_modules:
@@ -106,14 +86,19 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   else:
     learner = make_learner(args, base, q, replay_rng, num_envs=env.num_envs)
 
+  interval = curve_bins.curve_interval(args.curve_interval, budget)
+  bins = curve_bins.StartBins(interval, env.num_envs, bins_state)
+
   def next_trial(index):
-    return vector.TrialStart(seed=None, mission_distance=curriculum.start(index, args))
+    distance = curriculum.start(index, args)
+    bins.start(index, runner.total_steps, distance)
+    return vector.TrialStart(seed=None, mission_distance=distance)
 
   def on_trial_end(index, outcome):
     nonlocal trials
     trials += 1
     curriculum.record(index, outcome.success, args)
-    window.add(outcome)
+    bins.end(index, outcome)
 
   runner = loop.TrialRunner(
       env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
@@ -128,7 +113,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     replay_rng.bit_generator.state = meta["replay_rng"]
     _restore_learner(learner, saved, meta)
   next_checkpoint = (runner.total_steps // args.checkpoint_interval + 1) * args.checkpoint_interval
-  next_curve = (runner.total_steps // args.curve_interval + 1) * args.curve_interval
+  next_curve = (runner.total_steps // interval + 1) * interval
   with_greedy = args.greedy_trials > 0 and job.name in args.greedy_tables
   next_greedy = ((runner.total_steps // args.greedy_interval + 1) * args.greedy_interval
                  if with_greedy else math.inf)
@@ -140,15 +125,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     if with_greedy and (steps >= next_greedy or done):
       curves.append(_greedy_point(args, job, greedy_env, learner.q, steps, trials))
       next_greedy = (steps // args.greedy_interval + 1) * args.greedy_interval
-    if (steps >= next_curve or done) and window.trials:
-      curves.append(dict(step=steps, episodes=trials,
-                         shoot_rate=(100.0 * window.successes / window.trials
-                                     if job.task != "avoid" else None),
-                         collisions_per_step=(window.collisions / window.steps
-                                              if job.task != "shoot" else None),
-                         mission_distance=curriculum.distance))
-      window = CurveWindow()
-    next_curve = (steps // args.curve_interval + 1) * args.curve_interval
+    if steps >= next_curve or done:
+      curves += bins.points(steps, shoot=job.task != "avoid", avoid=job.task != "shoot",
+                            final=done)
+    next_curve = (steps // interval + 1) * interval
     if progress is not None:
       progress(min(steps, budget), _live_figures(curves, curriculum))
     if steps >= next_checkpoint and not done:
@@ -156,7 +136,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
-          steps=steps, trials=trials, curves=curves, curve_window=window.as_list(),
+          steps=steps, trials=trials, curves=curves, curve_bins=bins.state(),
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=getattr(learner, "decisions_since_planning", 0),

@@ -1,0 +1,78 @@
+"""The behaviour curve's points: training trials counted by when they started.
+
+Counting trials as they end biases a curve: quick successes end first (so it
+starts near 100 %), and failures that run to the time limit arrive in
+batches (dips). `StartBins` puts each trial in the curve interval its first
+step falls in and gives the interval's point once every trial started in it
+has ended; trials cut by the end of training count in none.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjsoccer.rollout import loop
+
+MIN_POINTS = 10
+"""A table's curve has at least this many intervals (a short budget's narrower)."""
+
+# One bin: [running, trials, successes, steps, collisions, mission distance at its first start].
+_RUNNING, _TRIALS, _SUCCESSES, _STEPS, _COLLISIONS, _DISTANCE = range(6)
+
+
+def curve_interval(interval: int, budget: int) -> int:
+  """The interval of a table's curve: ``interval``, or narrower so that a
+  short budget still has `MIN_POINTS` of them."""
+  return max(1, min(interval, budget // MIN_POINTS))
+
+
+class StartBins:
+  """Trials binned by the training step at which they started."""
+
+  def __init__(self, interval: int, num_envs: int, state: dict | None = None):
+    self.interval = interval
+    self.bins: dict[int, list] = {}
+    self.started_in = np.full(num_envs, -1, np.int64)  # Env -> its running trial's bin.
+    if state is not None:
+      self.bins = {int(b): list(v) for b, v in state["bins"].items()}
+      self.started_in[:] = state["started_in"]
+
+  def state(self) -> dict:
+    """For the checkpoint (JSON)."""
+    return dict(interval=self.interval, bins={str(b): v for b, v in self.bins.items()},
+                started_in=self.started_in.tolist())
+
+  def start(self, index: int, step: int, mission_distance: float | None) -> None:
+    """Environment ``index`` starts a trial at training step ``step``."""
+    key = step // self.interval
+    entry = self.bins.setdefault(key, [0, 0, 0, 0, 0, mission_distance])
+    entry[_RUNNING] += 1
+    self.started_in[index] = key
+
+  def end(self, index: int, outcome: loop.TrialOutcome) -> None:
+    """Environment ``index``'s trial ended."""
+    entry = self.bins[int(self.started_in[index])]
+    entry[_RUNNING] -= 1
+    entry[_TRIALS] += 1
+    entry[_SUCCESSES] += int(outcome.success)
+    entry[_STEPS] += outcome.steps
+    entry[_COLLISIONS] += outcome.collisions
+    self.started_in[index] = -1
+
+  def points(self, step: int, *, shoot: bool, avoid: bool, final: bool = False) -> list[dict]:
+    """The points of the intervals completed by training step ``step``, in
+    order (with ``final``: every interval, of the trials that ended)."""
+    done = []
+    for key in sorted(self.bins):
+      entry = self.bins[key]
+      if not final and ((key + 1) * self.interval > step or entry[_RUNNING]):
+        break
+      del self.bins[key]
+      if entry[_TRIALS]:
+        done.append(dict(
+            step=(key + 1) * self.interval, trials=entry[_TRIALS],
+            shoot_rate=100.0 * entry[_SUCCESSES] / entry[_TRIALS] if shoot else None,
+            collisions_per_step=(entry[_COLLISIONS] / entry[_STEPS]
+                                 if avoid and entry[_STEPS] else None),
+            mission_distance=entry[_DISTANCE]))
+    return done

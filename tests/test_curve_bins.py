@@ -1,0 +1,38 @@
+"""Behaviour-curve points count trials by the interval they started in."""
+
+from mjsoccer.rollout.loop import TrialOutcome
+from mjsoccer.training import curve_bins
+
+
+def _outcome(success, steps):
+  return TrialOutcome(success=success, steps=steps, collisions=0, collision_onsets=0,
+                      decisions=1, contact_lengths=())
+
+
+def test_a_point_waits_for_every_trial_started_in_its_interval():
+  bins = curve_bins.StartBins(interval=100, num_envs=2)
+  bins.start(0, step=0, mission_distance=0.35)
+  bins.start(1, step=0, mission_distance=0.35)
+  bins.end(0, _outcome(True, 10))  # The quick success ends first ...
+  assert bins.points(150, shoot=True, avoid=False) == []  # ... and is not a point alone.
+  bins.start(0, step=150, mission_distance=0.6)
+  bins.end(1, _outcome(False, 200))  # The slow failure, started in the same interval.
+  [point] = bins.points(250, shoot=True, avoid=False)
+  assert point["step"] == 100 and point["trials"] == 2 and point["shoot_rate"] == 50.0
+  assert point["mission_distance"] == 0.35
+  assert bins.points(250, shoot=True, avoid=False) == []  # The second interval still runs.
+
+
+def test_trials_cut_by_the_end_count_in_no_point_and_the_state_resumes():
+  bins = curve_bins.StartBins(interval=100, num_envs=2)
+  bins.start(0, step=0, mission_distance=None)
+  bins.start(1, step=20, mission_distance=None)
+  bins.end(0, _outcome(False, 50))
+  resumed = curve_bins.StartBins(100, 2, state=bins.state())
+  [point] = resumed.points(300, shoot=True, avoid=False, final=True)
+  assert point["trials"] == 1 and point["shoot_rate"] == 0.0  # Env 1's trial was cut.
+
+
+def test_a_short_budget_still_gets_ten_intervals():
+  assert curve_bins.curve_interval(10_000, 300_000) == 10_000
+  assert curve_bins.curve_interval(1_000, 3_000) == 300
