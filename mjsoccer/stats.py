@@ -345,3 +345,21 @@ def two_proportion_p(k1: int, n1: int, k2: int, n2: int) -> float:
     return 1.0
   z = abs(k1 / n1 - k2 / n2) / spread
   return math.erfc(z / math.sqrt(2))
+
+
+def seed_interval(values: Sequence[float | None], bounds=(None, None)) -> dict:
+  """Mean and Student-t 95% interval of per-seed values (None without two),
+  clipped to ``bounds``; ``n`` counts the seeds with a value."""
+  from scipy import stats as scipy_stats
+  values = [float(v) for v in values if v is not None]
+  if not values:
+    return dict(mean=None, ci95=[None, None], n=0)
+  mean = float(np.mean(values))
+  if len(values) < 2:
+    return dict(mean=mean, ci95=[None, None], n=1)
+  half = float(scipy_stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1)
+               / math.sqrt(len(values)))
+  low, high = bounds
+  return dict(mean=mean, ci95=[mean - half if low is None else max(low, mean - half),
+                               mean + half if high is None else min(high, mean + half)],
+              n=len(values))

@@ -20,6 +20,7 @@ FLOORS = (
     ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration"),
     # JSON and npz run files, the statistics, the package's own __init__.
     ("files", "stats", "mjsoccer"),
+    ("wall_time",),  # A run folder's wall time over its invocations.
     ("perception", "recording"),
     ("learners",),
     # The simulated world, and the real robot's hardware room beside it: camera,

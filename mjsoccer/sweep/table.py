@@ -5,16 +5,15 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import stats as scipy_stats
 
 from mjsoccer import atomic
 from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer import stats as train_stats
+from mjsoccer.stats import seed_interval
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import evaluation
 from mjsoccer.training import results_md
@@ -26,23 +25,6 @@ METRICS = train_stats.METRICS
 RANGES = {train_stats.SHOOT_RATE: (0.0, 100.0), train_stats.COLLISIONS_PER_STEP: (0.0, None),
           train_stats.STEPS_TO_SHOOT: (0.0, None)}
 """Where each metric can lie: an interval is clipped to it."""
-
-
-def seed_interval(values: Sequence[float], bounds=(None, None)) -> dict:
-  """Mean and Student-t 95% interval of per-seed values (None without two),
-  clipped to ``bounds``; ``n`` counts the seeds with a value."""
-  values = [float(v) for v in values if v is not None]
-  if not values:
-    return dict(mean=None, ci95=[None, None], n=0)
-  mean = float(np.mean(values))
-  if len(values) < 2:
-    return dict(mean=mean, ci95=[None, None], n=1)
-  half = float(scipy_stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1)
-               / math.sqrt(len(values)))
-  low, high = bounds
-  return dict(mean=mean, ci95=[mean - half if low is None else max(low, mean - half),
-                               mean + half if high is None else min(high, mean + half)],
-              n=len(values))
 
 
 def _per_seed(results: dict, test: str, method: str, seed: int) -> dict | None:
