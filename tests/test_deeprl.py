@@ -101,3 +101,26 @@ def test_the_curriculum_promotes_on_its_cohort_and_forgets_cut_trials():
     curriculum.record(i, True)
   assert curriculum.start(0) == pytest.approx(0.6)
   assert learn.MissionCurriculum(curriculum.state()).state() == curriculum.state()
+
+
+@pytest.mark.slow
+def test_the_comparison_study_tabulates_the_agents_and_plots_their_experience(tmp_path, capsys):
+  from mjsoccer.studies import deep_comparison
+  deeprl_main.run(DeepArgs(out=str(tmp_path / "ppo"), algo="ppo", observation="features",
+                           **(TINY | dict(seeds=(0, 1)))))
+  tabular = tmp_path / "train" / "phases" / "qg"
+  for seed in (0, 1):
+    (tabular / f"seed{seed}").mkdir(parents=True)
+    (tabular / f"seed{seed}" / "curve.json").write_text(json.dumps([
+        dict(step=1000, greedy_shoot_rate=0.0, greedy_easy_shoot_rate=40.0),
+        dict(step=900, trials=3, shoot_rate=50.0)]))  # A behaviour point: not drawn.
+  assert deep_comparison.main(["--deep", str(tmp_path / "ppo"), "--tabular",
+                               str(tmp_path / "train"), "--out", str(tmp_path / "out")]) == 0
+  [row] = json.loads((tmp_path / "out" / "results.json").read_text())["rows"]
+  assert (row["agent"], row["task"], row["seeds"]) == ("ppo_features", "shoot", [0, 1])
+  assert row["easy"]["shoot_rate"]["n"] == 2 and row["wall_s_per_seed"]["mean"] > 0
+  assert (tmp_path / "out" / "experience_shoot.png").read_bytes()[:4] == b"\x89PNG"
+  assert "| `ppo_features` | shoot | 2,000 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+  with pytest.raises(SystemExit):
+    deep_comparison.main(["--deep", str(tmp_path / "train"), "--out", str(tmp_path / "x")])
+  assert "no finished deep-RL run in" in capsys.readouterr().err

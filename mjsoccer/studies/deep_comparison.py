@@ -1,0 +1,192 @@
+"""The deep agents beside tabular Q^g, at the same experience.
+
+  python -m mjsoccer.studies.deep_comparison --deep sweeps/deep300,sweeps/deep1500 \\
+      --tabular runs/qg_curve
+
+Reads finished `python -m mjsoccer.deeprl` runs (run folders, or sweeps of
+them: ``--kind deeprl``) and a `python -m mjsoccer.train` run whose Q^g has
+greedy curves, groups the deep runs by agent, observation, training task and
+budget (one run per seed), and writes to ``--out``:
+
+* ``experience_<task>.png``: the greedy shooting rate on held-out trials
+  against control steps of experience, from easy missions and from random
+  starts, for every agent trained in that task (mean over seeds, min-max
+  band), and in shoot for tabular Q^g;
+* ``results.json`` and ``results.md``: per group, the shooting rate from
+  random starts and from easy missions on Table 1's trials (mean over seeds
+  with a Student-t 95 % interval across them), steps to shoot and collisions
+  per step from easy missions, and the training wall time per seed.
+"""
+
+from __future__ import annotations
+
+import collections
+import pathlib
+
+from mjsoccer import atomic
+from mjsoccer import cli
+from mjsoccer import files
+from mjsoccer import run_folder
+from mjsoccer import stats
+from mjsoccer.studies import output
+from mjsoccer.training import plots
+
+CURVES = (("greedy_easy_shoot_rate", "easy missions (0.4 m)"),
+          ("greedy_shoot_rate", "random starts"))
+METRIC_RANGES = {stats.SHOOT_RATE: (0.0, 100.0), stats.COLLISIONS_PER_STEP: (0.0, None),
+                 stats.STEPS_TO_SHOOT: (0.0, None)}
+TABULAR_NAME = "tabular Q^g (eq. 4)"
+TASKS = ("shoot", "shoot_avoid")
+
+
+def deep_runs(folders) -> list[pathlib.Path]:
+  """The finished deep-RL run folders in ``folders`` (runs, or sweeps of them)."""
+  found = []
+  for folder in map(pathlib.Path, folders):
+    candidates = sorted((folder / "runs").iterdir()) if (folder / "runs").is_dir() else [folder]
+    for run in candidates:
+      path = run_folder.results_path(run)
+      if path.exists() and files.read_json(path)["extra"].get("kind") == "deeprl":
+        found.append(run)
+  if not found:
+    raise ValueError(f"no finished deep-RL run in {', '.join(map(str, folders))}: give run "
+                     "folders of python -m mjsoccer.deeprl or sweeps of them (--kind deeprl)")
+  return found
+
+
+def _per_seed(results: dict, test: str, row: str) -> dict:
+  entry = (results["methods"][row] if test == "main"
+           else results["extra"]["tables"][test]["summary"][row])
+  return entry["per_seed"]
+
+
+def group_runs(runs) -> dict[tuple, dict]:
+  """Runs grouped by (row, task, steps): seed -> its figures and curve."""
+  groups: dict[tuple, dict] = collections.defaultdict(dict)
+  for run in runs:
+    results = files.read_json(run_folder.results_path(run))
+    args = results["args"]
+    row = next(iter(results["methods"]))
+    for seed_text, training in results["extra"]["training"].items():
+      groups[(row, args["task"], args["steps"])][int(seed_text)] = dict(
+          main=_per_seed(results, "main", row)[seed_text],
+          easy=_per_seed(results, "easy", row)[seed_text],
+          wall_s=training["wall_s"] - training.get("greedy_curve_s", 0.0),
+          control_steps=training["control_steps"],
+          curve=[dict(step=p["control_steps"], **{k: p[k] for k, _ in CURVES if k in p})
+                 for p in training["curve"]])
+  return dict(groups)
+
+
+def _label(key: tuple) -> str:
+  row, task, steps = key
+  return f"{row} ({task}, {steps // 1000}k)"
+
+
+def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
+  rows = []
+  for key, seeds in sorted(groups.items()):
+    row, task, steps = key
+    entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
+                 wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()]))
+    for test in ("main", "easy"):
+      entry[test] = {metric: stats.seed_interval([s[test][metric] for s in seeds.values()],
+                                                 METRIC_RANGES[metric])
+                     for metric in stats.METRICS}
+      entry[test]["per_seed_shoot_rate"] = [seeds[s][test][stats.SHOOT_RATE] for s in sorted(seeds)]
+    rows.append(entry)
+  return rows
+
+
+def tabular_curves(run) -> dict[int, list[dict]]:
+  """Q^g's greedy points of a training run, by seed."""
+  run = pathlib.Path(run)
+  found = {}
+  for seed_dir in sorted(run_folder.phase_dir(run, "qg", 0).parent.glob("seed*")):
+    points = files.read_json(seed_dir / "curve.json")
+    found[int(seed_dir.name[len("seed"):])] = [
+        dict(step=p["step"], **{k: p[k] for k, _ in CURVES if k in p})
+        for p in points if "greedy_shoot_rate" in p]
+  if not any(found.values()):
+    raise ValueError(f"{run} has no greedy curve of Q^g: train it with --greedy-tables qg "
+                     "(the default) and --greedy-trials above 0")
+  return found
+
+
+def plot(path, groups: dict[tuple, dict], tabular: dict[int, list[dict]] | None, task: str):
+  """The agents trained in ``task`` (and, in shoot, tabular Q^g: both learn and
+  are tested there) against control steps of experience."""
+  curves = {_label(key): {seed: entry["curve"] for seed, entry in seeds.items()}
+            for key, seeds in sorted(groups.items()) if key[1] == task}
+  if tabular and task == "shoot":
+    curves[TABULAR_NAME] = tabular
+  if not curves:
+    return None
+  names = tuple(curves)
+  return plots.plot_curves(path, curves, [
+      plots.CurvePanel(f"Greedy shooting rate in {task}, {where}", metric,
+                       "shooting rate (%), held-out trials", names)
+      for metric, where in CURVES])
+
+
+def _cell(interval: dict, digits: int = 1) -> str:
+  if interval["mean"] is None:
+    return "—"
+  low, high = interval["ci95"]
+  text = f"{interval['mean']:.{digits}f}"
+  return text if low is None else f"{text} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def markdown(rows: list[dict], plotted: list[str]) -> str:
+  lines = ["# Deep agents on the same camera", "",
+           "Each row: one agent, observation, training task and budget (control steps per "
+           "seed), tested deterministically on Table 1's 100 common trials per seed in "
+           "shoot_avoid against the paper's enemy. Mean over seeds [Student-t 95 % interval "
+           "across seeds]; training wall time per seed without its greedy-curve tests.", "",
+           "| agent | task | steps | seeds | random starts: shoot % | easy missions: shoot % "
+           "| per seed | steps to shoot | collisions / step | training wall per seed (s) |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+  for row in rows:
+    easy = row["easy"]
+    lines.append(
+        f"| `{row['agent']}` | {row['task']} | {row['steps']:,} | {len(row['seeds'])} "
+        f"| {_cell(row['main'][stats.SHOOT_RATE])} | {_cell(easy[stats.SHOOT_RATE])} "
+        f"| {', '.join(f'{v:.0f}' for v in easy['per_seed_shoot_rate'])} "
+        f"| {_cell(easy[stats.STEPS_TO_SHOOT])} | {_cell(easy[stats.COLLISIONS_PER_STEP], 3)} "
+        f"| {_cell(row['wall_s_per_seed'], 0)} |")
+  lines += ["", "Greedy shooting rate on 32 held-out trials at every checkpoint, against control "
+            "steps of experience, for the agents trained in shoot (with tabular Q^g, also "
+            "learned and tested in shoot) and in shoot_avoid:", ""]
+  lines += [f"![{task}](experience_{task}.png)" for task in plotted] + [""]
+  return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+  parser = output.parser("deep_comparison", __doc__.split("\n\n")[0])
+  parser.add_argument("--deep", type=cli.text_list, required=True,
+                      help="deep-RL run folders or sweeps of them, comma list")
+  parser.add_argument("--tabular", default=None,
+                      help="a python -m mjsoccer.train run whose Q^g has greedy curves "
+                           "(drawn beside the agents); none: the agents alone")
+  options = parser.parse_args(argv)
+  try:
+    groups = group_runs(deep_runs(options.deep))
+    tabular = tabular_curves(options.tabular) if options.tabular else None
+  except (ValueError, FileNotFoundError) as error:
+    parser.error(str(error))
+  out = pathlib.Path(options.out)
+  out.mkdir(parents=True, exist_ok=True)
+  rows = summary_rows(groups)
+  plotted = [task for task in TASKS
+             if plot(out / f"experience_{task}.png", groups, tabular, task) is not None]
+  atomic.write_bytes(out / "results.md", markdown(rows, plotted).encode())
+  files.write_json_atomic(out / "results.json", dict(
+      rows=rows, deep=list(options.deep), tabular=options.tabular,
+      curves={_label(k): {str(s): e["curve"] for s, e in v.items()} for k, v in groups.items()},
+      tabular_curves={str(s): c for s, c in (tabular or {}).items()}))
+  print(f"written: {out / 'results.md'}")
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())
