@@ -34,7 +34,8 @@ _arg = cli.arg
 @dataclasses.dataclass(frozen=True)
 class TrainArgs:
   """Everything a training run depends on."""
-  preset: str = _arg("default", "starting values: 'default' (the reproduction) or 'quick'")
+  preset: str = _arg("default", "starting values: 'default' (the reproduction, about 33 min on "
+                                "2 cores) or 'quick' (a smoke run of 2-3 min)")
   out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
                                "folder to resume an interrupted run")
   seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), "training seeds: a count N (seeds 0..N-1) or a "
