@@ -116,23 +116,28 @@ def test_wilson_and_mcnemar_figures():
   assert stats.two_proportion_p(5, 10, 5, 10) == 1.0
 
 
+def _start_emulator(*options):
+  """The emulator command (one shoot trial) and its printed serial port and camera URL."""
+  process = subprocess.Popen(
+      [sys.executable, "-m", "mjsoccer.hil.emulator", "--task", "shoot", "--trials", "1",
+       *options], stdout=subprocess.PIPE, text=True)
+  lines = {}
+  deadline = time.monotonic() + EMULATOR_START_TIMEOUT_S
+  while len(lines) < 2 and time.monotonic() < deadline:
+    line = process.stdout.readline()
+    if not line:
+      break
+    key, _, value = line.partition(": ")
+    if key in ("serial port", "camera"):
+      lines[key] = value.strip()
+  return process, lines
+
+
 @pytest.mark.slow
 def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
   """Two processes: the emulator, and the run command reading its stream."""
-  process = subprocess.Popen(
-      [sys.executable, "-m", "mjsoccer.hil.emulator", "--task", "shoot",
-       "--trials", "1", "--time-limit-steps", "900"],
-      stdout=subprocess.PIPE, text=True)
+  process, lines = _start_emulator("--time-limit-steps", "900")
   try:
-    lines = {}
-    deadline = time.monotonic() + EMULATOR_START_TIMEOUT_S
-    while len(lines) < 2 and time.monotonic() < deadline:
-      line = process.stdout.readline()
-      if not line:
-        break
-      key, _, value = line.partition(": ")
-      if key in ("serial port", "camera"):
-        lines[key] = value.strip()
     assert set(lines) == {"serial port", "camera"}, lines
     assert lines["camera"].startswith("http://127.0.0.1:")
     code = run_lib.main([
@@ -150,20 +155,8 @@ def test_the_emulator_command_serves_a_port_and_a_camera_stream(loaded, capsys):
 def test_the_emulators_last_trial_ends_the_clients_run_normally(loaded, capsys):
   """With --trials the emulator sends END when done: the client stops its
   motors and exits 0 (not 'link lost', not 'camera lost')."""
-  process = subprocess.Popen(
-      [sys.executable, "-m", "mjsoccer.hil.emulator", "--task", "shoot",
-       "--trials", "1", "--time-limit-steps", "20"],
-      stdout=subprocess.PIPE, text=True)
+  process, lines = _start_emulator("--time-limit-steps", "20")
   try:
-    lines = {}
-    deadline = time.monotonic() + EMULATOR_START_TIMEOUT_S
-    while len(lines) < 2 and time.monotonic() < deadline:
-      line = process.stdout.readline()
-      if not line:
-        break
-      key, _, value = line.partition(": ")
-      if key in ("serial port", "camera"):
-        lines[key] = value.strip()
     code = run_lib.main([
         "--camera", lines["camera"], "--port", lines["serial port"],
         "--policy", loaded.tables[0], "--action-speed", "100", "--duration", "60",
