@@ -10,7 +10,8 @@ import os as _os
 
 # Off-screen rendering without a display. Set before mujoco is first imported;
 # a user's own MUJOCO_GL (glfw, osmesa) wins.
-_os.environ.setdefault("MUJOCO_GL", "egl")
+if not _os.environ.get("MUJOCO_GL", "").strip():
+  _os.environ["MUJOCO_GL"] = "egl"
 
 __version__ = "0.1.0"
 
@@ -33,12 +34,19 @@ def check_mujoco_gl() -> None:
     raise RuntimeError(problem)
 
 
+_RENDER_FREE_COMMANDS = ("mjsoccer.realrobot", "mjsoccer.replay")
+"""Commands that never import MuJoCo (the real robot's host needs none)."""
+
+
 def _check_mujoco_gl_of_a_command() -> None:
   """For ``python -m mjsoccer...``: a bad MUJOCO_GL ends the command with its
   message alone, before any import could fail on it; ``--help`` renders
   nothing, so it works whatever MUJOCO_GL says."""
   import sys
   if sys.argv[:1] != ["-m"] or _mujoco_gl_problem() is None:  # "-m": runpy, finding the module.
+    return
+  command = sys.orig_argv[sys.orig_argv.index("-m") + 1] if "-m" in sys.orig_argv else ""
+  if command.startswith(_RENDER_FREE_COMMANDS):
     return
   if {"-h", "--help"} & set(sys.argv[1:]):
     _os.environ["MUJOCO_GL"] = "egl"

@@ -85,12 +85,16 @@ class InvocationClock:
   def invocations(self) -> int:
     return len(self._saved["invocations"])
 
-  def summary(self) -> dict:
-    """wall_time.json's content as of now."""
+  def summary(self, outcome: str | None = None) -> dict:
+    """wall_time.json's content as of now (``outcome``: this invocation's, in
+    the copy returned, for a report written as its last step)."""
     with self._lock:
       self._entry["seconds"] = round(self.seconds, 1)
       self._saved["total_s"] = round(sum(i["seconds"] for i in self._saved["invocations"]), 1)
-      return dict(self._saved, invocations=[dict(i) for i in self._saved["invocations"]])
+      listed = [dict(i) for i in self._saved["invocations"]]
+    if outcome is not None:
+      listed[-1]["outcome"] = outcome
+    return dict(self._saved, invocations=listed)
 
   def _keep_up(self) -> None:
     while not self._stop.wait(self.interval_s):

@@ -41,6 +41,8 @@ def test_a_bad_mujoco_gl_ends_a_command_with_its_message_alone_and_help_still_wo
   assert refused.stderr.startswith("mjsoccer: error: MUJOCO_GL='nonsense' is not a rendering")
   helped = _command(["mjsoccer.train", "--help"], MUJOCO_GL="nonsense")
   assert helped.returncode == 0 and "--qg-steps" in helped.stdout
+  replayed = _command(["mjsoccer.replay", "missing.rrd"], MUJOCO_GL="nonsense")  # Renders nothing.
+  assert "MUJOCO_GL" not in replayed.stderr and "missing.rrd" in replayed.stderr
 
 
 @pytest.mark.slow
@@ -68,7 +70,14 @@ def test_every_command_line_option_has_help_text():
   assert not missing, missing
 
 
-def test_every_parser_is_the_one_line_error_parser():
+def test_every_parser_is_the_one_line_error_parser_and_names_its_command():
   plain = [str(path.relative_to(PACKAGE.parent)) for path in sorted(PACKAGE.rglob("*.py"))
            if "argparse.ArgumentParser(" in path.read_text() and path.name != "cli.py"]
   assert not plain, plain
+  nameless = []  # A hint must name a command one can run, not "x.py --help".
+  for path in sorted(PACKAGE.rglob("*.py")):
+    for node in ast.walk(ast.parse(path.read_text())):
+      if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "Parser"
+          and not any(keyword.arg == "prog" for keyword in node.keywords)):
+        nameless.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+  assert not nameless, nameless

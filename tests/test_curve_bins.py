@@ -27,12 +27,15 @@ def test_trials_cut_by_the_end_count_in_no_point_and_the_state_resumes():
   bins = curve_bins.StartBins(interval=100, num_envs=2)
   bins.start(0, step=0, mission_distance=None)
   bins.start(1, step=20, mission_distance=None)
-  bins.end(0, _outcome(False, 50))
+  bins.end(0, _outcome(True, 50))
   resumed = curve_bins.StartBins(100, 2, state=bins.state())
+  resumed.abandon(1)  # Env 1's trial is cut by the end of training.
   [point] = resumed.points(300, shoot=True, avoid=False, final=True)
-  assert point["trials"] == 1 and point["shoot_rate"] == 0.0  # Env 1's trial was cut.
+  assert point["trials"] == 1 and point["shoot_rate"] == 100.0  # Not a failure.
+  assert point["step"] == 100
 
 
 def test_a_short_budget_still_gets_ten_intervals():
   assert curve_bins.curve_interval(10_000, 300_000) == 10_000
   assert curve_bins.curve_interval(1_000, 3_000) == 300
+

@@ -108,6 +108,9 @@ def test_the_comparison_study_tabulates_the_agents_and_plots_their_experience(tm
   from mjsoccer.studies import deep_comparison
   deeprl_main.run(DeepArgs(out=str(tmp_path / "ppo"), algo="ppo", observation="features",
                            **(TINY | dict(seeds=(0, 1)))))
+  (tmp_path / "train").mkdir()
+  (tmp_path / "train" / "args.json").write_text(json.dumps(
+      dict(greedy_trials=8, greedy_interval=1000, qg_steps=1000)))
   tabular = tmp_path / "train" / "phases" / "qg"
   for seed in (0, 1):
     (tabular / f"seed{seed}").mkdir(parents=True)

@@ -260,7 +260,8 @@ def test_robot_that_never_answers_fails_the_open(robot):
 
 def test_the_robots_end_ends_the_session_as_a_normal_end(robot):
   from mjsoccer.realrobot.link import SessionEnded
-  with MotorLink(LinkConfig(port=robot.port)) as link:
+  ends = []
+  with MotorLink(LinkConfig(port=robot.port), on_end=ends.append) as link:
     link.send(10, 10)
     robot.firmware.end_session()
     deadline = time.monotonic() + 2.0
@@ -268,7 +269,13 @@ def test_the_robots_end_ends_the_session_as_a_normal_end(robot):
       while time.monotonic() < deadline:
         link.check()
         time.sleep(0.01)
-    assert link.error is None and link.stop()  # Not a lost link: STOP still goes out.
+    assert link.error is None and len(ends) == 1  # Not a lost link; the run loop is told.
+    wait_for(lambda: robot.firmware.motor_values == (0, 0))  # The heartbeat stops the motors.
+    robot.firmware.go_silent()  # A robot that stops answering after END ...
+    time.sleep(10 * link.config.ack_timeout_s)
+    assert link.error is None  # ... has not lost the link.
+    with pytest.raises(SessionEnded):
+      link.check()
 
 
 def test_one_way_link_on_a_loop_url_opens_and_sends():

@@ -307,3 +307,15 @@ def test_step_batches_report_the_state_before_the_step():
                             on_step=lambda batch: seen.append(int(batch.decision_state[0])))
   runner.run()
   assert seen == [0, 1, 2]  # Cells 0, 1, 2 stepped from; the third step reaches the goal.
+
+
+def test_the_trials_the_budget_cuts_are_marked_as_cut_when_they_end():
+  env = ChainEnv(2, length=50)  # Never reached: every trial runs into the budget.
+  marks = []
+  runner = loop.TrialRunner(
+      env, key="g", decide=lambda states, decision, ids: np.full(len(ids), FORWARD),
+      next_trial=lambda index: TrialStart(),
+      on_trial_end=lambda index, outcome: marks.append((runner.cut_by_budget, outcome.steps)),
+      max_hold_steps=30, time_limit_steps=1000, rewards=loop.REWARDS["shoot"])
+  runner.run(budget=20)
+  assert marks == [(True, 10), (True, 10)] and not runner.cut_by_budget

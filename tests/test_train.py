@@ -103,6 +103,7 @@ def test_each_method_records_a_labelled_goal_and_failure_shown_in_results_md(tin
   for method in results["args"]["methods"]:
     entries = json.loads((tiny_run / "episodes" / f"{method}.json").read_text())
     assert [entry["outcome"] for entry in entries] == ["goal", "fail"]
+    assert "missing" not in entries[1]  # 80-step trials: every method has a failure to show.
     tests = {test: json.loads(run_folder.eval_path(tiny_run, method, 0, test).read_text())
              for test in ("main", "easy")}
     for entry in entries:
@@ -110,7 +111,7 @@ def test_each_method_records_a_labelled_goal_and_failure_shown_in_results_md(tin
         wanted = entry["outcome"] == "goal"
         assert entry["missing"] in text
         assert not any(t["success"] == wanted for trials in tests.values() for t in trials) \
-            or "rendered camera" in entry["missing"]
+            or "with the rendered camera" in entry["missing"]
         continue
       name = f"{method}_{entry['test']}_{entry['outcome']}_trial{entry['trial']}"
       assert entry["video"] == f"videos/{name}.mp4" and entry["rrd"] == f"episodes/{name}.rrd"

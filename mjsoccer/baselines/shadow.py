@@ -33,6 +33,8 @@ from mjsoccer.tasks import NUM_ACTIONS
 SHIPPED = pathlib.Path(__file__).with_name("orbit_shadow.npz")
 FIT_TIME_LIMIT_STEPS = 1000
 
+PROG = "python -m mjsoccer.baselines.shadow"
+
 
 def play(make, trials: int, seed: int, *, task: str = "shoot", perception_config=None,
          nthread: int = 1, record: bool = False):
@@ -133,7 +135,7 @@ class ShadowPolicy:
 
 
 def main(argv=None) -> None:
-  parser = cli.Parser(description=__doc__.split("\n\n")[0])
+  parser = cli.Parser(prog=PROG, description=__doc__.split("\n\n")[0])
   parser.add_argument("--trials", type=int, default=1024, help="orbit-policy trials to count")
   parser.add_argument("--seed", type=int, default=777, help="trial t is placed by [seed, t]")
   parser.add_argument("--out", default=str(SHIPPED), help="the .npz to write")

@@ -243,7 +243,7 @@ def compare(task: str = "shoot_avoid", num_envs: int = 128, nthread: int = 2,
 
 
 def main(argv=None) -> int:
-  parser = cli.Parser(description=__doc__.splitlines()[0])
+  parser = cli.Parser(prog="python -m mjsoccer.bench.batched", description=__doc__.splitlines()[0])
   parser.add_argument("--task", default="shoot_avoid", choices=list(soccer.TASK_KINDS),
                       help="task to step (default: shoot_avoid)")
   parser.add_argument("--num-envs", type=int, nargs="+", default=list(DEFAULT_NUM_ENVS),

@@ -47,14 +47,16 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   from mjsoccer.deeprl import report
   out = pathlib.Path(args.out)
   out.mkdir(parents=True, exist_ok=True)
-  files.check_resumable(out / "args.json", args.to_json(), may_differ=(), what="a deep-RL run")
-  with wall_time.InvocationClock(out) as clock:
-    for seed in args.seeds:
-      learn.train_seed(args, out, seed, progress=lambda seed, state: print(
-          f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training shoot "
-          f"rate {state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
-      report.test_all(args, out, seed)
-    path = report.write(args, out, wall=clock.summary())
+  with files.RunLock(out):
+    files.check_resumable(out / "args.json", args.to_json(), may_differ=(),
+                          what="a deep-RL run")
+    with wall_time.InvocationClock(out) as clock:
+      for seed in args.seeds:
+        learn.train_seed(args, out, seed, progress=lambda seed, state: print(
+            f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training "
+            f"shoot rate {state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
+        report.test_all(args, out, seed)
+      path = report.write(args, out, wall=clock.summary(outcome="finished"))
   print(f"written: {path}", file=echo)
   return path
 

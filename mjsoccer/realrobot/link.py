@@ -257,13 +257,18 @@ class MotorLink:
       ``config.port``; the link closes it.
     on_lost: called (from a link thread) with the `LinkLostError` when the
       link fails, e.g. to stop the control loop.
+    on_end: called (from the reader thread) with `SessionEnded` when the robot
+      sends END; from then on the heartbeat sends STOP and missed ACKs are
+      not a lost link.
   """
 
   def __init__(self, config: LinkConfig, serial_port: Any = None,
-               on_lost: Callable[[LinkLostError], None] | None = None):
+               on_lost: Callable[[LinkLostError], None] | None = None,
+               on_end: Callable[[SessionEnded], None] | None = None):
     self._config = config
     self._port = serial_port
     self._on_lost = on_lost
+    self._on_end = on_end
     self._period_s = 1.0 / config.heartbeat_hz
     self._lock = threading.RLock()
     self._tracker = AckTracker(config.ack_timeout_s)
@@ -422,10 +427,10 @@ class MotorLink:
   def check(self) -> None:
     """Raises the `LinkLostError` if the link failed, `SessionEnded` if the
     robot ended the session, or `LinkError` if it is not open."""
+    if self._ended is not None:  # The robot's END first: what follows it is no fault.
+      raise self._ended
     if self._error is not None:
       raise self._error
-    if self._ended is not None:
-      raise self._ended
     if not self._is_open:
       raise LinkError(
           "the link is not open; call open() or use `with MotorLink(...)`")
@@ -565,7 +570,14 @@ class MotorLink:
     with self._lock:
       for frame in self._decoder.feed(data):
         if frame.msg_type == protocol.MessageType.END:
-          self._ended = SessionEnded(f"the robot on '{self._config.port}' ended the session")
+          if self._ended is None:
+            self._ended = SessionEnded(f"the robot on '{self._config.port}' ended the session")
+            self._command = None  # The heartbeat sends STOP from now on.
+            if self._on_end is not None:
+              try:
+                self._on_end(self._ended)
+              except Exception:  # pylint: disable=broad-except
+                _log.exception("on_end callback failed")
           continue
         if frame.msg_type != protocol.MessageType.ACK:
           self._ignored_frames += 1
@@ -589,7 +601,7 @@ class MotorLink:
       now = time.monotonic()
       lost = None
       with self._lock:
-        if config.expect_acks:
+        if config.expect_acks and self._ended is None:  # After END, silence is no loss.
           self._tracker.expire(now)
           if self._tracker.consecutive_missed >= config.max_missed_acks:
             lost = self._missed_acks_error()

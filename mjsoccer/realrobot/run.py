@@ -342,8 +342,14 @@ def run_loop(camera: video.Camera, perception: Perception,
       overhead.append(clock() - frame.received_s - perception_s)
   except video.CameraLostError as error:
     reason, message = "camera_lost", str(error)
-  except video.ReadCancelled as error:
-    reason, message = "link_lost", f"{error}: the motor link was lost"
+  except video.ReadCancelled as error:  # The link lost, or the robot's END, while waiting.
+    try:
+      motors.check()
+      reason, message = "link_lost", f"{error}: the motor link was lost"
+    except link_lib.SessionEnded as ended:
+      reason, message = "robot_ended", f"{ended} (a normal end)"
+    except link_lib.LinkError as lost_link:
+      reason, message = "link_lost", f"{error}: {lost_link}"
   except link_lib.LinkLostError as error:
     reason, message = "link_lost", str(error)
   except link_lib.SessionEnded as error:
@@ -506,7 +512,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                               ack_timeout_s=args.ack_timeout,
                               write_timeout_s=args.write_timeout,
                               expect_acks=not args.no_acks),
-          on_lost=lambda error: lost.set()).open()
+          on_lost=lambda error: lost.set(), on_end=lambda ended: lost.set()).open()
     except (link_lib.LinkError, ValueError) as error:
       source.close()
       print(f"error: {error}", file=sys.stderr)

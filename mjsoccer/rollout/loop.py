@@ -122,6 +122,7 @@ class TrialRunner:
     self.trial_decisions = np.zeros(n, np.int64)
     self.states = {space: np.zeros(n, np.int64) for space in env.observe()}
     self.total_steps = 0
+    self.cut_by_budget = False  # True while the budget's end cuts the running trials.
 
   # --- Checkpoints ------------------------------------------------------------
 
@@ -247,7 +248,9 @@ class TrialRunner:
     while True:
       if budget is not None and self.total_steps >= budget:
         if self.running.any():
+          self.cut_by_budget = True  # on_trial_end may tell these from ended trials.
           self._end_trials(self.running.copy(), np.zeros(self.env.num_envs, bool))
+          self.cut_by_budget = False
         self.retired[:] = True
         return True
       if until_steps is not None and self.total_steps >= until_steps and (

@@ -31,8 +31,7 @@ from mjsoccer import stats
 from mjsoccer.studies import output
 from mjsoccer.training import plots
 
-CURVES = (("greedy_easy_shoot_rate", "easy missions (0.4 m)"),
-          ("greedy_shoot_rate", "random starts"))
+CURVES = (("greedy_easy_shoot_rate", "easy missions"), ("greedy_shoot_rate", "random starts"))
 METRIC_RANGES = {stats.SHOOT_RATE: (0.0, 100.0), stats.COLLISIONS_PER_STEP: (0.0, None),
                  stats.STEPS_TO_SHOOT: (0.0, None)}
 TABULAR_NAME = "tabular Q^g (eq. 4)"
@@ -67,11 +66,16 @@ def group_runs(runs) -> dict[tuple, dict]:
     results = files.read_json(run_folder.results_path(run))
     args = results["args"]
     row = next(iter(results["methods"]))
+    if "easy" not in results["extra"]["tables"]:
+      raise ValueError(f"{run} has no easy-mission test (it ran with --easy-eval-distance "
+                       "none): the comparison needs both start distributions")
     for seed_text, training in results["extra"]["training"].items():
       groups[(row, args["task"], args["steps"])][int(seed_text)] = dict(
           main=_per_seed(results, "main", row)[seed_text],
           easy=_per_seed(results, "easy", row)[seed_text],
           wall_s=training["wall_s"] - training.get("greedy_curve_s", 0.0),
+          test_trials=args["test_trials"], greedy_trials=args.get("greedy_trials"),
+          easy_distance=args["easy_eval_distance"],
           control_steps=training["control_steps"],
           curve=[dict(step=p["control_steps"], **{k: p[k] for k, _ in CURVES if k in p})
                  for p in training["curve"]])
@@ -87,7 +91,10 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
   rows = []
   for key, seeds in sorted(groups.items()):
     row, task, steps = key
+    first = seeds[min(seeds)]
     entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
+                 test_trials=first["test_trials"], greedy_trials=first["greedy_trials"],
+                 easy_distance=first["easy_distance"],
                  wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()]))
     for test in ("main", "easy"):
       entry[test] = {metric: stats.seed_interval([s[test][metric] for s in seeds.values()],
@@ -96,6 +103,12 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
       entry[test]["per_seed_shoot_rate"] = [seeds[s][test][stats.SHOOT_RATE] for s in sorted(seeds)]
     rows.append(entry)
   return rows
+
+
+def tabular_settings(run) -> dict:
+  """How a training run tested Q^g's greedy curve."""
+  args = files.read_json(pathlib.Path(run) / "args.json")
+  return {k: args[k] for k in ("greedy_trials", "greedy_interval", "qg_steps")}
 
 
 def tabular_curves(run) -> dict[int, list[dict]]:
@@ -137,12 +150,17 @@ def _cell(interval: dict, digits: int = 1) -> str:
   return text if low is None else f"{text} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
-def markdown(rows: list[dict], plotted: list[str]) -> str:
+def markdown(rows: list[dict], plotted: list[str], tabular: dict | None) -> str:
+  trials = sorted({row["test_trials"] for row in rows})
+  distances = sorted({row["easy_distance"] for row in rows})
+  greedy = sorted({row["greedy_trials"] for row in rows if row["greedy_trials"]})
   lines = ["# Deep agents on the same camera", "",
            "Each row: one agent, observation, training task and budget (control steps per "
-           "seed), tested deterministically on Table 1's 100 common trials per seed in "
-           "shoot_avoid against the paper's enemy. Mean over seeds [Student-t 95 % interval "
-           "across seeds]; training wall time per seed without its greedy-curve tests.", "",
+           f"seed), tested deterministically on Table 1's {'/'.join(map(str, trials))} common "
+           "trials per seed and start distribution (easy missions within "
+           f"{'/'.join(map(str, distances))} m) in shoot_avoid against the paper's enemy. Mean "
+           "over seeds [Student-t 95 % interval across seeds]; training wall time per seed "
+           "without its greedy-curve tests.", "",
            "| agent | task | steps | seeds | random starts: shoot % | easy missions: shoot % "
            "| per seed | steps to shoot | collisions / step | training wall per seed (s) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
@@ -154,9 +172,12 @@ def markdown(rows: list[dict], plotted: list[str]) -> str:
         f"| {', '.join(f'{v:.0f}' for v in easy['per_seed_shoot_rate'])} "
         f"| {_cell(easy[stats.STEPS_TO_SHOOT])} | {_cell(easy[stats.COLLISIONS_PER_STEP], 3)} "
         f"| {_cell(row['wall_s_per_seed'], 0)} |")
-  lines += ["", "Greedy shooting rate on 32 held-out trials at every checkpoint, against control "
-            "steps of experience, for the agents trained in shoot (with tabular Q^g, also "
-            "learned and tested in shoot) and in shoot_avoid:", ""]
+  tabular_text = ("" if tabular is None else
+                  f" (tabular Q^g: {tabular['greedy_trials']} trials of each every "
+                  f"{tabular['greedy_interval']:,} steps, also learned and tested in shoot)")
+  lines += ["", f"Greedy shooting rate on {'/'.join(map(str, greedy))} held-out trials of each "
+            "start distribution at every checkpoint, against control steps of experience, for "
+            f"the agents trained in each task{tabular_text}:", ""]
   lines += [f"![{task}](experience_{task}.png)" for task in plotted] + [""]
   return "\n".join(lines)
 
@@ -179,7 +200,8 @@ def main(argv=None) -> int:
   rows = summary_rows(groups)
   plotted = [task for task in TASKS
              if plot(out / f"experience_{task}.png", groups, tabular, task) is not None]
-  atomic.write_bytes(out / "results.md", markdown(rows, plotted).encode())
+  settings = tabular_settings(options.tabular) if options.tabular else None
+  atomic.write_bytes(out / "results.md", markdown(rows, plotted, settings).encode())
   files.write_json_atomic(out / "results.json", dict(
       rows=rows, deep=list(options.deep), tabular=options.tabular,
       curves={_label(k): {str(s): e["curve"] for s, e in v.items()} for k, v in groups.items()},

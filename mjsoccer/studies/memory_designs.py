@@ -51,6 +51,8 @@ from mjsoccer.training import tables
 TEST_SEED = 20261220
 TIME_LIMIT_STEPS = 1000
 
+PROG = "python -m mjsoccer.studies.memory_designs"
+
 
 def _env(task: str, n: int, seed, design, nthread: int, camera_fov_deg: float = 30.0):
   return with_memory(BatchedVectorEnv(task, n, seed=seed, nthread=nthread,
@@ -85,7 +87,7 @@ def learn_qg(design: memory.MemoryDesign, args: config.TrainArgs, seed: int) -> 
 
 
 def main(argv=None) -> int:
-  parser = cli.Parser(description=__doc__.split("\n\n")[0])
+  parser = cli.Parser(prog=PROG, description=__doc__.split("\n\n")[0])
   parser.add_argument("--designs", default=tuple(memory.DESIGNS),
                       type=cli.choice_list("state design", memory.DESIGNS),
                       help=f"comma list of: {', '.join(memory.DESIGNS)}")

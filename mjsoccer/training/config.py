@@ -154,16 +154,22 @@ class TrainArgs:
                                         "the tests') that fit state@<design>, the orbit read "
                                         "through each memory design's states")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
-  curve_interval: int = _arg(10_000, "training steps between learning-curve points")
+  curve_interval: int = _arg(10_000, "training steps between behaviour-curve points (narrower "
+                                     "for a budget under ten intervals); a trial counts where "
+                                     "it started")
   greedy_interval: int = _arg(150_000, "training steps between greedy tests of the table being "
                                       "learned (learning curves of the greedy policy)")
-  greedy_trials: int = _arg(24, "trials per greedy test: random starts on held-out placements, "
-                                "batched simulator; 0 turns the greedy curves off")
+  greedy_trials: int = _arg(24, "trials per greedy test, from random starts and as many from "
+                                "easy missions, on held-out placements, batched simulator; 0 "
+                                "turns the greedy curves off")
   greedy_tables: tuple[str, ...] = _arg(
       ("qg",), "tables whose greedy policy is tested every greedy_interval steps: any of qg, "
-               "learn, scratch (each test costs greedy_trials mostly 1000-step trials)")
+               "learn, scratch (each test costs 2 x greedy_trials trials, the random starts' "
+               "mostly 1000 steps long)")
   checkpoint_interval: int = _arg(20_000, "training steps between checkpoints")
-  sample_trials: int = _arg(1, "recorded trials (video and .rrd) per method")
+  sample_trials: int = _arg(1, "recorded test trials per method and outcome: its first goals "
+                               "and as many failures, each a video, a .rrd and a frame strip "
+                               "(0: none)")
 
   def __post_init__(self):
     check_choice("preset", self.preset, PRESETS)

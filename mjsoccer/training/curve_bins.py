@@ -34,6 +34,9 @@ class StartBins:
     self.bins: dict[int, list] = {}
     self.started_in = np.full(num_envs, -1, np.int64)  # Env -> its running trial's bin.
     if state is not None:
+      if state["interval"] != interval:
+        raise ValueError(f"a curve checkpointed at interval {state['interval']} cannot go on "
+                         f"at {interval}")
       self.bins = {int(b): list(v) for b, v in state["bins"].items()}
       self.started_in[:] = state["started_in"]
 
@@ -49,8 +52,17 @@ class StartBins:
     entry[_RUNNING] += 1
     self.started_in[index] = key
 
+  def abandon(self, index: int) -> None:
+    """Environment ``index``'s trial was cut (by the end of training): it
+    counts in no point."""
+    if self.started_in[index] >= 0:
+      self.bins[int(self.started_in[index])][_RUNNING] -= 1
+      self.started_in[index] = -1
+
   def end(self, index: int, outcome: loop.TrialOutcome) -> None:
     """Environment ``index``'s trial ended."""
+    if self.started_in[index] < 0:  # Started before the bins were kept (an older checkpoint).
+      return
     entry = self.bins[int(self.started_in[index])]
     entry[_RUNNING] -= 1
     entry[_TRIALS] += 1
@@ -70,7 +82,7 @@ class StartBins:
       del self.bins[key]
       if entry[_TRIALS]:
         done.append(dict(
-            step=(key + 1) * self.interval, trials=entry[_TRIALS],
+            step=min((key + 1) * self.interval, step), trials=entry[_TRIALS],
             shoot_rate=100.0 * entry[_SUCCESSES] / entry[_TRIALS] if shoot else None,
             collisions_per_step=(entry[_COLLISIONS] / entry[_STEPS]
                                  if avoid and entry[_STEPS] else None),

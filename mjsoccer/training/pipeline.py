@@ -38,7 +38,7 @@ def run(args: TrainArgs, echo=sys.stderr) -> dict:
     with wall_time.InvocationClock(out) as clock:  # Every invocation, resumes included.
       print(f"mjsoccer: writing to {out}", file=echo)
       run_jobs(args, plan(args), echo)
-      summary = write_report(args, clock.summary(), echo)
+      summary = write_report(args, clock.summary(outcome="finished"), echo)  # Its last step.
   print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s "
         "this invocation)", file=echo)
   return summary

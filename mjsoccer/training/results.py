@@ -13,6 +13,7 @@ from mjsoccer import run_folder
 from mjsoccer import stats
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
+from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
 from mjsoccer.training import evaluation
 from mjsoccer.training import plots
@@ -205,7 +206,7 @@ def distribution_text(distance: float | None) -> str:
           "the enemy anywhere")
 
 
-def _notes(args: TrainArgs, curves: dict) -> list[str]:
+def _notes(args: TrainArgs) -> list[str]:
   notes = list(NOTES)
   if args.sim == "batched":
     notes.append(f"The tables were learned on the batched, render-free simulator ({args.num_envs} "
@@ -217,9 +218,11 @@ def _notes(args: TrainArgs, curves: dict) -> list[str]:
   for test in evaluation.tests_run(args):
     notes.append(f"Table 1 {'(main)' if test == 'main' else 'again'}: "
                  f"{distribution_text(evaluation.test_distance(args, test))}.")
-  reached = {seed: [p for p in points if "mission_distance" in p][-1]["mission_distance"]
-             for seed, points in curves.get("qg", {}).items()
-             if any("mission_distance" in p for p in points)}
+  reached = {}  # Where each seed's curriculum stood when Q^g's budget ran out.
+  for seed in args.seeds:
+    path = run_folder.qtable_path(args.out, "qg", seed)
+    if path.exists():
+      reached[seed] = qtable_io.load_qtable(path).metadata["extra"].get("final_mission_distance")
   if reached:
     text = ", ".join(f"seed {seed}: {'the whole field' if d is None else f'{d:.2f} m'}"
                      for seed, d in sorted(reached.items()))
@@ -318,7 +321,7 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
   first = shown[0]
   results_md.write_results_md(out / "results.md", first.summary, first.comparisons, args=args.to_json(),
                           wall_time_s=wall["total_s"], invocations=len(wall["invocations"]),
-                          notes=_notes(args, curves) + _transfer_note(gap)
+                          notes=_notes(args) + _transfer_note(gap)
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]),
                           distribution=first.distribution, references=first.references,

@@ -101,12 +101,13 @@ def recorded(args: TrainArgs, method: str) -> bool:
 
 def candidates(args: TrainArgs, method: str, seed: int, outcome: str) -> list[tuple[str, int]]:
   """(test, trial) whose batched outcome was ``outcome``, in the order they are
-  tried: a goal from random starts first, else from easy missions; a failure
-  from random starts first."""
+  tried: from random starts first, then from easy missions; at most
+  `MAX_ATTEMPTS` per wanted recording from each test."""
   found = []
   for test in evaluation.tests_run(args):
     trials = files.read_json(run_folder.eval_path(args.out, method, seed, test))
-    found += [(test, k) for k, t in enumerate(trials) if t["success"] == (outcome == "goal")]
+    found += [(test, k) for k, t in enumerate(trials)
+              if t["success"] == (outcome == "goal")][:MAX_ATTEMPTS * args.sample_trials]
   return found
 
 
@@ -128,7 +129,7 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
   entries = []
   for wanted in OUTCOMES:
     found = 0
-    tried = candidates(args, method, seed, wanted)[:MAX_ATTEMPTS * args.sample_trials]
+    tried = candidates(args, method, seed, wanted)
     for test, trial in tried:
       if found == args.sample_trials:
         break
@@ -150,10 +151,12 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
       atomic.write_bytes(out / entry["strip"], frame_strip(records))
       entries.append(entry)
     if found < args.sample_trials:
+      what = "goal" if wanted == "goal" else "failure"
+      shown = f"{found} of the {args.sample_trials} {what}s asked for" if found else f"no {what}"
       entries.append(dict(outcome=wanted, missing=(
-          f"no {'goal' if wanted == 'goal' else 'failure'} to show: "
-          + (f"none of its {len(tried)} test trials tried ended so in the rendered camera"
-             if tried else f"no test trial of seed {seed} ended so"))))
+          f"{shown} to show: "
+          + (f"of the {len(tried)} test trials tried, {len(tried) - found} ended otherwise with "
+             "the rendered camera" if tried else f"no test trial of seed {seed} ended so"))))
   files.write_json_atomic(manifest_path(args, method), entries)
   return sample_paths(args, method)
 

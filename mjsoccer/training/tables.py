@@ -71,7 +71,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     meta = files.read_json(phase / "checkpoint.json")
     q = None if with_modules else np.array(saved["q"])
     trials, curves = meta["trials"], meta["curves"]
-    bins_state = meta["curve_bins"]
+    bins_state = meta.get("curve_bins")  # None in a checkpoint of an older version.
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
@@ -98,7 +98,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     nonlocal trials
     trials += 1
     curriculum.record(index, outcome.success, args)
-    bins.end(index, outcome)
+    if runner.cut_by_budget:
+      bins.abandon(index)  # Cut by the budget's end: no outcome of its own.
+    else:
+      bins.end(index, outcome)
 
   runner = loop.TrialRunner(
       env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
