@@ -60,13 +60,19 @@ def test_from_the_clones_parent_folder_the_package_is_found_not_the_clone(tmp_pa
   assert _command(["mjsoccer.train", "--help"], cwd=tmp_path).returncode == 0
 
 
-def test_every_command_line_option_has_help_text():
-  missing = []
+def _calls_without(method: str, keyword: str) -> list[str]:
+  """Where the package calls ``.<method>(...)`` without ``keyword=``."""
+  found = []
   for path in sorted(PACKAGE.rglob("*.py")):
     for node in ast.walk(ast.parse(path.read_text())):
-      if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "add_argument"
-          and not any(keyword.arg == "help" for keyword in node.keywords)):
-        missing.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+      if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == method
+          and not any(given.arg == keyword for given in node.keywords)):
+        found.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+  return found
+
+
+def test_every_command_line_option_has_help_text():
+  missing = _calls_without("add_argument", "help")
   assert not missing, missing
 
 
@@ -74,10 +80,5 @@ def test_every_parser_is_the_one_line_error_parser_and_names_its_command():
   plain = [str(path.relative_to(PACKAGE.parent)) for path in sorted(PACKAGE.rglob("*.py"))
            if "argparse.ArgumentParser(" in path.read_text() and path.name != "cli.py"]
   assert not plain, plain
-  nameless = []  # A hint must name a command one can run, not "x.py --help".
-  for path in sorted(PACKAGE.rglob("*.py")):
-    for node in ast.walk(ast.parse(path.read_text())):
-      if (isinstance(node, ast.Call) and getattr(node.func, "attr", None) == "Parser"
-          and not any(keyword.arg == "prog" for keyword in node.keywords)):
-        nameless.append(f"{path.relative_to(PACKAGE.parent)}:{node.lineno}")
+  nameless = _calls_without("Parser", "prog")  # A hint must name a runnable command.
   assert not nameless, nameless

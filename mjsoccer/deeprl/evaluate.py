@@ -22,6 +22,7 @@ from mjsoccer.deeprl import agents
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.rollout import greedy
 from mjsoccer.training import evaluation
+from mjsoccer.training import tables
 
 TESTS = {"main": None}
 """Test sets and their mission distances; "easy" adds --easy-eval-distance."""
@@ -91,15 +92,12 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
 
 
-GREEDY_SEED_OFFSET = 1
-"""Greedy curve points test on placements seeded eval_seed + this, held out
-from the test's (as `mjsoccer.train`'s greedy curves are)."""
-
-
 class GreedyCurve:
   """The learning curve's test: at each checkpoint the agent acts
   deterministically on ``greedy_trials`` held-out trials of its training task,
-  from random starts and from easy missions at the easy test's distance."""
+  from random starts and from easy missions at the easy test's distance,
+  placed as `mjsoccer.train`'s greedy curves are (``eval_seed`` +
+  `tables.GREEDY_SEED_OFFSET`)."""
 
   def __init__(self, args: DeepArgs, seed: int):
     self.args = args
@@ -107,17 +105,18 @@ class GreedyCurve:
                                 observation=args.observation, design=args.design,
                                 hold=args.hold, max_hold_steps=args.max_hold_steps,
                                 time_limit_steps=args.time_limit_steps)
-    self.env = make_inner_env(self.config, seed=[args.eval_seed + GREEDY_SEED_OFFSET, seed])
+    self.env = make_inner_env(self.config,
+                              seed=[args.eval_seed + tables.GREEDY_SEED_OFFSET, seed])
+    self.tests = {"greedy_shoot_rate": None}
+    if args.easy_eval_distance is not None:
+      self.tests["greedy_easy_shoot_rate"] = args.easy_eval_distance
 
   def point(self, model) -> dict:
     """``greedy_shoot_rate`` (random starts) and ``greedy_easy_shoot_rate`` (%)."""
     point = {}
-    for name, distance in (("greedy_shoot_rate", None),
-                           ("greedy_easy_shoot_rate", self.args.easy_eval_distance)):
-      if name == "greedy_easy_shoot_rate" and distance is None:
-        continue
+    for name, distance in self.tests.items():
       outcomes = play(self.args, model, self.config, self.env, trials=self.args.greedy_trials,
-                      placement_seed=self.args.eval_seed + GREEDY_SEED_OFFSET,
+                      placement_seed=self.args.eval_seed + tables.GREEDY_SEED_OFFSET,
                       distance=distance)
       point[name] = 100.0 * sum(o.success for o in outcomes) / len(outcomes)
     return point

@@ -30,6 +30,7 @@ from mjsoccer import run_folder
 from mjsoccer import stats
 from mjsoccer.studies import output
 from mjsoccer.training import plots
+from mjsoccer.training import results_json
 
 CURVES = (("greedy_easy_shoot_rate", "easy missions"), ("greedy_shoot_rate", "random starts"))
 METRIC_RANGES = {stats.SHOOT_RATE: (0.0, 100.0), stats.COLLISIONS_PER_STEP: (0.0, None),
@@ -54,9 +55,7 @@ def deep_runs(folders) -> list[pathlib.Path]:
 
 
 def _per_seed(results: dict, test: str, row: str) -> dict:
-  entry = (results["methods"][row] if test == "main"
-           else results["extra"]["tables"][test]["summary"][row])
-  return entry["per_seed"]
+  return results_json.method_entry(results, test, row)["per_seed"]
 
 
 def group_runs(runs) -> dict[tuple, dict]:

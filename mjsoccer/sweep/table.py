@@ -16,6 +16,7 @@ from mjsoccer import stats as train_stats
 from mjsoccer.stats import seed_interval
 from mjsoccer.sweep.grid import RunSpec
 from mjsoccer.training import evaluation
+from mjsoccer.training import results_json
 from mjsoccer.training import results_md
 
 TESTS = evaluation.TESTS  # A run's tests, in the order tables list them.
@@ -28,10 +29,7 @@ RANGES = {train_stats.SHOOT_RATE: (0.0, 100.0), train_stats.COLLISIONS_PER_STEP:
 
 
 def _per_seed(results: dict, test: str, method: str, seed: int) -> dict | None:
-  if test == "main":
-    entry = results["methods"].get(method)
-  else:
-    entry = results["extra"]["tables"].get(test, {}).get("summary", {}).get(method)
+  entry = results_json.method_entry(results, test, method)
   return None if entry is None else entry["per_seed"].get(str(seed))
 
 

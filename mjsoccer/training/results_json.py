@@ -47,6 +47,14 @@ def _json_default(value: Any) -> Any:
                   "numbers, strings, lists or dicts")
 
 
+def method_entry(results: Mapping[str, Any], test: str, method: str) -> dict | None:
+  """``method``'s summary entry for test ``test`` of a results.json: the main
+  test's in ``methods``, another's in ``extra.tables[test].summary``; None if absent."""
+  if test == "main":
+    return results["methods"].get(method)
+  return results["extra"]["tables"].get(test, {}).get("summary", {}).get(method)
+
+
 def check_summary(summary: Mapping[str, Mapping[str, Any]]) -> None:
   required = (*stats.METRICS, "n_trials", "n_seeds")
   for method, entry in summary.items():

@@ -207,22 +207,20 @@ def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.n
   Every trial starts from its own seed, so the point depends on ``q`` only,
   not on what ``env`` ran before.
   """
-  result = greedy.run_greedy(env, q.copy(), key=job.space, trials=args.greedy_trials,
+  def run(distance):
+    return greedy.run_greedy(env, q.copy(), key=job.space, trials=args.greedy_trials,
                              seed=args.eval_seed + GREEDY_SEED_OFFSET,
                              max_hold_steps=args.max_hold_steps,
-                             time_limit_steps=args.time_limit_steps)
+                             time_limit_steps=args.time_limit_steps, mission_distance=distance)
+
+  result = run(None)
   collisions = sum(o.collisions for o in result.outcomes)
   total = sum(o.steps for o in result.outcomes)
   point = dict(step=steps, episodes=trials, greedy_shoot_rate=result.shoot_rate,
                greedy_collisions_per_step=collisions / total if job.task == "shoot_avoid" else None,
                greedy_steps_to_shoot=result.steps_to_shoot)
   if args.easy_eval_distance is not None:
-    easy = greedy.run_greedy(env, q.copy(), key=job.space, trials=args.greedy_trials,
-                             seed=args.eval_seed + GREEDY_SEED_OFFSET,
-                             max_hold_steps=args.max_hold_steps,
-                             time_limit_steps=args.time_limit_steps,
-                             mission_distance=args.easy_eval_distance)
-    point["greedy_easy_shoot_rate"] = easy.shoot_rate
+    point["greedy_easy_shoot_rate"] = run(args.easy_eval_distance).shoot_rate
   return point
 
 
