@@ -8,7 +8,8 @@ compared, not tuned to each cell.
 * PPO (Schulman et al. 2017): rollouts of 128 steps per simulation, 4
   epochs of minibatches of 1024, entropy bonus 0.01, gamma 0.99 per decision.
 * RecurrentPPO: the same, with an LSTM of 128 units before the heads, so
-  that it can carry the orbit's memory itself.
+  that it can carry the orbit's memory itself (its sequences through the
+  LSTM in one call: `mjsoccer.deeprl.lstm_policy`).
 * DQN (Mnih et al. 2015): a replay of 100k transitions, learning from 10k,
   a gradient step per 4 steps of every simulation, target update every 10k
   steps, exploration from 1 to 0.05 over the first 30 % of the budget. On
@@ -59,9 +60,19 @@ def rollout_steps(args: DeepArgs) -> int:
   return HYPERPARAMETERS[args.algo]["n_steps"] * args.num_envs
 
 
+def policy(args: DeepArgs):
+  """The policy ``make_model`` builds: the library's, by name, except that
+  RecurrentPPO's runs each sequence through its LSTM in one call
+  (`mjsoccer.deeprl.lstm_policy`: the same arithmetic, faster)."""
+  if args.algo == "recurrent_ppo":
+    from mjsoccer.deeprl import lstm_policy
+    return getattr(lstm_policy, policy_name(args))
+  return policy_name(args)
+
+
 def make_model(args: DeepArgs, env, seed: int):
   """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv)."""
-  return algorithm_class(args.algo)(policy_name(args), env, seed=seed, device="cpu", verbose=0,
+  return algorithm_class(args.algo)(policy(args), env, seed=seed, device="cpu", verbose=0,
                                     **HYPERPARAMETERS[args.algo])
 
 
