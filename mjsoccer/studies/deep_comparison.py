@@ -9,9 +9,10 @@ greedy curves, groups the deep runs by agent, observation, training task and
 budget (one run per seed), and writes to ``--out``:
 
 * ``experience_<task>.png``: the greedy shooting rate on held-out trials
-  against control steps of experience, from easy missions and from random
-  starts, for every agent trained in that task (mean over seeds, min-max
-  band), and in shoot for tabular Q^g;
+  against control steps of experience (log axis), from easy missions and from
+  random starts, for every agent trained in that task (mean over seeds,
+  min-max band; a colour per agent, a line style per budget), and in shoot
+  for tabular Q^g;
 * ``results.json`` and ``results.md``: per group, the shooting rate from
   random starts and from easy missions on Table 1's trials (mean over seeds
   with a Student-t 95 % interval across them), steps to shoot and collisions
@@ -37,6 +38,7 @@ METRIC_RANGES = {stats.SHOOT_RATE: (0.0, 100.0), stats.COLLISIONS_PER_STEP: (0.0
                  stats.STEPS_TO_SHOOT: (0.0, None)}
 TABULAR_NAME = "tabular Q^g (eq. 4)"
 TASKS = ("shoot", "shoot_avoid")
+BUDGET_LINESTYLES = ("-", "--", ":")  # the budgets of a plot, smallest first
 
 
 def deep_runs(folders) -> list[pathlib.Path]:
@@ -127,17 +129,26 @@ def tabular_curves(run) -> dict[int, list[dict]]:
 
 def plot(path, groups: dict[tuple, dict], tabular: dict[int, list[dict]] | None, task: str):
   """The agents trained in ``task`` (and, in shoot, tabular Q^g: both learn and
-  are tested there) against control steps of experience."""
-  curves = {_label(key): {seed: entry["curve"] for seed, entry in seeds.items()}
-            for key, seeds in sorted(groups.items()) if key[1] == task}
+  are tested there) against control steps of experience, on a log axis: one
+  colour per agent and observation, one line style per budget."""
+  keys = sorted(key for key in groups if key[1] == task)
+  if not keys:
+    return None
+  colors = {row: f"C{i % 10}" for i, row in enumerate(sorted({key[0] for key in keys}))}
+  dashes = dict(zip(sorted({key[2] for key in keys}), BUDGET_LINESTYLES, strict=False))
+  curves, styles = {}, {}
+  for key in keys:
+    name = f"{key[0]}, {key[2] // 1000}k"
+    curves[name] = {seed: entry["curve"] for seed, entry in groups[key].items()}
+    styles[name] = (colors[key[0]], dashes.get(key[2], "-."))
   if tabular and task == "shoot":
     curves[TABULAR_NAME] = tabular
-  if not curves:
-    return None
+    styles[TABULAR_NAME] = ("black", "-")
   names = tuple(curves)
   return plots.plot_curves(path, curves, [
       plots.CurvePanel(f"Greedy shooting rate in {task}, {where}", metric,
-                       "shooting rate (%), held-out trials", names)
+                       "shooting rate (%), held-out trials", names, styles=styles,
+                       xscale="log", legend=where == "random starts")
       for metric, where in CURVES])
 
 

@@ -53,6 +53,10 @@ class CurvePanel:
   twin_ylabel: str = ""
   twin_ylim: tuple[float, float] | None = None  # fixed, so a flat line is not zoomed into
   lines: Mapping[str, float] = dataclasses.field(default_factory=dict)  # label -> level
+  # name -> (color, linestyle), instead of the table colours and suffix styles
+  styles: Mapping[str, tuple[str, str]] = dataclasses.field(default_factory=dict)
+  xscale: str = "linear"  # "log" spreads curves of budgets that differ by multiples
+  legend: bool = True
 
 
 def _seed_series(points: CurvePoints,
@@ -149,8 +153,9 @@ def plot_curves(path_png: str | os.PathLike,
     for i, name in enumerate(panel.names):
       by_seed = curves.get(name, {})
       base, style = _base_and_style(name)
-      drawn |= _draw_curve(axis, by_seed, panel.metric, name, _color(base, i), style)
-      _draw_single_trial_points(axis, by_seed, panel.metric, _color(base, i), single_labelled)
+      color, style = panel.styles.get(name, (_color(base, i), style))
+      drawn |= _draw_curve(axis, by_seed, panel.metric, name, color, style)
+      _draw_single_trial_points(axis, by_seed, panel.metric, color, single_labelled)
       if twin is not None:
         drawn |= _draw_curve(twin, by_seed, panel.twin_metric,
                              f"{name} {panel.twin_ylabel}", _color(name, i),
@@ -158,8 +163,8 @@ def plot_curves(path_png: str | os.PathLike,
     for j, (label, level) in enumerate(panel.lines.items()):
       axis.axhline(level, color=f"C{(j + 5) % 10}", linestyle=":", linewidth=1.5,
                    label=f"{label}: {level:.0f}")
-    axis.set(title=panel.title, xlabel="training control steps",
-             ylabel=panel.ylabel)
+    axis.set(title=panel.title, xlabel="training control steps", ylabel=panel.ylabel,
+             xscale=panel.xscale)
     axis.grid(alpha=0.3)
     if twin is not None:
       twin.set_ylabel(f"{panel.twin_ylabel} (dashed)")
@@ -173,7 +178,8 @@ def plot_curves(path_png: str | os.PathLike,
     if twin is not None:
       more_handles, more_labels = twin.get_legend_handles_labels()
       handles, labels = handles + more_handles, labels + more_labels
-    axis.legend(handles, labels, loc="best", fontsize="small")
+    if panel.legend:
+      axis.legend(handles, labels, loc="best", fontsize="small")
   buffer = io.BytesIO()
   figure.savefig(buffer, format="png", dpi=FIGURE_DPI)
   return atomic.write_bytes(path_png, buffer.getvalue())
