@@ -10,6 +10,7 @@ from mjsoccer.deeprl import __main__ as deeprl_main
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.training import results_json
 
 TINY = dict(steps=2000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2,
             time_limit_steps=60, train_time_limit_steps=60, n_bootstrap=50, greedy_trials=3)
@@ -121,7 +122,11 @@ def test_the_comparison_study_tabulates_the_agents_and_plots_their_experience(tm
                                str(tmp_path / "train"), "--out", str(tmp_path / "out")]) == 0
   [row] = json.loads((tmp_path / "out" / "results.json").read_text())["rows"]
   assert (row["agent"], row["task"], row["seeds"]) == ("ppo_features", "shoot", [0, 1])
-  assert row["easy"]["shoot_rate"]["n"] == 2 and row["wall_s_per_seed"]["mean"] > 0
+  run = json.loads((tmp_path / "ppo" / "results.json").read_text())
+  for test in ("main", "easy"):  # The intervals of mjsoccer.train's tables, over both seeds.
+    assert row[test]["shoot_rate"] == results_json.method_entry(run, test, "ppo_features")[
+        "shoot_rate"]
+  assert row["wall_s_per_seed"]["n"] == 2 and row["wall_s_per_seed"]["mean"] > 0
   assert (tmp_path / "out" / "experience_shoot.png").read_bytes()[:4] == b"\x89PNG"
   assert "| `ppo_features` | shoot | 2,000 | 2 |" in (tmp_path / "out" / "results.md").read_text()
   with pytest.raises(SystemExit):

@@ -14,9 +14,11 @@ budget (one run per seed), and writes to ``--out``:
   min-max band; a colour per agent, a line style per budget), and in shoot
   for tabular Q^g;
 * ``results.json`` and ``results.md``: per group, the shooting rate from
-  random starts and from easy missions on Table 1's trials (mean over seeds
-  with a Student-t 95 % interval across them), steps to shoot and collisions
-  per step from easy missions, and the training wall time per seed.
+  random starts and from easy missions on Table 1's trials, steps to shoot
+  and collisions per step from easy missions, each over the seeds' pooled
+  trials with the 95 % cluster bootstrap interval of `mjsoccer.train`'s
+  tables (seeds, then placements), and the training wall time per seed
+  (mean, Student-t across seeds).
 """
 
 from __future__ import annotations
@@ -60,6 +62,11 @@ def _per_seed(results: dict, test: str, row: str) -> dict:
   return results_json.method_entry(results, test, row)["per_seed"]
 
 
+def _trials(run, test: str, seed: int) -> list[stats.TrialResult]:
+  return [stats.TrialResult(t["success"], t["steps"], t["collisions"])
+          for t in files.read_json(run_folder.deeprl_test_path(run, test, seed))]
+
+
 def group_runs(runs) -> dict[tuple, dict]:
   """Runs grouped by (row, task, steps): seed -> its figures and curve."""
   groups: dict[tuple, dict] = collections.defaultdict(dict)
@@ -74,6 +81,8 @@ def group_runs(runs) -> dict[tuple, dict]:
       groups[(row, args["task"], args["steps"])][int(seed_text)] = dict(
           main=_per_seed(results, "main", row)[seed_text],
           easy=_per_seed(results, "easy", row)[seed_text],
+          trials={test: _trials(run, test, int(seed_text)) for test in ("main", "easy")},
+          eval_seed=args["eval_seed"], n_bootstrap=args["n_bootstrap"],
           wall_s=training["wall_s"] - training.get("greedy_curve_s", 0.0),
           test_trials=args["test_trials"], greedy_trials=args.get("greedy_trials"),
           easy_distance=args["easy_eval_distance"],
@@ -89,18 +98,25 @@ def _label(key: tuple) -> str:
 
 
 def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
+  """Per group, each test's metrics over its seeds' pooled trials with the
+  cluster bootstrap interval of `mjsoccer.train`'s tables (seeds, then
+  placements within them), and the per-seed shooting rates."""
   rows = []
   for key, seeds in sorted(groups.items()):
     row, task, steps = key
     first = seeds[min(seeds)]
+    if len({(s["eval_seed"], s["test_trials"], s["easy_distance"]) for s in seeds.values()}) > 1:
+      raise ValueError(f"the seeds of {_label(key)} were tested on different trials (their "
+                       "--eval-seed, --test-trials or --easy-eval-distance differ); rerun them "
+                       "with the same test options")
     entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
                  test_trials=first["test_trials"], greedy_trials=first["greedy_trials"],
                  easy_distance=first["easy_distance"],
                  wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()]))
     for test in ("main", "easy"):
-      entry[test] = {metric: stats.seed_interval([s[test][metric] for s in seeds.values()],
-                                                 METRIC_RANGES[metric])
-                     for metric in stats.METRICS}
+      summary = stats.summarise({row: {s: seeds[s]["trials"][test] for s in sorted(seeds)}},
+                                n_bootstrap=first["n_bootstrap"], seed=first["eval_seed"])[row]
+      entry[test] = {metric: summary[metric] for metric in stats.METRICS}
       entry[test]["per_seed_shoot_rate"] = [seeds[s][test][stats.SHOOT_RATE] for s in sorted(seeds)]
     rows.append(entry)
   return rows
@@ -168,9 +184,10 @@ def markdown(rows: list[dict], plotted: list[str], tabular: dict | None) -> str:
            "Each row: one agent, observation, training task and budget (control steps per "
            f"seed), tested deterministically on Table 1's {'/'.join(map(str, trials))} common "
            "trials per seed and start distribution (easy missions within "
-           f"{'/'.join(map(str, distances))} m) in shoot_avoid against the paper's enemy. Mean "
-           "over seeds [Student-t 95 % interval across seeds]; training wall time per seed "
-           "without its greedy-curve tests.", "",
+           f"{'/'.join(map(str, distances))} m) in shoot_avoid against the paper's enemy. "
+           "Metrics over the seeds' pooled trials [95 % cluster bootstrap over seeds, then "
+           "placements, as in mjsoccer.train's tables]; training wall time per seed without "
+           "its greedy-curve tests (mean [Student-t 95 % across seeds]).", "",
            "| agent | task | steps | seeds | random starts: shoot % | easy missions: shoot % "
            "| per seed | steps to shoot | collisions / step | training wall per seed (s) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
