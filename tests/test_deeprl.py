@@ -17,11 +17,12 @@ TINY = dict(steps=2000, seeds=(0,), num_envs=8, checkpoint_steps=1024, test_tria
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo, observation", [("ppo", "features"), ("dqn", "state"),
-                                               ("recurrent_ppo", "features")])
+@pytest.mark.parametrize("algo, observation, task", [
+    ("ppo", "features", "shoot"), ("dqn", "state", "shoot"), ("recurrent_ppo", "features", "shoot"),
+    ("recurrent_ppo", "state", "shoot_avoid")])  # The last: the LSTM's one-hot lookup.
 def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path, algo,
-                                                                       observation):
-  args = DeepArgs(out=str(tmp_path), algo=algo, observation=observation, **TINY)
+                                                                       observation, task):
+  args = DeepArgs(out=str(tmp_path), algo=algo, observation=observation, task=task, **TINY)
   path = deeprl_main.run(args)
   results = json.loads(path.read_text())
   row = f"{algo}_{observation}"
