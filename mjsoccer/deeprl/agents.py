@@ -15,6 +15,8 @@ compared, not tuned to each cell.
   steps, exploration from 1 to 0.05 over the first 30 % of the budget. On
   ``state`` observations the network reads the one-hot state (SB3's
   preprocessing of a `Discrete` observation): the deep counterpart of eq. 4.
+  Its first layer looks the state's column up (`mjsoccer.deeprl.one_hot`,
+  as PPO's do): the same arithmetic, faster.
 
 Pixels use the libraries' CNN policies (Nature CNN), vectors their MLPs.
 """
@@ -70,12 +72,23 @@ def policy(args: DeepArgs):
   return policy_name(args)
 
 
+def _with_lookups(model):
+  """``model``, its MLPs' first layers on a one-hot state looked up
+  (`mjsoccer.deeprl.one_hot`; RecurrentPPO's LSTM does its own)."""
+  from gymnasium import spaces
+  if isinstance(model.observation_space, spaces.Discrete) and not hasattr(model.policy,
+                                                                          "lstm_actor"):
+    from mjsoccer.deeprl import one_hot
+    one_hot.look_up_one_hot_inputs(model.policy, int(model.observation_space.n))
+  return model
+
+
 def make_model(args: DeepArgs, env, seed: int):
   """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv)."""
-  return algorithm_class(args.algo)(policy(args), env, seed=seed, device="cpu", verbose=0,
-                                    **HYPERPARAMETERS[args.algo])
+  return _with_lookups(algorithm_class(args.algo)(
+      policy(args), env, seed=seed, device="cpu", verbose=0, **HYPERPARAMETERS[args.algo]))
 
 
 def load_model(args: DeepArgs, path, env):
   """An agent saved by `model.save`, on ``env``."""
-  return algorithm_class(args.algo).load(path, env=env, device="cpu")
+  return _with_lookups(algorithm_class(args.algo).load(path, env=env, device="cpu"))

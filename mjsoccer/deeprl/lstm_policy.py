@@ -29,6 +29,8 @@ from gymnasium import spaces
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticCnnPolicy
 from sb3_contrib.common.recurrent.policies import RecurrentActorCriticPolicy
 
+from mjsoccer.deeprl import one_hot
+
 
 def process_sequence(features: torch.Tensor, lstm_states: tuple[torch.Tensor, torch.Tensor],
                      episode_starts: torch.Tensor,
@@ -51,14 +53,14 @@ def process_one_hot_sequence(features: torch.Tensor, lstm_states: tuple[torch.Te
   """`process_sequence` of one-hot ``features``: ``lstm``'s input projection
   looked up by index, the recurrence run by ``recurrence`` (an LSTM over
   the projected gates, its input weights the identity) with ``lstm``'s own
-  recurrent weights. Rows that are not one-hot take `process_sequence`."""
+  recurrent weights. Rows that are not one-hot, or need their own gradient,
+  take `process_sequence`."""
   n_seq = lstm_states[0].shape[1]
   starts = episode_starts.reshape((n_seq, -1)).swapaxes(0, 1)
-  if (torch.any(starts[1:] != 0.0) or lstm.num_layers != 1
-      or not torch.equal(features.sum(dim=1), torch.ones_like(features[:, 0]))
-      or not torch.equal(features.amax(dim=1), torch.ones_like(features[:, 0]))):
+  if (torch.any(starts[1:] != 0.0) or lstm.num_layers != 1 or features.requires_grad
+      or not one_hot.is_one_hot(features)):
     return process_sequence(features, lstm_states, episode_starts, lstm)
-  gates = torch.nn.functional.embedding(features.argmax(dim=1), lstm.weight_ih_l0.T)
+  gates = torch.nn.functional.embedding(one_hot.indices(features), lstm.weight_ih_l0.T)
   gates = (gates + lstm.bias_ih_l0).reshape((n_seq, -1, gates.shape[1])).swapaxes(0, 1)
   keep = (1.0 - starts[0]).view(1, n_seq, 1)
   weights = {"weight_ih_l0": torch.eye(gates.shape[2], dtype=gates.dtype),
