@@ -133,3 +133,8 @@ def test_the_comparison_study_tabulates_the_agents_and_plots_their_experience(tm
   with pytest.raises(SystemExit):
     deep_comparison.main(["--deep", str(tmp_path / "train"), "--out", str(tmp_path / "x")])
   assert "no finished deep-RL run in" in capsys.readouterr().err
+  with pytest.raises(SystemExit):  # The same seeds twice: one would hide the other.
+    deep_comparison.main(["--deep", f"{tmp_path / 'ppo'},{tmp_path / 'ppo'}", "--out",
+                          str(tmp_path / "x")])
+  assert "seed 0 of ppo_features (shoot, 2k) is in two runs" in capsys.readouterr().err
+  assert not (tmp_path / "x").exists()

@@ -21,6 +21,7 @@ def _layer_pass(layer_class, inputs):
 
 
 @pytest.mark.parametrize("kind", ["one_hot", "dense", "a_row_of_zeros", "a_row_of_two_ones",
+                                  "a_row_summing_to_one_with_a_negative",
                                   "one_hot_needing_its_gradient"])
 def test_the_lookup_layer_computes_what_the_linear_layer_does(kind):
   generator = torch.Generator().manual_seed(1)
@@ -31,6 +32,8 @@ def test_the_lookup_layer_computes_what_the_linear_layer_does(kind):
     inputs[3] = 0.0
   elif kind == "a_row_of_two_ones":
     inputs[3, :2] = 1.0
+  elif kind == "a_row_summing_to_one_with_a_negative":
+    inputs[3, :3] = torch.tensor([1.0, 1.0, -1.0])
   elif kind == "one_hot_needing_its_gradient":
     inputs.requires_grad_(True)
   assert one_hot.is_one_hot(inputs) == kind.startswith("one_hot")

@@ -63,8 +63,9 @@ def process_one_hot_sequence(features: torch.Tensor, lstm_states: tuple[torch.Te
   gates = torch.nn.functional.embedding(one_hot.indices(features), lstm.weight_ih_l0.T)
   gates = (gates + lstm.bias_ih_l0).reshape((n_seq, -1, gates.shape[1])).swapaxes(0, 1)
   keep = (1.0 - starts[0]).view(1, n_seq, 1)
-  weights = {"weight_ih_l0": torch.eye(gates.shape[2], dtype=gates.dtype),
-             "bias_ih_l0": torch.zeros(gates.shape[2], dtype=gates.dtype),
+  like = dict(dtype=gates.dtype, device=gates.device)
+  weights = {"weight_ih_l0": torch.eye(gates.shape[2], **like),
+             "bias_ih_l0": torch.zeros(gates.shape[2], **like),
              "weight_hh_l0": lstm.weight_hh_l0, "bias_hh_l0": lstm.bias_hh_l0}
   output, states = torch.func.functional_call(
       recurrence, weights, (gates, (keep * lstm_states[0], keep * lstm_states[1])))

@@ -17,7 +17,7 @@ from torch import nn
 
 def is_one_hot(inputs: torch.Tensor) -> bool:
   """Whether every row of a 2-D ``inputs`` has a single 1 and zeros elsewhere."""
-  if inputs.dim() != 2 or inputs.shape[0] == 0:
+  if inputs.dim() != 2 or inputs.shape[0] == 0 or inputs.amin() < 0:
     return False
   ones = torch.ones_like(inputs[:, 0])
   return torch.equal(inputs.amax(dim=1), ones) and torch.equal(inputs.sum(dim=1), ones)
@@ -29,7 +29,8 @@ def indices(inputs: torch.Tensor) -> torch.Tensor:
   on the CPU)."""
   if inputs.shape[1] >= 2**24:
     return inputs.argmax(dim=1)
-  return torch.mv(inputs, torch.arange(inputs.shape[1], dtype=inputs.dtype)).long()
+  columns = torch.arange(inputs.shape[1], dtype=inputs.dtype, device=inputs.device)
+  return torch.mv(inputs, columns).long()
 
 
 class OneHotLinear(nn.Linear):

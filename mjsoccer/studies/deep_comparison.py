@@ -36,8 +36,9 @@ from mjsoccer.training import plots
 from mjsoccer.training import results_json
 
 CURVES = (("greedy_easy_shoot_rate", "easy missions"), ("greedy_shoot_rate", "random starts"))
-METRIC_RANGES = {stats.SHOOT_RATE: (0.0, 100.0), stats.COLLISIONS_PER_STEP: (0.0, None),
-                 stats.STEPS_TO_SHOOT: (0.0, None)}
+TEST_OPTIONS = ("eval_seed", "test_trials", "easy_eval_distance", "time_limit_steps", "design",
+                "hold", "max_hold_steps", "n_bootstrap")
+"""The options that make a run's test trials: a group's seeds must share them."""
 TABULAR_NAME = "tabular Q^g (eq. 4)"
 TASKS = ("shoot", "shoot_avoid")
 BUDGET_LINESTYLES = ("-", "--", ":")  # the budgets of a plot, smallest first
@@ -78,11 +79,15 @@ def group_runs(runs) -> dict[tuple, dict]:
       raise ValueError(f"{run} has no easy-mission test (it ran with --easy-eval-distance "
                        "none): the comparison needs both start distributions")
     for seed_text, training in results["extra"]["training"].items():
-      groups[(row, args["task"], args["steps"])][int(seed_text)] = dict(
+      key = (row, args["task"], args["steps"])
+      if int(seed_text) in groups[key]:
+        raise ValueError(f"seed {seed_text} of {_label(key)} is in two runs (the second: {run}); "
+                         "give each seed's run once")
+      groups[key][int(seed_text)] = dict(
           main=_per_seed(results, "main", row)[seed_text],
           easy=_per_seed(results, "easy", row)[seed_text],
           trials={test: _trials(run, test, int(seed_text)) for test in ("main", "easy")},
-          eval_seed=args["eval_seed"], n_bootstrap=args["n_bootstrap"],
+          test_options={option: args.get(option) for option in TEST_OPTIONS},
           wall_s=training["wall_s"] - training.get("greedy_curve_s", 0.0),
           test_trials=args["test_trials"], greedy_trials=args.get("greedy_trials"),
           easy_distance=args["easy_eval_distance"],
@@ -92,9 +97,13 @@ def group_runs(runs) -> dict[tuple, dict]:
   return dict(groups)
 
 
+def _budget(steps: int) -> str:
+  return f"{steps / 1000:g}k" if steps >= 1000 else str(steps)
+
+
 def _label(key: tuple) -> str:
   row, task, steps = key
-  return f"{row} ({task}, {steps // 1000}k)"
+  return f"{row} ({task}, {_budget(steps)})"
 
 
 def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
@@ -105,17 +114,20 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
   for key, seeds in sorted(groups.items()):
     row, task, steps = key
     first = seeds[min(seeds)]
-    if len({(s["eval_seed"], s["test_trials"], s["easy_distance"]) for s in seeds.values()}) > 1:
+    differ = [option for option in TEST_OPTIONS
+              if len({repr(s["test_options"][option]) for s in seeds.values()}) > 1]
+    if differ:
       raise ValueError(f"the seeds of {_label(key)} were tested on different trials (their "
-                       "--eval-seed, --test-trials or --easy-eval-distance differ); rerun them "
-                       "with the same test options")
+                       f"{', '.join('--' + o.replace('_', '-') for o in differ)} differ); rerun "
+                       "them with the same test options")
     entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
                  test_trials=first["test_trials"], greedy_trials=first["greedy_trials"],
                  easy_distance=first["easy_distance"],
                  wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()]))
     for test in ("main", "easy"):
       summary = stats.summarise({row: {s: seeds[s]["trials"][test] for s in sorted(seeds)}},
-                                n_bootstrap=first["n_bootstrap"], seed=first["eval_seed"])[row]
+                                n_bootstrap=first["test_options"]["n_bootstrap"],
+                                seed=first["test_options"]["eval_seed"])[row]
       entry[test] = {metric: summary[metric] for metric in stats.METRICS}
       entry[test]["per_seed_shoot_rate"] = [seeds[s][test][stats.SHOOT_RATE] for s in sorted(seeds)]
     rows.append(entry)
@@ -154,7 +166,7 @@ def plot(path, groups: dict[tuple, dict], tabular: dict[int, list[dict]] | None,
   dashes = dict(zip(sorted({key[2] for key in keys}), BUDGET_LINESTYLES, strict=False))
   curves, styles = {}, {}
   for key in keys:
-    name = f"{key[0]}, {key[2] // 1000}k"
+    name = f"{key[0]}, {_budget(key[2])}"
     curves[name] = {seed: entry["curve"] for seed, entry in groups[key].items()}
     styles[name] = (colors[key[0]], dashes.get(key[2], "-."))
   if tabular and task == "shoot":
@@ -219,12 +231,12 @@ def main(argv=None) -> int:
   options = parser.parse_args(argv)
   try:
     groups = group_runs(deep_runs(options.deep))
+    rows = summary_rows(groups)
     tabular = tabular_curves(options.tabular) if options.tabular else None
   except (ValueError, FileNotFoundError) as error:
     parser.error(str(error))
   out = pathlib.Path(options.out)
   out.mkdir(parents=True, exist_ok=True)
-  rows = summary_rows(groups)
   plotted = [task for task in TASKS
              if plot(out / f"experience_{task}.png", groups, tabular, task) is not None]
   settings = tabular_settings(options.tabular) if options.tabular else None
