@@ -138,3 +138,23 @@ def test_the_comparison_study_tabulates_the_agents_and_plots_their_experience(tm
                           str(tmp_path / "x")])
   assert "seed 0 of ppo_features (shoot, 2k) is in two runs" in capsys.readouterr().err
   assert not (tmp_path / "x").exists()
+
+
+def test_the_budget_table_puts_budgets_side_by_side_and_names_what_is_missing():
+  from mjsoccer.studies import deep_comparison
+
+  def row(agent, steps, seeds, random, easy):
+    def rate(mean):
+      return {"shoot_rate": {"mean": mean, "ci95": [mean - 1, mean + 1]}}
+    return dict(agent=agent, task="shoot", steps=steps, seeds=list(range(seeds)),
+                main=rate(random), easy=rate(easy))
+
+  lines = deep_comparison.budget_table([row("ppo_features", 300_000, 3, 4.0, 80.0),
+                                        row("ppo_features", 1_500_000, 2, 7.0, 84.0),
+                                        row("dqn_state", 300_000, 3, 2.0, 36.0)], "shoot")
+  assert lines[0] == ("| agent | 300k: random starts | 300k: easy missions | 1.5M: random starts "
+                      "| 1.5M: easy missions |")
+  assert lines[2] == "| `dqn_state` | 2.0 [1.0, 3.0] | 36.0 [35.0, 37.0] | not run | not run |"
+  assert lines[3] == ("| `ppo_features` | 4.0 [3.0, 5.0] | 80.0 [79.0, 81.0] "
+                      "| 7.0 [6.0, 8.0] (2 seeds) | 84.0 [83.0, 85.0] (2 seeds) |")
+  assert deep_comparison.budget_table([], "shoot_avoid") == []

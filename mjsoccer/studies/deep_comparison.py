@@ -98,6 +98,9 @@ def group_runs(runs) -> dict[tuple, dict]:
 
 
 def _budget(steps: int) -> str:
+  """300000 -> '300k', 1500000 -> '1.5M'."""
+  if steps >= 1_000_000:
+    return f"{steps / 1_000_000:g}M"
   return f"{steps / 1000:g}k" if steps >= 1000 else str(steps)
 
 
@@ -188,6 +191,32 @@ def _cell(interval: dict, digits: int = 1) -> str:
   return text if low is None else f"{text} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
+def budget_table(rows: list[dict], task: str) -> list[str]:
+  """Markdown lines: the shooting rates of the agents trained in ``task``, a
+  pair of columns per budget (a cell on fewer seeds than the most says so)."""
+  rows = [row for row in rows if row["task"] == task]
+  if not rows:
+    return []
+  budgets = sorted({row["steps"] for row in rows})
+  most = max(len(row["seeds"]) for row in rows)
+  by_key = {(row["agent"], row["steps"]): row for row in rows}
+  lines = ["| agent | " + " | ".join(f"{_budget(b)}: random starts | {_budget(b)}: easy missions"
+                                      for b in budgets) + " |",
+           "|---|" + "---|---|" * len(budgets)]
+  for agent in sorted({row["agent"] for row in rows}):
+    cells = []
+    for budget in budgets:
+      row = by_key.get((agent, budget))
+      if row is None:
+        cells += ["not run", "not run"]
+        continue
+      fewer = "" if len(row["seeds"]) == most else f" ({len(row['seeds'])} seeds)"
+      cells += [_cell(row["main"][stats.SHOOT_RATE]) + fewer,
+                _cell(row["easy"][stats.SHOOT_RATE]) + fewer]
+    lines.append(f"| `{agent}` | " + " | ".join(cells) + " |")
+  return lines
+
+
 def markdown(rows: list[dict], plotted: list[str], tabular: dict | None) -> str:
   trials = sorted({row["test_trials"] for row in rows})
   distances = sorted({row["easy_distance"] for row in rows})
@@ -199,7 +228,12 @@ def markdown(rows: list[dict], plotted: list[str], tabular: dict | None) -> str:
            f"{'/'.join(map(str, distances))} m) in shoot_avoid against the paper's enemy. "
            "Metrics over the seeds' pooled trials [95 % cluster bootstrap over seeds, then "
            "placements, as in mjsoccer.train's tables]; training wall time per seed without "
-           "its greedy-curve tests (mean [Student-t 95 % across seeds]).", "",
+           "its greedy-curve tests (mean [Student-t 95 % across seeds]).", ""]
+  for task in TASKS:
+    table = budget_table(rows, task)
+    if table:
+      lines += [f"Shooting rate (%) of the agents trained in {task}, by budget:", "", *table, ""]
+  lines += ["Every measure:", "",
            "| agent | task | steps | seeds | random starts: shoot % | easy missions: shoot % "
            "| per seed | steps to shoot | collisions / step | training wall per seed (s) |",
            "|---|---|---|---|---|---|---|---|---|---|"]
