@@ -210,7 +210,8 @@ def budget_table(rows: list[dict], task: str) -> list[str]:
       if row is None:
         cells += ["not run", "not run"]
         continue
-      fewer = "" if len(row["seeds"]) == most else f" ({len(row['seeds'])} seeds)"
+      n_seeds = len(row["seeds"])
+      fewer = "" if n_seeds == most else f" ({n_seeds} seed{'s' * (n_seeds != 1)})"
       cells += [_cell(row["main"][stats.SHOOT_RATE]) + fewer,
                 _cell(row["easy"][stats.SHOOT_RATE]) + fewer]
     lines.append(f"| `{agent}` | " + " | ".join(cells) + " |")
