@@ -126,7 +126,8 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
     entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
                  test_trials=first["test_trials"], greedy_trials=first["greedy_trials"],
                  easy_distance=first["easy_distance"],
-                 wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()]))
+                 wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()],
+                                                      (0.0, None)))
     for test in ("main", "easy"):
       summary = stats.summarise({row: {s: seeds[s]["trials"][test] for s in sorted(seeds)}},
                                 n_bootstrap=first["test_options"]["n_bootstrap"],
