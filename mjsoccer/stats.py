@@ -139,6 +139,11 @@ class _Trials:
   columns: np.ndarray
 
 
+def trial_results(records: Sequence[Mapping[str, Any]]) -> list[TrialResult]:
+  """Trials from their JSON records (``success``, ``steps``, ``collisions``)."""
+  return [TrialResult(r["success"], r["steps"], r["collisions"]) for r in records]
+
+
 def _check_metric(metric: str) -> None:
   check_choice("metric", metric, METRICS)
 

@@ -42,8 +42,7 @@ def test_all(args: DeepArgs, out, seed: int) -> None:
 
 
 def _summary(args: DeepArgs, out, test: str) -> dict:
-  trials = {args.row: {seed: [stats.TrialResult(t["success"], t["steps"], t["collisions"])
-                              for t in files.read_json(test_path(out, test, seed))]
+  trials = {args.row: {seed: stats.trial_results(files.read_json(test_path(out, test, seed)))
                        for seed in args.seeds}}
   return stats.summarise(trials, n_bootstrap=args.n_bootstrap, seed=args.eval_seed)
 

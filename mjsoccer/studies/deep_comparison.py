@@ -33,7 +33,6 @@ from mjsoccer import run_folder
 from mjsoccer import stats
 from mjsoccer.studies import output
 from mjsoccer.training import plots
-from mjsoccer.training import results_json
 
 CURVES = (("greedy_easy_shoot_rate", "easy missions"), ("greedy_shoot_rate", "random starts"))
 TEST_OPTIONS = ("eval_seed", "test_trials", "easy_eval_distance", "time_limit_steps", "design",
@@ -59,13 +58,8 @@ def deep_runs(folders) -> list[pathlib.Path]:
   return found
 
 
-def _per_seed(results: dict, test: str, row: str) -> dict:
-  return results_json.method_entry(results, test, row)["per_seed"]
-
-
 def _trials(run, test: str, seed: int) -> list[stats.TrialResult]:
-  return [stats.TrialResult(t["success"], t["steps"], t["collisions"])
-          for t in files.read_json(run_folder.deeprl_test_path(run, test, seed))]
+  return stats.trial_results(files.read_json(run_folder.deeprl_test_path(run, test, seed)))
 
 
 def group_runs(runs) -> dict[tuple, dict]:
@@ -84,13 +78,10 @@ def group_runs(runs) -> dict[tuple, dict]:
         raise ValueError(f"seed {seed_text} of {_label(key)} is in two runs (the second: {run}); "
                          "give each seed's run once")
       groups[key][int(seed_text)] = dict(
-          main=_per_seed(results, "main", row)[seed_text],
-          easy=_per_seed(results, "easy", row)[seed_text],
           trials={test: _trials(run, test, int(seed_text)) for test in ("main", "easy")},
           test_options={option: args.get(option) for option in TEST_OPTIONS},
           wall_s=training["wall_s"] - training.get("greedy_curve_s", 0.0),
-          test_trials=args["test_trials"], greedy_trials=args.get("greedy_trials"),
-          easy_distance=args["easy_eval_distance"],
+          greedy_trials=args.get("greedy_trials"),
           control_steps=training["control_steps"],
           curve=[dict(step=p["control_steps"], **{k: p[k] for k, _ in CURVES if k in p})
                  for p in training["curve"]])
@@ -117,6 +108,7 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
   for key, seeds in sorted(groups.items()):
     row, task, steps = key
     first = seeds[min(seeds)]
+    options = first["test_options"]
     differ = [option for option in TEST_OPTIONS
               if len({repr(s["test_options"][option]) for s in seeds.values()}) > 1]
     if differ:
@@ -124,16 +116,16 @@ def summary_rows(groups: dict[tuple, dict]) -> list[dict]:
                        f"{', '.join('--' + o.replace('_', '-') for o in differ)} differ); rerun "
                        "them with the same test options")
     entry = dict(agent=row, task=task, steps=steps, seeds=sorted(seeds),
-                 test_trials=first["test_trials"], greedy_trials=first["greedy_trials"],
-                 easy_distance=first["easy_distance"],
+                 test_trials=options["test_trials"], greedy_trials=first["greedy_trials"],
+                 easy_distance=options["easy_eval_distance"],
                  wall_s_per_seed=stats.seed_interval([s["wall_s"] for s in seeds.values()],
                                                       (0.0, None)))
     for test in ("main", "easy"):
       summary = stats.summarise({row: {s: seeds[s]["trials"][test] for s in sorted(seeds)}},
-                                n_bootstrap=first["test_options"]["n_bootstrap"],
-                                seed=first["test_options"]["eval_seed"])[row]
+                                n_bootstrap=options["n_bootstrap"], seed=options["eval_seed"])[row]
       entry[test] = {metric: summary[metric] for metric in stats.METRICS}
-      entry[test]["per_seed_shoot_rate"] = [seeds[s][test][stats.SHOOT_RATE] for s in sorted(seeds)]
+      entry[test]["per_seed_shoot_rate"] = [summary["per_seed"][str(s)][stats.SHOOT_RATE]
+                                            for s in sorted(seeds)]
     rows.append(entry)
   return rows
 

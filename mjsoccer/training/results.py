@@ -48,18 +48,14 @@ def design_text(design: str) -> str:
   return f"state design {design}, {spec.description} (S^g / S^r / S^c: {sizes})"
 
 
-def _as_results(trials: list[dict]) -> list[stats.TrialResult]:
-  return [stats.TrialResult(t["success"], t["steps"], t["collisions"]) for t in trials]
-
-
 def _trials(records: dict) -> dict:
   """`_eval_records` as `stats.TrialResult` lists, for the summaries."""
-  return {method: {seed: _as_results(trials) for seed, trials in by_seed.items()}
+  return {method: {seed: stats.trial_results(trials) for seed, trials in by_seed.items()}
           for method, by_seed in records.items()}
 
 
 def _reference_trials(args: TrainArgs, test: str) -> dict:
-  return {policy: {0: _as_results(files.read_json(run_folder.reference_path(args.out, policy, test)))}
+  return {policy: {0: stats.trial_results(files.read_json(run_folder.reference_path(args.out, policy, test)))}
           for policy in args.reference_rows}
 
 
