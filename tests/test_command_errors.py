@@ -34,6 +34,12 @@ def test_a_refused_seed_count_names_the_value(capsys):
   assert "--seeds '-2': a count of seeds must be at least 1" in capsys.readouterr().err
 
 
+def test_seeds_are_a_count_or_a_comma_list_and_a_trailing_comma_picks_one_seed():
+  assert config.parse_args(["--seeds", "2"]).seeds == (0, 1)
+  assert config.parse_args(["--seeds", "2,"]).seeds == (2,)
+  assert config.parse_args(["--seeds", "0,3"]).seeds == (0, 3)
+
+
 @pytest.mark.slow
 def test_a_bad_mujoco_gl_ends_a_command_with_its_message_alone_and_help_still_works():
   refused = _command(["mjsoccer.train", "--qg-steps", "10"], MUJOCO_GL="nonsense")

@@ -35,7 +35,8 @@ class DeepArgs:
                            "as the tabular methods do")
   steps: int = _arg(_TABULAR.qg_steps, "control steps of experience per seed (the tabular "
                                        "Q^g's budget; 5x is the issue's second budget)")
-  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, comma list")
+  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds: a count N (seeds 0..N-1) or a "
+                                           "comma list (2, is seed 2 alone)")
   test_trials: int = _arg(_TABULAR.eval_trials, "test trials per seed and start distribution")
   eval_seed: int = _arg(_TABULAR.eval_seed, "test trial i is placed by [eval_seed, i], as in "
                                             "mjsoccer.train")

@@ -39,7 +39,7 @@ class TrainArgs:
   out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
                                "folder to resume an interrupted run")
   seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), "training seeds: a count N (seeds 0..N-1) or a "
-                                        "comma list, e.g. 0,1,2")
+                                        "comma list, e.g. 0,1,2 (2, is seed 2 alone)")
   methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
                                   "coordination methods to evaluate, comma list of: "
                                   f"{', '.join(ALL_METHODS)} (default: the paper's)")
@@ -336,10 +336,11 @@ def parse_value(kind, text: str, name: str):
   if origin is tuple:
     item = typing.get_args(kind)[0]
     parts = [p for p in text.split(",") if p.strip()]
-    if name == "seeds" and len(parts) == 1:
-      count = int(parts[0])
+    if name == "seeds" and "," not in text:
+      count = int(text)
       if count < 1:
-        raise ValueError("a count of seeds must be at least 1 (or give a comma list, e.g. 0,3)")
+        raise ValueError("a count of seeds must be at least 1 (or give a comma list, e.g. 0,3, "
+                         "or 2, for seed 2 alone)")
       return tuple(range(count))
     return tuple(item(p.strip()) for p in parts)
   raise TypeError(f"no parser for {name}: {kind}")
