@@ -9,6 +9,7 @@ from mjsoccer.adapters.config import OBSERVATIONS
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory
+from mjsoccer.training.config import SEEDS_FORMAT
 from mjsoccer.training.config import TrainArgs
 
 ALGOS = ("ppo", "recurrent_ppo", "dqn")
@@ -35,8 +36,7 @@ class DeepArgs:
                            "as the tabular methods do")
   steps: int = _arg(_TABULAR.qg_steps, "control steps of experience per seed (the tabular "
                                        "Q^g's budget; 5x is the issue's second budget)")
-  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds: a count N (seeds 0..N-1) or a "
-                                           "comma list (2, is seed 2 alone)")
+  seeds: tuple[int, ...] = _arg((0, 1, 2), f"training seeds: {SEEDS_FORMAT}")
   test_trials: int = _arg(_TABULAR.eval_trials, "test trials per seed and start distribution")
   eval_seed: int = _arg(_TABULAR.eval_seed, "test trial i is placed by [eval_seed, i], as in "
                                             "mjsoccer.train")

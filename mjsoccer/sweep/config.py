@@ -69,8 +69,8 @@ class SweepArgs:
                                   f"{', '.join(coordination.COORDINATIONS)}")
   enemies: tuple[str, ...] = _arg(("paper",), "enemies, comma list of: "
                                               f"{', '.join(train_config.ENEMY_MODES)}")
-  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, one run each: a count N (seeds "
-                                           "0..N-1) or a comma list (2, is seed 2 alone)")
+  seeds: tuple[int, ...] = _arg((0, 1, 2), "training seeds, one run each: "
+                                           f"{train_config.SEEDS_FORMAT}")
   grid: str = _arg("", "run arguments, ';'-separated FIELD=VALUE[,VALUE...] (any argument "
                        "of python -m mjsoccer.train); several values are swept, except "
                        "for list arguments, whose one value is the comma list")

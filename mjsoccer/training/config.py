@@ -31,6 +31,10 @@ REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memory
 _arg = cli.arg
 
 
+# How `parse_value` reads --seeds, for every command's help.
+SEEDS_FORMAT = "a count N (seeds 0..N-1) or a comma list, e.g. 0,1,2 (2, is seed 2 alone)"
+
+
 @dataclasses.dataclass(frozen=True)
 class TrainArgs:
   """Everything a training run depends on."""
@@ -38,8 +42,7 @@ class TrainArgs:
                                 "2 cores) or 'quick' (a smoke run of 2-3 min)")
   out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
                                "folder to resume an interrupted run")
-  seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), "training seeds: a count N (seeds 0..N-1) or a "
-                                        "comma list, e.g. 0,1,2 (2, is seed 2 alone)")
+  seeds: tuple[int, ...] = _arg((0, 1, 2, 3, 4), f"training seeds: {SEEDS_FORMAT}")
   methods: tuple[str, ...] = _arg(coordination.PAPER_METHODS,
                                   "coordination methods to evaluate, comma list of: "
                                   f"{', '.join(ALL_METHODS)} (default: the paper's)")
