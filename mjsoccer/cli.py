@@ -7,7 +7,26 @@ import dataclasses
 
 
 class Parser(argparse.ArgumentParser):
-  """argparse's parser whose error is one line and a hint, not the whole usage."""
+  """argparse's parser whose error is one line and a hint, not the whole usage.
+
+  Once the command line is parsed (``--help`` has been answered), a command
+  that renders (``renders``, the default) refuses a MUJOCO_GL that names no
+  rendering backend, in the same one line; the real robot's and the replay's
+  commands, which never import MuJoCo, pass ``renders=False``.
+  """
+
+  def __init__(self, *args, renders: bool = True, **kwargs):
+    super().__init__(*args, **kwargs)
+    self.renders = renders
+
+  def parse_known_args(self, args=None, namespace=None):
+    parsed = super().parse_known_args(args, namespace)
+    if self.renders:
+      import mjsoccer
+      problem = mjsoccer.mujoco_gl_problem()
+      if problem is not None:
+        self.error(problem)
+    return parsed
 
   def error(self, message: str):
     self.exit(2, f"{self.prog}: error: {message}\n{self.prog} --help lists the options.\n")

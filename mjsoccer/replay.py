@@ -83,7 +83,7 @@ def viewing_instructions(path: pathlib.Path) -> str:
 
 def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
   parser = cli.Parser(
-      prog="python -m mjsoccer.replay",
+      prog="python -m mjsoccer.replay", renders=False,
       description="Open a recorded mjsoccer episode (.rrd) in the Rerun "
                   "viewer.")
   parser.add_argument("file", type=pathlib.Path,

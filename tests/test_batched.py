@@ -11,6 +11,7 @@ import pytest
 
 from mjsoccer import paper
 from mjsoccer import tasks
+from mjsoccer import trial_draws
 from mjsoccer.bench import batched as batched_bench
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import placement
@@ -69,7 +70,7 @@ def test_trajectories_and_events_match_the_single_env():
   steps = 300
   script = _action_script(len(scenes), steps, seed=4,
                           openings=[(action, n) for _, action, n in scenes])
-  sims = BatchedSoccerPhysics("shoot_avoid", len(scenes), enemy_mode="static", seed=0)
+  sims = BatchedSoccerPhysics("shoot_avoid", len(scenes), enemy_mode="static")
   sims.place(np.arange(len(scenes)), _stack([poses for poses, _, _ in scenes]))
   envs = [_single_env("shoot_avoid", poses, enemy_mode="static") for poses, _, _ in scenes]
   running = [True] * len(envs)
@@ -127,12 +128,11 @@ def test_tasks_without_ball_or_enemy_match_the_single_env(task):
 
 @pytest.mark.slow
 def test_paper_enemy_of_a_batch_of_one_matches_the_single_env():
-  """The same draws from the same seed: the chase and the random moves agree."""
+  """The same draws from the same trial key: the chase and the random moves agree."""
   poses = {"robot": (0.0, -0.5, 0.0), "enemy": (0.0, 0.3, -math.pi / 2)}  # In its view.
-  sims = BatchedSoccerPhysics("avoid", 1, enemy_mode="paper", seed=123)
-  sims.place(np.arange(1), _stack([poses]))
   env = _single_env("avoid", poses, enemy_mode="paper")
-  env.task.reseed(123)
+  sims = BatchedSoccerPhysics("avoid", 1, enemy_mode="paper")
+  sims.place(np.arange(1), _stack([poses]), [env.task.trial_key])
   script = _action_script(1, 300, seed=8)
   moved = 0.0
   for t in range(300):
@@ -143,22 +143,6 @@ def test_paper_enemy_of_a_batch_of_one_matches_the_single_env():
     assert bool(ts.observation["collision"]) == events.collision[0]
     moved = max(moved, math.dist(env.physics.pose("enemy")[:2], poses["enemy"][:2]))
   assert moved > 0.2  # The enemy did move.
-
-
-class _Draws:
-  """A stand-in generator that hands out given coins and random actions."""
-
-  def __init__(self, coins, random_actions):
-    self.coins, self.random_actions = list(coins), list(random_actions)
-
-  def random(self, size):
-    drawn, self.coins = self.coins[:size], self.coins[size:]
-    return np.array(drawn)
-
-  def integers(self, high, size):
-    assert high == paper.NUM_ACTIONS
-    drawn, self.random_actions = self.random_actions[:size], self.random_actions[size:]
-    return np.array(drawn)
 
 
 def _random_scenes(rng, count, with_ball=True):
@@ -178,40 +162,73 @@ def _scene(scenes, i):
   return enemy_lib.Scene(enemy=tuple(scenes.enemy[i]), robot=tuple(scenes.robot[i]), ball=ball)
 
 
-def test_batched_paper_enemy_follows_the_scalar_rules_and_documented_draws():
-  """Envs decide every DECISION_STEPS steps since their reset; at each step the
-  deciding envs draw rng.random(k) then rng.integers(9, size=k), in env order."""
+def test_batched_paper_enemy_follows_the_scalar_rules_and_each_trials_own_draws():
+  """Envs decide every DECISION_STEPS steps since their reset; decision k of the
+  trial keyed K flips uniforms(K, k, COIN) and moves integers(K, k, MOVE, 9),
+  as the scalar enemy of the same key does, whatever the other envs do."""
   count, steps = 7, 70
   rng = np.random.default_rng(0)
-  resets = {23: np.array([1, 4]), 40: np.array([2])}
+  keys = np.arange(100, 100 + count)
+  resets = {0: (np.arange(count), keys), 23: (np.array([1, 4]), np.array([7, 8])),
+            40: (np.array([2]), np.array([9]))}
   batch = enemy_lib.BatchedPaperEnemy(count)
-  batch_rng = np.random.default_rng(99)
-  reference_rng = np.random.default_rng(99)
   scalars = [enemy_lib.PaperEnemy() for _ in range(count)]
   last_reset = np.zeros(count, int)
+  decisions = np.zeros(count, int)
+  key_of = np.zeros(count, int)
   current_coin = np.ones(count)
   chased = 0
   for t in range(steps):
     if t in resets:
-      batch.reset(resets[t])
-      last_reset[resets[t]] = t
-      for i in resets[t]:
-        scalars[i].reset(None)
+      ids, new_keys = resets[t]
+      batch.reset(ids, new_keys)
+      last_reset[ids], key_of[ids], decisions[ids] = t, new_keys, 0
+      for i, key in zip(ids, new_keys):
+        scalars[i].reset(int(key))
     deciding = np.flatnonzero((t - last_reset) % enemy_lib.DECISION_STEPS == 0)
-    coins = reference_rng.random(deciding.size)
-    random_actions = reference_rng.integers(paper.NUM_ACTIONS, size=deciding.size)
+    coins = trial_draws.uniforms(key_of[deciding], decisions[deciding], trial_draws.COIN_STREAM)
+    moves = trial_draws.integers(key_of[deciding], decisions[deciding], trial_draws.MOVE_STREAM,
+                                 paper.NUM_ACTIONS)
+    decisions[deciding] += 1
     current_coin[deciding] = coins
     scenes = _random_scenes(rng, count)
-    motors = batch.motors(scenes, batch_rng)
-    for k, i in enumerate(np.flatnonzero(np.isin(np.arange(count), deciding))):
-      draws = _Draws([coins[k]], [random_actions[k]])
-      assert tuple(motors[i]) == scalars[i].motors(_scene(scenes, i), draws), (t, i)
-      assert not draws.coins and not draws.random_actions
-    for i in np.setdiff1d(np.arange(count), deciding):
-      assert tuple(motors[i]) == scalars[i].motors(_scene(scenes, i), _Draws([], [])), (t, i)
+    motors = batch.motors(scenes)
+    sees = batch.sees_robot(scenes)
+    for k, i in enumerate(deciding):
+      if not (coins[k] < enemy_lib.CHASE_PROBABILITY and sees[i]):  # The drawn random move.
+        assert tuple(motors[i]) == tuple(paper.MOTOR_SIGNS[moves[k]]), (t, i)
+    for i in range(count):
+      assert tuple(motors[i]) == scalars[i].motors(_scene(scenes, i)), (t, i)
     chasing = current_coin < enemy_lib.CHASE_PROBABILITY
-    chased += int((chasing & batch.sees_robot(scenes)).sum())
+    chased += int((chasing & sees).sum())
   assert chased > 10  # The scenes exercised the chase.
+
+
+def test_a_trials_enemy_draws_do_not_depend_on_its_slot_or_neighbours():
+  """The same key in slot 0 of a batch of one and in slot 5 of a batch of 9
+  beside other trials: the same motors, step for step."""
+  rng = np.random.default_rng(3)
+  alone, crowd = enemy_lib.BatchedPaperEnemy(1), enemy_lib.BatchedPaperEnemy(9)
+  alone.reset(np.array([0]), np.array([424242]))
+  crowd.reset(np.arange(9), np.array([1, 2, 3, 4, 5, 424242, 6, 7, 8]))
+  for t in range(90):
+    scenes = _random_scenes(rng, 9)
+    if t == 31:  # A neighbour starts a new trial mid-way.
+      crowd.reset(np.array([2]), np.array([99]))
+    one = enemy_lib.Scenes(enemy=scenes.enemy[5:6], robot=scenes.robot[5:6], ball=scenes.ball[5:6])
+    np.testing.assert_array_equal(alone.motors(one)[0], crowd.motors(scenes)[5], err_msg=str(t))
+
+
+def test_trial_draws_are_uniform_and_differ_between_keys_and_streams():
+  keys = np.arange(20000)
+  coins = trial_draws.uniforms(keys, np.zeros_like(keys), trial_draws.COIN_STREAM)
+  assert 0 <= coins.min() and coins.max() < 1
+  assert abs(coins.mean() - 0.5) < 0.01 and abs(np.mean(coins < 0.5) - 0.5) < 0.01
+  moves = trial_draws.integers(keys, np.ones_like(keys), trial_draws.MOVE_STREAM, 9)
+  np.testing.assert_allclose(np.bincount(moves, minlength=9) / keys.size, 1 / 9, atol=0.01)
+  other = trial_draws.uniforms(keys, np.zeros_like(keys), trial_draws.TIE_STREAM)
+  assert abs(np.corrcoef(coins, other)[0, 1]) < 0.03
+  assert np.unique(coins).size == keys.size
 
 
 @pytest.mark.parametrize("mode", ["goalkeeper", "static"])
@@ -222,18 +239,20 @@ def test_batched_goalkeeper_and_static_enemy_match_the_scalar_ones(mode):
   moves = set()
   for _ in range(5):
     scenes = _random_scenes(rng, 50)
-    motors = batch.motors(scenes, rng)
+    motors = batch.motors(scenes)
     for i in range(50):
-      assert tuple(motors[i]) == scalar.motors(_scene(scenes, i), rng)
+      assert tuple(motors[i]) == scalar.motors(_scene(scenes, i))
       moves.add(tuple(motors[i]))
   assert len(moves) >= (5 if mode == "goalkeeper" else 1)
 
 
 def _placed(task="shoot_avoid", num_envs=6, seed=0, **kwargs):
-  sims = BatchedSoccerPhysics(task, num_envs, seed=seed, **kwargs)
+  sims = BatchedSoccerPhysics(task, num_envs, **kwargs)
   kind = sims.kind
+  rng = np.random.default_rng(seed)
   sims.place(np.arange(num_envs), placement.random_placements(
-      np.random.default_rng(seed), num_envs, with_ball=kind.with_ball, with_enemy=kind.with_enemy))
+      rng, num_envs, with_ball=kind.with_ball, with_enemy=kind.with_enemy),
+      rng.integers(2**63, size=num_envs))
   return sims
 
 
@@ -257,7 +276,7 @@ def test_get_state_and_set_state_continue_bit_for_bit():
   buffer.seek(0)
   saved = dict(np.load(buffer))  # No pickling needed.
   continued = _trace(original, script[30:])
-  restored = BatchedSoccerPhysics("shoot_avoid", 6, enemy_mode="paper", seed=77)
+  restored = BatchedSoccerPhysics("shoot_avoid", 6, enemy_mode="paper")
   restored.set_state(saved)
   resumed = _trace(restored, script[30:])
   original.set_state(saved)  # Back in time on a batch that has moved on.
@@ -282,7 +301,8 @@ def test_place_of_a_subset_starts_those_trials_and_leaves_the_others_untouched()
   after = sims.get_state()
   others = [0, 2, 4]
   np.testing.assert_array_equal(after["physics"][others], before["physics"][others])
-  for key in ("enemy/steps_left", "enemy/chasing", "enemy/random_motors"):
+  for key in ("enemy/steps_left", "enemy/chasing", "enemy/random_motors", "enemy/keys",
+              "enemy/decisions"):
     np.testing.assert_array_equal(after[key][others], before[key][others])
   np.testing.assert_array_equal(after["enemy/steps_left"][ids], 0)
   for name, pose in poses.items():
@@ -403,11 +423,14 @@ def test_benchmarks_report_positive_rates():
   assert row["batched_over_bare"] > 0
 
 
-def test_a_diverged_simulation_is_reported_and_can_be_placed_again():
+def test_a_diverged_simulation_is_a_fault_of_its_own_and_can_be_placed_again():
   sims = _placed(num_envs=3)
   sims.batch.bind("qvel")[1, 0] = np.inf
-  with pytest.raises(RuntimeError, match=r"mjWARN_BADQVEL\) in simulations \[1\]; .*place"):
-    sims.step(np.zeros(3, int))
+  events = sims.step(np.zeros(3, int))
+  np.testing.assert_array_equal(events.fault, [False, True, False])
+  assert sims.warnings(1) == ["mjWARN_BADQVEL"] and sims.warnings(0) == []
+  assert not events.goal[1] and not events.collision[1]
+  sims.step(np.zeros(3, int), active=np.array([True, False, True]))  # The others go on.
   with pytest.raises(ValueError, match=r"simulations \[1\] were never placed"):
     sims.step(np.zeros(3, int))
   sims.place([1], placement.random_placements(np.random.default_rng(0), 1, with_ball=True,

@@ -44,7 +44,7 @@ def test_seeds_are_a_count_or_a_comma_list_and_a_trailing_comma_picks_one_seed()
 def test_a_bad_mujoco_gl_ends_a_command_with_its_message_alone_and_help_still_works():
   refused = _command(["mjsoccer.train", "--qg-steps", "10"], MUJOCO_GL="nonsense")
   assert refused.returncode == 2 and "Traceback" not in refused.stderr
-  assert refused.stderr.startswith("mjsoccer: error: MUJOCO_GL='nonsense' is not a rendering")
+  assert refused.stderr.startswith("python -m mjsoccer.train: error: MUJOCO_GL='nonsense' is not a ")
   helped = _command(["mjsoccer.train", "--help"], MUJOCO_GL="nonsense")
   assert helped.returncode == 0 and "--qg-steps" in helped.stdout
   replayed = _command(["mjsoccer.replay", "missing.rrd"], MUJOCO_GL="nonsense")  # Renders nothing.

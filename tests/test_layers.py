@@ -16,8 +16,8 @@ PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "mjsoccer"
 # floor, never one of its own floor or above.
 FLOORS = (
     # Small shared modules: atomic writes, the refusals, the CLI helpers, the
-    # paper's constants, the run folder's paths.
-    ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration"),
+    # paper's constants, the run folder's paths, a trial's own random draws.
+    ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration", "trial_draws"),
     # JSON and npz run files, the statistics, the package's own __init__.
     ("files", "stats", "mjsoccer"),
     ("wall_time",),  # A run folder's wall time over its invocations.

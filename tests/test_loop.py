@@ -315,7 +315,7 @@ def test_the_trials_the_budget_cuts_are_marked_as_cut_when_they_end():
   runner = loop.TrialRunner(
       env, key="g", decide=lambda states, decision, ids: np.full(len(ids), FORWARD),
       next_trial=lambda index: TrialStart(),
-      on_trial_end=lambda index, outcome: marks.append((runner.cut_by_budget, outcome.steps)),
-      max_hold_steps=30, time_limit_steps=1000, rewards=loop.REWARDS["shoot"])
-  runner.run(budget=20)
-  assert marks == [(True, 10), (True, 10)] and not runner.cut_by_budget
+      on_trial_end=lambda index, outcome: marks.append((outcome.cut_by_budget, outcome.steps)),
+      max_hold_steps=30, time_limit_steps=30, rewards=loop.REWARDS["shoot"])
+  runner.run(budget=80)  # Each env's first trial hits its time limit, its second the budget.
+  assert sorted(marks) == [(False, 30), (False, 30), (True, 10), (True, 10)]

@@ -11,8 +11,10 @@ def _run(code, mujoco_gl):
                         env=env, timeout=120)
 
 
-def test_an_unknown_backend_names_mujoco_gl_and_the_choices():
-  result = _run("import mjsoccer.tasks", "bogus")
+def test_an_unknown_backend_names_mujoco_gl_and_the_choices_at_the_first_frame():
+  imported = _run("import mjsoccer, mjsoccer.tasks", "bogus")  # Importing never exits.
+  assert imported.returncode == 0, imported.stderr
+  result = _run("import mjsoccer.tasks; mjsoccer.tasks.load('shoot', seed=0).reset()", "bogus")
   assert result.returncode != 0
   assert "MUJOCO_GL='bogus'" in result.stderr
   assert "egl" in result.stderr and "osmesa" in result.stderr

@@ -399,3 +399,46 @@ def test_a_run_with_a_memory_design_names_its_rows_and_shows_a_table_per_design(
   assert sum("state design clock" in h for h in headings) == 2
   assert "`state@clock` (the orbit policy as a deterministic table on clock's states" in text
   assert "Table 1, ours beside the paper's" in headings[0]
+
+
+FAULT_SLOT, FAULT_TIME = 3, 1.0  # Simulation 3 fails whenever a trial there passes 1 s.
+
+
+def _inject_faults(monkeypatch):
+  """A NaN velocity in one simulation of the batch, a function of its state
+  alone (so an interrupted run meets the same faults when it resumes)."""
+  from mjsoccer.tasks.batched import BatchedSoccerPhysics
+  original = BatchedSoccerPhysics.step
+
+  def step(self, robot_actions, enemy_motors=None, active=None):
+    if self.num_envs > FAULT_SLOT and self.batch.bind("time")[FAULT_SLOT] >= FAULT_TIME:
+      self.batch.bind("qvel")[FAULT_SLOT, 0] = np.nan
+    return original(self, robot_actions, enemy_motors, active)
+
+  monkeypatch.setattr(BatchedSoccerPhysics, "step", step)
+
+
+def test_a_physics_fault_ends_its_trial_alone_and_the_job_resumes_bit_for_bit(tmp_path, monkeypatch):
+  _inject_faults(monkeypatch)
+  budget = dict(sim="batched", num_envs=8, qr_steps=6_000, checkpoint_interval=1_000,
+                greedy_trials=0)
+  whole = _args(tmp_path / "whole", **budget)
+  tables.train_table(whole, "qr", 0)
+  done = json.loads(run_folder.done_path(whole.out, "qr", 0).read_text())
+  assert done["steps"] >= 6_000 and 1 <= done["faults"] < done["trials"]
+
+  cut = _args(tmp_path / "cut", **budget)
+  calls = []
+
+  def interrupt(steps, figures):
+    calls.append(figures)
+    if len(calls) == 3:
+      raise KeyboardInterrupt
+  with pytest.raises(KeyboardInterrupt):
+    tables.train_table(cut, "qr", 0, progress=interrupt)
+  tables.train_table(cut, "qr", 0)
+  np.testing.assert_array_equal(
+      qtable_io.load_qtable(run_folder.qtable_path(cut.out, "qr", 0)).values,
+      qtable_io.load_qtable(run_folder.qtable_path(whole.out, "qr", 0)).values)
+  resumed = json.loads(run_folder.done_path(cut.out, "qr", 0).read_text())
+  assert (resumed["trials"], resumed["faults"]) == (done["trials"], done["faults"])

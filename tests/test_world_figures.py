@@ -139,7 +139,7 @@ def _env_collisions(poses, robot_action, enemy_motors, enemy_velocity, steps):
   _set_enemy_velocity(physics.model.ptr, physics.data.ptr, enemy_velocity)
   single = [bool(env.step(robot_action).observation["collision"])  # Static: motors 0.
             for _ in range(steps)]
-  sims = BatchedSoccerPhysics("shoot_avoid", 2, nthread=1, enemy_mode="static", seed=0)
+  sims = BatchedSoccerPhysics("shoot_avoid", 2, nthread=1, enemy_mode="static")
   sims.place(np.arange(2), {name: np.array([pose, pose]) for name, pose in poses.items()})
   if enemy_velocity:
     qpos, qvel = sims.batch.bind("qpos"), sims.batch.bind("qvel")

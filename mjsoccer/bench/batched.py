@@ -57,11 +57,12 @@ def _place_data(model: mujoco.MjModel, data: mujoco.MjData, poses: dict) -> None
 
 
 def _placed_batch(task: str, num_envs: int, nthread: int, seed: int) -> BatchedSoccerPhysics:
-  sims = BatchedSoccerPhysics(task, num_envs, nthread=nthread, seed=seed)
+  sims = BatchedSoccerPhysics(task, num_envs, nthread=nthread)
   kind = sims.kind
-  poses = placement.random_placements(np.random.default_rng(seed), num_envs,
-                                      with_ball=kind.with_ball, with_enemy=kind.with_enemy)
-  sims.place(np.arange(num_envs), poses)
+  rng = np.random.default_rng(seed)
+  poses = placement.random_placements(rng, num_envs, with_ball=kind.with_ball,
+                                      with_enemy=kind.with_enemy)
+  sims.place(np.arange(num_envs), poses, rng.integers(2**63, size=num_envs))
   return sims
 
 

@@ -162,3 +162,11 @@ def greedy_actions(q_rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
   # A random key per action; the best-scoring tie wins, uniformly among ties.
   keys = np.where(best, rng.random(q_rows.shape), -1.0)
   return keys.argmax(axis=1)
+
+
+def greedy_actions_by(q_rows: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
+  """Eq. 5 for many states at once, each row's tie broken by its own draw in
+  [0, 1): the ``floor(u * ties)``-th of its best actions, in action order."""
+  best = q_rows == q_rows.max(axis=1, keepdims=True)
+  pick = np.floor(np.asarray(uniforms) * best.sum(axis=1)).astype(np.int64)
+  return np.argmax(np.cumsum(best, axis=1) > pick[:, None], axis=1)

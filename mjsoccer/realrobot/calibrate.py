@@ -397,7 +397,7 @@ def write_png(path: str | os.PathLike, image_rgb: np.ndarray) -> None:
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   parser = cli.Parser(
-      prog="python -m mjsoccer.realrobot.calibrate",
+      prog="python -m mjsoccer.realrobot.calibrate", renders=False,
       description="Fit the ball (red), goal (blue) and enemy (yellow) colour "
                   "thresholds to your camera and lighting.")
   parser.add_argument("inputs", nargs="+", metavar="INPUT",

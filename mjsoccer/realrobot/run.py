@@ -442,7 +442,7 @@ class RunArgs:
 
 def parse_args(argv: Sequence[str] | None = None) -> RunArgs:
   parser = cli.Parser(
-      prog="python -m mjsoccer.realrobot.run",
+      prog="python -m mjsoccer.realrobot.run", renders=False,
       description="Drive the robot with a trained policy: camera -> "
                   "perception -> policy -> motors (docs/realrobot.md).")
   hints = typing.get_type_hints(RunArgs)

@@ -1,8 +1,9 @@
 """Greedy tests of one Q-table on common placements, rendered or batched.
 
 Trial i starts from the generator seeded ``[seed, i]`` whatever the
-environment, so two tables (or the two simulators) meet the same placements.
-Ties in eq. 5 are broken by a generator seeded from ``(seed, tie_salt)``.
+environment, so two tables (or the two simulators) meet the same placements
+and enemies. Ties in eq. 5 are broken by trial i's own draws, keyed from
+``[seed, i, tie_salt]`` (`mjsoccer.trial_draws`), whatever slot it runs in.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mjsoccer import trial_draws
 from mjsoccer.learners import exploration
 from mjsoccer.rollout import loop
 from mjsoccer.tasks.vector import TrialStart
@@ -79,14 +81,21 @@ def run_greedy(env: VectorEnv, q: np.ndarray, *, key: str, trials: int, seed: in
                max_hold_steps: int, time_limit_steps: int,
                mission_distance: float | None = None) -> GreedyResult:
   """Runs ``trials`` trials acting greedily on ``q`` (eq. 5) in ``env``."""
-  rng = np.random.default_rng([seed, _TIE_SALT])
+  tie_keys = np.zeros(env.num_envs, np.int64)  # Each slot's trial's tie key ...
+  ties = np.zeros(env.num_envs, np.int64)  # ... and the ties it has broken.
+
+  def on_start(index, trial):
+    tie_keys[index] = trial_draws.draw_key(np.random.default_rng([seed, trial, _TIE_SALT]))
+    ties[index] = 0
 
   def decide(states, decision, ids):
-    return exploration.greedy_actions(q[decision[ids]], rng)
+    draws = trial_draws.uniforms(tie_keys[ids], ties[ids], trial_draws.TIE_STREAM)
+    ties[ids] += 1
+    return exploration.greedy_actions_by(q[decision[ids]], draws)
 
   return GreedyResult(run_common_trials(
       env, key=key, decide=decide, trials=trials, seed=seed, max_hold_steps=max_hold_steps,
-      time_limit_steps=time_limit_steps, mission_distance=mission_distance))
+      time_limit_steps=time_limit_steps, mission_distance=mission_distance, on_start=on_start))
 
 
 def shoot_rates_from_random_starts(q: np.ndarray, *, seed: int, num_envs: int, batched_trials: int,

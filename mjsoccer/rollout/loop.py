@@ -8,9 +8,11 @@ held action. Each control step is one call into the `VectorEnv` for all its
 environments, and the bookkeeping is numpy over them.
 
 A trial ends with a goal (a terminal transition: no bootstrap), at its time
-limit, or when the runner's step budget is spent (both truncations). An
-environment whose trial ended waits for the next iteration, which starts its
-next trial, if `next_trial` gives one.
+limit, or when the runner's step budget is spent (both truncations), or as a
+physics fault: MuJoCo warned in its simulation (`VectorStep.fault`), so the
+step is invalid and its held action is dropped unlearned. An environment
+whose trial ended waits for the next iteration, which starts its next trial,
+if `next_trial` gives one: a fault stays in its trial.
 """
 
 from __future__ import annotations
@@ -51,6 +53,8 @@ class TrialOutcome:
   decisions: int  # Held actions taken.
   collision_onsets: int = 0  # Contacts that began: a contact step after a step without one.
   contact_lengths: tuple[int, ...] = ()  # Control steps of each contact, in order.
+  fault: bool = False  # The physics failed (MuJoCo warned): no goal; its last hold unlearned.
+  cut_by_budget: bool = False  # The runner's step budget ended it: it has no outcome of its own.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -122,7 +126,6 @@ class TrialRunner:
     self.trial_decisions = np.zeros(n, np.int64)
     self.states = {space: np.zeros(n, np.int64) for space in env.observe()}
     self.total_steps = 0
-    self.cut_by_budget = False  # True while the budget's end cuts the running trials.
 
   # --- Checkpoints ------------------------------------------------------------
 
@@ -177,7 +180,10 @@ class TrialRunner:
       for index in ids.tolist():
         self.contact_lengths[index] = []
 
-  def _end_trials(self, ended: np.ndarray, goal: np.ndarray) -> None:
+  def _end_trials(self, ended: np.ndarray, goal: np.ndarray,
+                  fault: np.ndarray | None = None, cut_by_budget: bool = False) -> None:
+    if fault is not None:  # An invalid step teaches nothing: its hold is dropped.
+      self.holds.drop(fault)
     held = self.holds.finish(ended & self.holds.active)
     if self.learner is not None and len(held):
       # A goal ends the trial (no bootstrap); a time limit only truncates it.
@@ -194,7 +200,8 @@ class TrialRunner:
           collisions=int(self.trial_collisions[index]),
           collision_onsets=int(self.trial_onsets[index]),
           decisions=int(self.trial_decisions[index]),
-          contact_lengths=tuple(self.contact_lengths[index])))
+          contact_lengths=tuple(self.contact_lengths[index]),
+          fault=bool(fault is not None and fault[index]), cut_by_budget=cut_by_budget))
     self.running[ended] = False
     self.waiting[ended] = True
 
@@ -211,6 +218,7 @@ class TrialRunner:
       self.holds.start(deciding, decision, self.decide(self.states, decision, ids))
       self.trial_decisions[ids] += 1
     result = self.env.step(self.holds.action, self.running)
+    fault = None if result.fault is None or not result.fault.any() else result.fault & self.running
     goal = result.goal & self.running
     collision = result.collision & self.running
     goal_weight, collision_weight = self.rewards
@@ -235,8 +243,10 @@ class TrialRunner:
     ended = stepped & (goal | (self.trial_steps >= self.time_limit_steps))
     if result.truncated is not None:  # The env's own time limit, if shorter.
       ended |= stepped & result.truncated
+    if fault is not None:
+      ended |= fault
     if ended.any():
-      self._end_trials(ended, goal)
+      self._end_trials(ended, goal, fault)
 
   def run(self, until_steps: int | None = None, budget: int | None = None) -> bool:
     """Steps until `until_steps` total steps (then stops at the next point
@@ -248,9 +258,8 @@ class TrialRunner:
     while True:
       if budget is not None and self.total_steps >= budget:
         if self.running.any():
-          self.cut_by_budget = True  # on_trial_end may tell these from ended trials.
-          self._end_trials(self.running.copy(), np.zeros(self.env.num_envs, bool))
-          self.cut_by_budget = False
+          self._end_trials(self.running.copy(), np.zeros(self.env.num_envs, bool),
+                           cut_by_budget=True)
         self.retired[:] = True
         return True
       if until_steps is not None and self.total_steps >= until_steps and (

@@ -3,10 +3,6 @@
 >>> env = mjsoccer.tasks.load("shoot_avoid", seed=0)
 """
 
-import mjsoccer
-
-mjsoccer.check_mujoco_gl()  # Before mujoco is imported, which fails obscurely.
-
 from mjsoccer.paper import NUM_ACTIONS
 from mjsoccer.paper import action_label
 from mjsoccer.tasks.soccer import CONTROL_TIMESTEP

@@ -6,8 +6,8 @@ motors, enemy rules, goal and collision events, stepped on a thread pool. One
 `step` is one control step (1/30 s) of every simulation in a few calls into
 MuJoCo; nothing in it loops over the simulations in Python.
 
->>> sims = BatchedSoccerPhysics("shoot_avoid", num_envs=128, seed=0)
->>> sims.place(np.arange(128), poses)           # {name: (128, 3) x, y, yaw}
+>>> sims = BatchedSoccerPhysics("shoot_avoid", num_envs=128)
+>>> sims.place(np.arange(128), poses, keys)     # {name: (128, 3) x, y, yaw}, trial keys
 >>> events = sims.step(robot_actions)           # (128,) ints in [0, 9)
 >>> cam_xpos, cam_xmat = sims.camera_poses()    # for perception from poses
 
@@ -16,12 +16,15 @@ Robot-enemy contact is read from the scene's contact sensor
 `SoccerPhysics.step` reads it. Kinematics for perception (`camera_poses`,
 `body_frames`) are computed from the current joint positions; MuJoCo's own
 derived fields lag one substep behind after a step.
+
+A simulation whose physics warns (a NaN control, a full contact buffer, an
+unstable acceleration) is invalid: its step reports a fault (`StepEvents.fault`)
+and it must be placed again before it steps again; the others go on.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import mujoco
 import numpy as np
@@ -35,7 +38,7 @@ from mjsoccer.tasks import soccer
 from mjsoccer.tasks.physics import yaw_from_quat
 
 _FREE_JOINT_QPOS = 7  # x, y, z, then the (w, x, y, z) quaternion.
-_STATE_KEYS = ("task", "enemy_mode", "physics", "placed", "enemy_rng")
+_STATE_KEYS = ("task", "enemy_mode", "physics", "placed")
 _ENEMY_STATE_PREFIX = "enemy/"
 
 
@@ -46,6 +49,9 @@ class StepEvents:
   """(N,) bool: the ball is in the goal after the step (`SoccerPhysics.ball_in_goal`)."""
   collision: np.ndarray
   """(N,) bool: robot and enemy touched at any substep of the step."""
+  fault: np.ndarray
+  """(N,) bool: MuJoCo warned in the simulation during the step; its physics
+  is invalid (no goal nor collision is reported) until it is placed again."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,13 +106,13 @@ def _check_count(name: str, value, minimum: int) -> int:
 class BatchedSoccerPhysics:
   """N simulations of one soccer task's scene (shoot, avoid or shoot_avoid).
 
-  Every simulation must be placed (`place`) before the first `step`. The enemy
-  (where the task has one) follows `enemy_mode`'s behaviour, vectorised, with
-  the batch's own generator seeded by `seed`.
+  Every simulation must be placed (`place`) before it steps. The enemy
+  (where the task has one) follows `enemy_mode`'s behaviour, vectorised; its
+  random draws are each trial's own, from the key it was placed with.
   """
 
   def __init__(self, task: str, num_envs: int, *, nthread: int = 2,
-               enemy_mode: str = "paper", seed=None):
+               enemy_mode: str = "paper"):
     self.kind = _check_task(task)
     self.task = task
     self.num_envs = _check_count("num_envs", num_envs, 1)
@@ -120,7 +126,6 @@ class BatchedSoccerPhysics:
     self._qpos = self._batch.bind("qpos")
     self._ctrl = self._batch.bind("ctrl")
     self._lookup_ids()
-    self._rng = np.random.default_rng(seed)
     self._enemy = (enemy_lib.make_batched_enemy(enemy_mode, self.num_envs)
                    if self.kind.with_enemy else None)
     self._placed = np.zeros(self.num_envs, bool)
@@ -170,14 +175,9 @@ class BatchedSoccerPhysics:
     """The underlying batch, e.g. `batch.get_data(i)` with `model` to render one."""
     return self._batch
 
-  @property
-  def rng(self) -> np.random.Generator:
-    """The batch's generator: the enemy's random draws."""
-    return self._rng
-
   # --- Trials ----------------------------------------------------------------
 
-  def place(self, ids, poses: dict[str, np.ndarray]) -> None:
+  def place(self, ids, poses: dict[str, np.ndarray], keys=None) -> None:
     """Starts new trials in simulations `ids`: every object at rest at its pose.
 
     As `env.reset()` then `SoccerPhysics.set_pose` for each object: the
@@ -185,7 +185,9 @@ class BatchedSoccerPhysics:
     solver warm start), then each object in `poses` ((len(ids), 3) arrays of
     x, y, yaw; every object of the scene) is put at rest on the floor; the
     enemy's behaviour restarts and the kinematics are made current. Other
-    simulations are untouched.
+    simulations are untouched. ``keys`` ((len(ids),) integers, from each
+    trial's generator: `mjsoccer.trial_draws.draw_key`) key the trials'
+    random events; None keys each by its simulation's index.
     """
     ids = np.asarray(ids)
     if ids.ndim != 1 or not np.issubdtype(ids.dtype, np.integer):
@@ -198,8 +200,11 @@ class BatchedSoccerPhysics:
     if set(poses) != set(self.objects):
       raise ValueError(f"poses has {', '.join(sorted(poses)) or 'nothing'}; give a (len(ids), 3) "
                        f"array of (x, y, yaw) for each of: {', '.join(self.objects)}")
+    keys = ids.copy() if keys is None else np.asarray(keys, np.int64)
+    if keys.shape != ids.shape:
+      raise ValueError(f"keys has shape {keys.shape}; give one trial key per id, {ids.shape}")
     order = np.argsort(ids)
-    ids = ids[order]
+    ids, keys = ids[order], keys[order]
     rows = {}
     for name in self.objects:
       pose = np.asarray(poses[name], float)
@@ -227,7 +232,7 @@ class BatchedSoccerPhysics:
     self._batch.forward(ids)
     self._state_changed()
     if self._enemy is not None:
-      self._enemy.reset(ids)
+      self._enemy.reset(ids, keys)
     self._placed[ids] = True
 
   # --- Stepping --------------------------------------------------------------
@@ -261,9 +266,9 @@ class BatchedSoccerPhysics:
     enemy's motors come from its behaviour, or from `enemy_motors` ((N, 2)
     wheel commands in [-1, 1]) where given, which then leaves the behaviour
     untouched. `active` ((N,) booleans, None: all) picks the simulations that
-    advance; the others stay as they are and report no events. The enemy's
-    behaviour still decides for every simulation, so the random draws, and
-    with them the active simulations' futures, do not depend on `active`.
+    advance; the others stay as they are and report no events, and need not
+    be placed. Each trial's random draws are its own, so no simulation's
+    future depends on which others are active.
     """
     robot_actions = self._check_actions(robot_actions)
     ids = None
@@ -273,8 +278,9 @@ class BatchedSoccerPhysics:
         raise ValueError(f"active has shape {active.shape}; use ({self.num_envs},) booleans")
       if not active.all():
         ids = np.flatnonzero(active)
-    if not self._placed.all():
-      unplaced = np.flatnonzero(~self._placed)
+    stepped = np.ones(self.num_envs, bool) if ids is None else active
+    if not self._placed[stepped].all():
+      unplaced = np.flatnonzero(stepped & ~self._placed)
       raise ValueError(f"simulations {unplaced[:5].tolist()}{'...' if unplaced.size > 5 else ''} "
                        "were never placed; call place(ids, poses) first")
     if enemy_motors is not None:
@@ -282,10 +288,10 @@ class BatchedSoccerPhysics:
     self._ctrl[:, self._motor_ids[names.ROBOT]] = (
         paper.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
     if self._enemy is not None and enemy_motors is None:
-      enemy_motors = self._enemy.motors(self.scenes(), self._rng)
-    stepped = np.ones(self.num_envs, bool) if ids is None else active
+      enemy_motors = self._enemy.motors(self.scenes())
     if ids is not None and not ids.size:
-      return StepEvents(goal=self._no_events.copy(), collision=self._no_events.copy())
+      return StepEvents(goal=self._no_events.copy(), collision=self._no_events.copy(),
+                        fault=self._no_events.copy())
     if self._enemy is None:
       self._batch.step(ids, nstep=self.substeps)
       collision = self._no_events.copy()
@@ -300,17 +306,21 @@ class BatchedSoccerPhysics:
       collision = self._no_events.copy()
       collision[stepped] = (found[:, :, self._contact_adr] > 0).any(axis=1)
     self._state_changed()
-    self._check_warnings()
-    return StepEvents(goal=self.ball_in_goal() & stepped, collision=collision)
+    fault = self._faults() & stepped
+    return StepEvents(goal=self.ball_in_goal() & stepped & ~fault,
+                      collision=collision & ~fault, fault=fault)
 
-  def _check_warnings(self) -> None:
-    warned = self._batch.warning[:, :, 1].any(axis=1)
-    if warned.any():
-      bad = np.flatnonzero(warned)
-      self._placed[bad] = False
-      kinds = [mujoco.mjtWarning(k).name for k in np.flatnonzero(self._batch.warning[bad[0], :, 1])]
-      raise RuntimeError(f"MuJoCo warned ({', '.join(kinds)}) in simulations {bad[:5].tolist()}; "
-                         "their physics is invalid: place(ids, poses) them again")
+  def _faults(self) -> np.ndarray:
+    """(N,) bool: the simulations MuJoCo warned in since they were placed,
+    which are then unplaced: invalid until `place` starts them again."""
+    warned = self._batch.warning[:, :, 1].any(axis=1) & self._placed
+    self._placed[warned] = False
+    return warned
+
+  def warnings(self, index: int) -> list[str]:
+    """The names of the MuJoCo warnings simulation ``index`` has had since it
+    was placed (e.g. ``["mjWARN_BADCTRL"]``)."""
+    return [mujoco.mjtWarning(k).name for k in np.flatnonzero(self._batch.warning[index, :, 1])]
 
   def ball_in_goal(self) -> np.ndarray:
     """(N,) bool: the whole ball has crossed the goal line between the posts."""
@@ -383,15 +393,14 @@ class BatchedSoccerPhysics:
 
     The MuJoCo integration state of every simulation (time, positions,
     velocities, controls, solver warm start, ...), which simulations are
-    placed, the enemy's per-simulation state and the generator's state; an
-    `np.savez`-able dict of arrays (no pickling).
+    placed and the enemy's per-simulation state (with its trials' keys and
+    draw counts); an `np.savez`-able dict of arrays (no pickling).
     """
     state = {
         "task": np.array(self.task),
         "enemy_mode": np.array(self.enemy_mode),
         "physics": self._batch.state.copy(),
         "placed": self._placed.copy(),
-        "enemy_rng": np.array(json.dumps(self._rng.bit_generator.state)),
     }
     if self._enemy is not None:
       for key, value in self._enemy.get_state().items():
@@ -413,7 +422,6 @@ class BatchedSoccerPhysics:
                        f"{self._batch.state.shape} (num_envs, MuJoCo state size)")
     self._batch.state[:] = physics
     self._placed[:] = state["placed"]
-    self._rng.bit_generator.state = json.loads(str(state["enemy_rng"]))
     if self._enemy is not None:
       self._enemy.set_state({key[len(_ENEMY_STATE_PREFIX):]: value
                              for key, value in state.items()

@@ -4,9 +4,12 @@
 `mjsoccer.tasks.batched` (the dm_control task's model, substeps and enemy),
 the camera's features projected from the poses (`mjsoccer.tasks.projected`)
 and the same quantisers and lost/occluded memory as the rendered path
-(`mjsoccer.perception`). Nothing is rendered. Trials are placed by
-`mjsoccer.tasks.placement`, from the environment's own generator or, for a
-`TrialStart` with a seed, from that trial's own generator.
+(`mjsoccer.perception`). Nothing is rendered. Each trial draws its placement,
+its initial lost side and the key of its random events during play (the
+enemy's coins and moves, a table player's ties: `mjsoccer.trial_draws`), in
+that order, from one generator: the environment's own or, for a `TrialStart`
+with a seed, that trial's, as the rendered task draws them. A trial with a
+seed then runs the same whatever batch, slot or neighbours it has.
 
 Two enemy modes are tables rather than scripts (self-play,
 `mjsoccer.training.selfplay`); both project the enemy's own camera, which
@@ -25,6 +28,7 @@ import numpy as np
 
 from mjsoccer import paper
 from mjsoccer import perception
+from mjsoccer import trial_draws
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import features as feature_lib
@@ -50,7 +54,7 @@ class BatchedVectorEnv:
   Args:
     task: "shoot", "avoid" or "shoot_avoid".
     num_envs: simulations in the batch.
-    seed: seeds the placements, the enemy and the initial lost sides.
+    seed: seeds the generator of the trials started without a seed of their own.
     nthread: physics threads.
     enemy_mode: as `mjsoccer.tasks.TaskOptions.enemy_mode`, or one of
       `TABLE_ENEMY_MODES` (shoot_avoid only).
@@ -73,12 +77,11 @@ class BatchedVectorEnv:
                camera_fov_deg: float | None = None, with_features: bool = False):
     perception_config = perception.pipeline.for_camera(perception_config, camera_fov_deg)
     self._rng = np.random.default_rng(seed)
-    enemy_seed = self._rng.integers(2**63)
     self.enemy_mode = enemy_mode
     self._player = self._table_player(task, enemy_mode, enemy_table, robot_table, num_envs,
                                       max_hold_steps)
     self.physics = BatchedSoccerPhysics(
-        task, num_envs, nthread=nthread, seed=enemy_seed,
+        task, num_envs, nthread=nthread,
         enemy_mode="static" if self._player is not None else enemy_mode)
     self.task = task
     self.num_envs = int(num_envs)
@@ -115,8 +118,12 @@ class BatchedVectorEnv:
     if np.shape(table) != (state_spaces.N_STATES_C, paper.NUM_ACTIONS):
       raise ValueError(f"{name} has shape {np.shape(table)}, expected "
                        f"({state_spaces.N_STATES_C}, {paper.NUM_ACTIONS}) (S^c)")
-    return opponent.HeldTablePolicy(table, num_envs, max_hold_steps,
-                                    seed=self._rng.integers(2**63))
+    return opponent.HeldTablePolicy(table, num_envs, max_hold_steps)
+
+  def reseed(self, seed) -> None:
+    """Restarts the generator of unseeded trials as a new env of ``seed`` has it
+    (the rest of a trial's draws are its own)."""
+    self._rng = np.random.default_rng(seed)
 
   # --- Trials -------------------------------------------------------------------
 
@@ -124,6 +131,7 @@ class BatchedVectorEnv:
     ids = np.asarray(ids, np.int64)
     poses = {name: np.zeros((ids.size, 3)) for name in self.physics.objects}
     sides = np.zeros(ids.size, np.int64)
+    keys = np.zeros(ids.size, np.int64)
     for row, start in enumerate(starts):
       rng = self._rng if start.seed is None else np.random.default_rng(start.seed)
       if start.poses is not None:
@@ -136,11 +144,12 @@ class BatchedVectorEnv:
       for name, pose in drawn.items():
         poses[name][row] = pose
       sides[row] = rng.integers(2)  # The robot's "lost" memory starts on a random side.
-    self.physics.place(ids, poses)
+      keys[row] = trial_draws.draw_key(rng)
+    self.physics.place(ids, poses, keys)
     self._perception.reset(ids, sides)
     if self._player is not None:
       self._enemy_perception.reset(ids, 1 - sides)
-      self._player.reset(ids)
+      self._player.reset(ids, keys)
     self._perceive(ids)
 
   def _perceive(self, ids: np.ndarray | None = None) -> None:
@@ -209,7 +218,7 @@ class BatchedVectorEnv:
     # A scene that did not move would be perceived the same again (perception
     # is idempotent on one image), so only the running ones are projected.
     self._perceive(None if running.all() else np.flatnonzero(running))
-    return VectorStep(self.observe(), events.goal, events.collision)
+    return VectorStep(self.observe(), events.goal, events.collision, fault=events.fault)
 
   # --- Checkpoints ----------------------------------------------------------------
 

@@ -12,11 +12,13 @@ learner, so it may read them) to wheel commands in [-1, 1]:
   (the paper's future work), going round the ball, never through it.
 
 Each behaviour is written once, vectorised over N scenes (`BatchedPaperEnemy`,
-`BatchedStaticEnemy`, `BatchedGoalkeeper`: per-scene state arrays, one
-generator for the batch). The scalar classes the single environment uses are
-batches of one, so both share every rule and every random draw: a decision
-draws ``rng.random(k)`` (the coins) then ``rng.integers(9, size=k)`` (the
-random moves) for the k scenes deciding at that step, in scene order.
+`BatchedStaticEnemy`, `BatchedGoalkeeper`: per-scene state arrays). The scalar
+classes the single environment uses are batches of one, or (`PaperEnemy`) the
+same rule in plain floats, so both share every rule and every random draw.
+The draws are the trial's own (`mjsoccer.trial_draws`): decision k of the
+trial keyed ``key`` flips coin ``uniforms(key, k, COIN_STREAM)`` and takes the
+random move ``integers(key, k, MOVE_STREAM, 9)``, whatever batch, slot or
+neighbours the trial has.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from mjsoccer import paper
+from mjsoccer import trial_draws
 from mjsoccer.checks import check_choice
 from mjsoccer.tasks import model as names
 
@@ -105,18 +108,20 @@ def steer_towards(angle: np.ndarray, straight_deg: float) -> np.ndarray:
   return np.where((np.abs(angle) <= math.radians(straight_deg))[:, None], _STRAIGHT, arc)
 
 
-def draw_decisions(rng: np.random.Generator, count: int) -> tuple[np.ndarray, np.ndarray]:
-  """The random draws of `count` decisions: coins in [0, 1) and random actions."""
-  return rng.random(count), rng.integers(paper.NUM_ACTIONS, size=count)
+def decision_draws(keys, decisions) -> tuple[np.ndarray, np.ndarray]:
+  """The draws of decision number ``decisions[i]`` of the trials keyed
+  ``keys[i]``: coins in [0, 1) and random actions in [0, 9)."""
+  return (trial_draws.uniforms(keys, decisions, trial_draws.COIN_STREAM),
+          trial_draws.integers(keys, decisions, trial_draws.MOVE_STREAM, paper.NUM_ACTIONS))
 
 
 class BatchedEnemyBehaviour(Protocol):
   """An enemy behaviour for N scenes at once."""
 
-  def reset(self, ids: np.ndarray | None = None) -> None:
-    """Starts new trials in scenes `ids` (None: all)."""
+  def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
+    """Starts new trials in scenes `ids`, keyed `keys` (`mjsoccer.trial_draws`)."""
 
-  def motors(self, scenes: Scenes, rng: np.random.Generator) -> np.ndarray:
+  def motors(self, scenes: Scenes) -> np.ndarray:
     """(N, 2) float (left, right) wheel commands in [-1, 1]; one control step."""
 
   def get_state(self) -> dict[str, np.ndarray]:
@@ -132,7 +137,7 @@ class _Stateless:
   def __init__(self, num_envs: int):
     self.num_envs = num_envs
 
-  def reset(self, ids: np.ndarray | None = None) -> None:
+  def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
     pass
 
   def get_state(self) -> dict[str, np.ndarray]:
@@ -154,19 +159,24 @@ class BatchedPaperEnemy:
     self._steps_left = np.zeros(num_envs, np.int64)
     self._chasing = np.zeros(num_envs, bool)
     self._random_motors = np.zeros((num_envs, 2))
+    self._keys = np.zeros(num_envs, np.int64)  # Each scene's trial key.
+    self._decisions = np.zeros(num_envs, np.int64)  # Decisions its trial has made.
 
-  def reset(self, ids: np.ndarray | None = None) -> None:
-    self._steps_left[slice(None) if ids is None else ids] = 0
+  def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
+    self._steps_left[ids] = 0
+    self._keys[ids] = keys
+    self._decisions[ids] = 0
 
   def sees_robot(self, scenes: Scenes) -> np.ndarray:
     """(N,) bool: the robot's centre is within the enemy's view."""
     angle = bearings(scenes.enemy, scenes.robot[:, :2])
     return np.abs(angle) <= math.radians(ENEMY_VIEW_DEG) / 2
 
-  def motors(self, scenes: Scenes, rng: np.random.Generator) -> np.ndarray:
+  def motors(self, scenes: Scenes) -> np.ndarray:
     deciding = np.flatnonzero(self._steps_left <= 0)
     if deciding.size:
-      coins, random_actions = draw_decisions(rng, deciding.size)
+      coins, random_actions = decision_draws(self._keys[deciding], self._decisions[deciding])
+      self._decisions[deciding] += 1
       self._steps_left[deciding] = self._decision_steps
       self._chasing[deciding] = coins < self._chase_probability
       self._random_motors[deciding] = paper.MOTOR_SIGNS[random_actions]
@@ -178,18 +188,22 @@ class BatchedPaperEnemy:
 
   def get_state(self) -> dict[str, np.ndarray]:
     return dict(steps_left=self._steps_left.copy(), chasing=self._chasing.copy(),
-                random_motors=self._random_motors.copy())
+                random_motors=self._random_motors.copy(), keys=self._keys.copy(),
+                decisions=self._decisions.copy())
 
   def set_state(self, state: dict[str, np.ndarray]) -> None:
-    self._steps_left[:] = state["steps_left"]
-    self._chasing[:] = state["chasing"]
-    self._random_motors[:] = state["random_motors"]
+    for name in ("steps_left", "chasing", "random_motors", "keys", "decisions"):
+      if name not in state:
+        raise ValueError(f"the enemy's state lacks {name!r}: it was saved by an older "
+                         "mjsoccer, whose enemy drew from one stream per batch; start the "
+                         "run afresh in a new folder")
+      getattr(self, "_" + name)[:] = state[name]
 
 
 class BatchedStaticEnemy(_Stateless):
   """`StaticEnemy` for N scenes."""
 
-  def motors(self, scenes: Scenes, rng: np.random.Generator) -> np.ndarray:
+  def motors(self, scenes: Scenes) -> np.ndarray:
     return np.zeros((self.num_envs, 2))
 
 
@@ -259,7 +273,7 @@ def keeper_targets(keeper_xy: np.ndarray, ball_xy: np.ndarray) -> tuple[np.ndarr
 class BatchedGoalkeeper(_Stateless):
   """`Goalkeeper` for N scenes."""
 
-  def motors(self, scenes: Scenes, rng: np.random.Generator) -> np.ndarray:
+  def motors(self, scenes: Scenes) -> np.ndarray:
     keeper = scenes.enemy[:, :2]
     ball = np.zeros_like(keeper) if scenes.ball is None else scenes.ball[:, :2]
     target, goal_side = keeper_targets(keeper, ball)
@@ -306,11 +320,14 @@ def start_poses(mode: str, poses: dict[str, Pose]) -> dict[str, Pose]:
 
 class EnemyBehaviour(Protocol):
 
-  def reset(self, rng: np.random.Generator) -> None:
-    ...
+  def reset(self, key: int) -> None:
+    """Starts a new trial keyed ``key`` (`mjsoccer.trial_draws`)."""
 
-  def motors(self, scene: Scene, rng: np.random.Generator) -> tuple[float, float]:
+  def motors(self, scene: Scene) -> tuple[float, float]:
     """(left, right) wheel commands in [-1, 1]."""
+
+
+_ONE = np.zeros(1, np.int64)
 
 
 class _OneScene:
@@ -319,11 +336,11 @@ class _OneScene:
   def __init__(self, batch: BatchedEnemyBehaviour):
     self._batch = batch
 
-  def reset(self, rng: np.random.Generator) -> None:
-    self._batch.reset()
+  def reset(self, key: int) -> None:
+    self._batch.reset(_ONE, np.array([key], np.int64))
 
-  def motors(self, scene: Scene, rng: np.random.Generator) -> tuple[float, float]:
-    left, right = self._batch.motors(Scenes.of(scene), rng)[0]
+  def motors(self, scene: Scene) -> tuple[float, float]:
+    left, right = self._batch.motors(Scenes.of(scene))[0]
     return float(left), float(right)
 
 
@@ -341,16 +358,21 @@ class PaperEnemy:
     self._steps_left = 0
     self._chasing = False
     self._random_motors = (0.0, 0.0)
+    self._key = 0
+    self._decisions = 0
 
-  def reset(self, rng: np.random.Generator) -> None:
+  def reset(self, key: int) -> None:
     self._steps_left = 0
+    self._key = int(key)
+    self._decisions = 0
 
   def sees_robot(self, scene: Scene) -> bool:
     return abs(_bearing(scene.enemy, scene.robot)) <= math.radians(ENEMY_VIEW_DEG) / 2
 
-  def motors(self, scene: Scene, rng: np.random.Generator) -> tuple[float, float]:
+  def motors(self, scene: Scene) -> tuple[float, float]:
     if self._steps_left <= 0:
-      coins, random_actions = draw_decisions(rng, 1)  # The batch's draws, N = 1.
+      coins, random_actions = decision_draws([self._key], [self._decisions])  # The batch's.
+      self._decisions += 1
       self._steps_left = self._decision_steps
       self._chasing = bool(coins[0] < self._chase_probability)
       self._random_motors = tuple(float(v) for v in paper.MOTOR_SIGNS[random_actions[0]])

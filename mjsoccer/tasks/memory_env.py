@@ -63,7 +63,7 @@ class MemoryVectorEnv:
     self.history.record(ids, result.states["g"][ids], motors[ids],
                         bits[ids] if self.design.action_bit else None)
     return VectorStep(self._extended(result.states), result.goal, result.collision,
-                      result.truncated)
+                      result.truncated, result.fault)
 
   def checkpointable(self, waiting) -> bool:
     return self.env.checkpointable(waiting)

@@ -3,8 +3,8 @@
 Self-play (`mjsoccer.training.selfplay`) lets one side learn while the other
 acts by its current table: the learned enemy on its own camera's S^c while
 the robot learns, the robot's Q^c while the enemy learns. `HeldTablePolicy`
-acts as the robot does at test: greedily (eq. 5, ties broken by its own
-generator), each action held until its state changes or for
+acts as the robot does at test: greedily (eq. 5, ties broken by each trial's
+own draws, `mjsoccer.trial_draws`), each action held until its state changes or for
 ``max_hold_steps`` control steps ([8]).
 """
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjsoccer import trial_draws
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 from mjsoccer.learners import q_learning
@@ -24,22 +25,24 @@ class HeldTablePolicy:
     table: (n_states, 9) action values.
     num_envs: simulations.
     max_hold_steps: cap on a hold.
-    seed: seeds the tie-breaking generator.
   """
 
   def __init__(self, table: np.ndarray, num_envs: int,
-               max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS, seed=None):
+               max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS):
     self.table = q_learning.check_qtable(np.array(table, dtype=np.float64))
     self._holds = holding.HeldActions(num_envs, max_hold_steps)
-    self._rng = np.random.default_rng(seed)
+    self._keys = np.zeros(num_envs, np.int64)  # Each simulation's trial key ...
+    self._ties = np.zeros(num_envs, np.int64)  # ... and the ties it has broken.
 
   @property
   def n_states(self) -> int:
     return self.table.shape[0]
 
-  def reset(self, ids: np.ndarray) -> None:
-    """New trials in ``ids``: nothing is held there."""
+  def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
+    """New trials in ``ids``, keyed ``keys``: nothing is held there."""
     self._holds.drop(np.isin(np.arange(self._holds.num_envs), ids))
+    self._keys[ids] = keys
+    self._ties[ids] = 0
 
   def act(self, states: np.ndarray, running: np.ndarray) -> np.ndarray:
     """The held or newly chosen action of every simulation (0 where not running)."""
@@ -49,15 +52,19 @@ class HeldTablePolicy:
     self._holds.drop(deciding)
     ids = np.flatnonzero(deciding)
     if ids.size:
+      draws = trial_draws.uniforms(self._keys[ids], self._ties[ids], trial_draws.TIE_STREAM)
+      self._ties[ids] += 1
       self._holds.start(deciding, states,
-                        exploration.greedy_actions(self.table[states[ids]], self._rng))
+                        exploration.greedy_actions_by(self.table[states[ids]], draws))
     self._holds.tick(np.zeros(self._holds.num_envs))
     return np.where(running, self._holds.action, 0)
 
   def get_state(self) -> tuple[dict[str, np.ndarray], dict]:
-    """(arrays, JSON-able values) of its holds and generator."""
-    return self._holds.arrays(), {"rng": self._rng.bit_generator.state}
+    """(arrays, JSON-able values) of its holds and its trials' draws."""
+    return self._holds.arrays() | {"trial_keys": self._keys.copy(),
+                                   "trial_ties": self._ties.copy()}, {}
 
   def set_state(self, arrays, values: dict) -> None:
     self._holds.restore(arrays)
-    self._rng.bit_generator.state = values["rng"]
+    self._keys[:] = arrays["trial_keys"]
+    self._ties[:] = arrays["trial_ties"]

@@ -44,6 +44,7 @@ from dm_env import specs
 
 from mjsoccer import paper
 from mjsoccer import perception
+from mjsoccer import trial_draws
 from mjsoccer.checks import check_choice
 from mjsoccer.perception import projection
 from mjsoccer.perception import states
@@ -156,6 +157,8 @@ class SoccerTask(base.Task):
     self._pose_ids = None
     self.initial_side = states.SIDE_LEFT
     """The side unseen objects were lost to at this episode's start."""
+    self.trial_key = 0
+    """The key of this episode's random events (`mjsoccer.trial_draws`)."""
     self._enemy = enemy_lib.make_enemy(options.enemy_mode)
     self.mission_distance = options.mission_distance
     self.next_placement: dict[str, tuple[float, float, float]] | None = None
@@ -174,7 +177,8 @@ class SoccerTask(base.Task):
 
   @property
   def rng(self) -> np.random.Generator:
-    """The task's own generator: placements, the enemy, the initial lost side."""
+    """The task's own generator: each trial's placement, initial lost side and
+    the key of its random events (`mjsoccer.trial_draws`), in that order."""
     return self._rng
 
   def reseed(self, seed) -> None:
@@ -195,10 +199,12 @@ class SoccerTask(base.Task):
     for name in (names.ROBOT, names.ENEMY):
       if name in physics.objects:
         physics.set_motors(name, 0, 0)
-    self._enemy.reset(self._rng)
     # The robot has seen nothing yet; its "lost" memory starts on a random side.
     initial_side = int(self._rng.integers(2))
     self.initial_side = initial_side
+    # The trial's random events, keyed as the batched simulator keys them.
+    self.trial_key = trial_draws.draw_key(self._rng)
+    self._enemy.reset(self.trial_key)
     if self._projected:
       self._perceive.reset(initial_sides=initial_side)
       if self._projector is None:
@@ -229,7 +235,7 @@ class SoccerTask(base.Task):
       scene = enemy_lib.Scene(
           enemy=physics.pose(names.ENEMY), robot=physics.pose(names.ROBOT),
           ball=physics.pose(names.BALL) if self._kind.with_ball else None)
-      physics.set_motors(names.ENEMY, *self._enemy.motors(scene, self._rng))
+      physics.set_motors(names.ENEMY, *self._enemy.motors(scene))
 
   def after_step(self, physics: SoccerPhysics):
     self._steps += 1

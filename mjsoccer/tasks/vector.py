@@ -52,6 +52,9 @@ class VectorStep:
   """Whether robot and enemy touched at any substep of this step."""
   truncated: np.ndarray | None = None
   """Whether an environment's own time limit ended its trial (None: never)."""
+  fault: np.ndarray | None = None
+  """Whether an environment's physics failed at this step (MuJoCo warned): its
+  trial ends as a fault, and it must start a new one (None: never)."""
 
 
 class VectorEnv(Protocol):
@@ -63,6 +66,9 @@ class VectorEnv(Protocol):
 
   def observe(self) -> dict[str, np.ndarray]:
     """The current quantised states of every environment."""
+
+  def reseed(self, seed) -> None:
+    """Restarts the generators behind the environments as new ones of ``seed``."""
 
   def step(self, actions: np.ndarray, running: np.ndarray) -> VectorStep:
     """One control step with one action per environment; environments not
@@ -110,6 +116,11 @@ class DmControlVectorEnv:
     self.observations[index] = observation
     for space, value in _states_of(observation).items():
       self._states[space][index] = value
+
+  def reseed(self, seed) -> None:
+    """Environment i's task generator restarts from ``[seed, i]``."""
+    for index, env in enumerate(self.envs):
+      env.task.reseed([seed, index])
 
   def start_trials(self, ids, starts) -> None:
     for index, start in zip(np.asarray(ids).tolist(), starts):

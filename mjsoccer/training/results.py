@@ -265,6 +265,39 @@ def training_cost(args: TrainArgs) -> dict:
   return cost
 
 
+def physics_faults(args: TrainArgs, records: dict) -> dict:
+  """Trials that ended as physics faults (MuJoCo warned in their simulation):
+  ``{"training": {table/seed: count}, "tests": {test: {method/seed: count}}}``,
+  nonzero counts only."""
+  tables = sorted({decisions.with_design(name, decisions.split_job(method)[1])
+                   for method in args.all_methods
+                   for name in coordination.get_coordination(decisions.split_job(method)[0]).cost_tables})
+  training = {}
+  for name in tables:
+    for seed in args.seeds:
+      count = files.read_json(run_folder.done_path(args.out, name, seed)).get("faults", 0)
+      if count:
+        training[f"{name}/{seed}"] = count
+  tests = {test: {f"{method}/{seed}": count for method, by_seed in by_method.items()
+                  for seed, trials in by_seed.items()
+                  if (count := sum(bool(t.get("fault")) for t in trials))}
+           for test, by_method in records.items()}
+  return dict(training=training, tests={t: c for t, c in tests.items() if c})
+
+
+def _faults_note(faults: dict) -> list[str]:
+  rule = ("a trial whose physics failed (MuJoCo warned in its simulation) ended there, "
+          "taught nothing, and its simulation was placed anew; a failed test trial counts "
+          "as no goal")
+  if not faults["training"] and not faults["tests"]:
+    return [f"Physics faults: none ({rule})."]
+  parts = [f"training {', '.join(f'{k}: {v}' for k, v in faults['training'].items())}"
+           ] if faults["training"] else []
+  parts += [f"test {test} {', '.join(f'{k}: {v}' for k, v in counts.items())}"
+            for test, counts in faults["tests"].items()]
+  return [f"Physics faults ({rule}): {'; '.join(parts)}."]
+
+
 def write_report(args: TrainArgs, wall: dict, echo) -> dict:
   """results.json, results.md and the plots of a finished run (``wall``: its
   wall_time.json as of now, every invocation listed)."""
@@ -301,11 +334,12 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
     written.append("selfplay_curves.png")
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
+  faults = physics_faults(args, records)
   extra = dict(wall_time_s=wall["total_s"], wall_time=wall, training_cost=training_cost(args),
                comparisons=main.comparisons, plots=written,
                design_comparisons={d: {t: design_tables[(t, d)].comparisons for t in records}
                                    for d in args.memory_designs} or None,
-               transfer_gap=gap, collision_measures=collisions,
+               transfer_gap=gap, collision_measures=collisions, physics_faults=faults,
                references={t: table.references for t, table in tables.items()},
                tables={t: dict(distribution=table.distribution, summary=table.summary,
                                comparisons=table.comparisons)
@@ -319,7 +353,7 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
                           wall_time_s=wall["total_s"], invocations=len(wall["invocations"]),
                           notes=_notes(args) + _transfer_note(gap)
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
-                          + _collision_note(collisions["main"]),
+                          + _collision_note(collisions["main"]) + _faults_note(faults),
                           distribution=first.distribution, references=first.references,
                           extra_tables=shown[1:], recordings=recordings)
   return main.summary

@@ -71,13 +71,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     meta = files.read_json(phase / "checkpoint.json")
     q = None if with_modules else np.array(saved["q"])
     trials, curves = meta["trials"], meta["curves"]
+    faults = meta.get("faults", 0)
     bins_state = meta.get("curve_bins")  # None in a checkpoint of an older version.
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
     q = None if with_modules else _initial_table(args, name, seed)
-    trials = 0
+    trials = faults = 0
     curves, bins_state = [], None
     with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
@@ -95,10 +96,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     return vector.TrialStart(seed=None, mission_distance=distance)
 
   def on_trial_end(index, outcome):
-    nonlocal trials
+    nonlocal trials, faults
     trials += 1
+    if outcome.fault:  # The physics failed: the trial says nothing of the robot.
+      faults += 1
+      bins.abandon(index)
+      return
     curriculum.record(index, outcome.success, args)
-    if runner.cut_by_budget:
+    if outcome.cut_by_budget:
       bins.abandon(index)  # Cut by the budget's end: no outcome of its own.
     else:
       bins.end(index, outcome)
@@ -133,13 +138,13 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                             final=done)
     next_curve = (steps // interval + 1) * interval
     if progress is not None:
-      progress(min(steps, budget), _live_figures(curves, curriculum))
+      progress(min(steps, budget), _live_figures(curves, curriculum, faults))
     if steps >= next_checkpoint and not done:
       env_arrays, env_values = env.get_state()
       files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
-          steps=steps, trials=trials, curves=curves, curve_bins=bins.state(),
+          steps=steps, trials=trials, faults=faults, curves=curves, curve_bins=bins.state(),
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=getattr(learner, "decisions_since_planning", 0),
@@ -158,7 +163,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                                      final_mission_distance=curriculum.distance))
   files.write_json_atomic(run_folder.curve_path(args.out, name, seed), curves)
   files.write_json_atomic(done_path(args.out, name, seed), dict(
-      steps=runner.total_steps, trials=trials, wall_s=time.monotonic() - started))
+      steps=runner.total_steps, trials=trials, faults=faults, wall_s=time.monotonic() - started))
   env.close()
 
 
@@ -224,8 +229,8 @@ def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.n
   return point
 
 
-def _live_figures(curves, curriculum) -> dict:
-  figures = {}
+def _live_figures(curves, curriculum, faults: int = 0) -> dict:
+  figures = {"faults": faults} if faults else {}
   behaviour = [p for p in curves if "shoot_rate" in p]
   tests = [p for p in curves if "greedy_shoot_rate" in p]
   if behaviour:
