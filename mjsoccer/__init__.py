@@ -6,36 +6,13 @@ multiple behaviors acquired by a vision-based reinforcement learning" (IROS
 goal, learns separately to avoid a moving enemy, and coordinates the two.
 """
 
-import os as _os
+from mjsoccer import gl_backend as _gl_backend  # First: MUJOCO_GL before mujoco loads.
 
 __version__ = "0.1.0"
 
-MUJOCO_GL_BACKENDS = ("egl", "osmesa", "glfw", "glx")
-
-# Off-screen rendering without a display. Set before mujoco is first imported;
-# a user's own MUJOCO_GL (glfw, osmesa) wins. A value that names no backend is
-# kept aside (`mujoco_gl_problem`) rather than left for `import mujoco` to
-# refuse with a traceback: every command's parser (`mjsoccer.cli.Parser`) and
-# the first rendered frame refuse it with one line that names the fix.
-_USER_MUJOCO_GL = _os.environ.get("MUJOCO_GL", "").strip()
-if _USER_MUJOCO_GL.lower() not in MUJOCO_GL_BACKENDS:
-  _os.environ["MUJOCO_GL"] = "egl"
-
-
-def mujoco_gl_problem() -> str | None:
-  """Why the MUJOCO_GL this process was started with cannot be used, or None."""
-  if not _USER_MUJOCO_GL or _USER_MUJOCO_GL.lower() in MUJOCO_GL_BACKENDS:
-    return None
-  return (f"MUJOCO_GL={_USER_MUJOCO_GL!r} is not a rendering backend mjsoccer can use; set "
-          "MUJOCO_GL to one of: egl (headless, GPU or Mesa), osmesa (software), "
-          "glfw or glx (a display)")
-
-
-def check_mujoco_gl() -> None:
-  """Raises a clear error if MUJOCO_GL names no rendering backend."""
-  problem = mujoco_gl_problem()
-  if problem is not None:
-    raise RuntimeError(problem)
+MUJOCO_GL_BACKENDS = _gl_backend.BACKENDS
+mujoco_gl_problem = _gl_backend.problem
+check_mujoco_gl = _gl_backend.check
 
 
 def _register_gymnasium_ids() -> None:

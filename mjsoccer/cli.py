@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 
+from mjsoccer import gl_backend
+
 
 class Parser(argparse.ArgumentParser):
   """argparse's parser whose error is one line and a hint, not the whole usage.
@@ -21,11 +23,8 @@ class Parser(argparse.ArgumentParser):
 
   def parse_known_args(self, args=None, namespace=None):
     parsed = super().parse_known_args(args, namespace)
-    if self.renders:
-      import mjsoccer
-      problem = mjsoccer.mujoco_gl_problem()
-      if problem is not None:
-        self.error(problem)
+    if self.renders and gl_backend.problem() is not None:
+      self.error(gl_backend.problem())
     return parsed
 
   def error(self, message: str):

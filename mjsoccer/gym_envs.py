@@ -6,6 +6,15 @@ for the quantised states and events); the action is ``Discrete(9)``. A trial
 that ends on a goal is ``terminated``; one that reaches the time limit is
 ``truncated``. ``info`` carries the ground-truth poses, for analysis only.
 
+``reset(seed=s)`` restarts every generator behind the env (the task's: the
+placements, the initial lost side and the trial's random events), so that a
+second ``reset(seed=s)`` repeats the first run exactly, as a fresh env does;
+``reset()`` without a seed goes on with the stream. ``options`` may set
+``mission_distance`` (m, or None) for the trials from then on. A `step` before
+the first `reset`, or after an episode has ended, raises
+``gymnasium.error.ResetNeeded`` (dm_control would start the next trial
+unseen, with no reward).
+
 ``import mjsoccer`` registers the environments (`mjsoccer.gym_registration`)::
 
   import gymnasium as gym, mjsoccer
@@ -34,6 +43,15 @@ def _space(spec) -> spaces.Space:
   return spaces.Box(-np.inf, np.inf, spec.shape, spec.dtype)
 
 
+def check_can_step(needs_reset: bool) -> None:
+  """Refuses a `step` of a single env before its first `reset` or after its
+  episode ended (`SoccerGymEnv`, `mjsoccer.adapters.gym_vector.SoccerEnv`)."""
+  if needs_reset:
+    raise gym.error.ResetNeeded(
+        "Cannot call env.step() before env.reset(), nor after an episode has ended "
+        "(terminated or truncated): call env.reset() to start the next one")
+
+
 class SoccerGymEnv(gym.Env):
   """A soccer task behind the Gymnasium API."""
 
@@ -46,6 +64,7 @@ class SoccerGymEnv(gym.Env):
     self._task_name = task
     self._options = options
     self._env = tasks.load(task, seed=None, **options)
+    self._needs_reset = True
     self.observation_space = spaces.Dict(
         {key: _space(spec) for key, spec in self._env.observation_spec().items()})
     self.action_space = spaces.Discrete(self._env.action_spec().num_values)
@@ -69,18 +88,29 @@ class SoccerGymEnv(gym.Env):
 
   def reset(self, *, seed: int | None = None, options: dict | None = None):
     super().reset(seed=seed)
-    if seed is not None:
-      self._env.close()
+    if options:
+      unknown = sorted(set(options) - {"mission_distance"})
+      if unknown:
+        raise ValueError(f"unknown reset options {unknown}; the one option is mission_distance")
+      given = self._options | {"mission_distance": options["mission_distance"]}
+      tasks.TaskOptions(**given)  # Refuses a bad distance, naming it.
+      self._options = given
+      self._env.task.mission_distance = options["mission_distance"]
+    if seed is not None:  # A new env of this seed: every generator behind it restarts.
+      self.close()
       self._env = tasks.load(self._task_name, seed=seed, **self._options)
     timestep = self._env.reset()
+    self._needs_reset = False
     return self._convert(timestep.observation), self._info()
 
   def step(self, action):
+    check_can_step(self._needs_reset)
     if not self.action_space.contains(action):
       raise ValueError(f"action {action!r} is invalid; use an integer in [0, 9)")
     timestep = self._env.step(np.int32(action))
     terminated = timestep.last() and timestep.discount == 0.0
     truncated = timestep.last() and not terminated
+    self._needs_reset = timestep.last()
     return (self._convert(timestep.observation), float(timestep.reward), bool(terminated),
             bool(truncated), self._info())
 

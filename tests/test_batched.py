@@ -219,6 +219,25 @@ def test_a_trials_enemy_draws_do_not_depend_on_its_slot_or_neighbours():
     np.testing.assert_array_equal(alone.motors(one)[0], crowd.motors(scenes)[5], err_msg=str(t))
 
 
+def test_a_paused_scenes_enemy_stands_still_with_it():
+  """Scene 1 paused for 20 steps mid-trial, then resumed: its enemy's motors
+  are those of a scene never paused (decision clock and draws included)."""
+  rng = np.random.default_rng(4)
+  steady, paused = enemy_lib.BatchedPaperEnemy(2), enemy_lib.BatchedPaperEnemy(2)
+  for enemy in (steady, paused):
+    enemy.reset(np.arange(2), np.array([11, 12]))
+  seen = [_random_scenes(rng, 2) for _ in range(60)]
+  expected = [steady.motors(scenes)[1] for scenes in seen]
+  resumed = []
+  for t in range(80):
+    active = np.array([True, not 20 <= t < 40])
+    scenes = seen[len(resumed)] if active[1] else _random_scenes(rng, 2)
+    motors = paused.motors(scenes, active)
+    if active[1]:
+      resumed.append(motors[1])
+  np.testing.assert_array_equal(resumed, expected)
+
+
 def test_trial_draws_are_uniform_and_differ_between_keys_and_streams():
   keys = np.arange(20000)
   coins = trial_draws.uniforms(keys, np.zeros_like(keys), trial_draws.COIN_STREAM)

@@ -8,6 +8,7 @@ import torch
 
 from mjsoccer.deeprl import __main__ as deeprl_main
 from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.training import results_json
@@ -35,8 +36,9 @@ def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path,
 
 
 @pytest.mark.slow
-def test_a_resumed_run_reaches_the_same_agent(tmp_path):
-  args = DeepArgs(algo="ppo", observation="features", **TINY)
+@pytest.mark.parametrize("task", ["shoot", "shoot_avoid"])  # shoot_avoid: the enemy's draws too.
+def test_a_resumed_run_reaches_the_same_agent(tmp_path, task):
+  args = DeepArgs(algo="ppo", observation="features", task=task, **TINY)
   learn.train_seed(args, tmp_path / "whole", 0)
   learn.train_seed(args, tmp_path / "resumed", 0, max_chunks=1)  # Interrupted after one.
   assert not (learn.seed_dir(tmp_path / "resumed", 0) / "done.json").exists()
@@ -44,6 +46,9 @@ def test_a_resumed_run_reaches_the_same_agent(tmp_path):
   whole, resumed = (agents.load_model(args, learn.model_path(tmp_path / name, 0), None)
                     .policy.state_dict() for name in ("whole", "resumed"))
   assert all(torch.equal(whole[key], resumed[key]) for key in whole)
+  curves = [json.loads((learn.seed_dir(tmp_path / name, 0) / "progress.json").read_text())["curve"]
+            for name in ("whole", "resumed")]
+  assert len(curves[0]) == 2 and curves[0] == curves[1]  # The same trials, goals and tests.
 
 
 @pytest.mark.slow
@@ -53,9 +58,19 @@ def test_the_greedy_curve_tests_each_checkpoint_without_changing_the_training(tm
   learn.train_seed(with_curve, tmp_path / "curve", 0)
   learn.train_seed(without, tmp_path / "plain", 0)
   curve = json.loads((learn.seed_dir(tmp_path / "curve", 0) / "progress.json").read_text())["curve"]
-  assert len(curve) >= 2 and all(0 <= point["greedy_shoot_rate"] <= 100
-                                 and 0 <= point["greedy_easy_shoot_rate"] <= 100
-                                 for point in curve)
+  assert len(curve) >= 2
+  # The last point is the saved agent's test: a fresh test of it gives the same rates.
+  final = agents.load_model(with_curve, learn.model_path(tmp_path / "curve", 0), None)
+  retest = evaluate.GreedyCurve(with_curve, 0)
+  assert retest.point(final) == {key: curve[-1][key] for key in ("greedy_shoot_rate",
+                                                                 "greedy_easy_shoot_rate")}
+  with torch.no_grad():  # An agent that always drives straight ahead (action 8)...
+    last = final.q_net.q_net[-1]
+    last.weight.zero_()
+    last.bias.copy_(torch.eye(9)[8])
+  # ... scores the 3 easy missions (the ball near the goal, the robot behind it), not the others.
+  assert retest.point(final) == {"greedy_shoot_rate": 0.0, "greedy_easy_shoot_rate": 100.0}
+  retest.close()
   plain = json.loads((learn.seed_dir(tmp_path / "plain", 0) / "progress.json").read_text())
   assert all("greedy_shoot_rate" not in point for point in plain["curve"])
   models = (agents.load_model(with_curve, learn.model_path(tmp_path / name, 0), None)

@@ -15,6 +15,7 @@ PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "mjsoccer"
 # From the bottom. A room may import its own modules and any room of a lower
 # floor, never one of its own floor or above.
 FLOORS = (
+    ("gl_backend",),  # MUJOCO_GL, settled before anything imports MuJoCo.
     # Small shared modules: atomic writes, the refusals, the CLI helpers, the
     # paper's constants, the run folder's paths, a trial's own random draws.
     ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration", "trial_draws"),

@@ -10,19 +10,22 @@ control step or, with ``hold``, each held until the quantised state changes
 (or the cap) as the tabular methods hold them. Rewards are the paper's
 (section 5: 3 for a goal, -1 for each step in contact with the enemy in
 shoot_avoid). An episode is one trial: it terminates with a goal and is
-truncated at ``time_limit_steps``.
+truncated at ``time_limit_steps``, or where its physics faulted (MuJoCo
+warned: ``infos["fault"]``; the simulation is placed anew for its next trial).
 
 Autoreset is Gymnasium's same-step mode (``metadata["autoreset_mode"]``): an
 ended sub-environment starts its next trial within the same `step`, which
 returns the new trial's first observation, and ``infos["final_obs"]`` and
 ``infos["final_info"]`` hold the ended one's (masked by ``"_final_obs"``).
-``final_info`` carries ``goal``, ``trial_steps`` and ``collisions`` of the
-trial. Every step's ``infos`` also has ``goal``, ``collision`` and
-``control_steps`` (the control steps a held action lasted).
+``final_info`` carries ``goal``, ``trial_steps``, ``collisions`` and ``fault``
+of the trial. Every step's ``infos`` also has ``goal``, ``collision``,
+``fault`` and ``control_steps`` (the control steps a held action lasted).
 
 Trials are placed from seeds: after ``reset(seed=s)`` sub-environment i's
-k-th trial is placed by ``[s, i, k]``, so a seeded run repeats exactly; with
-no seed, from a fresh seed. Where each trial starts is ``mission_distance``'s
+k-th trial is placed by ``[s, i, k]``, and every generator behind the
+simulations restarts as a new env of seed ``s`` has it, so that a second
+``reset(seed=s)`` repeats the first run exactly, as a fresh env does; with no
+seed, from a fresh seed. Where each trial starts is ``mission_distance``'s
 (random starts, or easy missions at that distance), or a ``starts`` object's:
 ``starts.start(i)`` gives the mission distance (or None) of sub-environment
 i's next trial and ``starts.record(i, goal)`` hears how it ended; ``starts.abandon()``
@@ -44,6 +47,7 @@ from gymnasium.vector.utils import batch_space
 from mjsoccer import paper
 from mjsoccer.adapters.config import REWARDS
 from mjsoccer.adapters.config import AdapterConfig
+from mjsoccer.gym_envs import check_can_step
 from mjsoccer.learners import holding
 from mjsoccer.perception import features as feature_lib
 from mjsoccer.perception import memory
@@ -82,7 +86,7 @@ def single_observation_space(config: AdapterConfig) -> spaces.Space:
   return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
 
 
-FINAL_INFO = ("goal", "trial_steps", "collisions")
+FINAL_INFO = ("goal", "trial_steps", "collisions", "fault")
 """What ``infos["final_info"]`` holds of an ended trial."""
 _ENEMY_COLUMNS = [i for i, name in enumerate(feature_lib.VECTOR_FIELDS) if name.startswith("enemy_")]
 
@@ -117,6 +121,9 @@ class SoccerVectorEnv(VectorEnv):
       raise ValueError(f"unknown reset options {sorted(set(options) - {'mission_distance'})}; "
                        "the one option is mission_distance")
     if options and "mission_distance" in options:
+      if self.starts is not None:
+        raise ValueError("reset option mission_distance: this env's starts object places its "
+                         "trials; make the env without starts to set the distance")
       self.config = dataclasses.replace(self.config,
                                         mission_distance=options["mission_distance"])
     if seed is None:
@@ -124,6 +131,8 @@ class SoccerVectorEnv(VectorEnv):
     self._seed = int(seed)
     if self._env is None:
       self._env = make_inner_env(self.config, [self._seed, 0])
+    else:  # As if newly made with this seed: a second reset(seed=s) repeats the first.
+      self._env.reseed([self._seed, 0])
     self._episodes[:] = 0
     if self.starts is not None:
       self.starts.abandon()  # The trials that were running end unrecorded.
@@ -138,10 +147,10 @@ class SoccerVectorEnv(VectorEnv):
     if actions.shape != (self.num_envs,) or actions.min() < 0 or actions.max() >= paper.NUM_ACTIONS:
       raise ValueError(f"actions must be {self.num_envs} integers in 0..{paper.NUM_ACTIONS - 1}, "
                        f"got {np.asarray(actions).tolist()[:8]}...")
-    rewards, goal, collision, taken = self._advance(actions)
+    rewards, goal, collision, fault, taken = self._advance(actions)
     terminated = goal
-    truncated = ~goal & (self._steps >= self.config.time_limit_steps)
-    infos: dict = {"goal": goal, "collision": collision, "control_steps": taken}
+    truncated = ~goal & ((self._steps >= self.config.time_limit_steps) | fault)
+    infos: dict = {"goal": goal, "collision": collision, "fault": fault, "control_steps": taken}
     ended = np.flatnonzero(terminated | truncated)
     if ended.size:
       final_obs = self._observations()
@@ -149,7 +158,8 @@ class SoccerVectorEnv(VectorEnv):
         infos = self._add_info(infos, {
             "final_obs": final_obs[index],
             "final_info": {"goal": bool(goal[index]), "trial_steps": int(self._steps[index]),
-                           "collisions": int(self._collisions[index])}}, index)
+                           "collisions": int(self._collisions[index]),
+                           "fault": bool(fault[index])}}, index)
       if self.starts is not None:
         for index in ended.tolist():
           self.starts.record(index, bool(goal[index]))
@@ -176,12 +186,16 @@ class SoccerVectorEnv(VectorEnv):
     """One control step, or with ``hold`` as many as each action lasts: the
     trial loop's hold rule (`holding.HeldActions`: until the state changes
     or the cap), or to the trial's end. Returns each action's summed rewards,
-    whether it scored or touched the enemy, and its control steps."""
+    whether it scored, touched the enemy or faulted, and its control steps."""
     n = self.num_envs
-    holds = holding.HeldActions(n, self.config.max_hold_steps if self.config.hold else 1)
+    # A held action's reward is the plain sum of its control steps' (the agent's
+    # library discounts per decision), whatever the tabular runs' default is.
+    holds = holding.HeldActions(n, self.config.max_hold_steps if self.config.hold else 1,
+                                discounting=holding.DISCOUNTING_DECISION)
     holds.start(np.ones(n, bool), self._env.observe()[self.config.key], actions)
     goal = np.zeros(n, bool)
     collision = np.zeros(n, bool)
+    fault = np.zeros(n, bool)
     while holds.active.any():
       running = holds.active.copy()
       result = self._env.step(holds.action, running)
@@ -189,11 +203,13 @@ class SoccerVectorEnv(VectorEnv):
       holds.tick(self._weights[0] * hit_goal + self._weights[1] * hit)
       goal |= hit_goal
       collision |= hit
+      if result.fault is not None:
+        fault |= result.fault & running
       self._collisions += hit
       self._steps += running
-      holds.drop(running & (goal | (self._steps >= self.config.time_limit_steps)
+      holds.drop(running & (goal | fault | (self._steps >= self.config.time_limit_steps)
                             | holds.needs_decision(result.states[self.config.key])))
-    return holds.hold_return.astype(np.float32), goal, collision, holds.steps.copy()
+    return holds.hold_return.astype(np.float32), goal, collision, fault, holds.steps.copy()
 
   def _observations(self) -> np.ndarray:
     return observe(self.config, self._env)
@@ -223,7 +239,10 @@ class SoccerEnv(gymnasium.Env):
   autoreset: an ended trial's last observation is returned, then `reset`
   starts the next), for tools that take a single env, such as the checkers of
   Gymnasium and Stable-Baselines3 (``gymnasium.utils.env_checker.check_env``,
-  ``stable_baselines3.common.env_checker.check_env``)."""
+  ``stable_baselines3.common.env_checker.check_env``). A `step` before the
+  first `reset`, or after a trial has ended, raises
+  ``gymnasium.error.ResetNeeded``, as Gymnasium's ``OrderEnforcing`` does
+  before a first reset: it would otherwise act in the next trial unseen."""
 
   metadata = {"render_modes": []}
 
@@ -231,19 +250,23 @@ class SoccerEnv(gymnasium.Env):
     self._vector = SoccerVectorEnv(task, 1, **options)
     self.observation_space = self._vector.single_observation_space
     self.action_space = self._vector.single_action_space
+    self._needs_reset = True
 
   def reset(self, *, seed: int | None = None, options: dict | None = None):
     super().reset(seed=seed)
     if seed is None:
       seed = int(self.np_random.integers(2**31))
     observations, _ = self._vector.reset(seed=seed, options=options)
+    self._needs_reset = False
     return observations[0], {}
 
   def step(self, action):
+    check_can_step(self._needs_reset)
     observations, rewards, terminated, truncated, infos = self._vector.step([int(action)])
     info = {"goal": bool(infos["goal"][0]), "collision": bool(infos["collision"][0]),
             "control_steps": int(infos["control_steps"][0])}
     if terminated[0] or truncated[0]:
+      self._needs_reset = True
       return infos["final_obs"][0], float(rewards[0]), bool(terminated[0]), bool(truncated[0]), info
     return observations[0], float(rewards[0]), False, False, info
 

@@ -288,7 +288,7 @@ class BatchedSoccerPhysics:
     self._ctrl[:, self._motor_ids[names.ROBOT]] = (
         paper.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
     if self._enemy is not None and enemy_motors is None:
-      enemy_motors = self._enemy.motors(self.scenes())
+      enemy_motors = self._enemy.motors(self.scenes(), None if ids is None else active)
     if ids is not None and not ids.size:
       return StepEvents(goal=self._no_events.copy(), collision=self._no_events.copy(),
                         fault=self._no_events.copy())

@@ -121,8 +121,10 @@ class BatchedEnemyBehaviour(Protocol):
   def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
     """Starts new trials in scenes `ids`, keyed `keys` (`mjsoccer.trial_draws`)."""
 
-  def motors(self, scenes: Scenes) -> np.ndarray:
-    """(N, 2) float (left, right) wheel commands in [-1, 1]; one control step."""
+  def motors(self, scenes: Scenes, active: np.ndarray | None = None) -> np.ndarray:
+    """(N, 2) float (left, right) wheel commands in [-1, 1]; one control step
+    of the ``active`` scenes ((N,) bool, None: all): the others' behaviour
+    stands still, as their physics does."""
 
   def get_state(self) -> dict[str, np.ndarray]:
     """Copies of the per-scene state arrays."""
@@ -172,15 +174,16 @@ class BatchedPaperEnemy:
     angle = bearings(scenes.enemy, scenes.robot[:, :2])
     return np.abs(angle) <= math.radians(ENEMY_VIEW_DEG) / 2
 
-  def motors(self, scenes: Scenes) -> np.ndarray:
-    deciding = np.flatnonzero(self._steps_left <= 0)
+  def motors(self, scenes: Scenes, active: np.ndarray | None = None) -> np.ndarray:
+    stepping = np.ones(self.num_envs, bool) if active is None else active
+    deciding = np.flatnonzero((self._steps_left <= 0) & stepping)
     if deciding.size:
       coins, random_actions = decision_draws(self._keys[deciding], self._decisions[deciding])
       self._decisions[deciding] += 1
       self._steps_left[deciding] = self._decision_steps
       self._chasing[deciding] = coins < self._chase_probability
       self._random_motors[deciding] = paper.MOTOR_SIGNS[random_actions]
-    self._steps_left -= 1
+    self._steps_left -= stepping
     angle = bearings(scenes.enemy, scenes.robot[:, :2])
     chase = self._chasing & (np.abs(angle) <= math.radians(ENEMY_VIEW_DEG) / 2)
     return np.where(chase[:, None], steer_towards(angle, CHASE_STRAIGHT_DEG),
@@ -203,7 +206,7 @@ class BatchedPaperEnemy:
 class BatchedStaticEnemy(_Stateless):
   """`StaticEnemy` for N scenes."""
 
-  def motors(self, scenes: Scenes) -> np.ndarray:
+  def motors(self, scenes: Scenes, active: np.ndarray | None = None) -> np.ndarray:
     return np.zeros((self.num_envs, 2))
 
 
@@ -273,7 +276,7 @@ def keeper_targets(keeper_xy: np.ndarray, ball_xy: np.ndarray) -> tuple[np.ndarr
 class BatchedGoalkeeper(_Stateless):
   """`Goalkeeper` for N scenes."""
 
-  def motors(self, scenes: Scenes) -> np.ndarray:
+  def motors(self, scenes: Scenes, active: np.ndarray | None = None) -> np.ndarray:
     keeper = scenes.enemy[:, :2]
     ball = np.zeros_like(keeper) if scenes.ball is None else scenes.ball[:, :2]
     target, goal_side = keeper_targets(keeper, ball)

@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 from dm_control.mujoco import engine
 
-import mjsoccer
+from mjsoccer import gl_backend
 from mjsoccer.tasks import model as names
 
 HORIZONTAL_FOV_DEG = 30.0  # The robot camera's visual angle (section 7.1).
@@ -166,7 +166,7 @@ class SoccerPhysics(engine.Physics):
     if renderer is None or (renderer.width, renderer.height) != (width, height):
       if renderer is not None:
         renderer.close()
-      mjsoccer.check_mujoco_gl()  # A MUJOCO_GL of no backend: refused before any frame.
+      gl_backend.check()  # A MUJOCO_GL of no backend: refused before any frame.
       try:
         renderer = mujoco.Renderer(self.model.ptr, height, width)
       except Exception as error:  # OpenGL context creation failed.
