@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 
 from mjsoccer import gl_backend
 
@@ -53,8 +54,12 @@ def from_json(cls, values: dict):
 
 
 def help_text(field: dataclasses.Field, shown_default) -> str:
-  """A field's help with its default, escaped for argparse's % formatting."""
-  return f"{field.metadata['help']} (default: {shown_default})".replace("%", "%%")
+  """A field's help with its default (unless it states its own), escaped for
+  argparse's % formatting."""
+  text = field.metadata["help"]
+  if "(default" not in text:
+    text = f"{text} (default: {shown_default})"
+  return text.replace("%", "%%")
 
 
 def parse_scalar_args(cls, prog: str, description: str, argv=None):
@@ -94,23 +99,58 @@ def parse_preset_args(cls, presets: dict, parse_value, *, prog: str, description
     try:
       values[name] = parse_value(hints[name], text, name)
     except ValueError as error:
-      parser.error(f"--{name.replace('_', '-')} {text!r}: {error}")
+      parser.error(f"--{name.replace('_', '-')} {text!r}: {_plain_words(str(error))}")
   try:
     return cls(preset=preset, **values) if presets is not None else cls(**values)
   except ValueError as error:
-    parser.error(str(error))
+    parser.error(_as_flags(str(error), cls))
 
 
-def run_resumable(prog: str, job, resume_note: str = "") -> int:
-  """Runs ``job()`` for a command whose work resumes from its --out folder; its
-  exit status: 0, 130 when interrupted (saying how to resume), 2 on bad input
-  (ValueError, RuntimeError: the message names the problem and the fix)."""
+_PYTHON_WORDS = ((re.compile(r"invalid literal for int\(\) with base 10: ('.*')"),
+                  r"\1 is not a whole number"),
+                 (re.compile(r"could not convert string to float: ('.*')"), r"\1 is not a number"))
+
+
+def _plain_words(message: str) -> str:
+  """Python's conversion errors in a user's words."""
+  for pattern, words in _PYTHON_WORDS:
+    message = pattern.sub(words, message)
+  return message
+
+
+def _as_flags(message: str, cls) -> str:
+  """A config's refusal (``field=value ...``) as the command line's words
+  (``--field value ...``): the flag the user typed, a tuple as its comma list."""
+  import ast
+  for field in dataclasses.fields(cls):
+    def flag(match, field=field):
+      value = match.group(1)
+      try:
+        parsed = ast.literal_eval(value)
+      except (ValueError, SyntaxError):
+        parsed = value
+      if isinstance(parsed, tuple):
+        value = ",".join(map(str, parsed))
+      elif isinstance(parsed, str):
+        value = parsed
+      return f"--{field.name.replace('_', '-')} {value}"
+    message = re.sub(rf"\b{field.name}=(\([^)]*\)|'[^']*'|\S+?)(?=[:;, ]|$)", flag, message)
+  return message
+
+
+def run_resumable(prog: str, job, resume_note: str = "", out=None) -> int:
+  """Runs ``job()`` for a command whose work resumes from its folder ``out``;
+  its exit status: 0, 130 when interrupted (saying how to resume, and where),
+  2 on bad input (ValueError, RuntimeError: the message names the problem and
+  the fix)."""
   import sys
   try:
     job()
   except KeyboardInterrupt:
-    print(f"{prog}: interrupted; rerun the same command with the same --out to resume"
-          f"{resume_note}", file=sys.stderr)
+    where = f" in {out}" if out is not None else ""
+    print(f"{prog}: interrupted; rerun the same command to resume{where} (or pass "
+          f"--out {out if out is not None else '<the same folder>'}){resume_note}",
+          file=sys.stderr)
     return 130
   except (ValueError, RuntimeError) as error:
     print(f"{prog}: error: {error}", file=sys.stderr)

@@ -8,8 +8,10 @@ new one, never half of one.
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import io
 import json
+import os
 import pathlib
 
 import numpy as np
@@ -28,23 +30,35 @@ def read_json(path):
     return json.load(file)
 
 
-def check_resumable(path, current: dict, may_differ, what: str) -> None:
+def check_resumable(path, current: dict, may_differ, what: str,
+                    defaults: dict | None = None) -> None:
   """Refuses to resume a folder whose saved arguments (``path``) differ from
   ``current`` outside ``may_differ``; saves ``current`` in a new folder.
 
   ``what`` names the folder's content in the error ("a run", "a sweep").
+  ``defaults`` (the arguments' defaults, as JSON) stand in for the fields a
+  folder written before they existed lacks: it ran with their default.
   """
   path = pathlib.Path(path)
   if not path.exists():
     write_json_atomic(path, current)
     return
   saved = read_json(path)
+  saved = {k: v for k, v in (defaults or {}).items() if k in current} | saved
   differing = sorted(k for k in set(saved) | set(current)
                      if k not in may_differ and saved.get(k) != current.get(k))
   if differing:
     details = ", ".join(f"{k}: {saved.get(k)!r} -> {current.get(k)!r}" for k in differing)
     raise ValueError(f"{path.parent} holds {what} with other arguments ({details}); rerun "
                      "with the same arguments to resume it, or choose another --out")
+
+
+def arguments_digest(values: dict, may_differ) -> str:
+  """8 hex digits naming ``values`` (a command's arguments as JSON) apart from
+  the fields in ``may_differ``: the same arguments give the same default
+  folder, so the same command finds its run again."""
+  kept = {k: v for k, v in values.items() if k not in may_differ}
+  return hashlib.sha256(json.dumps(kept, sort_keys=True).encode("utf-8")).hexdigest()[:8]
 
 
 def write_npz_atomic(path, **arrays) -> pathlib.Path:
@@ -63,6 +77,20 @@ def _plain(value):
   raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
+def check_folder(folder) -> None:
+  """Refuses, naming the fix, a run folder that is a file or lies under one."""
+  folder = pathlib.Path(folder)
+  for path in (folder, *folder.parents):
+    if path.exists() and not path.is_dir():
+      where = "is a file" if path == folder else f"lies under {str(path)!r}, which is a file"
+      raise ValueError(f"--out {str(folder)!r} {where}; choose a folder (new or a run's own)")
+    if path.is_dir():
+      if not os.access(path, os.W_OK):
+        raise ValueError(f"--out {str(folder)!r}: cannot write in {str(path)!r}; choose "
+                         "a folder you may write to")
+      return
+
+
 class RunLock:
   """An exclusive lock on a run folder, released even if the process is killed."""
 
@@ -71,6 +99,7 @@ class RunLock:
     self._file = None
 
   def __enter__(self):
+    check_folder(self._path.parent)
     self._path.parent.mkdir(parents=True, exist_ok=True)
     self._file = open(self._path, "a+")
     try:

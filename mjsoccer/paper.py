@@ -1,6 +1,6 @@
 """The paper's constants, in one home at the bottom of the house: the robot's
-nine actions (section 5.1), the rewards (sections 5.1 and 5.2) and the control
-period.
+nine actions (section 5.1), the rewards and discounts (sections 5.1 and 5.2)
+and the control period.
 
 The nine actions are a command for each of two motors:
 
@@ -29,6 +29,8 @@ import numpy as np
 CONTROL_TIMESTEP = 1 / 30  # s: the paper's video rate; one action per frame.
 REWARD_GOAL = 3.0  # Section 5.1: the ball entered the goal.
 REWARD_COLLISION = -1.0  # Section 5.2: the robot touched the enemy.
+GOAL_DIRECTED_GAMMA = 0.8  # gamma^g, section 5.1: "slightly less than 1".
+REFLEXIVE_GAMMA = 0.1  # gamma^r, section 5.2: small, so avoiding is reactive.
 
 MOTOR_COMMANDS = ("backward", "stop", "forward")
 COMMAND_SIGNS = (-1, 0, 1)

@@ -15,8 +15,8 @@ from mjsoccer.training import pipeline
 
 
 def main(argv=None) -> int:
-  args = config.parse_args(argv)
-  return cli.run_resumable("mjsoccer", lambda: pipeline.run(args))
+  args = pipeline.with_default_out(config.parse_args(argv))
+  return cli.run_resumable("mjsoccer", lambda: pipeline.run(args), out=args.out)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from mjsoccer.baselines import evaluate
 from mjsoccer.baselines import ground_truth
 from mjsoccer.baselines import state_policy
 from mjsoccer.perception import states
+from mjsoccer.stats import wilson_interval
 
 
 def _g(ball, goal) -> int:
@@ -124,13 +125,15 @@ def test_orbit_policy_backs_off_turns_away_from_the_goal_passes_and_looks_back()
 @pytest.mark.slow
 def test_evaluate_command_prints_the_rate_and_its_interval():
   command = [sys.executable, "-m", "mjsoccer.baselines.evaluate", "--policy", "state",
-             "--trials", "2", "--time-limit-steps", "30"]
+             "--trials", "2", "--mission-distance", "0.3", "--time-limit-steps", "150"]
   done = subprocess.run(command, capture_output=True, text=True, timeout=120, check=True)
   result = json.loads(done.stdout)
-  assert result["args"]["trials"] == 2
-  low, high = result["interval_95"]
-  assert 0.0 <= low <= result["shoot_rate"] <= high <= 1.0
-  assert result["successes"] in (0, 1, 2)
+  assert result["args"]["trials"] == 2 and result["args"]["mission_distance"] == 0.3
+  # The seeded missions: the orbit policy scores one of the two, in 108 steps.
+  assert (result["successes"], result["mean_steps_to_shoot"]) == (1, 108.0)
+  interval = wilson_interval(1, 2)
+  assert result["shoot_rate"] == 0.5
+  assert result["interval_95"] == [interval.low, interval.high]
 
 
 def test_evaluate_rejects_an_unknown_policy():

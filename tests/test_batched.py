@@ -360,9 +360,16 @@ def test_stepping_a_subset_freezes_the_others_and_keeps_the_active_futures():
 
 def test_the_batch_keeps_the_tasks_timestep_and_substeps():
   sims = BatchedSoccerPhysics("shoot_avoid", 2)
-  assert sims.substeps == soccer.PHYSICS_SUBSTEPS == 5
+  assert sims.substeps == 5
   assert sims.model.opt.timestep == pytest.approx(1 / 150, rel=1e-12)
   assert sims.model.opt.timestep * sims.substeps == pytest.approx(soccer.CONTROL_TIMESTEP)
+  # The dm_control task steps as many of the same physics steps a control step.
+  env = soccer.load("shoot_avoid", seed=0, state_source="projected")
+  env.reset()
+  start = env.physics.data.time
+  env.step(4)
+  assert env.physics.model.opt.timestep == sims.model.opt.timestep
+  assert env.physics.data.time - start == pytest.approx(sims.substeps * sims.model.opt.timestep)
 
 
 @pytest.mark.parametrize("make,message", [

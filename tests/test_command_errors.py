@@ -3,6 +3,7 @@
 import ast
 import os
 import pathlib
+import re
 import subprocess
 import sys
 
@@ -23,9 +24,31 @@ def test_an_argument_error_is_one_line_and_a_hint_not_the_usage(capsys):
     config.parse_args(["--qg-steps", "many"])
   err = capsys.readouterr().err
   assert exit_.value.code == 2 and "usage:" not in err
-  assert err.splitlines() == ["python -m mjsoccer.train: error: --qg-steps 'many': invalid literal "
-                              "for int() with base 10: 'many'",
+  assert err.splitlines() == ["python -m mjsoccer.train: error: --qg-steps 'many': 'many' is not "
+                              "a whole number",
                               "python -m mjsoccer.train --help lists the options."]
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["--workers", "0"], "error: --workers 0 must be a positive integer"),
+    (["--states", "nope"], "error: --states nope: give distinct state designs from: paper, "),
+    (["--seeds", "abc"], "error: --seeds 'abc': 'abc' is not a whole number"),
+    (["--mission-start", "far"], "error: --mission-start 'far': 'far' is not a number"),
+])
+def test_a_refused_value_is_named_by_its_flag_in_plain_words(capsys, argv, says):
+  with pytest.raises(SystemExit):
+    config.parse_args(argv)
+  err = capsys.readouterr().err
+  assert says in err and "int()" not in err and "=" not in err.splitlines()[0].split(":")[1]
+
+
+def test_help_lists_only_the_designs_a_run_accepts_and_states_each_default_once(capsys):
+  with pytest.raises(SystemExit):
+    config.parse_args(["--help"])
+  text = " ".join(capsys.readouterr().out.split())
+  assert "clocks, turn (the paper's" in text and ", bit" not in text
+  assert not re.search(r"\(default[^)]*\) \(default:", text) and "%%" not in text
+  assert "(default: the paper's)" in text  # --methods states its own default.
 
 
 def test_a_refused_seed_count_names_the_value(capsys):
@@ -88,3 +111,17 @@ def test_every_parser_is_the_one_line_error_parser_and_names_its_command():
   assert not plain, plain
   nameless = _calls_without("Parser", "prog")  # A hint must name a runnable command.
   assert not nameless, nameless
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("command", [["mjsoccer.train", "--preset", "quick"],
+                                     ["mjsoccer.sweep", "--preset", "tiny"],
+                                     ["mjsoccer.deeprl", "--steps", "100"]])
+def test_an_out_that_is_a_file_or_under_one_is_one_line_naming_it(tmp_path, command):
+  a_file = tmp_path / "results.txt"
+  a_file.write_text("not a folder")
+  for out, says in ((a_file, "is a file"), (a_file / "run", "lies under")):
+    result = _command([*command, "--out", str(out)])
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr[-1500:]
+    assert says in result.stderr and str(out) in result.stderr
+  assert a_file.read_text() == "not a folder"

@@ -23,16 +23,30 @@ def test_a_point_waits_for_every_trial_started_in_its_interval():
   assert bins.points(250, shoot=True, avoid=False) == []  # The second interval still runs.
 
 
-def test_trials_cut_by_the_end_count_in_no_point_and_the_state_resumes():
-  bins = curve_bins.StartBins(interval=100, num_envs=2)
+def test_an_interval_with_a_trial_cut_by_the_end_gives_no_point_and_the_state_resumes():
+  """Its ended trials are the quick ones (the goals): their rate alone would be 100 %."""
+  bins = curve_bins.StartBins(interval=100, num_envs=3)
   bins.start(0, step=0, mission_distance=None)
   bins.start(1, step=20, mission_distance=None)
-  bins.end(0, _outcome(True, 50))
-  resumed = curve_bins.StartBins(100, 2, state=bins.state())
-  resumed.abandon(1)  # Env 1's trial is cut by the end of training.
-  [point] = resumed.points(300, shoot=True, avoid=False, final=True)
-  assert point["trials"] == 1 and point["shoot_rate"] == 100.0  # Not a failure.
-  assert point["step"] == 100
+  bins.end(0, _outcome(False, 90))
+  bins.start(0, step=120, mission_distance=None)
+  bins.start(2, step=130, mission_distance=None)
+  bins.end(1, _outcome(True, 150))
+  bins.end(2, _outcome(True, 40))
+  resumed = curve_bins.StartBins(100, 3, state=bins.state())
+  resumed.abandon(0)  # Env 0's second trial is cut by the end of training.
+  points = resumed.points(300, shoot=True, avoid=False, final=True)
+  assert [(p["step"], p["trials"], p["shoot_rate"]) for p in points] == [(100, 2, 50.0)]
+
+
+def test_a_faulted_trial_counts_in_no_point_but_keeps_its_interval():
+  bins = curve_bins.StartBins(interval=100, num_envs=2)
+  bins.start(0, step=0, mission_distance=None)
+  bins.start(1, step=0, mission_distance=None)
+  bins.abandon(0, cut=False)
+  bins.end(1, _outcome(False, 100))
+  [point] = bins.points(200, shoot=True, avoid=False)
+  assert (point["trials"], point["shoot_rate"]) == (1, 0.0)
 
 
 def test_a_short_budget_still_gets_ten_intervals():

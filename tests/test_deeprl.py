@@ -32,7 +32,11 @@ def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path,
   training = results["extra"]["training"]["0"]
   assert training["control_steps"] >= 2000 and training["curve"]
   assert results["extra"]["wall_time"]["total_s"] > 0
-  assert f"`{row}`" in (tmp_path / "results.md").read_text()
+  text = (tmp_path / "results.md").read_text()
+  assert f"`{row}`" in text
+  trained = training["control_steps"]  # Whole rollouts: as run, and what was asked beside it.
+  assert f"1 seed x {trained:,} control steps" in text
+  assert ("(asked: 2,000;" in text) == (trained != 2000)
 
 
 @pytest.mark.slow

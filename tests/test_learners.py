@@ -5,9 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from mjsoccer import paper
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 from mjsoccer.learners import q_learning
+from mjsoccer.training import config
+from mjsoccer.training import factories
 
 
 def _table(n_states=3):
@@ -17,15 +20,22 @@ def _table(n_states=3):
 # Eq. 4 -----------------------------------------------------------------------
 
 
+def _update(q, s, a, rewards, s_next, terminal, alpha, gamma, backup, discounting="decision"):
+  """One held transition through the run's update (`batch_update`)."""
+  q_learning.batch_update(
+      q, np.array([s]), np.array([a]),
+      np.array([holding.hold_return(rewards, gamma, discounting)]),
+      np.array([holding.bootstrap_factor(gamma, len(rewards), discounting)]),
+      np.array([s_next]), np.array([terminal]), alpha, backup)
+
+
 def test_goal_directed_update_matches_hand_computation():
   q = _table()
   q[1, :3] = [0.0, 1.0, 2.0]  # max Q(s'=1, .) = 2
   q[0, 2] = 1.0
-  td = q_learning.goal_directed_update(q, 0, 2, 1.0, 1, False, alpha=0.5,
-                                       gamma=0.8)
+  _update(q, 0, 2, (1.0,), 1, False, alpha=0.5, gamma=0.8, backup="max")
   # target = 1 + 0.8 * 2 = 2.6; Q = 0.5 * 1 + 0.5 * 2.6 = 1.8
   assert q[0, 2] == pytest.approx(1.8, abs=1e-12)
-  assert td == pytest.approx(1.6, abs=1e-12)
   expected = _table()
   expected[1, :3] = [0.0, 1.0, 2.0]
   expected[0, 2] = 1.8
@@ -36,7 +46,7 @@ def test_goal_directed_terminal_transition_does_not_bootstrap():
   q = _table()
   q[1, :] = 2.0
   q[0, 2] = 1.0
-  q_learning.goal_directed_update(q, 0, 2, 3.0, 1, True, alpha=0.5, gamma=0.8)
+  _update(q, 0, 2, (3.0,), 1, True, alpha=0.5, gamma=0.8, backup="max")
   # target = 3 (no bootstrap); Q = 0.5 * 1 + 0.5 * 3 = 2
   assert q[0, 2] == pytest.approx(2.0, abs=1e-12)
 
@@ -47,11 +57,11 @@ def test_goal_directed_terminal_transition_does_not_bootstrap():
 def test_reflexive_update_uses_min_backup():
   q = _table()
   q[1, :3] = [-1.0, -0.5, 0.0]  # min Q^r(s'=1, .) = -1
-  q_learning.reflexive_update(q, 0, 4, 0.0, 1, False, alpha=0.5, gamma=0.1)
+  _update(q, 0, 4, (0.0,), 1, False, alpha=0.5, gamma=0.1, backup="min")
   # target = 0 + 0.1 * -1 = -0.1; Q = 0.5 * 0 + 0.5 * -0.1 = -0.05
   assert q[0, 4] == pytest.approx(-0.05, abs=1e-12)
   q[2, 3] = -0.2
-  q_learning.reflexive_update(q, 2, 3, -1.0, 1, False, alpha=0.5, gamma=0.1)
+  _update(q, 2, 3, (-1.0,), 1, False, alpha=0.5, gamma=0.1, backup="min")
   # target = -1 + 0.1 * -1 = -1.1; Q = 0.5 * -0.2 + 0.5 * -1.1 = -0.65
   assert q[2, 3] == pytest.approx(-0.65, abs=1e-12)
 
@@ -59,7 +69,7 @@ def test_reflexive_update_uses_min_backup():
 def test_reflexive_terminal_transition_does_not_bootstrap():
   q = _table()
   q[1, :] = -1.0
-  q_learning.reflexive_update(q, 0, 0, -1.0, 1, True, alpha=0.25, gamma=0.1)
+  _update(q, 0, 0, (-1.0,), 1, True, alpha=0.25, gamma=0.1, backup="min")
   assert q[0, 0] == pytest.approx(-0.25, abs=1e-12)  # 0.25 * -1
 
 
@@ -75,14 +85,25 @@ def test_three_step_hold_decision_versus_smdp():
   for mode, expected in (("decision", 5.0), ("smdp", 2.0)):
     q = _table()
     q[1, 0] = 4.0
-    q_learning.goal_directed_update(q, 0, 0, rewards, 1, False, alpha=1.0,
-                                    gamma=0.5, discounting=mode)
+    _update(q, 0, 0, rewards, 1, False, alpha=1.0, gamma=0.5, backup="max", discounting=mode)
     # decision: 3 + 0.5 * 4 = 5; smdp: 1 + 0.5 * 0 + 0.25 * 2 + 0.125 * 4 = 2
     assert q[0, 0] == pytest.approx(expected, abs=1e-12), mode
 
 
-def test_default_discounting_is_per_decision():
-  assert holding.DEFAULT_DISCOUNTING == "decision"
+def test_the_runs_discounting_is_the_one_the_holding_docs_describe():
+  """Q^g (and learn, scratch) discount per control step, Q^r once per decision."""
+  args = config.TrainArgs()
+  assert (args.qg_discounting, args.qg_gamma) == (holding.GOAL_DIRECTED_DISCOUNTING, 0.8)
+  assert (args.qr_discounting, args.qr_gamma) == (holding.REFLEXIVE_DISCOUNTING, 0.1)
+  assert (holding.GOAL_DIRECTED_DISCOUNTING, holding.REFLEXIVE_DISCOUNTING) == ("smdp", "decision")
+  for mode, name in (("smdp", "GOAL_DIRECTED_DISCOUNTING"), ("decision", "REFLEXIVE_DISCOUNTING")):
+    assert f'``"{mode}"``, the run\'s' in holding.__doc__ and f"(`{name}`)" in holding.__doc__
+  rows = {"qg": 319, "qr": 11, "learn": 3770, "scratch": 3770}
+  learners = {name: factories.make_learner(args, name, np.zeros((n, 9)), np.random.default_rng(0))
+              for name, n in rows.items()}
+  assert {name: (learner.discounting, learner.gamma) for name, learner in learners.items()} == {
+      "qg": ("smdp", 0.8), "learn": ("smdp", 0.8), "scratch": ("smdp", 0.8),
+      "qr": ("decision", 0.1)}
 
 
 def test_unknown_discounting_mode_is_refused():
@@ -90,24 +111,18 @@ def test_unknown_discounting_mode_is_refused():
     holding.hold_return((1.0,), 0.5, "per_step")
 
 
-@pytest.mark.parametrize("bad", [
-    dict(s=-1), dict(s=3), dict(s_next=-1), dict(a=9), dict(a=-1),
-    dict(alpha=0.0), dict(alpha=1.5), dict(gamma=1.0), dict(gamma=-0.1),
-    dict(reward=[])])
-def test_update_rejects_bad_arguments(bad):
-  args = dict(s=0, a=0, reward=0.0, s_next=1, terminal=False, alpha=0.5,
-              gamma=0.8)
+@pytest.mark.parametrize("bad, message", [
+    (dict(gamma=1.0), "gamma"), (dict(gamma=-0.1), "gamma"), (dict(rewards=()), "at least one")])
+def test_a_hold_with_bad_arguments_is_refused(bad, message):
+  args = dict(rewards=(0.0,), gamma=0.8, mode="decision")
   args.update(bad)
-  q = _table()
-  with pytest.raises(ValueError):
-    q_learning.goal_directed_update(q, **args)
-  np.testing.assert_array_equal(q, _table())
+  with pytest.raises(ValueError, match=message):
+    holding.hold_return(**args)
 
 
-def test_update_rejects_non_float64_table():
+def test_a_table_that_is_not_float64_is_refused():
   with pytest.raises(ValueError, match="float64"):
-    q_learning.goal_directed_update(np.zeros((3, 9), np.float32), 0, 0, 0.0,
-                                    1, False, 0.5, 0.8)
+    q_learning.check_qtable(np.zeros((3, 9), np.float32))
 
 
 # Eqs. 5, 8-9: greedy choices with random ties --------------------------------
@@ -233,33 +248,6 @@ def test_schedule_rejects_negative_step():
     exploration.goal_directed_schedule().value(-1)
 
 
-# Configs ---------------------------------------------------------------------
-
-
-def test_configs_default_to_the_papers_values():
-  goal = q_learning.GoalDirectedConfig(alpha=0.25)
-  assert (goal.gamma, goal.reward_goal) == (0.8, 3.0)
-  reflexive = q_learning.ReflexiveConfig(alpha=0.25)
-  assert (reflexive.gamma, reflexive.reward_collision) == (0.1, -1.0)
-
-
-@pytest.mark.parametrize("factory, kwargs, message", [
-    (q_learning.GoalDirectedConfig, dict(alpha=0.0), "alpha"),
-    (q_learning.GoalDirectedConfig, dict(alpha=1.1), "alpha"),
-    (q_learning.GoalDirectedConfig, dict(alpha=0.5, gamma=1.0), "gamma"),
-    (q_learning.GoalDirectedConfig, dict(alpha=0.5, reward_goal=0.0),
-     "reward_goal"),
-    (q_learning.GoalDirectedConfig, dict(alpha=0.5, discounting="x"),
-     "discounting"),
-    (q_learning.ReflexiveConfig, dict(alpha=0.5, reward_collision=1.0),
-     "reward_collision"),
-    (q_learning.ReflexiveConfig, dict(alpha=0.5, gamma=-0.5), "gamma"),
-])
-def test_configs_are_validated(factory, kwargs, message):
-  with pytest.raises(ValueError, match=message):
-    factory(**kwargs)
-
-
 # ActionHold ------------------------------------------------------------------
 
 
@@ -293,7 +281,7 @@ def test_action_hold_respects_the_cap():
 def test_action_hold_default_cap_is_one_second():
   hold = holding.ActionHold()
   assert hold.max_hold_steps == 30
-  assert hold.max_hold_steps * holding.CONTROL_PERIOD_S == pytest.approx(1.0)
+  assert hold.max_hold_steps * paper.CONTROL_TIMESTEP == pytest.approx(1.0)
 
 
 def test_action_hold_misuse_is_reported():
@@ -316,9 +304,8 @@ def test_held_transition_feeds_the_update():
     hold.tick(reward)
   held = hold.finish()
   q = _table()
-  q_learning.goal_directed_update(q, held.state, held.action, held.rewards, 2,
-                                  True, alpha=1.0, gamma=0.8,
-                                  discounting="smdp")
+  _update(q, held.state, held.action, held.rewards, 2, True, alpha=1.0, gamma=0.8,
+          backup="max", discounting="smdp")
   assert q[0, 1] == pytest.approx(0.64 * 3.0)  # gamma^2 * 3
 
 

@@ -70,9 +70,9 @@ def test_batch_update_equals_eq4_for_distinct_pairs():
   expected = q.copy()
   s, a, s_next = np.array([0, 1, 2]), np.array([3, 4, 5]), np.array([3, 4, 5])
   terminal = np.array([False, True, False])
-  for i in range(3):
-    q_learning.goal_directed_update(expected, s[i], a[i], (1.0, 0.5), s_next[i], terminal[i],
-                                    alpha=0.3, gamma=0.8, discounting="smdp")
+  for i in range(3):  # Eq. 4 by hand: a 2-step smdp hold of rewards (1, 0.5), gamma 0.8.
+    target = 1.0 + 0.8 * 0.5 + (0.0 if terminal[i] else 0.8**2 * expected[s_next[i]].max())
+    expected[s[i], a[i]] = 0.7 * expected[s[i], a[i]] + 0.3 * target
   q_learning.batch_update(q, s, a, np.full(3, 1.0 + 0.8 * 0.5), np.full(3, 0.64), s_next,
                           terminal, alpha=0.3, backup="max")
   np.testing.assert_allclose(q, expected, atol=1e-12)

@@ -28,7 +28,8 @@ def test_the_fit_counts_only_won_trials_in_the_designs_states():
   design = memory.get_design("clock_near")
   counts, fit = memory_proxy.orbit_counts(design, trials=6)
   again, _ = memory_proxy.orbit_counts(design, trials=6)
-  assert fit["fit_trials"] == 6 and 0 <= fit["fit_goals"] <= 6
+  # The seeded placements: the orbit wins 2 of the 6, whose 1210 control steps are counted.
+  assert (fit["fit_trials"], fit["fit_goals"], fit["states_met"]) == (6, 2, 88)
   assert (counts == again).all()  # Seeded placements: the same fit.
-  assert counts.shape == (638, 9) and (counts.sum() > 0) == (fit["fit_goals"] > 0)
+  assert counts.shape == (638, 9) and counts.sum() == 1210
   assert fit["states_met"] == int((counts.sum(axis=1) > 0).sum())

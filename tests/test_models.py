@@ -108,12 +108,13 @@ def test_robot_drives_forward_and_turns():
   physics.set_pose("robot", 0.0, -0.5, math.pi / 2)
   physics.set_pose("ball", 0.8, 0.8)
   physics.set_motors("robot", 1, 1)
-  physics.step(30 * soccer.PHYSICS_SUBSTEPS)  # 1 s
+  substeps = soccer.substeps_for(physics.model.opt.timestep)
+  physics.step(30 * substeps)  # 1 s
   x, y, yaw = physics.pose("robot")
   assert 0.2 < y + 0.5 < 0.35  # about 0.26 m/s
   assert abs(x) < 0.02 and abs(yaw - math.pi / 2) < 0.05
   physics.set_motors("robot", -1, 1)
-  physics.step(6 * soccer.PHYSICS_SUBSTEPS)  # 0.2 s, turning left in place
+  physics.step(6 * substeps)  # 0.2 s, turning left in place
   assert physics.pose("robot")[2] > yaw + 0.4
 
 
@@ -168,6 +169,6 @@ def test_a_rolling_ball_stops_within_about_half_a_metre():
   data.qvel[dof:dof + 6] = (0.0, 0.3, 0.0, -0.3 / 0.03, 0.0, 0.0)  # Rolling along +y.
   mujoco.mj_forward(model, data)
   start = data.qpos[qpos + 1]
-  mujoco.mj_step(model, data, 30 * soccer.PHYSICS_SUBSTEPS * 8)  # 8 s.
+  mujoco.mj_step(model, data, 30 * soccer.substeps_for(model.opt.timestep) * 8)  # 8 s.
   assert abs(data.qvel[dof + 1]) < 0.01
   assert 0.4 < data.qpos[qpos + 1] - start < 0.8

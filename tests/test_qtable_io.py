@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from mjsoccer.learners import q_learning
+from mjsoccer.learners import exploration
 from mjsoccer.learners import qtable_io
 
 
@@ -46,8 +46,7 @@ def test_round_trip_is_bit_for_bit_with_metadata(tmp_path):
   path = qtable_io.save_qtable(
       tmp_path / "q_g.npz", values, space="g",
       hyperparameters={"alpha": np.float64(0.25), "gamma": 0.8,
-                       "temperature": q_learning.GoalDirectedConfig(
-                           alpha=0.25).temperature_schedule},
+                       "temperature": exploration.goal_directed_schedule()},
       seed=np.int64(3), extra={"episodes": 10})
   loaded = qtable_io.load_qtable(path, expected_space="g")
   assert loaded.values.dtype == np.float64

@@ -355,8 +355,13 @@ def test_replay_with_display_opens_the_viewer(rrd_path, monkeypatch):
   assert replay.main([str(rrd_path)], platform="linux", launch=launch) == 0
   assert replay.main(["--web", str(rrd_path)], launch=launch) == 0
   exe = replay.rerun_executable()
+  assert replay.main(["--web", "--port", "9190", "--grpc-port", "9977", str(rrd_path)],
+                     launch=launch) == 0
   assert commands == [[exe, str(rrd_path)],
-                      [exe, "--serve-web", str(rrd_path)]]
+                      [exe, "--serve-web", "--web-viewer-port", "9090", "--port", "9876",
+                       str(rrd_path)],
+                      [exe, "--serve-web", "--web-viewer-port", "9190", "--port", "9977",
+                       str(rrd_path)]]
   assert pathlib.Path(exe).is_file()
 
 
@@ -366,3 +371,51 @@ def test_ctrl_c_stops_the_served_web_viewer_cleanly(rrd_path, capsys):
 
   assert replay.main(["--web", str(rrd_path)], launch=served_until_ctrl_c) == replay.EXIT_OK
   assert "viewer stopped (Ctrl-C)" in capsys.readouterr().err
+
+
+def test_a_taken_port_is_refused_naming_the_flag_that_frees_it(rrd_path, capsys):
+  import socket
+  with socket.socket() as taken:
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    port = taken.getsockname()[1]
+    assert replay.main(["--web", "--port", str(port), str(rrd_path)],
+                       launch=_no_launch) == replay.EXIT_BAD_FILE
+  err = capsys.readouterr().err
+  assert f"port {port} is in use" in err and "pick a free one with --port" in err
+
+
+VIEWER_HOST = """
+import sys
+from mjsoccer import replay
+viewer = f"import time; open({sys.argv[1]!r}, 'w').write('up'); time.sleep(60)"
+sys.exit(replay.run_viewer([sys.executable, "-c", viewer]))
+"""
+
+
+@pytest.mark.slow
+def test_sigterm_ends_the_served_viewer_with_the_command(tmp_path):
+  import os
+  import signal
+  import subprocess
+  import sys
+  import time
+  marker = tmp_path / "child_up"
+  host = subprocess.Popen([sys.executable, "-c", VIEWER_HOST, str(marker)], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
+  deadline = time.monotonic() + 60
+  while not marker.exists() and time.monotonic() < deadline:
+    time.sleep(0.1)
+  assert marker.exists()
+  children = subprocess.run(["pgrep", "-P", str(host.pid)], capture_output=True, text=True).stdout.split()
+  assert len(children) == 1
+  host.send_signal(signal.SIGTERM)
+  assert host.wait(timeout=30) == 0
+  assert "viewer stopped (SIGTERM)" in host.stderr.read()
+  time.sleep(0.5)
+  try:
+    os.kill(int(children[0]), 0)
+    alive = True
+  except ProcessLookupError:
+    alive = False
+  assert not alive

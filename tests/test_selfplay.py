@@ -154,7 +154,7 @@ def _copy_modules(modules, out):
 @pytest.mark.slow
 def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path):
   _copy_modules(modules, tmp_path)
-  args = _args(tmp_path)
+  args = _args(tmp_path, selfplay_eval_trials=8, time_limit_steps=300)
   selfplay.train_selfplay(args, 0)
   assert jobs.table_job_done(args.out, "selfplay", 0)
   curve = selfplay.read_curves(args)[0]
@@ -162,8 +162,13 @@ def test_self_play_alternates_the_sides_and_writes_both_curves(modules, tmp_path
       (0, None), (1, "enemy"), (1, "robot"), (2, "enemy"), (2, "robot")]
   for point in curve[1:]:
     # The budget is spent a step of every simulation at a time.
-    assert 800 <= point["learner_steps"] < 800 + args.num_envs and point["learner_trials"] > 0
-    assert 0 <= point["shoot_rate"] <= 100 and point["collisions_per_step"] >= 0
+    assert 800 <= point["learner_steps"] < 800 + args.num_envs and point["learner_trials"] == 16
+  # The seeded held-out tests, 8 trials of 300 steps: no goal, and the enemy's
+  # return is its contact steps a trial (+1 each): 74 of 2400 steps, then none, then 26.
+  contacts = [74, 74, 0, 0, 26]
+  assert [p["shoot_rate"] for p in curve] == [0.0] * 5
+  assert [p["collisions_per_step"] for p in curve] == pytest.approx([c / 2400 for c in contacts])
+  assert [p["enemy_return"] for p in curve] == pytest.approx([c / 8 for c in contacts])
   assert curve[-1]["step"] == sum(p["learner_steps"] for p in curve[1:])
   enemy = factories.load_table(args, "enemy", 0)
   assert enemy.shape == (N_C, 9)

@@ -39,8 +39,9 @@ def test_hold_cap_tests_the_table_at_each_cap_and_start(tmp_path):
   assert hold_cap.main(["--caps", "5", "--trials", "2", "--num-envs", "2",
                         "--out", str(tmp_path)]) == 0
   rows = _results(tmp_path)["rows"]
-  assert [(row["cap"], row["start"]) for row in rows] == [(5, "random"), (5, "easy 0.6 m")]
-  assert all(row["trials"] == 2 and 0 <= row["goals"] <= 2 for row in rows)
+  # The seeded trials: no goal from random starts, one of the two easy missions.
+  assert [(row["cap"], row["start"], row["trials"], row["goals"]) for row in rows] == [
+      (5, "random", 2, 0), (5, "easy 0.6 m", 2, 1)]
 
 
 def test_a_bad_list_is_refused_with_its_value(capsys):
@@ -71,8 +72,9 @@ def test_mission_distances_rates_each_policy_and_a_given_table(tmp_path):
   assert mission_distances.main(["--distances", "0.6", "--trials", "2", "--table", str(table),
                                  "--out", str(tmp_path)]) == 0
   [row] = _results(tmp_path)["rows"]
-  assert set(row) == {"distance", "orbit", "shadow", "memoryless", "table"}
-  assert all(0.0 <= row[p] <= 100.0 for p in ("orbit", "shadow", "memoryless", "table"))
+  # From 0.6 m the hand-written policies score both seeded missions, the random table one.
+  assert row == {"distance": 0.6, "orbit": 100.0, "shadow": 100.0, "memoryless": 100.0,
+                 "table": 50.0}
 
 
 def _run_folder(folder, tables, **args):
@@ -102,10 +104,20 @@ def test_soft_sum_temperature_tests_each_set_and_temperature(tmp_path):
 def test_w_learning_winners_reads_every_seed_and_refuses_a_run_without_tables(tmp_path, capsys):
   run = _run_folder(tmp_path / "run", {"w_learning_wg": ("g", qtable_io.KIND_W, 1),
                                        "w_learning_wr": ("r", qtable_io.KIND_W, 1)})
+  # W^g rises over S^g from 0 to 1; W^r is 0.5 at s_r 0 and 1, 2 at s_r 2, -1 elsewhere:
+  # Q^r wins every state pair of s_r 2, about half of s_r 0 and 1, none of the rest.
+  w_g = np.linspace(0.0, 1.0, states.N_STATES_G)
+  w_r = np.array([0.5, 0.5, 2.0] + [-1.0] * (states.N_STATES_R - 3))
+  for name, space, values in (("w_learning_wg", "g", w_g), ("w_learning_wr", "r", w_r)):
+    qtable_io.save_qtable(run_folder.qtable_path(run, name, 0), values[:, None], space=space,
+                          kind=qtable_io.KIND_W, hyperparameters={}, seed=0)
   assert w_learning_winners.main(["--runs", str(run), "--out", str(tmp_path)]) == 0
   [row] = _results(tmp_path)["rows"]
-  assert row["seed"] == 0 and 0.0 <= row["r_chooses"] <= 1.0
-  assert len(row["r_chooses_by_s_r"]) == states.N_STATES_R
+  half = float(np.mean(w_g < 0.5))
+  assert row["seed"] == 0 and row["r_chooses"] == round((1 + 2 * half) / states.N_STATES_R, 4)
+  assert list(row["r_chooses_by_s_r"].values()) == [round(half, 3)] * 2 + [1.0] + [0.0] * (
+      states.N_STATES_R - 3)
+  assert list(row["r_chooses_by_s_r"]) == [states.state_label("r", r) for r in range(states.N_STATES_R)]
   with pytest.raises(SystemExit):
     w_learning_winners.main(["--runs", str(tmp_path / "empty"), "--out", str(tmp_path)])
   assert "has no W-learning tables" in capsys.readouterr().err
@@ -118,7 +130,10 @@ def test_mc_improvement_collects_returns_and_tests_both_tables(tmp_path):
   result = _results(tmp_path)
   assert set(result["tests"]) == {"table", "mc_improved"}
   assert all(row["trials"] == 2 for row in result["tests"].values())
-  assert 0 <= result["states_changed"] <= states.N_STATES_G
+  # 600 steps are too few for a return to beat the table anywhere: the table is
+  # unchanged, and so is its test on the same trials.
+  assert result["states_changed"] == 0
+  assert result["tests"]["mc_improved"] == result["tests"]["table"]
 
 
 def test_the_mc_improvement_keeps_the_table_where_a_pair_was_rarely_tried():
@@ -210,7 +225,9 @@ def test_boltzmann_sarsa_learns_tests_and_saves_a_table_mission_distances_reads(
       "--time-limit", "100", "--out", str(tmp_path)]) == 0
   name = "sarsa_expected_zero_lem_0.05_0"
   rows = _results(tmp_path, f"{name}.json")["rows"]
-  assert [row["steps"] >= 0 for row in rows] == [True] * 3 and rows[-1]["steps"] >= 400
+  # A test at 0, 200 and 400 steps; the seeded run's training trials and rates.
+  assert [(row["steps"], row.get("trials"), row.get("train_rate"), row["eval_085"])
+          for row in rows] == [(0, None, None, 0.0), (200, 0, None, 0.0), (400, 4, 25.0, 100.0)]
   table = np.load(tmp_path / f"{name}.npz")["q"]
   assert table.shape == (states.N_STATES_G, 9) and np.abs(table).sum() > 0  # It learned.
   assert mission_distances.main(["--distances", "0.6", "--trials", "1", "--table",
@@ -227,7 +244,8 @@ def test_policy_gradient_learns_and_saves_its_policy(tmp_path):
       "--eval-trials", "2", "--time-limit", "100", "--out", str(tmp_path)]) == 0
   name = f"pg_{mode}_lem_0"
   rows = _results(tmp_path, f"{name}.json")["rows"]
-  assert len(rows) == 3 and rows[-1]["steps"] >= 400
+  assert [(row["steps"], row.get("trials"), row.get("train_rate")) for row in rows] == [
+      (0, None, None), (200, 2, 100.0), (400, 4, 75.0)]
   saved = np.load(tmp_path / f"{name}.npz")
   assert saved["theta"].shape == saved["q"].shape == (states.N_STATES_G, 9)
 
@@ -249,9 +267,15 @@ def test_table_search_tries_candidates_and_tests_the_winner(tmp_path):
   assert table_search.main(["--work", str(tmp_path), "--out", str(tmp_path / "report"),
                             "--generations", "1", "--search-trials", "2",
                             "--test-trials", "2", "--rendered-test-trials", "1",
-                            "--time-limit-steps", "60"]) == 0
+                            "--time-limit-steps", "200"]) == 0
   search = json.loads((tmp_path / "search.json").read_text())
-  assert len(search["history"]) >= 1 and 0 <= search["best_goals"] <= 2 and search["test"]
+  # Generation 0 and the one mutation tried, each scoring none of the 2 search
+  # trials; the winner's test scores one of 2 batched trials and the rendered one.
+  assert [(entry["generation"], entry["goals"]) for entry in search["history"]] == [(0, 0), (1, 0)]
+  assert search["best_goals"] == 0
+  assert search["test"]["batched"] == {"trials": 2, "goals": 1, "shoot_rate": 50.0,
+                                       "steps_to_shoot": 131.0}
+  assert (search["test"]["rendered"]["trials"], search["test"]["rendered"]["goals"]) == (1, 1)
   assert (tmp_path / "best_table.npz").exists()
   assert _results(tmp_path / "report")["test"] == search["test"]
 
@@ -264,7 +288,10 @@ def test_memory_designs_reports_states_and_the_ceiling_proxy(tmp_path):
   designs = _results(tmp_path / "report")["designs"]
   assert designs["paper"]["n_states_g"] == states.N_STATES_G
   assert designs["clock"]["n_states_g"] == designs["bit"]["n_states_g"] == 2 * states.N_STATES_G
-  assert all(0 <= row["orbit_proxy"]["goals"] <= 2 for row in designs.values())
+  # The orbit read through each design's states, on the 2 seeded trials: the
+  # clock's reading scores once, the paper's and the bit's never.
+  assert {name: row["orbit_proxy"]["goals"] for name, row in designs.items()} == {
+      "paper": 0, "clock": 1, "bit": 0}
 
 
 @pytest.mark.slow

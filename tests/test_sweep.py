@@ -2,6 +2,8 @@
 
 import json
 import os
+import pathlib
+import shutil
 import signal
 import subprocess
 import sys
@@ -122,7 +124,7 @@ def test_a_tiny_sweep_tabulates_every_method_across_its_seeds(tiny_sweep):
   assert set(rows) == {(t, m) for t in ("main", "easy") for m in ("only_qg", "sum")}
   for row in rows.values():
     assert row["metrics"]["shoot_rate"]["n"] == 2 and row["enemy"] == "paper"
-    assert row["training_steps"] > 0 and row["training_wall_s"] >= 0
+    assert row["training_steps"] > 0 and row["training_wall_s"] > 0  # Measured, not left at 0.
   # sum is built from Q^g and Q^r, so it costs both tables' steps; only_qg only Q^g's.
   assert rows["main", "sum"]["training_steps"] > rows["main", "only_qg"]["training_steps"]
   text = (tiny_sweep / "results.md").read_text()
@@ -218,3 +220,19 @@ def test_the_compare_preset_plays_every_method_against_three_enemies_over_five_s
   # It tests where the learned methods shoot: easy missions, one test set.
   assert all(s.args.eval_mission_distance == 0.4 and s.args.easy_eval_distance is None
              and s.args.gap_trials == 0 for s in specs)
+
+
+@pytest.mark.slow
+def test_the_usage_recipe_rebuilds_the_comparison_from_the_committed_runs(tmp_path):
+  """docs/usage.md: a sweep folder written before a field of SweepArgs existed resumes."""
+  docs = pathlib.Path(__file__).resolve().parents[1] / "docs" / "results" / "compare"
+  shutil.copytree(docs, tmp_path / "sweeps" / "compare")
+  result = subprocess.run([sys.executable, "-m", "mjsoccer.sweep", "--preset", "compare", "--out",
+                           "sweeps/compare"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path, env=dict(os.environ, MUJOCO_GL="egl"))
+  assert result.returncode == 0, result.stderr[-2000:]
+  assert "0 to run" in result.stderr
+  def tables(path):  # The tables and their text, not the arguments' block after them.
+    text = path.read_text()
+    return text[:text.index("## Sweep arguments")].splitlines()[3:]
+  assert tables(tmp_path / "sweeps" / "compare" / "results.md") == tables(docs / "results.md")

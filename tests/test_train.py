@@ -21,6 +21,7 @@ from mjsoccer.recording import read_rrd_summary
 from mjsoccer.training import config
 from mjsoccer.training import factories
 from mjsoccer.training import jobs
+from mjsoccer.training import pipeline
 from mjsoccer.training import scheduler
 from mjsoccer.training import tables
 
@@ -61,7 +62,10 @@ def test_results_json_has_every_method_with_intervals(tiny_run):
       mean, (low, high) = entry[metric]["mean"], entry[metric]["ci95"]
       if mean is not None:
         assert low <= mean <= high, (method, metric)
-    assert 0.0 <= entry["shoot_rate"]["mean"] <= 100.0
+    # The rate is the method's own test trials', as recorded beside the table.
+    trials = json.loads(run_folder.eval_path(tiny_run, method, 0).read_text())
+    rate = 100.0 * sum(trial["success"] for trial in trials) / len(trials)
+    assert entry["shoot_rate"]["mean"] == entry["per_seed"]["0"]["shoot_rate"] == rate, method
   assert results["args"]["qg_steps"] == 1200
   assert results["versions"]["mujoco"]
 
@@ -172,9 +176,18 @@ SIM_BUDGETS = {
 }
 
 
-@pytest.mark.parametrize("sim", list(SIM_BUDGETS))
+# Three short runs show it as well as long ones: each learns a table, and the
+# batched ones pass checkpoints and two greedy tests on the way.
+SAME_SEED_BUDGETS = {
+    "rendered": dict(SIM_BUDGETS["rendered"], qg_steps=1500),
+    "batched": dict(SIM_BUDGETS["batched"], qg_steps=5_000, checkpoint_interval=1_000,
+                    greedy_interval=2_500),
+}
+
+
+@pytest.mark.parametrize("sim", list(SAME_SEED_BUDGETS))
 def test_same_seed_gives_the_same_table_bit_for_bit(tmp_path, sim):
-  budget = dict(SIM_BUDGETS[sim], qg_steps=SIM_BUDGETS[sim]["qg_steps"] // 2)
+  budget = SAME_SEED_BUDGETS[sim]
   learned = []
   for name in ("a", "b"):
     args = _args(tmp_path / name, **budget)
@@ -291,11 +304,12 @@ def test_the_plan_records_samples_in_workers_after_their_tests():
 def test_greedy_curves_test_the_chosen_tables_every_interval(tiny_run):
   qg = json.loads((tiny_run / "phases" / "qg" / "seed0" / "curve.json").read_text())
   tests = [point["step"] for point in qg if "greedy_shoot_rate" in point]
-  assert tests and tests[0] > 0 and tests[-1] >= 1200  # Every interval, and at the end.
-  easy = [point["greedy_easy_shoot_rate"] for point in qg if "greedy_shoot_rate" in point]
-  assert len(easy) == len(tests) and all(0 <= rate <= 100 for rate in easy)  # Easy missions too.
+  assert tests == [1200]  # Every interval (3000: none within the 1200 steps), and at the end.
+  easy = [dict(step=point["step"], shoot_rate=point["greedy_easy_shoot_rate"])
+          for point in qg if "greedy_shoot_rate" in point]
   curves = json.loads((tiny_run / "results.json").read_text())["extra"]["curves"]
-  assert "qg greedy, easy missions" in curves and "qg greedy" in curves
+  assert curves["qg greedy, easy missions"] == {"0": easy}  # Easy missions too, reported.
+  assert [point["step"] for point in curves["qg greedy"]["0"]] == tests
   learn = json.loads((tiny_run / "phases" / "learn" / "seed0" / "curve.json").read_text())
   assert not [point for point in learn if "greedy_shoot_rate" in point]  # Not by default.
 
@@ -345,9 +359,12 @@ def test_an_interrupted_or_refused_command_says_how_to_go_on(capsys):
   def refused():
     raise ValueError("unknown enemy_mode 'hunter'; choose one of: paper")
 
-  assert cli.run_resumable("mjsoccer.sweep", interrupted, " (finished runs are kept)") == 130
-  assert capsys.readouterr().err == ("mjsoccer.sweep: interrupted; rerun the same command with "
-                                     "the same --out to resume (finished runs are kept)\n")
+  assert cli.run_resumable("mjsoccer.sweep", interrupted, "; finished runs are kept",
+                           out="sweeps/sweep-default-1a2b3c4d") == 130
+  assert capsys.readouterr().err == (
+      "mjsoccer.sweep: interrupted; rerun the same command to resume in "
+      "sweeps/sweep-default-1a2b3c4d (or pass --out sweeps/sweep-default-1a2b3c4d); "
+      "finished runs are kept\n")
   assert cli.run_resumable("mjsoccer", refused) == 2
   assert capsys.readouterr().err == "mjsoccer: error: unknown enemy_mode 'hunter'; choose one of: paper\n"
   assert cli.run_resumable("mjsoccer", lambda: None) == 0
@@ -442,3 +459,28 @@ def test_a_physics_fault_ends_its_trial_alone_and_the_job_resumes_bit_for_bit(tm
       qtable_io.load_qtable(run_folder.qtable_path(whole.out, "qr", 0)).values)
   resumed = json.loads(run_folder.done_path(cut.out, "qr", 0).read_text())
   assert (resumed["trials"], resumed["faults"]) == (done["trials"], done["faults"])
+
+
+def test_the_same_arguments_name_the_same_default_folder_and_others_another():
+  same = [pipeline.with_default_out(config.parse_args(argv)).out
+          for argv in (["--preset", "quick"], ["--preset", "quick", "--workers", "1"])]
+  assert same[0] == same[1] and same[0].startswith("runs/table1-quick-seeds1-")
+  other = pipeline.with_default_out(config.parse_args(["--preset", "quick", "--qg-steps", "7"]))
+  assert other.out != same[0]
+  given = pipeline.with_default_out(config.parse_args(["--out", "elsewhere"]))
+  assert given.out == "elsewhere"
+
+
+def test_the_same_command_resumes_its_run_and_says_so(tmp_path, monkeypatch):
+  monkeypatch.chdir(tmp_path)
+  argv = [*TINY, "--method", "only_qg", "--seeds", "1", "--eval-trials", "2"]
+  env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(pathlib.Path(__file__).parents[1]))
+  first = subprocess.run([sys.executable, "-m", "mjsoccer.train", *argv], capture_output=True,
+                         text=True, timeout=300, env=env, cwd=tmp_path)
+  assert first.returncode == 0, first.stderr[-2000:]
+  again = subprocess.run([sys.executable, "-m", "mjsoccer.train", *argv], capture_output=True,
+                         text=True, timeout=300, env=env, cwd=tmp_path)
+  assert again.returncode == 0, again.stderr[-2000:]
+  folders = list((tmp_path / "runs").iterdir())
+  assert len(folders) == 1 and f"resuming the run in runs/{folders[0].name}" in again.stderr
+  assert "writing to" in first.stderr

@@ -38,8 +38,8 @@ REFERENCE_SHOTS = {"ground_truth": 82, "state": 58, "state_memoryless": 25}
 
 def test_the_task_steps_the_models_own_substeps():
   model = figures.make_physics("shoot").model.ptr
-  assert soccer.substeps_for(model.opt.timestep) == soccer.PHYSICS_SUBSTEPS
-  assert model.opt.timestep * soccer.PHYSICS_SUBSTEPS == pytest.approx(soccer.CONTROL_TIMESTEP)
+  assert soccer.substeps_for(model.opt.timestep) == 5  # field.xml's 1/150 s.
+  assert model.opt.timestep * 5 == pytest.approx(soccer.CONTROL_TIMESTEP)
   with pytest.raises(ValueError, match="does not divide the 1/30 s control step"):
     soccer.substeps_for(0.007)
 
@@ -102,7 +102,7 @@ def _substep_contacts(poses, robot_motors, enemy_motors, enemy_velocity, steps):
   found = []
   for _ in range(steps):
     row = []
-    for _ in range(soccer.PHYSICS_SUBSTEPS):
+    for _ in range(soccer.substeps_for(model.opt.timestep)):
       mujoco.mj_step(model, data)
       row.append(_scan_contact(model, data))
     found.append(row)

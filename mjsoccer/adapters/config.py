@@ -8,6 +8,7 @@ from mjsoccer import cli
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory
+from mjsoccer.perception import pipeline
 
 OBSERVATIONS = ("state", "onehot", "features", "pixels")
 """``state``: the design's quantised state as `Discrete`; ``onehot``: the same
@@ -17,8 +18,6 @@ camera image (the rendered simulator: slower)."""
 TASKS = ("shoot", "avoid", "shoot_avoid")
 DECISION_SPACE = {"shoot": "g", "avoid": "r", "shoot_avoid": "c"}
 """The state a task's agent acts on, as for the tabular learners."""
-REWARDS = {"shoot": "shoot", "avoid": "avoid", "shoot_avoid": "combined"}
-"""Each task's reward weights (`mjsoccer.rollout.loop.REWARDS`): the paper's."""
 _arg = cli.arg
 
 
@@ -37,9 +36,10 @@ class AdapterConfig:
   time_limit_steps: int = _arg(400, "control steps per episode (the tabular training trials')")
   mission_distance: float | None = _arg(None, "easy missions: the ball within this distance "
                                               "(m) of the goal; none: random starts")
-  camera_fov_deg: float = _arg(30.0, "the camera's horizontal angle (degrees)")
-  image_width: int = _arg(80, "camera image width (pixels)")
-  image_height: int = _arg(60, "camera image height (pixels)")
+  camera_fov_deg: float = _arg(pipeline.DEFAULT_HORIZONTAL_FOV_DEG,
+                               "the camera's horizontal angle (degrees)")
+  image_width: int = _arg(pipeline.DEFAULT_IMAGE_WIDTH, "camera image width (pixels)")
+  image_height: int = _arg(pipeline.DEFAULT_IMAGE_HEIGHT, "camera image height (pixels)")
   nthread: int = _arg(1, "physics threads")
   view: str | None = _arg(None, "the task whose view the agent gets (its state space; shoot's "
                                 "features show no enemy); none: the task's own. A shoot agent "

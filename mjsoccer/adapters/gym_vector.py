@@ -45,13 +45,12 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjsoccer import paper
-from mjsoccer.adapters.config import REWARDS
 from mjsoccer.adapters.config import AdapterConfig
 from mjsoccer.gym_envs import check_can_step
 from mjsoccer.learners import holding
+from mjsoccer.learners import rewards as reward_weights
 from mjsoccer.perception import features as feature_lib
 from mjsoccer.perception import memory
-from mjsoccer.rollout import loop
 from mjsoccer.tasks.vector import TrialStart
 
 
@@ -105,7 +104,7 @@ class SoccerVectorEnv(VectorEnv):
     self.single_action_space = spaces.Discrete(paper.NUM_ACTIONS)
     self.observation_space = batch_space(self.single_observation_space, self.num_envs)
     self.action_space = batch_space(self.single_action_space, self.num_envs)
-    self._weights = loop.REWARDS[REWARDS[self.config.task]]
+    self._weights = reward_weights.TASK_REWARDS[self.config.task]
     self._env = None
     self._seed: int | None = None
     self._episodes = np.zeros(self.num_envs, np.int64)  # Trials started per sub-env.

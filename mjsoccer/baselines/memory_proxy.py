@@ -21,6 +21,7 @@ from mjsoccer.learners import holding
 from mjsoccer.paper import NUM_ACTIONS
 from mjsoccer.perception import memory
 from mjsoccer.perception import states
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
 from mjsoccer.rollout import loop
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
 from mjsoccer.tasks.vector import TrialStart
@@ -33,7 +34,7 @@ FIT_TIME_LIMIT_STEPS = 1000
 
 def orbit_counts(design: memory.MemoryDesign, trials: int = FIT_TRIALS, seed: int = FIT_SEED, *,
                  task: str = "shoot", nthread: int = 1,
-                 camera_fov_deg: float = 30.0) -> tuple[np.ndarray, dict]:
+                 camera_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> tuple[np.ndarray, dict]:
   """(states, actions) counts of the orbit policy's actions per control step
   of its won trials, in ``design``'s S^g, and the fit's figures; the orbit
   decides as it always does (on the paper's S^g and its hold rule), the

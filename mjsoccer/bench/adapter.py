@@ -17,6 +17,9 @@ import time
 
 import numpy as np
 
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
+
 RATIO_TARGET = 0.7
 OBSERVATIONS = ("state", "features")
 
@@ -43,7 +46,8 @@ def run(task: str = "shoot_avoid", steps: int = 40_000, num_envs: int = 128, thr
   from mjsoccer.bench import speed
   rates: dict[str, list[float]] = {"trainer": [], **{o: [] for o in OBSERVATIONS}}
   for _ in range(rounds):
-    rates["trainer"].append(1 / speed._time_trainer(task, steps, num_envs, threads, 80, 60, seed))
+    rates["trainer"].append(1 / speed._time_trainer(task, steps, num_envs, threads, DEFAULT_IMAGE_WIDTH,
+                                                    DEFAULT_IMAGE_HEIGHT, seed))
     for observation in OBSERVATIONS:
       rates[observation].append(1 / adapter_seconds_per_step(task, observation, steps, num_envs,
                                                              threads, seed))

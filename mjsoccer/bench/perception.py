@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 import time
 
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.perception.pipeline import Perception
 from mjsoccer.perception.synthetic_frame import representative_frame
 
@@ -45,7 +47,8 @@ def time_perception(width: int = 160, height: int = 120,
 
 
 def main() -> None:
-  for width, height in ((80, 60), (160, 120)):
+  for scale in (1, 2):  # The default camera's image, and twice its size.
+    width, height = scale * DEFAULT_IMAGE_WIDTH, scale * DEFAULT_IMAGE_HEIGHT
     seconds = time_perception(width, height)
     print(f"perception {width}x{height}: {seconds * 1e3:.3f} ms per frame")
 

@@ -56,6 +56,8 @@ import time
 import mjsoccer
 from mjsoccer import cli
 from mjsoccer import tasks
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 
 ENV_TARGET_STEPS_PER_S = 500
 RATIO_TARGET = 1.1
@@ -213,7 +215,8 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
 
 
 def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int = 128,
-                threads: int = 2, width: int = 80, height: int = 60, seed: int = 0) -> dict:
+                threads: int = 2, width: int = DEFAULT_IMAGE_WIDTH,
+                height: int = DEFAULT_IMAGE_HEIGHT, seed: int = 0) -> dict:
   """The batched simulator's measurements."""
   from mjsoccer.bench import batched as batched_bench
   trainer_s = _time_trainer(task, steps, num_envs, threads, width, height, seed)

@@ -40,12 +40,17 @@ def _check_deep_extra() -> None:
                        "pip install -e \".[deep]\"") from None
 
 
+def _percent(rate) -> str:
+  return "none yet" if rate is None else f"{rate:.1f} %"
+
+
 def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   """Trains and tests every seed of ``args`` into ``args.out``; returns results.json."""
   _check_deep_extra()
   from mjsoccer.deeprl import learn
   from mjsoccer.deeprl import report
   out = pathlib.Path(args.out)
+  files.check_folder(out)
   out.mkdir(parents=True, exist_ok=True)
   with files.RunLock(out):
     files.check_resumable(out / "args.json", args.to_json(), may_differ=(),
@@ -54,7 +59,7 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
       for seed in args.seeds:
         learn.train_seed(args, out, seed, progress=lambda seed, state: print(
             f"{args.row} seed {seed}: {state['control_steps']:,} control steps, training "
-            f"shoot rate {state['curve'][-1]['shoot_rate']}", file=echo, flush=True))
+            f"shoot rate {_percent(state['curve'][-1]['shoot_rate'])}", file=echo, flush=True))
         report.test_all(args, out, seed)
       path = report.write(args, out, wall=clock.summary(outcome="finished"))
   print(f"written: {path}", file=echo)
@@ -63,7 +68,7 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
 
 def main(argv=None) -> int:
   args = parse_args(argv)
-  return cli.run_resumable(PROG, lambda: run(args))
+  return cli.run_resumable(PROG, lambda: run(args), out=args.out)
 
 
 if __name__ == "__main__":

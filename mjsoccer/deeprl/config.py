@@ -35,7 +35,7 @@ class DeepArgs:
   hold: bool = _arg(False, "hold each action until the quantised state changes (or the cap), "
                            "as the tabular methods do")
   steps: int = _arg(_TABULAR.qg_steps, "control steps of experience per seed (the tabular "
-                                       "Q^g's budget; 5x is the issue's second budget)")
+                                       "Q^g's budget; the deep comparison also runs 5x it)")
   seeds: tuple[int, ...] = _arg((0, 1, 2), f"training seeds: {SEEDS_FORMAT}")
   test_trials: int = _arg(_TABULAR.eval_trials, "test trials per seed and start distribution")
   eval_seed: int = _arg(_TABULAR.eval_seed, "test trial i is placed by [eval_seed, i], as in "
@@ -47,7 +47,7 @@ class DeepArgs:
   train_time_limit_steps: int = _arg(_TABULAR.train_time_limit_steps,
                                      "control steps per training episode")
   curriculum: bool = _arg(True, "learn from easy missions as Q^g does (mjsoccer.train's "
-                                "curriculum: from 0.35 m, +0.25 m at 50 %% success over 20 "
+                                "curriculum: from 0.35 m, +0.25 m at 50 % success over 20 "
                                 "trials, random starts past 2 m); false: "
                                 "--train-mission-distance or random starts")
   train_mission_distance: float | None = _arg(None, "with --curriculum false: train from easy "

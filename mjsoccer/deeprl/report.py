@@ -65,14 +65,26 @@ def write(args: DeepArgs, out, wall: dict) -> pathlib.Path:
               for test, distance in evaluate.tests(args).items() if test != "main"})
   path = results_json.write_results_json(run_folder.results_path(out), summaries["main"],
                                          args=args.to_json(), versions=versions(DEEP_PACKAGES), extra=extra)
-  atomic.write_bytes(out / "results.md", render_md(args, summaries, wall).encode())
+  trained = sorted({int(entry["control_steps"]) for entry in training.values()})
+  atomic.write_bytes(out / "results.md", render_md(args, summaries, wall, trained).encode())
   return path
 
 
-def render_md(args: DeepArgs, summaries: dict, wall: dict) -> str:
+def _experience_text(asked: int, trained: list[int]) -> str:
+  """The control steps each seed trained, as run (an agent learns in whole
+  rollouts, so it may pass the budget asked for)."""
+  if not trained:
+    return f"{asked:,} control steps"
+  text = (f"{trained[0]:,}" if len(trained) == 1 else f"{trained[0]:,}-{trained[-1]:,}")
+  return text + " control steps" + (f" (asked: {asked:,}; the agent learns in whole rollouts)"
+                                    if trained != [asked] else "")
+
+
+def render_md(args: DeepArgs, summaries: dict, wall: dict, trained: list[int] = ()) -> str:
   metrics = stats.METRICS
+  seeds = f"{len(args.seeds)} seed{'s' if len(args.seeds) != 1 else ''}"
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
-           f"{len(args.seeds)} seeds x {args.steps:,} control steps of experience each, "
+           f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
            + ("from easy missions moving out with success (Q^g's curriculum); " if args.curriculum
               else "from random starts; " if args.train_mission_distance is None
               else f"from easy missions within {args.train_mission_distance} m; ") +

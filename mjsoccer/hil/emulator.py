@@ -54,6 +54,7 @@ from mjsoccer.hil.camera_stream import FRAME_TIMEOUT_S
 from mjsoccer.hil.camera_stream import CameraStream
 from mjsoccer.hil.sim_thread import FrameSlot
 from mjsoccer.hil.sim_thread import SimulationThread
+from mjsoccer.perception import pipeline
 from mjsoccer.perception import states
 from mjsoccer.realrobot import protocol
 from mjsoccer.realrobot.fake_robot import FirmwareConfig
@@ -78,9 +79,9 @@ class EmulatorConfig:
 
   task: str = "shoot_avoid"
   """Soccer task: shoot, shoot_avoid (or avoid, without a ball)."""
-  image_width: int = 80
+  image_width: int = pipeline.DEFAULT_IMAGE_WIDTH
   """Robot camera width; the perception's width."""
-  image_height: int = 60
+  image_height: int = pipeline.DEFAULT_IMAGE_HEIGHT
   time_limit_steps: int = soccer.DEFAULT_TIME_LIMIT_STEPS
   """A trial without a goal ends after this many control steps."""
   enemy_mode: str = "paper"
@@ -143,9 +144,7 @@ def make_env(config: EmulatorConfig) -> control.Environment:
       time_limit_steps=config.time_limit_steps, enemy_mode=config.enemy_mode,
       mission_distance=config.mission_distance)
   task = _MotorDrivenTask(kind, options, seed=0)
-  return control.Environment(soccer.make_physics(kind), task,
-                             n_sub_steps=soccer.PHYSICS_SUBSTEPS,
-                             legacy_step=False)
+  return soccer.environment(soccer.make_physics(kind), task)
 
 
 class _CountingFirmware(RobotFirmware):
@@ -510,8 +509,10 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   parser.add_argument("--mission-distance", type=float, default=None,
                       help="easy missions: ball within this distance (m) of "
                            "the goal, robot behind it (default: anywhere)")
-  parser.add_argument("--width", type=int, default=80, help="camera width")
-  parser.add_argument("--height", type=int, default=60, help="camera height")
+  parser.add_argument("--width", type=int, default=pipeline.DEFAULT_IMAGE_WIDTH,
+                      help="camera width")
+  parser.add_argument("--height", type=int, default=pipeline.DEFAULT_IMAGE_HEIGHT,
+                      help="camera height")
   parser.add_argument("--camera-port", type=int, default=0,
                       help="HTTP port of the camera stream (0: any free one)")
   parser.add_argument("--pause", type=float, default=1.0,

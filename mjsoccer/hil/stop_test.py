@@ -22,6 +22,7 @@ from mjsoccer.hil.trials import wait_until
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
 from mjsoccer.perception import Perception
+from mjsoccer.perception import pipeline
 from mjsoccer.perception import states
 from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
@@ -72,8 +73,8 @@ def _quiet_link_errors():
     logger.setLevel(level)
 
 
-def measure_stop(width: int = 80, height: int = 60,
-                 task: str = "shoot") -> StopTimes:
+def measure_stop(width: int = pipeline.DEFAULT_IMAGE_WIDTH,
+                 height: int = pipeline.DEFAULT_IMAGE_HEIGHT, task: str = "shoot") -> StopTimes:
   """Drives forward in real time, pulls the port, times the stop."""
   with _quiet_link_errors():
     return _measure_stop(width, height, task)

@@ -1,6 +1,6 @@
 """Tabular Q-learning, exploration, held actions, Q-table files, coordination.
 
-* `q_learning`: eqs. 4-5 (goal-directed) and 7-9 (reflexive) and their configs.
+* `q_learning`: eqs. 4-5 (goal-directed) and 7-9 (reflexive), for a batch of holds.
 * `exploration`: Boltzmann selection (eq. 6) and temperature schedules.
 * `holding`: actions held until the state changes, and their discounting.
 * `qtable_io`: self-describing, validated ``.npz`` Q-table files.
@@ -26,12 +26,8 @@ from mjsoccer.learners.holding import HeldAction
 from mjsoccer.learners.holding import bootstrap_factor
 from mjsoccer.learners.holding import hold_return
 from mjsoccer.learners.q_learning import N_ACTIONS
-from mjsoccer.learners.q_learning import GoalDirectedConfig
-from mjsoccer.learners.q_learning import ReflexiveConfig
-from mjsoccer.learners.q_learning import goal_directed_update
 from mjsoccer.learners.q_learning import greedy_action
 from mjsoccer.learners.q_learning import reflexive_learning_action
-from mjsoccer.learners.q_learning import reflexive_update
 from mjsoccer.learners.qtable_io import LoadedQTable
 from mjsoccer.learners.qtable_io import QTableError
 from mjsoccer.learners.qtable_io import load_qtable

@@ -47,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
@@ -384,10 +385,8 @@ def _substate_schedule() -> exploration.TemperatureSchedule:
 class _CoordinatedLearningConfig:
   """Shared hyperparameters of the learned coordinations (eq. 4 on S^c)."""
   alpha: float
-  gamma: float = q_learning.GOAL_DIRECTED_GAMMA
-  reward_goal: float = q_learning.REWARD_GOAL
-  reward_collision: float = q_learning.REWARD_COLLISION
-  discounting: str = holding.DEFAULT_DISCOUNTING
+  gamma: float = paper.GOAL_DIRECTED_GAMMA
+  discounting: str = holding.GOAL_DIRECTED_DISCOUNTING
   memory_size: int = 1
   """The state design's size: S^c has 3770 x this states."""
 
@@ -397,11 +396,6 @@ class _CoordinatedLearningConfig:
     q_learning.check_alpha(self.alpha)
     q_learning.check_gamma(self.gamma)
     holding.check_discounting(self.discounting)
-    if not (np.isfinite(self.reward_goal) and self.reward_goal > 0):
-      raise ValueError(f"reward_goal={self.reward_goal} must be finite and > 0")
-    if not (np.isfinite(self.reward_collision) and self.reward_collision < 0):
-      raise ValueError(f"reward_collision={self.reward_collision} must be "
-                       "finite and < 0")
 
   def temperature(self, step: int, state_c: int) -> float:
     """Boltzmann temperature (eq. 6) at ``state_c`` after ``step`` decisions."""

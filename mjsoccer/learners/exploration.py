@@ -1,17 +1,24 @@
 """Boltzmann action selection (eq. 6) and temperature schedules.
 
-Temperatures are in units of Q. The default schedules are set from the value
-scales the paper's rewards give:
+Temperatures are in units of Q, so they follow from the value scales of the
+run's tables (the paper's rewards and discounts, `holding`'s discounting):
 
-* Q^g: reward 3 at a goal, 0 otherwise, gamma 0.8, so Q^g lies in [0, 3] and
-  a state n decisions from a goal is worth about 3 * 0.8^n. T = 1 starts close
-  to uniform (a gap of 0.3 is only a factor 1.35) except next to the goal;
-  T = 0.05 ends near-greedy (a gap of 0.15 is a factor 20).
-* Q^r: reward -1 at a collision, gamma 0.1, so Q^r lies in [-1, 0] with the
-  colliding actions near -1 and the others near 0. The reflexive learner
-  seeks collisions while learning (section 2.2), so its distribution is taken
-  over -Q^r; T = 0.5 -> 0.05 keeps trying other actions early and ends nearly
-  always taking the known colliding action.
+* Q^g: reward 3 at a goal, 0 otherwise, discounted by gamma^g = 0.8 per
+  control step ("smdp"), so Q^g lies in [0, 3] and a state n control steps
+  from a goal is worth about 3 * 0.8^(n-1). The run explores it at
+  T = 0.1 -> 0.02 (`mjsoccer.training.config`); `goal_directed_schedule`,
+  T = 1 -> 0.05, starts close to uniform (a gap of 0.3 is only a factor 1.35)
+  and ends near-greedy (a gap of 0.15 is a factor 20): the default of
+  `coordination.ScratchConfig`, and the run's learn at its occluded substates.
+* Q^r: reward -1 for each control step in contact with the enemy, a hold's
+  steps summed and discounted once per decision by gamma^r = 0.1
+  ("decision"). A hold of up to `holding.DEFAULT_MAX_HOLD_STEPS` (30) steps
+  returns down to -30, so Q^r lies in [-30 / 0.9, 0] = [-33.3, 0]: 0 for
+  actions that never touch, lower the longer the contact they lead to (a
+  default run's tables reach -9 to -18). The reflexive learner seeks
+  collisions while learning (section 2.2), so its distribution is taken over
+  -Q^r; the run's T = 0.5 -> 0.05 keeps trying other actions early and ends
+  nearly always taking the known colliding action.
 """
 
 from __future__ import annotations
@@ -31,8 +38,6 @@ SCHEDULE_KINDS = (SCHEDULE_EXPONENTIAL, SCHEDULE_LINEAR)
 DEFAULT_DECAY_STEPS = 100_000
 GOAL_DIRECTED_TEMPERATURE_START = 1.0
 GOAL_DIRECTED_TEMPERATURE_END = 0.05
-REFLEXIVE_TEMPERATURE_START = 0.5
-REFLEXIVE_TEMPERATURE_END = 0.05
 
 
 def _check_temperature(temperature: float) -> float:
@@ -116,16 +121,9 @@ class TemperatureSchedule:
 
 def goal_directed_schedule(
     decay_steps: int = DEFAULT_DECAY_STEPS) -> TemperatureSchedule:
-  """Default schedule for learning Q^g (and Q^c from scratch)."""
+  """T = 1 -> 0.05 over ``decay_steps``: `coordination.ScratchConfig`'s default."""
   return TemperatureSchedule(GOAL_DIRECTED_TEMPERATURE_START,
                              GOAL_DIRECTED_TEMPERATURE_END, decay_steps)
-
-
-def reflexive_schedule(
-    decay_steps: int = DEFAULT_DECAY_STEPS) -> TemperatureSchedule:
-  """Default schedule for learning Q^r (applied to -Q^r)."""
-  return TemperatureSchedule(REFLEXIVE_TEMPERATURE_START,
-                             REFLEXIVE_TEMPERATURE_END, decay_steps)
 
 
 def boltzmann_actions(q_rows: np.ndarray, temperatures: np.ndarray | float,

@@ -9,19 +9,22 @@ the hold so a robot that sees nothing (both ball and goal lost) or that chose
 Discounting a held action
 -------------------------
 A hold of ``k`` control steps with rewards ``r_0 .. r_{k-1}`` ends in ``s'``.
-Eq. 4's target ``r + gamma * max Q(s', .)`` is read in one of two ways:
+Eq. 4's target ``r + gamma * max Q(s', .)`` is read in one of two ways, and
+the run uses both (`mjsoccer.training.config`: ``--qg-discounting``,
+``--qr-discounting``):
 
-``"decision"`` (default)
-  One decision is one step of eq. 4: ``r = sum_i r_i`` and the bootstrap is
-  discounted by ``gamma`` once. This is [8]'s reading, where gamma counts
-  state-changing actions, and the one under which the paper's constants make
-  sense: gamma^g = 0.8 is "slightly less than 1" per decision, while per 1/30 s
-  frame 0.8^30 ~ 0.001 would erase Q^g one second from the goal; gamma^r = 0.1
-  per decision already makes the avoidance behaviour reactive.
-``"smdp"``
+``"smdp"``, the run's for Q^g and for learn's and scratch's Q^c (`GOAL_DIRECTED_DISCOUNTING`)
   Semi-MDP Q-learning (Bradtke & Duff 1995): ``r = sum_i gamma^i r_i`` and the
   bootstrap is discounted by ``gamma^k``, so gamma is a per-control-step
-  discount and long holds cost more. Offered for comparison.
+  discount and long holds cost more. With gamma^g = 0.8 a goal ``n`` control
+  steps ahead is worth ``3 * 0.8^(n-1)``, whatever the holds between.
+``"decision"``, the run's for Q^r (`REFLEXIVE_DISCOUNTING`)
+  One decision is one step of eq. 4: ``r = sum_i r_i`` and the bootstrap is
+  discounted by ``gamma`` once. This is [8]'s reading, where gamma counts
+  state-changing actions: gamma^r = 0.1 per decision makes the avoidance
+  behaviour reactive, and a hold's reward term is minus its collision steps,
+  the count the modular learners read (`mjsoccer.learners.modular`). For Q^g,
+  gamma 0.8 per decision gained nothing in the ablation of docs/learning.md.
 """
 
 from __future__ import annotations
@@ -36,9 +39,9 @@ from mjsoccer.checks import check_choice
 DISCOUNTING_DECISION = "decision"
 DISCOUNTING_SMDP = "smdp"
 DISCOUNTING_MODES = (DISCOUNTING_DECISION, DISCOUNTING_SMDP)
-DEFAULT_DISCOUNTING = DISCOUNTING_DECISION
+GOAL_DIRECTED_DISCOUNTING = DISCOUNTING_SMDP  # The run's Q^g and Q^c (learn, scratch).
+REFLEXIVE_DISCOUNTING = DISCOUNTING_DECISION  # The run's Q^r.
 
-CONTROL_PERIOD_S = 1.0 / 30.0  # the paper's vision period (section 7.2)
 # One second of control. Long enough for a wheel command to move the ball,
 # goal or enemy across a quantisation boundary in the 30-degree view, short
 # enough that a lost or stopped robot re-decides (and explores) every second.
@@ -223,7 +226,7 @@ class HeldActions:
   """
 
   def __init__(self, num_envs: int, max_hold_steps: int = DEFAULT_MAX_HOLD_STEPS,
-               gamma: float = 0.0, discounting: str = DEFAULT_DISCOUNTING):
+               gamma: float = 0.0, discounting: str = DISCOUNTING_DECISION):
     if int(max_hold_steps) != max_hold_steps or max_hold_steps < 1:
       raise ValueError(f"max_hold_steps={max_hold_steps!r} must be a positive "
                        f"integer (default {DEFAULT_MAX_HOLD_STEPS} = 1 s)")

@@ -17,7 +17,7 @@ learn, in the combined task, something the paper's fixed rules only assume:
 Module i's reward and discount are its own: Q^g is paid 3 per goal and
 discounted by gamma^g, Q^r -1 per collision step, gamma^r (`Module`). The
 trial runner folds a single reward stream per hold, so these learners ask it
-for the hold's collision count (`COLLISION_COUNT` weights, gamma 0,
+for the hold's collision count (`rewards.COLLISION_COUNT` weights, gamma 0,
 "decision" discounting); a goal is the hold's terminal flag (a goal ends the
 trial on the hold's last step). Each module's return and bootstrap discount
 follow from (goal, collisions, hold length k) exactly, except Q^r under
@@ -34,12 +34,9 @@ import numpy as np
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 from mjsoccer.learners import q_learning
+from mjsoccer.learners import rewards
 from mjsoccer.perception import memory
 from mjsoccer.perception import states as state_spaces
-
-COLLISION_COUNT = (0.0, -1.0)
-"""The runner's (goal, collision) weights for these learners: a hold's
-undiscounted return is minus its collision steps."""
 
 BACKUP_MAX = "max"
 BACKUP_MIN = "min"
@@ -87,8 +84,8 @@ class Module:
 def paper_modules(*, gamma_g: float, discounting_g: str, gamma_r: float,
                   discounting_r: str) -> tuple[Module, Module]:
   """Q^g (3 per goal, eq. 4) and Q^r (-1 per collision, eq. 7)."""
-  return (Module("g", q_learning.REWARD_GOAL, 0.0, gamma_g, discounting_g, BACKUP_MAX),
-          Module("r", 0.0, q_learning.REWARD_COLLISION, gamma_r, discounting_r, BACKUP_MIN))
+  return (Module("g", *rewards.SHOOT, gamma_g, discounting_g, BACKUP_MAX),
+          Module("r", *rewards.AVOID, gamma_r, discounting_r, BACKUP_MIN))
 
 
 def _check_q_g(q_g: np.ndarray) -> np.ndarray:
@@ -104,11 +101,11 @@ def split_states(decision: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _outcomes(held: holding.HeldBatch, terminal: np.ndarray):
-  """(goal, collisions, steps) of each hold under `COLLISION_COUNT` rewards."""
+  """(goal, collisions, steps) of each hold under `rewards.COLLISION_COUNT` rewards."""
   collisions = np.rint(-held.hold_return)
   if (collisions < 0).any() or (collisions > held.steps).any():
     raise ValueError("a hold's return is not minus its collision count: run these learners "
-                     "with the runner's rewards set to modular.COLLISION_COUNT")
+                     "with the runner's rewards set to rewards.COLLISION_COUNT")
   return terminal.astype(np.float64), collisions, held.steps
 
 
@@ -150,7 +147,7 @@ class GMSarsaConfig(_ArbiterConfig):
 class WLearner:
   """Humphrys' W-learning over fixed Q^g and Q^r, for N environments.
 
-  The runner's held actions use the "gr" decision state and `COLLISION_COUNT`
+  The runner's held actions use the "gr" decision state and `rewards.COLLISION_COUNT`
   rewards (``gamma`` 0, "decision" discounting: the hold's raw counts).
   """
   gamma = 0.0

@@ -2,14 +2,13 @@
 
 Q-tables are float64 arrays of shape ``(n_states, N_ACTIONS)`` updated in
 place. A transition is one decision: the action held for ``k`` control steps
-(see `mjsoccer.learners.holding`), given as the sequence of its ``k`` rewards;
-a plain number is a one-step transition.
+(see `mjsoccer.learners.holding`), given to `batch_update` as its reward term
+and bootstrap discount (`holding.hold_return`, `holding.bootstrap_factor`).
+The paper's rewards and discounts are in `mjsoccer.paper`, the run's
+discounting of a hold in `holding`.
 """
 
 from __future__ import annotations
-
-import dataclasses
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -18,11 +17,6 @@ from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
 
 N_ACTIONS = paper.NUM_ACTIONS  # `mjsoccer.paper`'s nine motor pairs.
-
-GOAL_DIRECTED_GAMMA = 0.8  # gamma^g, section 5.1
-REFLEXIVE_GAMMA = 0.1  # gamma^r, section 5.2
-REWARD_GOAL = paper.REWARD_GOAL  # section 5.1
-REWARD_COLLISION = paper.REWARD_COLLISION  # section 5.2
 
 
 def check_alpha(alpha: float) -> float:
@@ -54,69 +48,6 @@ def check_qtable(q: np.ndarray, n_states: int | None = None) -> np.ndarray:
   return q
 
 
-def _check_index(name: str, value: int, upper: int) -> int:
-  if int(value) != value or not 0 <= value < upper:
-    raise ValueError(f"{name}={value!r} out of range; expected an integer "
-                     f"0 <= {name} < {upper}")
-  return int(value)
-
-
-def _as_rewards(reward: float | Sequence[float]) -> tuple[float, ...]:
-  if np.ndim(reward) == 0:
-    return (float(reward),)
-  rewards = tuple(float(r) for r in reward)
-  if not rewards:
-    raise ValueError("empty reward sequence; a held action lasts at least one "
-                     "control step")
-  return rewards
-
-
-def _update(q, s, a, reward, s_next, terminal, alpha, gamma, discounting,
-            backup) -> float:
-  check_qtable(q)
-  s = _check_index("s", s, q.shape[0])
-  s_next = _check_index("s_next", s_next, q.shape[0])
-  a = _check_index("a", a, q.shape[1])
-  alpha, gamma = check_alpha(alpha), check_gamma(gamma)
-  rewards = _as_rewards(reward)
-  target = holding.hold_return(rewards, gamma, discounting)
-  if not terminal:
-    target += holding.bootstrap_factor(gamma, len(rewards),
-                                       discounting) * backup(q[s_next])
-  td_error = target - q[s, a]
-  q[s, a] = (1.0 - alpha) * q[s, a] + alpha * target  # eq. 4 / eq. 7
-  return float(td_error)
-
-
-def goal_directed_update(q: np.ndarray, s: int, a: int,
-                         reward: float | Sequence[float], s_next: int,
-                         terminal: bool, alpha: float, gamma: float, *,
-                         discounting: str = holding.DEFAULT_DISCOUNTING
-                         ) -> float:
-  """Eq. 4, in place: Q(s,a) <- (1-alpha)Q(s,a) + alpha(r + gamma max Q(s',.)).
-
-  ``reward`` is one step's reward or the rewards of an action held k steps,
-  combined with ``discounting`` ("decision" or "smdp", see `holding`). On a
-  terminal transition the bootstrap term is 0. Returns the TD error
-  (target - old Q(s,a)).
-  """
-  return _update(q, s, a, reward, s_next, terminal, alpha, gamma, discounting,
-                 np.max)
-
-
-def reflexive_update(q: np.ndarray, s: int, a: int,
-                     reward: float | Sequence[float], s_next: int,
-                     terminal: bool, alpha: float, gamma: float, *,
-                     discounting: str = holding.DEFAULT_DISCOUNTING) -> float:
-  """Eq. 7, in place: eq. 4 with the min backup, gamma^r min Q^r(s', .).
-
-  The min backup values the collision-seeking policy of eqs. 8-9. Arguments
-  and return value as in `goal_directed_update`.
-  """
-  return _update(q, s, a, reward, s_next, terminal, alpha, gamma, discounting,
-                 np.min)
-
-
 def _random_tie(q_row: np.ndarray, best: float,
                 rng: np.random.Generator) -> int:
   ties = np.flatnonzero(q_row == best)
@@ -137,61 +68,6 @@ def reflexive_learning_action(q_row: np.ndarray,
   """
   q_row = exploration.check_action_values(q_row)
   return _random_tie(q_row, q_row.min(), rng)  # eqs. 8-9
-
-
-@dataclasses.dataclass(frozen=True)
-class GoalDirectedConfig:
-  """Hyperparameters for learning Q^g (section 5.1).
-
-  Attributes:
-    alpha: learning rate of eq. 4; the paper does not give one.
-    gamma: discount gamma^g.
-    reward_goal: reward when the ball enters the goal (0 otherwise).
-    discounting: how a held action's rewards and bootstrap are discounted.
-    temperature_schedule: Boltzmann temperature (eq. 6) over decisions.
-  """
-  alpha: float
-  gamma: float = GOAL_DIRECTED_GAMMA
-  reward_goal: float = REWARD_GOAL
-  discounting: str = holding.DEFAULT_DISCOUNTING
-  temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
-      default_factory=exploration.goal_directed_schedule)
-
-  def __post_init__(self):
-    check_alpha(self.alpha)
-    check_gamma(self.gamma)
-    holding.check_discounting(self.discounting)
-    if not (np.isfinite(self.reward_goal) and self.reward_goal > 0):
-      raise ValueError(f"reward_goal={self.reward_goal} must be finite and "
-                       "> 0 (the paper uses 3)")
-
-
-@dataclasses.dataclass(frozen=True)
-class ReflexiveConfig:
-  """Hyperparameters for learning Q^r (sections 2.2, 5.2).
-
-  Attributes:
-    alpha: learning rate of eq. 7; the paper does not give one.
-    gamma: discount gamma^r, small so the behaviour is reactive.
-    reward_collision: reward for a state-action pair causing a collision.
-    discounting: how a held action's rewards and bootstrap are discounted.
-    temperature_schedule: Boltzmann temperature, applied to -Q^r while
-      learning.
-  """
-  alpha: float
-  gamma: float = REFLEXIVE_GAMMA
-  reward_collision: float = REWARD_COLLISION
-  discounting: str = holding.DEFAULT_DISCOUNTING
-  temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
-      default_factory=exploration.reflexive_schedule)
-
-  def __post_init__(self):
-    check_alpha(self.alpha)
-    check_gamma(self.gamma)
-    holding.check_discounting(self.discounting)
-    if not (np.isfinite(self.reward_collision) and self.reward_collision < 0):
-      raise ValueError(f"reward_collision={self.reward_collision} must be "
-                       "finite and < 0 (the paper uses -1)")
 
 
 def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.ndarray,

@@ -34,7 +34,12 @@ from mjsoccer.perception.segmentation import segment
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
 from mjsoccer.perception.thresholds import ColourThresholds
 
+# The robot camera's defaults, one home for the simulator, the real robot and
+# every command: the paper's angle, and an image of 80 x 60 pixels (the render
+# costs about the same at 160 x 120, the trial loop does not; docs/design.md).
 DEFAULT_HORIZONTAL_FOV_DEG = 30.0  # Section 7.1: "its visual angle is 30".
+DEFAULT_IMAGE_WIDTH = 80  # Pixels.
+DEFAULT_IMAGE_HEIGHT = 60
 
 
 @dataclasses.dataclass(frozen=True, slots=True)

@@ -47,6 +47,9 @@ from mjsoccer.paper import action_label
 from mjsoccer.perception import Perception
 from mjsoccer.perception import PerceptionConfig
 from mjsoccer.perception import load_thresholds
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.perception.synthetic_frame import representative_frame
 from mjsoccer.realrobot import link as link_lib
 from mjsoccer.realrobot import policy as policy_lib
@@ -55,7 +58,7 @@ from mjsoccer.recording import StepRecord
 from mjsoccer.recording import record_episode
 
 MS_PER_S = 1000.0
-DEFAULT_IMAGE_SIZE = (80, 60)
+DEFAULT_IMAGE_SIZE = (DEFAULT_IMAGE_WIDTH, DEFAULT_IMAGE_HEIGHT)
 DEFAULT_STATUS_HZ = 2.0
 SYNTHETIC_CAMERA = "synthetic"
 SYNTHETIC_FPS = 30.0
@@ -412,10 +415,11 @@ class RunArgs:
   thresholds: str | None = _arg(None, "colour threshold JSON (from "
                                       "mjsoccer.realrobot.calibrate)")
   width: int | None = _arg(None, "perception width (default: the table's "
-                                 "training size, else 80)")
+                                 f"training size, else {DEFAULT_IMAGE_WIDTH})")
   height: int | None = _arg(None, "perception height (default: as trained, "
-                                  "else 60)")
-  fov_deg: float = _arg(30.0, "camera's horizontal field of view in degrees")
+                                  f"else {DEFAULT_IMAGE_HEIGHT})")
+  fov_deg: float = _arg(DEFAULT_HORIZONTAL_FOV_DEG,
+                        "camera's horizontal field of view in degrees")
   dry_run: bool = _arg(False, "print motor commands instead of sending them")
   record: str | None = _arg(None, "write the run to this Rerun .rrd file")
   wait_for_camera: bool = _arg(False, "on camera loss stop the motors and wait "

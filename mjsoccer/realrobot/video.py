@@ -36,6 +36,9 @@ from typing import Protocol
 import cv2
 import numpy as np
 
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
+
 RGB_CHANNELS = 3
 MAX_PLAUSIBLE_FPS = 1000.0  # Above this a backend's reported rate is junk.
 STREAM_TIMEOUT_MS = 2000  # FFmpeg open/read timeout of stream URLs.
@@ -247,9 +250,9 @@ class SyntheticSource:
 class CameraConfig:
   """How frames are prepared for perception and when the camera is lost."""
 
-  width: int = 80
+  width: int = DEFAULT_IMAGE_WIDTH
   """Perception image width; frames are resized to it (``INTER_AREA``)."""
-  height: int = 60
+  height: int = DEFAULT_IMAGE_HEIGHT
   """Perception image height."""
   black_level: float = 8.0
   """A frame whose mean brightness (0-255) is below this is black: a lens

@@ -25,23 +25,14 @@ import numpy as np
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import decisions
 from mjsoccer.learners import holding
-from mjsoccer.learners import modular
 from mjsoccer.learners.decisions import decision_states
-from mjsoccer.tasks import REWARD_COLLISION
-from mjsoccer.tasks import REWARD_GOAL
+from mjsoccer.learners.rewards import REWARDS
 from mjsoccer.tasks.vector import TrialStart
 from mjsoccer.tasks.vector import VectorEnv
 from mjsoccer.tasks.vector import VectorStep
 
 DECISION_KEYS = decisions.KEYS
 """Decision states: one space, or "gr", the (S^g, S^r) pair as g * 11 + r."""
-REWARDS = {"shoot": (REWARD_GOAL, 0.0), "avoid": (0.0, REWARD_COLLISION),
-           "combined": (REWARD_GOAL, REWARD_COLLISION),
-           "collision_count": modular.COLLISION_COUNT,
-           "enemy": (-REWARD_GOAL, -REWARD_COLLISION)}
-"""A learner's (goal, collision) reward weights: Q^g, Q^r, Q^c, the modular
-learners' raw counts (each module weighs them itself), and the learning
-enemy's (it is paid for contact and for the goals it prevents)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -112,7 +103,7 @@ class TrialRunner:
     self.on_step = on_step
     n = env.num_envs
     gamma = learner.gamma if learner is not None else 0.0
-    discounting = learner.discounting if learner is not None else holding.DEFAULT_DISCOUNTING
+    discounting = learner.discounting if learner is not None else holding.DISCOUNTING_DECISION
     self.holds = holding.HeldActions(n, max_hold_steps, gamma, discounting)
     self.running = np.zeros(n, bool)
     self.waiting = np.ones(n, bool)  # Ready for a next trial at the next iteration.

@@ -32,6 +32,8 @@ from mjsoccer import cli
 from mjsoccer import perception
 from mjsoccer.perception import memory
 from mjsoccer.perception import states
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.studies import output
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
@@ -200,8 +202,8 @@ def disagreements(rendered, projected_percept) -> list[str]:
   return found
 
 
-def measure_scenes(n_scenes: int, seed: int = 0, width: int = 80,
-                   height: int = 60) -> Tally:
+def measure_scenes(n_scenes: int, seed: int = 0, width: int = DEFAULT_IMAGE_WIDTH,
+                   height: int = DEFAULT_IMAGE_HEIGHT) -> Tally:
   """Renders and projects ``n_scenes`` still scenes (kinds in turn)."""
   env = soccer.load(TASK, seed=seed, image_width=width, image_height=height,
                     enemy_mode="static")
@@ -239,8 +241,8 @@ def measure_scenes(n_scenes: int, seed: int = 0, width: int = 80,
   return tally
 
 
-def measure_trajectories(n_steps: int, seed: int = 0, width: int = 80,
-                         height: int = 60, designs: tuple[str, ...] = ()) -> Tally:
+def measure_trajectories(n_steps: int, seed: int = 0, width: int = DEFAULT_IMAGE_WIDTH,
+                         height: int = DEFAULT_IMAGE_HEIGHT, designs: tuple[str, ...] = ()) -> Tally:
   """Random actions in the rendered env; each frame also projected. The
   tally's ``agree`` also counts ``"<space>@<design>"`` for each of ``designs``."""
   env = soccer.load(TASK, seed=seed, image_width=width, image_height=height,
@@ -311,8 +313,10 @@ def main(argv=None) -> int:
                       help="memory designs whose states the trajectories also compare, comma "
                            "list of: " + ", ".join(d for d in memory.DESIGNS if d != memory.PAPER))
   parser.add_argument("--seed", type=int, default=0, help="seed of the trajectories")
-  parser.add_argument("--width", type=int, default=80, help="camera image width (px)")
-  parser.add_argument("--height", type=int, default=60, help="camera image height (px)")
+  parser.add_argument("--width", type=int, default=DEFAULT_IMAGE_WIDTH,
+                      help="camera image width (px)")
+  parser.add_argument("--height", type=int, default=DEFAULT_IMAGE_HEIGHT,
+                      help="camera image height (px)")
   args = parser.parse_args(argv)
   scenes = measure_scenes(args.scenes, args.seed, args.width, args.height)
   designs = args.designs

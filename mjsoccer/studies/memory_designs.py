@@ -40,6 +40,7 @@ from mjsoccer.baselines.memory_proxy import proxy_table
 from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
 from mjsoccer.rollout import greedy
 from mjsoccer.stats import wilson_interval
 from mjsoccer.studies import output
@@ -54,7 +55,8 @@ TIME_LIMIT_STEPS = 1000
 PROG = "python -m mjsoccer.studies.memory_designs"
 
 
-def _env(task: str, n: int, seed, design, nthread: int, camera_fov_deg: float = 30.0):
+def _env(task: str, n: int, seed, design, nthread: int,
+         camera_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG):
   return with_memory(BatchedVectorEnv(task, n, seed=seed, nthread=nthread,
                                       camera_fov_deg=camera_fov_deg), design)
 
@@ -66,7 +68,8 @@ def test_table(design: memory.MemoryDesign, table: np.ndarray, trials: int,
 
 
 def test_q(design: memory.MemoryDesign, q: np.ndarray, trials: int, *, seed: int = TEST_SEED,
-           task: str = "shoot", nthread: int = 1, camera_fov_deg: float = 30.0) -> dict:
+           task: str = "shoot", nthread: int = 1,
+           camera_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> dict:
   """Greedy (eq. 5) test of ``q`` from random starts: rate, interval, steps."""
   env = _env(task, min(128, trials), [seed, 3], design, nthread, camera_fov_deg)
   result = greedy.run_greedy(env, q, key="g", trials=trials, seed=seed,
@@ -99,7 +102,7 @@ def main(argv=None) -> int:
                       help="comma list of training seeds")
   parser.add_argument("--task", default="shoot", choices=("shoot", "shoot_avoid"),
                       help="task the designs are learned and tested in")
-  parser.add_argument("--camera-fov", type=float, default=30.0,
+  parser.add_argument("--camera-fov", type=float, default=DEFAULT_HORIZONTAL_FOV_DEG,
                       help="the camera's horizontal angle (degrees)")
   parser.add_argument("--work", default="runs/memory_designs",
                       help="working folder for the learned tables (default: %(default)s)")

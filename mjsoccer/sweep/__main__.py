@@ -8,9 +8,9 @@ from mjsoccer.sweep import runner
 
 
 def main(argv=None) -> int:
-  sweep = config.parse_args(argv)
+  sweep = runner.with_default_out(config.parse_args(argv))
   return cli.run_resumable("mjsoccer.sweep", lambda: runner.run(sweep),
-                           " (finished runs are kept)")
+                           "; finished runs are kept", out=sweep.out)
 
 
 if __name__ == "__main__":

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import typing
 
 from mjsoccer import cli
+from mjsoccer import files
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.training import config as train_config
+
+RESUMABLE_DIFFERENCES = frozenset({"out", "workers", "executor", "address"})
+"""Arguments a sweep may be resumed with changed: they change no result."""
 
 EXECUTORS = ("local", "ray")
 KINDS = ("train", "deeprl")
@@ -116,8 +119,9 @@ class SweepArgs:
     parse_grid(self.grid, self.kind)  # Refuses a bad grid before anything runs.
 
   def sweep_name(self) -> str:
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return f"sweep-{self.preset}-{stamp}"
+    """The default folder's name: the same arguments, the same name (so the
+    same command resumes its sweep)."""
+    return f"sweep-{self.preset}-{files.arguments_digest(self.to_json(), RESUMABLE_DIFFERENCES)}"
 
   def to_json(self) -> dict:
     return cli.to_json(self)

@@ -13,12 +13,12 @@ from mjsoccer import run_folder
 from mjsoccer.sweep import executors
 from mjsoccer.sweep import grid
 from mjsoccer.sweep import table
+from mjsoccer.sweep.config import RESUMABLE_DIFFERENCES
 from mjsoccer.sweep.config import SweepArgs
 
 SWEEP_FILE = "sweep.json"
 # Arguments that may differ between a sweep and its resumption: where and how
 # many at once, never what a run computes.
-_RESUMABLE_DIFFERENCES = {"out", "workers", "executor", "address"}
 
 
 def finished(spec: grid.RunSpec) -> bool:
@@ -28,7 +28,8 @@ def finished(spec: grid.RunSpec) -> bool:
 
 def _check_resumable(sweep: SweepArgs) -> None:
   files.check_resumable(pathlib.Path(sweep.out) / SWEEP_FILE, sweep.to_json(),
-                        _RESUMABLE_DIFFERENCES, "a sweep")
+                        RESUMABLE_DIFFERENCES, "a sweep",
+                        defaults=SweepArgs().to_json())
 
 
 def write_tables(sweep: SweepArgs, specs) -> dict:
@@ -50,10 +51,17 @@ def write_tables(sweep: SweepArgs, specs) -> dict:
   return summary
 
 
+def with_default_out(sweep: SweepArgs) -> SweepArgs:
+  """``sweep`` with its folder: ``--out``, or sweeps/<the arguments' own name>,
+  which the same command finds again."""
+  if sweep.out is not None:
+    return sweep
+  return dataclasses.replace(sweep, out=str(pathlib.Path("sweeps") / sweep.sweep_name()))
+
+
 def run(sweep: SweepArgs, echo=sys.stderr) -> dict:
   """Runs (or resumes) the sweep; returns its summary."""
-  if sweep.out is None:
-    sweep = dataclasses.replace(sweep, out=str(pathlib.Path("sweeps") / sweep.sweep_name()))
+  sweep = with_default_out(sweep)
   # Absolute, so that a run finds its folder from any worker's directory (Ray's).
   sweep = dataclasses.replace(sweep, out=str(pathlib.Path(sweep.out).resolve()))
   out = pathlib.Path(sweep.out)

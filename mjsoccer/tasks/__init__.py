@@ -3,11 +3,11 @@
 >>> env = mjsoccer.tasks.load("shoot_avoid", seed=0)
 """
 
+from mjsoccer.paper import CONTROL_TIMESTEP
 from mjsoccer.paper import NUM_ACTIONS
+from mjsoccer.paper import REWARD_COLLISION
+from mjsoccer.paper import REWARD_GOAL
 from mjsoccer.paper import action_label
-from mjsoccer.tasks.soccer import CONTROL_TIMESTEP
-from mjsoccer.tasks.soccer import REWARD_COLLISION
-from mjsoccer.tasks.soccer import REWARD_GOAL
 from mjsoccer.tasks.soccer import TASK_KINDS
 from mjsoccer.tasks.soccer import SoccerTask
 from mjsoccer.tasks.soccer import TaskOptions

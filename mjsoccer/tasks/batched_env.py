@@ -70,7 +70,8 @@ class BatchedVectorEnv:
   """
 
   def __init__(self, task: str, num_envs: int, *, seed=None, nthread: int = 1,
-               enemy_mode: str = "paper", image_width: int = 80, image_height: int = 60,
+               enemy_mode: str = "paper", image_width: int = perception.pipeline.DEFAULT_IMAGE_WIDTH,
+               image_height: int = perception.pipeline.DEFAULT_IMAGE_HEIGHT,
                perception_config: perception.PerceptionConfig | None = None,
                enemy_table: np.ndarray | None = None, robot_table: np.ndarray | None = None,
                max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS,

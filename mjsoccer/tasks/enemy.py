@@ -32,11 +32,12 @@ import numpy as np
 from mjsoccer import paper
 from mjsoccer import trial_draws
 from mjsoccer.checks import check_choice
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
 from mjsoccer.tasks import model as names
 
 Pose = tuple[float, float, float]
 
-ENEMY_VIEW_DEG = 30.0  # The enemy's visual angle, the same camera as the robot's.
+ENEMY_VIEW_DEG = DEFAULT_HORIZONTAL_FOV_DEG  # The enemy's visual angle: the robot's camera's, the paper's.
 CHASE_PROBABILITY = 0.5  # Section 5.2.
 DECISION_STEPS = 15  # 0.5 s at the 1/30 s control period.
 # Chasing: drive straight when the robot is this close to dead ahead, else arc.

@@ -11,9 +11,11 @@ import numpy as np
 from dm_control.mujoco import engine
 
 from mjsoccer import gl_backend
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.tasks import model as names
 
-HORIZONTAL_FOV_DEG = 30.0  # The robot camera's visual angle (section 7.1).
 # Centre distance below which robot and enemy are checked for contact at every
 # physics substep: two footprint circles plus what both can travel in a step.
 _CONTACT_WATCH_DISTANCE = 2 * names.ROBOT_RADIUS + 0.1
@@ -21,7 +23,7 @@ _GL_BACKENDS = "egl (headless GPU or Mesa), osmesa (software) or glfw (a display
 
 
 def vertical_fov_deg(width: int, height: int,
-                     horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> float:
+                     horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> float:
   """MuJoCo's `fovy` (vertical) giving `horizontal_fov_deg` across the image."""
   half = math.radians(horizontal_fov_deg) / 2
   return math.degrees(2 * math.atan(math.tan(half) * height / width))
@@ -184,7 +186,7 @@ class SoccerPhysics(engine.Physics):
     return renderer
 
   def configure_robot_camera(self, width: int, height: int,
-                             horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> None:
+                             horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> None:
     """Sets the robot camera's image size and horizontal angle (the paper's 30 degrees)."""
     camera = self._ids["robot_camera"]
     self.model.cam_fovy[camera] = vertical_fov_deg(width, height, horizontal_fov_deg)
@@ -192,7 +194,8 @@ class SoccerPhysics(engine.Physics):
 
   def render_robot_camera(self) -> np.ndarray:
     """What the robot sees: a new (H, W, 3) uint8 RGB image."""
-    width, height = getattr(self, "_robot_camera_size", (80, 60))
+    width, height = getattr(self, "_robot_camera_size",
+                            (DEFAULT_IMAGE_WIDTH, DEFAULT_IMAGE_HEIGHT))
     renderer = self._renderer("robot", width, height)
     renderer.update_scene(self.data.ptr, camera=self._ids["robot_camera"])
     return renderer.render()

@@ -6,7 +6,7 @@ segmentation would find in the robot camera's image. This module gives it
 the shapes and the camera of the compiled model, so nothing is written down
 twice::
 
-  projector = make_projector(physics, width=80, height=60)
+  projector = make_projector(physics)  # The default 80 x 60 camera.
   batch = features_from_poses(projector, cam_xpos, cam_xmat, ball_xpos,
                               enemy_xpos, enemy_xmat)  # (N, ...) arrays
   percept = BatchPerception(config, n_scenes=N)(batch)
@@ -28,9 +28,11 @@ import numpy as np
 
 from mjsoccer.perception import projection
 from mjsoccer.perception.features import FeatureBatch
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.perception.thresholds import DEFAULT_THRESHOLDS
 from mjsoccer.tasks import model as names
-from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG
 
 GOAL_FACE_GEOM = "goal_back"
 GOAL_CROSSBAR_GEOM = "goal_crossbar"
@@ -158,7 +160,7 @@ _NO_ENEMY = projection.EnemyGeometry(
 
 
 def camera_model(physics, width: int, height: int,
-                 horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> projection.CameraModel:
+                 horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> projection.CameraModel:
   """The robot camera at ``width`` x ``height`` and ``horizontal_fov_deg``
   (its fovy set as `SoccerPhysics.configure_robot_camera` sets it)."""
   physics.configure_robot_camera(width, height, horizontal_fov_deg)
@@ -169,9 +171,9 @@ def camera_model(physics, width: int, height: int,
       near=float(model.vis.map.znear * model.stat.extent))
 
 
-def make_projector(physics, width: int = 80, height: int = 60,
+def make_projector(physics, width: int = DEFAULT_IMAGE_WIDTH, height: int = DEFAULT_IMAGE_HEIGHT,
                    min_blob_fraction: float | None = None,
-                   horizontal_fov_deg: float = HORIZONTAL_FOV_DEG) -> projection.Projector:
+                   horizontal_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG) -> projection.Projector:
   """A `Projector` of ``physics``' robot camera and scene shapes."""
   if min_blob_fraction is None:
     min_blob_fraction = DEFAULT_THRESHOLDS.min_blob_fraction

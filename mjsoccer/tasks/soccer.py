@@ -1,8 +1,9 @@
 """The soccer tasks: shoot, avoid, and shoot while avoiding (sections 4-5).
 
 Actions are `mjsoccer.paper`'s nine (left, right) motor pairs, as a
-``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: five
-physics substeps of 1/150 s, then one render of the robot camera.
+``DiscreteArray(9)``. One control step is 1/30 s, the paper's video rate: the
+model's physics steps in 1/30 s (`substeps_for`: five of field.xml's 1/150 s),
+then one render of the robot camera.
 
 The states come from the rendered image (``state_source="rendered"``, the
 default) or, without rendering, from the camera's and the objects' poses
@@ -46,19 +47,18 @@ from mjsoccer import paper
 from mjsoccer import perception
 from mjsoccer import trial_draws
 from mjsoccer.checks import check_choice
+from mjsoccer.paper import CONTROL_TIMESTEP
 from mjsoccer.perception import projection
 from mjsoccer.perception import states
+from mjsoccer.perception.pipeline import DEFAULT_HORIZONTAL_FOV_DEG
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
+from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks import placement
 from mjsoccer.tasks import projected
-from mjsoccer.tasks.physics import HORIZONTAL_FOV_DEG
 from mjsoccer.tasks.physics import SoccerPhysics
 
-CONTROL_TIMESTEP = paper.CONTROL_TIMESTEP
-PHYSICS_SUBSTEPS = 5  # field.xml's timestep is 1/150 s (`substeps_for`).
-REWARD_GOAL = paper.REWARD_GOAL
-REWARD_COLLISION = paper.REWARD_COLLISION
 DEFAULT_TIME_LIMIT_STEPS = 1000
 MIN_IMAGE_SIZE = 16
 MAX_IMAGE_SIZE = 640  # field.xml's off-screen buffer.
@@ -68,11 +68,11 @@ STATE_SOURCES = ("rendered", "projected")
 @dataclasses.dataclass(frozen=True)
 class TaskOptions:
   """Options of every task; pass them as keywords to `mjsoccer.tasks.load`."""
-  image_width: int = 80
-  """Robot camera image width in pixels (the 30 degree horizontal view spans it)."""
-  image_height: int = 60
+  image_width: int = DEFAULT_IMAGE_WIDTH
+  """Robot camera image width in pixels (the horizontal view spans it)."""
+  image_height: int = DEFAULT_IMAGE_HEIGHT
   """Robot camera image height in pixels."""
-  camera_fov_deg: float = HORIZONTAL_FOV_DEG
+  camera_fov_deg: float = DEFAULT_HORIZONTAL_FOV_DEG
   """The robot camera's horizontal visual angle (degrees): the paper's 30 by
   default; a wide-angle webcam's 60 or 90 shows the ball longer on an orbit.
   Perception reads it (a `perception` config must agree)."""
@@ -288,9 +288,9 @@ class SoccerTask(base.Task):
   def get_reward(self, physics):
     reward = 0.0
     if self._goal:
-      reward += REWARD_GOAL
+      reward += paper.REWARD_GOAL
     if self._collision:
-      reward += REWARD_COLLISION
+      reward += paper.REWARD_COLLISION
     return reward
 
   def get_termination(self, physics):
@@ -333,8 +333,13 @@ def load(name: str, *, seed=None, **options) -> control.Environment:
                      f"{name!r}; valid options: {', '.join(sorted(valid))}")
   kind = TASK_KINDS[name]
   task = SoccerTask(kind, TaskOptions(**options), seed=seed)
-  physics = make_physics(kind)
+  return environment(make_physics(kind), task)
+
+
+def environment(physics: SoccerPhysics, task: base.Task) -> control.Environment:
+  """``task`` on ``physics``, a control step of `substeps_for` the model's
+  timestep: the substeps the batched simulator takes too (`mjsoccer.tasks.batched`)."""
   # The task ends trials itself after time_limit_steps (exact step counts).
   # legacy_step=False: one mj_step call for all substeps, no extra forward pass.
-  return control.Environment(physics, task, n_sub_steps=PHYSICS_SUBSTEPS,
+  return control.Environment(physics, task, n_sub_steps=substeps_for(physics.model.opt.timestep),
                              legacy_step=False)

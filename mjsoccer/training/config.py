@@ -7,16 +7,24 @@ generators seeded from them, and everything it writes goes under `out`.
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import typing
 
 from mjsoccer import cli
+from mjsoccer import files
+from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.learners import holding
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
+from mjsoccer.perception import pipeline
 from mjsoccer.tasks import enemy as enemy_lib
+
+TRAINABLE_DESIGNS = tuple(d for d in memory.DESIGNS if not memory.DESIGNS[d].action_bit)
+"""The state designs a run can learn with: 9 actions, as every coordination
+combines (a design whose action sets its memory has 18)."""
+RESUMABLE_DIFFERENCES = frozenset({"out", "workers"})
+"""Arguments a run may be resumed with changed: they change no result."""
 
 ALL_METHODS = tuple(coordination.COORDINATIONS)
 SIMS = ("batched", "rendered")
@@ -47,10 +55,10 @@ class TrainArgs:
                                   "coordination methods to evaluate, comma list of: "
                                   f"{', '.join(ALL_METHODS)} (default: the paper's)")
   states: tuple[str, ...] = _arg(
-      ("paper", "clock_near"), "state designs, comma list of: " + ", ".join(memory.DESIGNS) + " (the "
-                  "paper's states, and designs with a memory, mjsoccer.perception.memory); "
-                  "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
-                  "its rows are named <method>@<design>")
+      ("paper", "clock_near"), "state designs, comma list of: " + ", ".join(TRAINABLE_DESIGNS)
+      + " (the paper's states, and designs with a memory, mjsoccer.perception.memory); "
+      "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
+      "its rows are named <method>@<design>")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
                              "mujoco.batch.Batch, states projected from geometry) or 'rendered' "
@@ -58,10 +66,11 @@ class TrainArgs:
   num_envs: int = _arg(128, "simulations per batch with --sim batched")
   sim_threads: int = _arg(1, "physics threads per batch with --sim batched (workers x threads "
                              "should not exceed the CPU cores)")
-  image_width: int = _arg(80, "robot camera width (px)")
-  image_height: int = _arg(60, "robot camera height (px)")
-  camera_fov_deg: float = _arg(30.0, "robot camera's horizontal visual angle (degrees; the "
-                                     "paper's 30, a wide-angle webcam's 60-90)")
+  image_width: int = _arg(pipeline.DEFAULT_IMAGE_WIDTH, "robot camera width (px)")
+  image_height: int = _arg(pipeline.DEFAULT_IMAGE_HEIGHT, "robot camera height (px)")
+  camera_fov_deg: float = _arg(pipeline.DEFAULT_HORIZONTAL_FOV_DEG,
+                               "robot camera's horizontal visual angle (degrees; the "
+                               "paper's 30, a wide-angle webcam's 60-90)")
   time_limit_steps: int = _arg(1000, "control steps before a test trial without a goal ends")
   train_time_limit_steps: int = _arg(400, "... and a training trial: failures end sooner, so "
                                           "the budget buys more trials")
@@ -81,9 +90,10 @@ class TrainArgs:
   qg_steps: int = _arg(300_000, "control steps to learn Q^g in the shoot task")
   qg_alpha: float = _arg(0.05, "learning rate of Q^g (0.25 before the ablation of "
                                "docs/learning.md: noisier, half the easy-mission shots)")
-  qg_gamma: float = _arg(0.8, "discount of Q^g (paper: 0.8)")
-  qg_discounting: str = _arg("smdp", "Q^g (and learn, scratch) discount a k-step hold by "
-                                     "gamma^k ('smdp') or by gamma once ('decision')")
+  qg_gamma: float = _arg(paper.GOAL_DIRECTED_GAMMA, "discount of Q^g (paper: 0.8)")
+  qg_discounting: str = _arg(holding.GOAL_DIRECTED_DISCOUNTING,
+                             "Q^g (and learn, scratch) discount a k-step hold by "
+                             "gamma^k ('smdp') or by gamma once ('decision')")
   qg_temperature_start: float = _arg(0.1, "Boltzmann temperature of Q^g at the start")
   qg_temperature_end: float = _arg(0.02, "... and at the end of its steps")
   qg_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of Q^g per held action "
@@ -100,8 +110,9 @@ class TrainArgs:
   # Avoiding, Q^r (eq. 7-9).
   qr_steps: int = _arg(100_000, "control steps to learn Q^r in the avoid task")
   qr_alpha: float = _arg(0.25, "learning rate of Q^r")
-  qr_gamma: float = _arg(0.1, "discount of Q^r (paper: 0.1)")
-  qr_discounting: str = _arg("decision", "Q^r's discounting over a hold: 'decision' or 'smdp'")
+  qr_gamma: float = _arg(paper.REFLEXIVE_GAMMA, "discount of Q^r (paper: 0.1)")
+  qr_discounting: str = _arg(holding.REFLEXIVE_DISCOUNTING,
+                             "Q^r's discounting over a hold: 'decision' or 'smdp'")
   qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
   qr_temperature_end: float = _arg(0.05, "... and at the end")
   # Coordination.
@@ -182,7 +193,7 @@ class TrainArgs:
     unknown = [d for d in self.states if d not in memory.DESIGNS]
     if unknown or not self.states or len(set(self.states)) != len(self.states):
       raise ValueError(f"states={self.states!r}: give distinct state designs from: "
-                       f"{', '.join(d for d in memory.DESIGNS if not memory.DESIGNS[d].action_bit)}")
+                       f"{', '.join(TRAINABLE_DESIGNS)}")
     with_bits = [d for d in self.states if memory.DESIGNS[d].action_bit]
     if with_bits:
       raise ValueError(f"states={self.states!r}: design {with_bits[0]!r} sets its memory by the "
@@ -293,8 +304,10 @@ class TrainArgs:
     return tuple(m for d in self.states for m in self.design_methods(d))
 
   def run_name(self) -> str:
-    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    return f"table1-{self.preset}-seeds{len(self.seeds)}-{stamp}"
+    """The default folder's name: the same arguments, the same name (so the
+    same command resumes its run), with a digest of what sets the run apart."""
+    digest = files.arguments_digest(self.to_json(), RESUMABLE_DIFFERENCES)
+    return f"table1-{self.preset}-seeds{len(self.seeds)}-{digest}"
 
   def to_json(self) -> dict:
     return cli.to_json(self)

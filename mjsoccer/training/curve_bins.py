@@ -4,7 +4,9 @@ Counting trials as they end biases a curve: quick successes end first (so it
 starts near 100 %), and failures that run to the time limit arrive in
 batches (dips). `StartBins` puts each trial in the curve interval its first
 step falls in and gives the interval's point once every trial started in it
-has ended; trials cut by the end of training count in none.
+has ended. An interval in which a trial was cut by the end of training gives
+no point: its trials that did end are the short ones, the goals, so its rate
+would climb towards 100 % at the end of every curve.
 """
 
 from __future__ import annotations
@@ -16,8 +18,9 @@ from mjsoccer.rollout import loop
 MIN_POINTS = 10
 """A table's curve has at least this many intervals (a short budget's narrower)."""
 
-# One bin: [running, trials, successes, steps, collisions, mission distance at its first start].
-_RUNNING, _TRIALS, _SUCCESSES, _STEPS, _COLLISIONS, _DISTANCE = range(6)
+# One bin: [running, trials, successes, steps, collisions, mission distance at its
+# first start, trials cut by the budget].
+_RUNNING, _TRIALS, _SUCCESSES, _STEPS, _COLLISIONS, _DISTANCE, _CUT = range(7)
 
 
 def curve_interval(interval: int, budget: int) -> int:
@@ -37,7 +40,7 @@ class StartBins:
       if state["interval"] != interval:
         raise ValueError(f"a curve checkpointed at interval {state['interval']} cannot go on "
                          f"at {interval}")
-      self.bins = {int(b): list(v) for b, v in state["bins"].items()}
+      self.bins = {int(b): (list(v) + [0])[:7] for b, v in state["bins"].items()}
       self.started_in[:] = state["started_in"]
 
   def state(self) -> dict:
@@ -48,15 +51,18 @@ class StartBins:
   def start(self, index: int, step: int, mission_distance: float | None) -> None:
     """Environment ``index`` starts a trial at training step ``step``."""
     key = step // self.interval
-    entry = self.bins.setdefault(key, [0, 0, 0, 0, 0, mission_distance])
+    entry = self.bins.setdefault(key, [0, 0, 0, 0, 0, mission_distance, 0])
     entry[_RUNNING] += 1
     self.started_in[index] = key
 
-  def abandon(self, index: int) -> None:
-    """Environment ``index``'s trial was cut (by the end of training): it
-    counts in no point."""
+  def abandon(self, index: int, cut: bool = True) -> None:
+    """Environment ``index``'s trial counts in no point: it was cut by the end
+    of training (``cut``: then its interval gives no point either), or it
+    says nothing of the robot (a physics fault)."""
     if self.started_in[index] >= 0:
-      self.bins[int(self.started_in[index])][_RUNNING] -= 1
+      entry = self.bins[int(self.started_in[index])]
+      entry[_RUNNING] -= 1
+      entry[_CUT] += int(cut)
       self.started_in[index] = -1
 
   def end(self, index: int, outcome: loop.TrialOutcome) -> None:
@@ -80,7 +86,7 @@ class StartBins:
       if not final and ((key + 1) * self.interval > step or entry[_RUNNING]):
         break
       del self.bins[key]
-      if entry[_TRIALS]:
+      if entry[_TRIALS] and not entry[_CUT]:
         done.append(dict(
             step=min((key + 1) * self.interval, step), trials=entry[_TRIALS],
             shoot_rate=100.0 * entry[_SUCCESSES] / entry[_TRIALS] if shoot else None,

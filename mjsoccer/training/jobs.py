@@ -21,7 +21,7 @@ class TableJob:
   name: str  # qg, qr, or a learning method
   task: str
   space: str  # Its decision key (`loop.DECISION_KEYS`): a table's state space, or "gr".
-  rewards: str  # A key of loop.REWARDS.
+  rewards: str  # A key of learners.rewards.REWARDS.
 
 
 TABLE_JOBS = {

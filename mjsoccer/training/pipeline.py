@@ -27,16 +27,25 @@ from mjsoccer.training.scheduler import plan
 from mjsoccer.training.scheduler import run_jobs
 
 
+def with_default_out(args: TrainArgs) -> TrainArgs:
+  """``args`` with its folder: ``--out``, or runs/<the arguments' own name>,
+  which the same command finds again."""
+  if args.out is not None:
+    return args
+  return dataclasses.replace(args, out=str(pathlib.Path("runs") / args.run_name()))
+
+
 def run(args: TrainArgs, echo=sys.stderr) -> dict:
   """Runs (or resumes) the whole reproduction; returns the summary."""
-  if args.out is None:
-    args = dataclasses.replace(args, out=str(pathlib.Path("runs") / args.run_name()))
+  args = with_default_out(args)
   out = pathlib.Path(args.out)
   start = time.monotonic()
   with files.RunLock(out):
+    resumed = (out / "args.json").exists()
     check_resumable(args)
     with wall_time.InvocationClock(out) as clock:  # Every invocation, resumes included.
-      print(f"mjsoccer: writing to {out}", file=echo)
+      print(f"mjsoccer: resuming the run in {out} (what is done is kept)" if resumed
+            else f"mjsoccer: writing to {out}", file=echo)
       run_jobs(args, plan(args), echo)
       summary = write_report(args, clock.summary(outcome="finished"), echo)  # Its last step.
   print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s "

@@ -222,8 +222,8 @@ def _notes(args: TrainArgs) -> list[str]:
   if reached:
     text = ", ".join(f"seed {seed}: {'the whole field' if d is None else f'{d:.2f} m'}"
                      for seed, d in sorted(reached.items()))
-    notes.append(f"Q^g's easy missions had reached ({text}) when its {args.qg_steps} "
-                 "training steps ran out.")
+    notes.append(f"When Q^g's {args.qg_steps:,} training steps ran out, its easy missions "
+                 f"had reached these ball-to-goal distances: {text}.")
   if args.replay_updates:
     notes.append(f"Each real transition was followed by {args.replay_updates} replayed ones "
                  "(experience replay); --replay-updates 0 is the paper's online Q-learning.")

@@ -25,10 +25,10 @@ from mjsoccer.training import samples
 from mjsoccer.training import selfplay
 from mjsoccer.training import tables
 from mjsoccer.training.config import LEARNED_ENEMY
+from mjsoccer.training.config import RESUMABLE_DIFFERENCES
 from mjsoccer.training.config import TrainArgs
 
 # Arguments that may differ between a run and its resumption.
-_RESUMABLE_DIFFERENCES = {"out", "workers"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,7 +181,7 @@ def _done(args: TrainArgs, job: Job) -> bool:
 
 def check_resumable(args: TrainArgs) -> None:
   files.check_resumable(pathlib.Path(args.out) / "args.json", args.to_json(),
-                        _RESUMABLE_DIFFERENCES, "a run")
+                        RESUMABLE_DIFFERENCES, "a run", defaults=TrainArgs().to_json())
 
 
 def stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:

@@ -100,7 +100,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     trials += 1
     if outcome.fault:  # The physics failed: the trial says nothing of the robot.
       faults += 1
-      bins.abandon(index)
+      bins.abandon(index, cut=False)
       return
     curriculum.record(index, outcome.success, args)
     if outcome.cut_by_budget:
