@@ -9,7 +9,9 @@ invocation and their total::
                    {"started": "...", "seconds": 1190.0, "outcome": "finished"}],
    "total_s": 2002.4}
 
-A killed invocation keeps what its last update wrote ("outcome": "running").
+A killed invocation keeps what its last update wrote, at most
+``UPDATE_INTERVAL_S`` short of its time; the next invocation lists it as
+"killed".
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import time
 from mjsoccer import files
 from mjsoccer import run_folder
 
-UPDATE_INTERVAL_S = 30.0
+UPDATE_INTERVAL_S = 5.0
+KILLED = "killed (counted to its last update)"
 
 
 def read(out) -> dict:
@@ -53,6 +56,9 @@ class InvocationClock:
   def __enter__(self) -> InvocationClock:
     self.out.mkdir(parents=True, exist_ok=True)
     self._saved = read(self.out)
+    for invocation in self._saved["invocations"]:  # Still "running": it never ended.
+      if invocation["outcome"] == "running":
+        invocation["outcome"] = KILLED
     self._earlier_s = self._saved["total_s"]
     self._entry = dict(started=time.strftime("%Y-%m-%dT%H:%M:%S"), seconds=0.0,
                        outcome="running")

@@ -36,6 +36,7 @@ def test_each_agent_trains_tests_and_writes_results_in_the_runs_layout(tmp_path,
   assert f"`{row}`" in text
   trained = training["control_steps"]  # Whole rollouts: as run, and what was asked beside it.
   assert f"1 seed x {trained:,} control steps" in text
+  assert "> **A smoke run** (2 test trials per seed and 1 seed)" in text
   assert ("(asked: 2,000;" in text) == (trained != 2000)
 
 

@@ -196,3 +196,16 @@ def _paper_table(folder, values):
   qtable_io.save_qtable(path, np.ascontiguousarray(values), space="g", seed=0,
                         hyperparameters=dict(image_size=list(SIZE), max_hold_steps=10))
   return path
+
+
+def test_the_printed_command_names_the_newest_run_with_a_table(tmp_path):
+  import os
+  runs = tmp_path / "runs"
+  assert emulator_lib._newest_run(runs)[0] == "runs/<name>"
+  for age, name in ((200, "older"), (100, "newer"), (0, "no-table")):
+    folder = runs / name / "qtables"
+    folder.mkdir(parents=True)
+    if name != "no-table":
+      (folder / "qg_seed0.npz").write_bytes(b"")
+      os.utime(runs / name, (1e9 - age, 1e9 - age))
+  assert emulator_lib._newest_run(runs) == (str(runs / "newer"), "")

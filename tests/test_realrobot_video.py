@@ -158,10 +158,11 @@ def test_a_missing_file_names_it_and_how_to_list_cameras(tmp_path):
     video.OpenCVSource(str(missing))
 
 
-def test_a_bad_camera_index_says_how_to_list_cameras():
+def test_a_bad_camera_index_says_how_to_list_cameras_and_opencv_says_nothing_before(capfd):
   with pytest.raises(video.CameraOpenError,
                      match=r"camera index 97.*v4l2-ctl --list-devices"):
     video.OpenCVSource("97")
+  assert "WARN" not in capfd.readouterr().err  # OpenCV's own "can't open camera by index".
 
 
 def test_a_file_opencv_cannot_decode_is_refused(tmp_path):

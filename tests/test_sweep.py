@@ -129,6 +129,7 @@ def test_a_tiny_sweep_tabulates_every_method_across_its_seeds(tiny_sweep):
   assert rows["main", "sum"]["training_steps"] > rows["main", "only_qg"]["training_steps"]
   text = (tiny_sweep / "results.md").read_text()
   assert "The easy-mission test" in text and "`sum`" in text and "training steps" in text
+  assert "> **A smoke run** (the quick preset: 2 test trials per seed and 2 seeds)" in text
   for test in ("main", "easy"):
     assert (tiny_sweep / f"shoot_vs_collisions_{test}.png").read_bytes()[:4] == b"\x89PNG"
   for folder in summary["run_folders"].values():

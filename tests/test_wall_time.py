@@ -43,7 +43,12 @@ def test_a_killed_invocation_keeps_its_last_update(tmp_path):
   saved = _saved(tmp_path)
   assert saved["invocations"][-1]["outcome"] == "running"
   assert saved["invocations"][-1]["seconds"] > 0
-  clock.__exit__(None, None, None)
+  clock._stop.set()  # The killed process's updates end with it.
+  with wall_time.InvocationClock(tmp_path, clock=FakeClock()):
+    pass
+  first, second = _saved(tmp_path)["invocations"]
+  assert first["outcome"] == wall_time.KILLED and first["seconds"] > 0
+  assert second["outcome"] == "finished"
 
 
 def test_the_older_layout_becomes_one_listed_entry(tmp_path):

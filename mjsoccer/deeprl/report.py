@@ -83,8 +83,9 @@ def _experience_text(asked: int, trained: list[int]) -> str:
 def render_md(args: DeepArgs, summaries: dict, wall: dict, trained: list[int] = ()) -> str:
   metrics = stats.METRICS
   seeds = f"{len(args.seeds)} seed{'s' if len(args.seeds) != 1 else ''}"
+  banner = results_md.smoke_banner(dict(eval_trials=args.test_trials, seeds=args.seeds))
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
-           f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
+           *banner, f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
            + ("from easy missions moving out with success (Q^g's curriculum); " if args.curriculum
               else "from random starts; " if args.train_mission_distance is None
               else f"from easy missions within {args.train_mission_distance} m; ") +

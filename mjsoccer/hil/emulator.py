@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import pathlib
 import sys
 import threading
 import time
@@ -520,6 +521,16 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   return parser.parse_args(argv)
 
 
+def _newest_run(runs: pathlib.Path = pathlib.Path("runs")) -> tuple[str, str]:
+  """The newest training run folder here with a Q^g table, for the printed
+  command; else a placeholder and how to make one."""
+  found = sorted((p.parent.parent for p in runs.glob("*/qtables/qg_seed0.npz")),
+                 key=lambda folder: folder.stat().st_mtime)
+  if found:
+    return str(found[-1]), ""
+  return "runs/<name>", "  (no run here yet: python -m mjsoccer.train --preset quick makes one)"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
   args = parse_args(argv)
   config = EmulatorConfig(task=args.task, image_width=args.width,
@@ -534,9 +545,10 @@ def main(argv: Sequence[str] | None = None) -> int:
   stream = CameraStream(emulator, args.camera_port)
   print(f"serial port: {port}")
   print(f"camera: {stream.url}")
+  run, note = _newest_run()
   print(f"drive it with: python -m mjsoccer.realrobot.run --camera {stream.url} "
-        f"--port {port} --action-speed {config.motor_full_scale} --policy Q.npz",
-        flush=True)
+        f"--port {port} --action-speed {config.motor_full_scale} --run {run} "
+        f"--method only_qg{note}", flush=True)
   print("a trial starts with the first motor command", flush=True)
   trial = 0
   try:

@@ -150,12 +150,19 @@ class OpenCVSource:
                         else None)
 
   def _open(self) -> cv2.VideoCapture | None:
-    if self.is_stream:
-      capture = self._factory(self._target, cv2.CAP_FFMPEG, [
-          cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, STREAM_TIMEOUT_MS,
-          cv2.CAP_PROP_READ_TIMEOUT_MSEC, STREAM_TIMEOUT_MS])
-    else:
-      capture = self._factory(self._target)
+    # OpenCV's own warnings on a failed open would come before, and say less
+    # than, the error this class raises (`_open_failure`): silenced meanwhile.
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+      if self.is_stream:
+        capture = self._factory(self._target, cv2.CAP_FFMPEG, [
+            cv2.CAP_PROP_OPEN_TIMEOUT_MSEC, STREAM_TIMEOUT_MS,
+            cv2.CAP_PROP_READ_TIMEOUT_MSEC, STREAM_TIMEOUT_MS])
+      else:
+        capture = self._factory(self._target)
+    finally:
+      cv2.utils.logging.setLogLevel(level)
     if not capture.isOpened():
       capture.release()
       return None

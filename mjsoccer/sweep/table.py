@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
+import re
 from collections.abc import Sequence
 
 import numpy as np
@@ -99,10 +100,23 @@ def _point_text(point: tuple) -> str:
   return ", ".join(f"{k}={v}" for k, v in point) or "—"
 
 
+def _smoke_banner(sweep_json: dict) -> list[str]:
+  """The banner of a sweep whose runs are smoke runs (the quick preset, or
+  fewer test trials than a verdict needs, in its grid)."""
+  counts = [int(n) for key in ("eval_trials", "test_trials")
+            for values in re.findall(rf"\b{key}=([\d,]+)", sweep_json.get("grid", ""))
+            for n in values.split(",") if n]
+  trials = min(counts) if counts else None
+  if sweep_json.get("kind") == "deeprl" and trials is None:
+    return []
+  return results_md.smoke_banner(dict(
+      preset=sweep_json.get("run_preset"), eval_trials=trials, seeds=sweep_json.get("seeds", ())))
+
+
 def markdown(sweep_json: dict, table_rows: Sequence[Row], distributions: dict,
              n_runs: int, n_finished: int) -> str:
   """results.md of a sweep."""
-  lines = ["# Sweep results", "",
+  lines = ["# Sweep results", "", *_smoke_banner(sweep_json),
            f"{n_finished} of {n_runs} runs finished. Each run trains one seed and tests "
            "every method on the same placements; a cell is the mean over seeds with a "
            "Student-t 95% interval across seeds (none with one seed; clipped to the "

@@ -120,8 +120,9 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
                       distance: float | None) -> list[dict]:
   """The trials on the batched simulator; each trial's ties from its own generator.
 
-  Placements are common to every method; the enemy's random stream is the
-  batch's, so it is not (unlike the dm_control tests').
+  Every draw of a trial (placement, lost side, the enemy's coins and moves,
+  ties) is its own, so the trials are common to every method and seed, and
+  to the dm_control tests'.
   """
   def chooser(trial):
     rng = tie_breaking_rng(args.eval_seed, trial, seed)

@@ -186,11 +186,13 @@ NOTES = (
 
 
 EVAL_SOURCE_NOTES = {
-    "batched": "Table 1's test trials ran on the batched simulator (projected states, the "
-               "enemy's random stream shared by the batch, so placements but not enemy moves "
-               "are common to the methods); the transfer-gap note checks the rendered camera.",
-    "rendered": "Table 1's test trials used the rendered camera.",
-    "projected": "Table 1's test trials ran in one dm_control env with projected states."}
+    "batched": "Table 1's test trials ran on the batched simulator (projected states); each "
+               "trial's placement, lost side, enemy coins and moves and tie-breaking are its "
+               "own draws, so every method meets the same trials, whatever batch slot each "
+               "ran in; the transfer-gap note checks the rendered camera.",
+    "rendered": "Table 1's test trials used the rendered camera, each trial's draws its own.",
+    "projected": "Table 1's test trials ran in one dm_control env with projected states, each "
+                 "trial's draws its own."}
 
 
 def distribution_text(distance: float | None) -> str:
