@@ -13,9 +13,10 @@ class Parser(argparse.ArgumentParser):
   """argparse's parser whose error is one line and a hint, not the whole usage.
 
   Once the command line is parsed (``--help`` has been answered), a command
-  that renders (``renders``, the default) refuses a MUJOCO_GL that names no
-  rendering backend, in the same one line; the real robot's and the replay's
-  commands, which never import MuJoCo, pass ``renders=False``.
+  that renders (``renders``, the default) refuses, in the same one line, a
+  MUJOCO_GL that names no rendering backend or one that cannot start here
+  (`gl_backend.start_failure`), before any work; the real robot's and the
+  replay's commands, which never import MuJoCo, pass ``renders=False``.
   """
 
   def __init__(self, *args, renders: bool = True, **kwargs):
@@ -24,8 +25,8 @@ class Parser(argparse.ArgumentParser):
 
   def parse_known_args(self, args=None, namespace=None):
     parsed = super().parse_known_args(args, namespace)
-    if self.renders and gl_backend.problem() is not None:
-      self.error(gl_backend.problem())
+    if self.renders and gl_backend.start_failure() is not None:
+      self.error(gl_backend.start_failure())
     return parsed
 
   def error(self, message: str):

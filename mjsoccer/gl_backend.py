@@ -8,7 +8,10 @@ value that names no backend is kept aside (`problem`) rather than left for
 that names the fix, and ``--help`` still works.
 """
 
+import functools
+import gc
 import os
+import sys
 
 BACKENDS = ("egl", "osmesa", "glfw", "glx")
 
@@ -31,3 +34,29 @@ def check() -> None:
   message = problem()
   if message is not None:
     raise RuntimeError(message)
+
+
+@functools.cache
+def start_failure() -> str | None:
+  """Why this process cannot render with its MUJOCO_GL, found by starting
+  (and freeing) a 1x1 OpenGL context once; None when it can."""
+  message = problem()
+  if message is not None:
+    return message
+  import mujoco  # After MUJOCO_GL is settled (above), as every import of it is.
+  hook = sys.unraisablehook  # A context that failed half-made complains as it goes.
+  sys.unraisablehook = lambda unraisable: None
+  try:
+    context = mujoco.GLContext(1, 1)
+    context.make_current()
+    context.free()
+  except Exception as error:  # noqa: BLE001 (any backend's own failure)
+    backend = os.environ.get("MUJOCO_GL")
+    return (f"cannot start off-screen rendering with MUJOCO_GL={backend} "
+            f"({type(error).__name__}: {str(error).splitlines()[0][:160]}); set MUJOCO_GL to "
+            "one that works here: egl needs Mesa's EGL (libegl1, libgl1-mesa-dri), osmesa "
+            "needs libosmesa6, glfw and glx a display")
+  finally:
+    gc.collect()
+    sys.unraisablehook = hook
+  return None

@@ -125,3 +125,21 @@ def test_an_out_that_is_a_file_or_under_one_is_one_line_naming_it(tmp_path, comm
     assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr[-1500:]
     assert says in result.stderr and str(out) in result.stderr
   assert a_file.read_text() == "not a folder"
+
+
+@pytest.mark.slow
+def test_a_backend_that_cannot_start_is_refused_before_any_work_in_one_line(tmp_path):
+  env = {k: v for k, v in os.environ.items() if k != "PYOPENGL_PLATFORM"}  # A user's shell.
+  probe = subprocess.run([sys.executable, "-c", "import mujoco; c = mujoco.GLContext(1, 1); "
+                          "c.make_current(); c.free()"], capture_output=True, text=True,
+                         env=dict(env, MUJOCO_GL="osmesa"), timeout=120)
+  if probe.returncode == 0:
+    pytest.skip("OSMesa works on this machine")
+  for command in (["mjsoccer.bench", "--steps", "1"],
+                  ["mjsoccer.train", "--preset", "quick", "--out", str(tmp_path / "run")]):
+    result = subprocess.run([sys.executable, "-m", *command], capture_output=True, text=True,
+                            env=dict(env, MUJOCO_GL="osmesa"), timeout=120)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr[-1500:]
+    assert "cannot start off-screen rendering with MUJOCO_GL=osmesa" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 2  # The error and the --help hint.
+  assert not (tmp_path / "run").exists()  # Refused before any work.

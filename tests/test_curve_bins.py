@@ -53,3 +53,15 @@ def test_a_short_budget_still_gets_ten_intervals():
   assert curve_bins.curve_interval(10_000, 300_000) == 10_000
   assert curve_bins.curve_interval(1_000, 3_000) == 300
 
+
+
+def test_collisions_per_step_count_each_step_in_its_own_interval_and_resume():
+  rates = curve_bins.StepRates(interval=100)
+  rates.add(0, 64, 8)  # One control step of 64 simulations.
+  rates.add(64, 64, 0)  # Still in [0, 100): a step is keyed by where it starts.
+  rates.add(128, 64, 16)
+  assert rates.points(150) == [dict(step=100, control_steps=128, collisions_per_step=8 / 128)]
+  resumed = curve_bins.StepRates(100, state=rates.state())
+  assert resumed.points(150) == []  # [100, 200) is not over.
+  assert resumed.points(192, final=True) == [dict(step=192, control_steps=64,
+                                                   collisions_per_step=0.25)]

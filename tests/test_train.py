@@ -15,6 +15,7 @@ import pytest
 
 from mjsoccer import cli
 from mjsoccer import run_folder
+from mjsoccer import wall_time
 from mjsoccer.learners import coordination
 from mjsoccer.learners import qtable_io
 from mjsoccer.recording import read_rrd_summary
@@ -282,7 +283,7 @@ def test_killed_command_resumes_to_completion(tmp_path):
   assert result.returncode == 0, result.stderr[-3000:]
   assert json.loads((out / "results.json").read_text())["args"]["qg_steps"] == 4000
   wall = json.loads((out / "wall_time.json").read_text())  # Both invocations, the killed one too.
-  assert [i["outcome"] for i in wall["invocations"]] == ["running", "finished"]
+  assert [i["outcome"] for i in wall["invocations"]] == [wall_time.KILLED, "finished"]
   assert "over 2 invocations" in (out / "results.md").read_text()
 
 

@@ -67,10 +67,14 @@ DECISION_C = "c"  # ... while s^c stays
 # Section 6(c): low (conservative) temperature at normal states, which start
 # from the already good Q^g + Q^r, and high (random) at the new substates,
 # whose initial values are only a guess. Q^c lies roughly in [-1, 3].
-NORMAL_TEMPERATURE_START = 0.1
-NORMAL_TEMPERATURE_END = 0.02
+# The run's (`mjsoccer.training.config` takes its defaults from here).
+NORMAL_TEMPERATURE_START = 0.05
+NORMAL_TEMPERATURE_END = 0.01
 SUBSTATE_TEMPERATURE_START = exploration.GOAL_DIRECTED_TEMPERATURE_START
 SUBSTATE_TEMPERATURE_END = exploration.GOAL_DIRECTED_TEMPERATURE_END
+# scratch: a fresh learner on S^c, explored as Q^g is.
+SCRATCH_TEMPERATURE_START = 0.1
+SCRATCH_TEMPERATURE_END = 0.02
 
 
 def _check_table(name: str, q: np.ndarray, n_states: int) -> np.ndarray:
@@ -375,6 +379,11 @@ def _normal_schedule() -> exploration.TemperatureSchedule:
       exploration.DEFAULT_DECAY_STEPS)
 
 
+def _scratch_schedule() -> exploration.TemperatureSchedule:
+  return exploration.TemperatureSchedule(
+      SCRATCH_TEMPERATURE_START, SCRATCH_TEMPERATURE_END, exploration.DEFAULT_DECAY_STEPS)
+
+
 def _substate_schedule() -> exploration.TemperatureSchedule:
   return exploration.TemperatureSchedule(
       SUBSTATE_TEMPERATURE_START, SUBSTATE_TEMPERATURE_END,
@@ -438,7 +447,7 @@ class ScratchConfig(_CoordinatedLearningConfig):
     temperature_schedule: the schedule of a fresh goal-directed learner.
   """
   temperature_schedule: exploration.TemperatureSchedule = dataclasses.field(
-      default_factory=exploration.goal_directed_schedule)
+      default_factory=_scratch_schedule)
 
   def temperature(self, step: int, state_c: int) -> float:
     _check_state("state_c", state_c, states.N_STATES_C * self.memory_size)

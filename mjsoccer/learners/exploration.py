@@ -8,8 +8,8 @@ run's tables (the paper's rewards and discounts, `holding`'s discounting):
   from a goal is worth about 3 * 0.8^(n-1). The run explores it at
   T = 0.1 -> 0.02 (`mjsoccer.training.config`); `goal_directed_schedule`,
   T = 1 -> 0.05, starts close to uniform (a gap of 0.3 is only a factor 1.35)
-  and ends near-greedy (a gap of 0.15 is a factor 20): the default of
-  `coordination.ScratchConfig`, and the run's learn at its occluded substates.
+  and ends near-greedy (a gap of 0.15 is a factor 20): the run's learn at
+  its occluded substates (`coordination.SUBSTATE_TEMPERATURE_START`).
 * Q^r: reward -1 for each control step in contact with the enemy, a hold's
   steps summed and discounted once per decision by gamma^r = 0.1
   ("decision"). A hold of up to `holding.DEFAULT_MAX_HOLD_STEPS` (30) steps

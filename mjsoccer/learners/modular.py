@@ -38,8 +38,12 @@ from mjsoccer.learners import rewards
 from mjsoccer.perception import memory
 from mjsoccer.perception import states as state_spaces
 
-BACKUP_MAX = "max"
-BACKUP_MIN = "min"
+BACKUP_MAX = "max"  # Goal-directed, eq. 4.
+BACKUP_MIN = "min"  # Reflexive, eq. 7.
+# The run's arbiters (`mjsoccer.training.config` takes its defaults from here).
+ARBITER_ALPHA = 0.05
+W_TEMPERATURE = (0.3, 0.01)  # Over the modules' W: which module chooses.
+GM_SARSA_TEMPERATURE = (0.1, 0.02)  # Over Q^g + Q^r.
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,10 +125,10 @@ def _check_table(name: str, values: np.ndarray, shape: tuple[int, ...]) -> np.nd
 @dataclasses.dataclass(frozen=True)
 class _ArbiterConfig:
   """A learning rate, and the eq. 6 temperature of the arbiter while learning."""
-  alpha: float = 0.05
+  alpha: float = ARBITER_ALPHA
   temperature: exploration.TemperatureSchedule = dataclasses.field(
       default_factory=lambda: exploration.TemperatureSchedule(
-          0.1, 0.02, exploration.DEFAULT_DECAY_STEPS))
+          *GM_SARSA_TEMPERATURE, exploration.DEFAULT_DECAY_STEPS))
 
   def __post_init__(self):
     q_learning.check_alpha(self.alpha)
@@ -136,7 +140,7 @@ class WLearningConfig(_ArbiterConfig):
   (which module wins) while learning; at test the greatest W wins."""
   temperature: exploration.TemperatureSchedule = dataclasses.field(
       default_factory=lambda: exploration.TemperatureSchedule(
-          0.3, 0.01, exploration.DEFAULT_DECAY_STEPS))
+          *W_TEMPERATURE, exploration.DEFAULT_DECAY_STEPS))
 
 
 @dataclasses.dataclass(frozen=True)

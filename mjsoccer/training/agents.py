@@ -23,6 +23,7 @@ import numpy as np
 from mjsoccer.learners import dyna
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
+from mjsoccer.learners import modular
 from mjsoccer.learners import q_learning
 from mjsoccer.learners import traces
 
@@ -70,8 +71,8 @@ class ReplayBuffer:
     self.size, self.position = (int(v) for v in arrays["replay_cursor"])
 
 
-BACKUP_MAX = "max"  # Goal-directed, eq. 4.
-BACKUP_MIN = "min"  # Reflexive, eq. 7.
+BACKUP_MAX = modular.BACKUP_MAX  # Goal-directed, eq. 4.
+BACKUP_MIN = modular.BACKUP_MIN  # Reflexive, eq. 7.
 Temperature = Callable[[int], "float | np.ndarray"]
 """Training steps -> Boltzmann temperature, one for all states or one per state."""
 

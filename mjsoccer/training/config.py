@@ -15,6 +15,7 @@ from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.learners import holding
+from mjsoccer.learners import modular
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.perception import pipeline
@@ -123,22 +124,25 @@ class TrainArgs:
                           f"switch's rule: {', '.join(coordination.SWITCH_RULES)}")
   coord_steps: int = _arg(200_000, "control steps of learning for each learning method "
                                    "(learn, scratch, w_learning, gm_sarsa)")
-  coord_alpha: float = _arg(0.05, "learning rate of Q^c (as Q^g's), of w_learning's W and "
+  coord_alpha: float = _arg(modular.ARBITER_ALPHA, "learning rate of Q^c (as Q^g's), of w_learning's W and "
                                   "of gm_sarsa's Q^g, Q^r")
   coord_lambda: float = _arg(0.0, "Watkins' Q(lambda) trace decay of learn's and scratch's Q^c")
   coord_missions: bool = _arg(True, "learn and scratch also start from easy missions that "
                                     "move out as they succeed (as Q^g does)")
   learn_normal_temperature: tuple[float, float] = _arg(
-      (0.05, 0.01), "learn: temperature start,end at normal states (low)")
+      (coordination.NORMAL_TEMPERATURE_START, coordination.NORMAL_TEMPERATURE_END),
+      "learn: temperature start,end at normal states (low)")
   learn_substate_temperature: tuple[float, float] = _arg(
-      (1.0, 0.05), "learn: temperature start,end at the new occluded substates (high)")
-  scratch_temperature: tuple[float, float] = _arg((0.1, 0.02),
-                                                  "scratch: temperature start,end")
+      (coordination.SUBSTATE_TEMPERATURE_START, coordination.SUBSTATE_TEMPERATURE_END),
+      "learn: temperature start,end at the new occluded substates (high)")
+  scratch_temperature: tuple[float, float] = _arg(
+      (coordination.SCRATCH_TEMPERATURE_START, coordination.SCRATCH_TEMPERATURE_END),
+      "scratch: temperature start,end")
   w_temperature: tuple[float, float] = _arg(
-      (0.3, 0.01), "w_learning: start,end temperature of eq. 6 over the modules' W "
+      modular.W_TEMPERATURE, "w_learning: start,end temperature of eq. 6 over the modules' W "
                    "(which module chooses) while learning")
   gm_sarsa_temperature: tuple[float, float] = _arg(
-      (0.1, 0.02), "gm_sarsa: start,end temperature of eq. 6 over Q^g + Q^r while learning")
+      modular.GM_SARSA_TEMPERATURE, "gm_sarsa: start,end temperature of eq. 6 over Q^g + Q^r while learning")
   selfplay_rounds: int = _arg(3, "learned enemy: self-play rounds (the enemy learns, then "
                                  "the robot's Q^c)")
   selfplay_steps: int = _arg(100_000, "learned enemy: control steps each side learns per round")

@@ -94,3 +94,46 @@ class StartBins:
                                  if avoid and entry[_STEPS] else None),
             mission_distance=entry[_DISTANCE]))
     return done
+
+
+class StepRates:
+  """Collisions per control step, counted in the interval each step falls in.
+
+  A rate per step has no bias to undo by when trials started (a trial that
+  ends quickly weighs in by its steps only), and a job whose trials all run
+  to their time limit together (Q^r's, in avoid) still gets a point per
+  interval rather than one per wave of trials.
+  """
+
+  def __init__(self, interval: int, state: dict | None = None):
+    self.interval = interval
+    self.bins: dict[int, list[int]] = {}  # Interval -> [steps, collision steps].
+    if state is not None:
+      if state["interval"] != interval:
+        raise ValueError(f"a curve checkpointed at interval {state['interval']} cannot go on "
+                         f"at {interval}")
+      self.bins = {int(k): list(v) for k, v in state["bins"].items()}
+
+  def state(self) -> dict:
+    """For the checkpoint (JSON)."""
+    return dict(interval=self.interval, bins={str(k): v for k, v in self.bins.items()})
+
+  def add(self, first_step: int, steps: int, collisions: int) -> None:
+    """``steps`` control steps from training step ``first_step`` on, ``collisions``
+    of them with contact (one control step of a batch: all in one interval)."""
+    entry = self.bins.setdefault(first_step // self.interval, [0, 0])
+    entry[0] += steps
+    entry[1] += collisions
+
+  def points(self, step: int, final: bool = False) -> list[dict]:
+    """The points of the intervals completed by training step ``step`` (with
+    ``final``: the last, partial one too), in order."""
+    done = []
+    for key in sorted(self.bins):
+      if not final and (key + 1) * self.interval > step:
+        break
+      steps, collisions = self.bins.pop(key)
+      if steps:
+        done.append(dict(step=min((key + 1) * self.interval, step), control_steps=steps,
+                         collisions_per_step=collisions / steps))
+    return done

@@ -59,6 +59,10 @@ class CurvePanel:
   legend: bool = True
 
 
+MAX_LEGEND_INSIDE = 4
+"""A panel's legend of more entries goes below it, where it covers no curve."""
+
+
 def _seed_series(points: CurvePoints,
                  metric: str) -> tuple[np.ndarray, np.ndarray]:
   kept = sorted((p[STEP_KEY], p[metric]) for p in points
@@ -178,7 +182,12 @@ def plot_curves(path_png: str | os.PathLike,
     if twin is not None:
       more_handles, more_labels = twin.get_legend_handles_labels()
       handles, labels = handles + more_handles, labels + more_labels
-    if panel.legend:
+    low, high = axis.get_ylim()  # Rates: from 0, and a flat zero line not zoomed into.
+    axis.set_ylim(0.0, high if high > 0 else 1.0)
+    if panel.legend and len(labels) > MAX_LEGEND_INSIDE:  # Below the panel, not on a curve.
+      axis.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2,
+                  fontsize="small", frameon=False)
+    elif panel.legend:
       axis.legend(handles, labels, loc="best", fontsize="small")
   buffer = io.BytesIO()
   figure.savefig(buffer, format="png", dpi=FIGURE_DPI)

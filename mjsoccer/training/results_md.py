@@ -534,8 +534,8 @@ def _recordings_section(recordings: Mapping[str, Sequence[Mapping[str, Any]]]) -
   lines = ["## What the robot saw: a goal and a failure of each method", "",
            "Recorded with the rendered camera from the test's own placements (the first "
            "seed's tables). Each strip: the field from above, and the robot's view with its "
-           "segmentation, at five moments of the trial. `python -m mjsoccer.replay FILE.rrd` "
-           "opens a trial in Rerun.", ""]
+           "segmentation, at six moments of the trial (left to right, then down). "
+           "`python -m mjsoccer.replay FILE.rrd` opens a trial in Rerun.", ""]
   for method, entries in recordings.items():
     for entry in entries:
       if "missing" in entry:

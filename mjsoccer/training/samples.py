@@ -70,8 +70,11 @@ MAX_ATTEMPTS = 3
 """Trials rendered per outcome at most: the test's trials ran on the batched
 simulator, whose states agree with the camera's on about 98 % of steps, so a
 rendered trial may end otherwise; it is then not shown under that outcome."""
-STRIP_FRAMES = 5
-STRIP_SCALE = 0.5
+STRIP_FRAMES = 6
+STRIP_COLUMNS = 2
+"""A strip is a grid of its frames at full size, two across: a page shows it
+about as wide as it is, so the captions stay legible (a row of five at half
+size had 7-pixel text before a page shrank it further)."""
 TEST_WORDS = {"main": "random starts", "easy": "easy missions"}
 
 
@@ -162,14 +165,17 @@ def record_samples(args: TrainArgs, method: str, seed: int) -> list[str]:
 
 
 def frame_strip(records) -> bytes:
-  """A PNG of `STRIP_FRAMES` video frames spread over the trial, side by side."""
+  """A PNG of `STRIP_FRAMES` video frames spread over the trial, in reading
+  order, `STRIP_COLUMNS` to a row (a short trial's blank cells are black)."""
   import cv2
   picks = np.unique(np.linspace(0, len(records) - 1, STRIP_FRAMES).round().astype(int))
   tiles = [video_frame(records[i]) for i in picks]
   height = min(tile.shape[0] for tile in tiles)
-  tiles = [cv2.resize(tile[:height], None, fx=STRIP_SCALE, fy=STRIP_SCALE,
-                      interpolation=cv2.INTER_AREA) for tile in tiles]
-  ok, png = cv2.imencode(".png", cv2.cvtColor(np.concatenate(tiles, axis=1), cv2.COLOR_RGB2BGR))
+  tiles = [tile[:height] for tile in tiles]
+  tiles += [np.zeros_like(tiles[0])] * (-len(tiles) % STRIP_COLUMNS)
+  rows = [np.concatenate(tiles[k:k + STRIP_COLUMNS], axis=1)
+          for k in range(0, len(tiles), STRIP_COLUMNS)]
+  ok, png = cv2.imencode(".png", cv2.cvtColor(np.concatenate(rows, axis=0), cv2.COLOR_RGB2BGR))
   if not ok:
     raise RuntimeError("could not encode a frame strip as PNG")
   return png.tobytes()

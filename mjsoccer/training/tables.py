@@ -73,13 +73,14 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     trials, curves = meta["trials"], meta["curves"]
     faults = meta.get("faults", 0)
     bins_state = meta.get("curve_bins")  # None in a checkpoint of an older version.
+    rates_state = meta.get("step_rates")
     curriculum = Curriculum(**meta["curriculum"])
     started -= meta.get("wall_s", 0.0)  # The invocations before this one.
   else:
     saved = meta = None
     q = None if with_modules else _initial_table(args, name, seed)
     trials = faults = 0
-    curves, bins_state = [], None
+    curves, bins_state, rates_state = [], None, None
     with_missions = base == "qg" or (args.coord_missions and job.task == "shoot_avoid")
     curriculum = Curriculum(args.mission_start if with_missions else None)
   if with_modules:
@@ -89,6 +90,13 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
 
   interval = curve_bins.curve_interval(args.curve_interval, budget)
   bins = curve_bins.StartBins(interval, env.num_envs, bins_state)
+  # Collisions per step by the interval each step falls in; shoot rates by trial start.
+  rates = curve_bins.StepRates(interval, rates_state) if job.task != "shoot" else None
+
+  def on_step(batch):
+    stepped = int(batch.running.sum())
+    rates.add(runner.total_steps - stepped, stepped,
+              int((batch.vector_step.collision & batch.running).sum()))
 
   def next_trial(index):
     distance = curriculum.start(index, args)
@@ -112,7 +120,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
       next_trial=next_trial, on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps, learner=learner,
-      rewards=loop.REWARDS[job.rewards])
+      rewards=loop.REWARDS[job.rewards], on_step=None if rates is None else on_step)
   if saved is not None:
     runner.restore(saved)
     env.set_state({k[len("env_"):]: saved[k] for k in saved.files if k.startswith("env_")},
@@ -134,8 +142,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       curves.append(_greedy_point(args, job, greedy_env, learner.q, steps, trials))
       next_greedy = (steps // args.greedy_interval + 1) * args.greedy_interval
     if steps >= next_curve or done:
-      curves += bins.points(steps, shoot=job.task != "avoid", avoid=job.task != "shoot",
-                            final=done)
+      if job.task != "avoid":
+        curves += bins.points(steps, shoot=True, avoid=False, final=done)
+      if rates is not None:
+        curves += rates.points(steps, final=done)
     next_curve = (steps // interval + 1) * interval
     if progress is not None:
       progress(min(steps, budget), _live_figures(curves, curriculum, faults))
@@ -145,6 +155,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                              **{f"env_{k}": v for k, v in env_arrays.items()})
       files.write_json_atomic(phase / "checkpoint.json", dict(
           steps=steps, trials=trials, faults=faults, curves=curves, curve_bins=bins.state(),
+          step_rates=None if rates is None else rates.state(),
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=getattr(learner, "decisions_since_planning", 0),
@@ -231,14 +242,13 @@ def _greedy_point(args: TrainArgs, job: TableJob, env: vector.VectorEnv, q: np.n
 
 def _live_figures(curves, curriculum, faults: int = 0) -> dict:
   figures = {"faults": faults} if faults else {}
-  behaviour = [p for p in curves if "shoot_rate" in p]
+  shooting = [p for p in curves if p.get("shoot_rate") is not None]
+  colliding = [p for p in curves if p.get("collisions_per_step") is not None]
   tests = [p for p in curves if "greedy_shoot_rate" in p]
-  if behaviour:
-    last = behaviour[-1]
-    if last["shoot_rate"] is not None:
-      figures["shoot%"] = round(last["shoot_rate"], 1)
-    if last["collisions_per_step"] is not None:
-      figures["coll/step"] = round(last["collisions_per_step"], 4)
+  if shooting:
+    figures["shoot%"] = round(shooting[-1]["shoot_rate"], 1)
+  if colliding:
+    figures["coll/step"] = round(colliding[-1]["collisions_per_step"], 4)
   if tests:
     figures["greedy%"] = round(tests[-1]["greedy_shoot_rate"], 1)
   if curriculum.distance is not None:
