@@ -47,7 +47,7 @@ SEEDS_FORMAT = "a count N (seeds 0..N-1) or a comma list, e.g. 0,1,2 (2, is seed
 @dataclasses.dataclass(frozen=True)
 class TrainArgs:
   """Everything a training run depends on."""
-  preset: str = _arg("default", "starting values: 'default' (the reproduction, about 33 min on "
+  preset: str = _arg("default", "starting values: 'default' (the reproduction, about 30 min on "
                                 "2 cores) or 'quick' (a smoke run of 2-3 min)")
   out: str | None = _arg(None, "output folder; default runs/<name>. Rerun with the same "
                                "folder to resume an interrupted run")
