@@ -74,3 +74,15 @@ def test_both_timed_batches_start_from_the_placements():
   qpos = runner.batch.bind("qpos")
   np.testing.assert_array_equal(qpos[0], runner.data.qpos)  # The single MjData's trial.
   assert len({tuple(row[:2]) for row in qpos}) == 3  # Each simulation its own start.
+
+
+def test_the_trainers_stages_add_up_to_its_measured_step_time():
+  """Each stage counts its own time less its timed callees': the stages add up to
+  the loop's iterations, which are all of the run but its return."""
+  from mjsoccer.bench import stages
+  result = stages.measure("shoot_avoid", steps=1024, num_envs=8, threads=1)
+  assert set(result["us_per_step"]) == set(stages.STAGES)
+  assert 0.9 <= result["stages_over_measured"] <= 1.0
+  for stage in ("physics", "projection", "q_update", "loop"):
+    assert result["us_per_step"][stage] > 0, stage
+  assert result["control_steps"] >= 1024

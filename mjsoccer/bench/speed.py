@@ -179,9 +179,10 @@ def _time_dm_control_render(task: str, steps: int, width: int, height: int) -> f
   return (time.perf_counter() - start) / steps
 
 
-def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int,
-                  height: int, seed: int) -> float:
-  """Seconds per control step of the batched training loop learning one table."""
+def trainer(task: str, num_envs: int, threads: int, seed: int,
+            width: int = DEFAULT_IMAGE_WIDTH, height: int = DEFAULT_IMAGE_HEIGHT):
+  """(runner, learner): the batched training loop learning one table in
+  ``task`` (Q^g in shoot, Q^r in avoid, scratch's Q^c in shoot_avoid)."""
   import numpy as np
 
   from mjsoccer.perception.states import STATE_SPACE_SIZES
@@ -205,9 +206,20 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
       next_trial=lambda index: TrialStart(), on_trial_end=lambda index, outcome: None,
       max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
       learner=learner, rewards=loop.REWARDS[job.rewards])
-  warm_up = num_envs * 20  # Fills the replay buffer a little.
-  runner.run(until_steps=warm_up)
-  warmed = runner.total_steps
+  return runner, learner
+
+
+def warm_up(runner) -> int:
+  """Runs a trainer a little (the replay buffer fills); its steps so far."""
+  runner.run(until_steps=runner.env.num_envs * 20)
+  return runner.total_steps
+
+
+def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int,
+                  height: int, seed: int) -> float:
+  """Seconds per control step of the batched training loop learning one table."""
+  runner, _ = trainer(task, num_envs, threads, seed, width, height)
+  warmed = warm_up(runner)
   start = time.perf_counter()
   runner.run(budget=warmed + steps)
   elapsed = time.perf_counter() - start
@@ -219,6 +231,7 @@ def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int =
                 height: int = DEFAULT_IMAGE_HEIGHT, seed: int = 0) -> dict:
   """The batched simulator's measurements."""
   from mjsoccer.bench import batched as batched_bench
+  from mjsoccer.bench import stages
   trainer_s = _time_trainer(task, steps, num_envs, threads, width, height, seed)
   bare_rate = batched_bench.bare_batch_steps_per_s(task, num_envs, threads, steps // 4)
   trainer_rate = 1 / trainer_s
@@ -228,6 +241,8 @@ def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int =
       "trainer_steps_per_s": round(trainer_rate, 1),
       "bare_steps_per_s": round(bare_rate, 1),
       "trainer_over_bare": round(ratio, 3),
+      # Where a trainer step goes, in a second run with each stage timed.
+      "trainer_stages": stages.measure(task, max(steps // 2, num_envs), num_envs, threads, seed),
       "single_mjdata_steps_per_s": round(batched_bench.single_data_steps_per_s(task, 2000), 1),
       "targets": {"trainer_steps_per_s_min": TRAINER_TARGET_STEPS_PER_S,
                   "trainer_over_bare_min": TRAINER_RATIO_TARGET,
