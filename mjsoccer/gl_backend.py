@@ -36,6 +36,15 @@ def check() -> None:
     raise RuntimeError(message)
 
 
+def cannot_start(error: Exception) -> str:
+  """The message for an OpenGL context that failed to start with ``error``."""
+  lines = str(error).splitlines() or [""]
+  return (f"cannot start off-screen rendering with MUJOCO_GL={os.environ.get('MUJOCO_GL')} "
+          f"({type(error).__name__}: {lines[0][:160]}); set MUJOCO_GL to one that works "
+          "here: egl needs Mesa's EGL (libegl1, libgl1-mesa-dri), osmesa needs libosmesa6, "
+          "glfw and glx a display")
+
+
 @functools.cache
 def start_failure() -> str | None:
   """Why this process cannot render with its MUJOCO_GL, found by starting
@@ -51,11 +60,7 @@ def start_failure() -> str | None:
     context.make_current()
     context.free()
   except Exception as error:  # noqa: BLE001 (any backend's own failure)
-    backend = os.environ.get("MUJOCO_GL")
-    return (f"cannot start off-screen rendering with MUJOCO_GL={backend} "
-            f"({type(error).__name__}: {str(error).splitlines()[0][:160]}); set MUJOCO_GL to "
-            "one that works here: egl needs Mesa's EGL (libegl1, libgl1-mesa-dri), osmesa "
-            "needs libosmesa6, glfw and glx a display")
+    return cannot_start(error)
   finally:
     gc.collect()
     sys.unraisablehook = hook

@@ -59,17 +59,13 @@ class _TimedBatch:
 def instrument(runner, learner) -> _ExclusiveTimer:
   """Wraps the stages of ``runner`` (a `TrialRunner` over a `BatchedVectorEnv`)
   and ``learner`` in one timer; returns it."""
-  from mjsoccer.tasks import batched_env
   timer = _ExclusiveTimer()
   env = runner.env
   physics = env.physics
   physics._batch = _TimedBatch(physics._batch, timer)
   if physics._enemy is not None:
     physics._enemy.motors = timer.wrap(physics._enemy.motors, "enemy")
-  projector = batched_env.projected.features_from_poses
-  env_projected = _ModuleView(batched_env.projected, features_from_poses=timer.wrap(projector,
-                                                                                    "projection"))
-  env._perceive = _with_module(env._perceive, env_projected)
+  env._projector = _CallTimed(env._projector, timer, "projection")
   env._perception = _CallTimed(env._perception, timer, "perception")
   learner.update = timer.wrap(learner.update, "q_update")
   learner.choose = timer.wrap(learner.choose, "choice")
@@ -78,32 +74,6 @@ def instrument(runner, learner) -> _ExclusiveTimer:
   runner._start_waiting = timer.wrap(runner._start_waiting, "trial_starts")
   runner.step = timer.wrap(runner.step, "loop")
   return timer
-
-
-class _ModuleView:
-  """A module with some of its functions replaced, for one caller."""
-
-  def __init__(self, module, **replaced):
-    self._module = module
-    self.__dict__.update(replaced)
-
-  def __getattr__(self, name):
-    return getattr(self._module, name)
-
-
-def _with_module(method, view: _ModuleView):
-  """``method`` (a bound method of a batched env) run with ``projected`` seen
-  through ``view``: the env module's global, swapped for the call."""
-  from mjsoccer.tasks import batched_env
-
-  def run(*args, **kwargs):
-    real = batched_env.projected
-    batched_env.projected = view
-    try:
-      return method(*args, **kwargs)
-    finally:
-      batched_env.projected = real
-  return run
 
 
 class _CallTimed:

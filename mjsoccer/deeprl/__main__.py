@@ -50,9 +50,7 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   from mjsoccer.deeprl import learn
   from mjsoccer.deeprl import report
   out = pathlib.Path(args.out)
-  files.check_folder(out)
-  out.mkdir(parents=True, exist_ok=True)
-  with files.RunLock(out):
+  with files.RunLock(out):  # Checks the folder, then makes it.
     files.check_resumable(out / "args.json", args.to_json(), may_differ=(),
                           what="a deep-RL run")
     with wall_time.InvocationClock(out) as clock:

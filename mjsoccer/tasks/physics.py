@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 
 import mujoco
 import numpy as np
@@ -19,7 +18,6 @@ from mjsoccer.tasks import model as names
 # Centre distance below which robot and enemy are checked for contact at every
 # physics substep: two footprint circles plus what both can travel in a step.
 _CONTACT_WATCH_DISTANCE = 2 * names.ROBOT_RADIUS + 0.1
-_GL_BACKENDS = "egl (headless GPU or Mesa), osmesa (software) or glfw (a display)"
 
 
 def vertical_fov_deg(width: int, height: int,
@@ -172,12 +170,7 @@ class SoccerPhysics(engine.Physics):
       try:
         renderer = mujoco.Renderer(self.model.ptr, height, width)
       except Exception as error:  # OpenGL context creation failed.
-        backend = os.environ.get("MUJOCO_GL", "<unset>")
-        raise RuntimeError(
-            f"cannot start off-screen rendering with MUJOCO_GL={backend} ({error}). "
-            f"Set MUJOCO_GL to one of: {_GL_BACKENDS}; on a machine without a "
-            "GPU or display install Mesa's EGL (libegl1, libgl1-mesa-dri) or "
-            "OSMesa (libosmesa6) and use MUJOCO_GL=egl or MUJOCO_GL=osmesa") from error
+        raise RuntimeError(gl_backend.cannot_start(error)) from error
       # The CPU renderer spends ~10x a frame on these; the robot camera needs none.
       for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
                    mujoco.mjtRndFlag.mjRND_SKYBOX):
