@@ -68,3 +68,28 @@ def integers(keys, counters, stream: int, high: int) -> np.ndarray:
   top = (_bits(keys, counters, stream) >> np.uint64(32)).astype(np.uint64)
   with np.errstate(over="ignore"):
     return ((top * np.uint64(high)) >> np.uint64(32)).astype(np.int64)
+
+
+class TrialCounters:
+  """For N slots: the key of the trial each runs and how many draws of a kind
+  it has made, so that draw k of the trial in slot i is numbered by the trial,
+  not by the slot's history."""
+
+  def __init__(self, num_slots: int):
+    self.keys = np.zeros(num_slots, np.int64)
+    self.counts = np.zeros(num_slots, np.int64)
+
+  def reset(self, ids, keys) -> None:
+    """New trials in slots ``ids``, keyed ``keys``: none has drawn yet."""
+    self.keys[ids] = keys
+    self.counts[ids] = 0
+
+  def next(self, ids) -> tuple[np.ndarray, np.ndarray]:
+    """(keys, counters) of the next draw of slots ``ids``, which it counts."""
+    keys, counts = self.keys[ids], self.counts[ids]
+    self.counts[ids] += 1
+    return keys, counts
+
+  def uniforms(self, ids, stream: int) -> np.ndarray:
+    """`uniforms` for the next draw of slots ``ids``."""
+    return uniforms(*self.next(ids), stream)

@@ -81,16 +81,13 @@ def run_greedy(env: VectorEnv, q: np.ndarray, *, key: str, trials: int, seed: in
                max_hold_steps: int, time_limit_steps: int,
                mission_distance: float | None = None) -> GreedyResult:
   """Runs ``trials`` trials acting greedily on ``q`` (eq. 5) in ``env``."""
-  tie_keys = np.zeros(env.num_envs, np.int64)  # Each slot's trial's tie key ...
-  ties = np.zeros(env.num_envs, np.int64)  # ... and the ties it has broken.
+  ties = trial_draws.TrialCounters(env.num_envs)  # Each slot's trial's ties broken.
 
   def on_start(index, trial):
-    tie_keys[index] = trial_draws.draw_key(np.random.default_rng([seed, trial, _TIE_SALT]))
-    ties[index] = 0
+    ties.reset(index, trial_draws.draw_key(np.random.default_rng([seed, trial, _TIE_SALT])))
 
   def decide(states, decision, ids):
-    draws = trial_draws.uniforms(tie_keys[ids], ties[ids], trial_draws.TIE_STREAM)
-    ties[ids] += 1
+    draws = ties.uniforms(ids, trial_draws.TIE_STREAM)
     return exploration.greedy_actions_by(q[decision[ids]], draws)
 
   return GreedyResult(run_common_trials(

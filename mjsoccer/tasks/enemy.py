@@ -162,13 +162,11 @@ class BatchedPaperEnemy:
     self._steps_left = np.zeros(num_envs, np.int64)
     self._chasing = np.zeros(num_envs, bool)
     self._random_motors = np.zeros((num_envs, 2))
-    self._keys = np.zeros(num_envs, np.int64)  # Each scene's trial key.
-    self._decisions = np.zeros(num_envs, np.int64)  # Decisions its trial has made.
+    self._decisions = trial_draws.TrialCounters(num_envs)  # Each scene's trial's decisions.
 
   def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
     self._steps_left[ids] = 0
-    self._keys[ids] = keys
-    self._decisions[ids] = 0
+    self._decisions.reset(ids, keys)
 
   def sees_robot(self, scenes: Scenes) -> np.ndarray:
     """(N,) bool: the robot's centre is within the enemy's view."""
@@ -179,8 +177,7 @@ class BatchedPaperEnemy:
     stepping = np.ones(self.num_envs, bool) if active is None else active
     deciding = np.flatnonzero((self._steps_left <= 0) & stepping)
     if deciding.size:
-      coins, random_actions = decision_draws(self._keys[deciding], self._decisions[deciding])
-      self._decisions[deciding] += 1
+      coins, random_actions = decision_draws(*self._decisions.next(deciding))
       self._steps_left[deciding] = self._decision_steps
       self._chasing[deciding] = coins < self._chase_probability
       self._random_motors[deciding] = paper.MOTOR_SIGNS[random_actions]
@@ -192,16 +189,19 @@ class BatchedPaperEnemy:
 
   def get_state(self) -> dict[str, np.ndarray]:
     return dict(steps_left=self._steps_left.copy(), chasing=self._chasing.copy(),
-                random_motors=self._random_motors.copy(), keys=self._keys.copy(),
-                decisions=self._decisions.copy())
+                random_motors=self._random_motors.copy(), keys=self._decisions.keys.copy(),
+                decisions=self._decisions.counts.copy())
 
   def set_state(self, state: dict[str, np.ndarray]) -> None:
-    for name in ("steps_left", "chasing", "random_motors", "keys", "decisions"):
+    arrays = {"steps_left": self._steps_left, "chasing": self._chasing,
+              "random_motors": self._random_motors, "keys": self._decisions.keys,
+              "decisions": self._decisions.counts}
+    for name, array in arrays.items():
       if name not in state:
         raise ValueError(f"the enemy's state lacks {name!r}: it was saved by an older "
                          "mjsoccer, whose enemy drew from one stream per batch; start the "
                          "run afresh in a new folder")
-      getattr(self, "_" + name)[:] = state[name]
+      array[:] = state[name]
 
 
 class BatchedStaticEnemy(_Stateless):

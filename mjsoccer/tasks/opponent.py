@@ -31,8 +31,7 @@ class HeldTablePolicy:
                max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS):
     self.table = q_learning.check_qtable(np.array(table, dtype=np.float64))
     self._holds = holding.HeldActions(num_envs, max_hold_steps)
-    self._keys = np.zeros(num_envs, np.int64)  # Each simulation's trial key ...
-    self._ties = np.zeros(num_envs, np.int64)  # ... and the ties it has broken.
+    self._ties = trial_draws.TrialCounters(num_envs)  # Each trial's ties broken.
 
   @property
   def n_states(self) -> int:
@@ -41,8 +40,7 @@ class HeldTablePolicy:
   def reset(self, ids: np.ndarray, keys: np.ndarray) -> None:
     """New trials in ``ids``, keyed ``keys``: nothing is held there."""
     self._holds.drop(np.isin(np.arange(self._holds.num_envs), ids))
-    self._keys[ids] = keys
-    self._ties[ids] = 0
+    self._ties.reset(ids, keys)
 
   def act(self, states: np.ndarray, running: np.ndarray) -> np.ndarray:
     """The held or newly chosen action of every simulation (0 where not running)."""
@@ -52,8 +50,7 @@ class HeldTablePolicy:
     self._holds.drop(deciding)
     ids = np.flatnonzero(deciding)
     if ids.size:
-      draws = trial_draws.uniforms(self._keys[ids], self._ties[ids], trial_draws.TIE_STREAM)
-      self._ties[ids] += 1
+      draws = self._ties.uniforms(ids, trial_draws.TIE_STREAM)
       self._holds.start(deciding, states,
                         exploration.greedy_actions_by(self.table[states[ids]], draws))
     self._holds.tick(np.zeros(self._holds.num_envs))
@@ -61,10 +58,10 @@ class HeldTablePolicy:
 
   def get_state(self) -> tuple[dict[str, np.ndarray], dict]:
     """(arrays, JSON-able values) of its holds and its trials' draws."""
-    return self._holds.arrays() | {"trial_keys": self._keys.copy(),
-                                   "trial_ties": self._ties.copy()}, {}
+    return self._holds.arrays() | {"trial_keys": self._ties.keys.copy(),
+                                   "trial_ties": self._ties.counts.copy()}, {}
 
   def set_state(self, arrays, values: dict) -> None:
     self._holds.restore(arrays)
-    self._keys[:] = arrays["trial_keys"]
-    self._ties[:] = arrays["trial_ties"]
+    self._ties.keys[:] = arrays["trial_keys"]
+    self._ties.counts[:] = arrays["trial_ties"]
