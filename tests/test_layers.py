@@ -17,8 +17,10 @@ PACKAGE = pathlib.Path(__file__).resolve().parent.parent / "mjsoccer"
 FLOORS = (
     ("gl_backend",),  # MUJOCO_GL, settled before anything imports MuJoCo.
     # Small shared modules: atomic writes, the refusals, the CLI helpers, the
-    # paper's constants, the run folder's paths, a trial's own random draws.
-    ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration", "trial_draws"),
+    # paper's constants, the run folder's paths, a trial's own random draws, the
+    # compiled kernels' decorator.
+    ("atomic", "checks", "cli", "paper", "run_folder", "gym_registration", "trial_draws",
+     "compiled"),
     # JSON and npz run files, the statistics, the package's own __init__.
     ("files", "stats", "mjsoccer"),
     ("wall_time",),  # A run folder's wall time over its invocations.

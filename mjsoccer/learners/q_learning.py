@@ -15,6 +15,7 @@ import numpy as np
 from mjsoccer import paper
 from mjsoccer.learners import exploration
 from mjsoccer.learners import holding
+from mjsoccer.learners import update_kernels
 
 N_ACTIONS = paper.NUM_ACTIONS  # `mjsoccer.paper`'s nine motor pairs.
 
@@ -83,7 +84,49 @@ def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.nd
   (1-alpha)^c) mean(target)``, which is exact when their targets agree and
   keeps ``Q`` inside the targets' range whatever ``c`` is. Arguments are
   trusted (the trainer builds them); validate tables with `check_qtable`.
+  Compiled where numba is (`update_kernels`), with the same bits as
+  `batch_update_numpy`.
   """
+  if s.size == 0:
+    return
+  if _compiled(q):
+    update_kernels.update_rounds(q, *_rows(s, a, hold_return, bootstrap, s_next, terminal),
+                                 float(alpha), backup == "max")
+    return
+  batch_update_numpy(q, s, a, hold_return, bootstrap, s_next, terminal, alpha, backup)
+
+
+def _compiled(q: np.ndarray) -> bool:
+  return update_kernels.AVAILABLE and q.flags.c_contiguous
+
+
+def _rows(s, a, hold_return, bootstrap, s_next, terminal):
+  """The transitions as one round: (1, n) arrays of the kernel's dtypes."""
+  def row(values, dtype):
+    return np.ascontiguousarray(values, dtype).reshape(1, -1)
+  return (row(s, np.int64), row(a, np.int64), row(hold_return, np.float64),
+          row(bootstrap, np.float64), row(s_next, np.int64), row(terminal, bool))
+
+
+def replay_update(q: np.ndarray, drawn: np.ndarray, s, a, hold_return, bootstrap, s_next,
+                  terminal, alpha: float, backup: str) -> None:
+  """`batch_update` once per row of ``drawn`` ((rounds, n) indices into the
+  stored transitions' arrays), the rounds one after another."""
+  if _compiled(q) and all(array.flags.c_contiguous for array in
+                          (s, a, hold_return, bootstrap, s_next, terminal)):
+    update_kernels.update_replayed(q, np.ascontiguousarray(drawn, np.int64), s, a,
+                                   hold_return, bootstrap, s_next, terminal, float(alpha),
+                                   backup == "max")
+    return
+  for rows in drawn:
+    batch_update_numpy(q, s[rows], a[rows], hold_return[rows], bootstrap[rows], s_next[rows],
+                       terminal[rows], alpha, backup)
+
+
+def batch_update_numpy(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.ndarray,
+                       bootstrap: np.ndarray, s_next: np.ndarray, terminal: np.ndarray,
+                       alpha: float, backup: str) -> None:
+  """`batch_update` in numpy: the compiled kernel's twin."""
   if s.size == 0:
     return
   next_values = q[s_next].max(axis=1) if backup == "max" else q[s_next].min(axis=1)

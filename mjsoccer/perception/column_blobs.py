@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from mjsoccer.perception import projection_kernels as kernels
 from mjsoccer.perception.features import EDGE_MIN_FRACTION
 from mjsoccer.perception.features import EDGE_WINDOW_FRACTION
 from mjsoccer.perception.features import PIXEL_CENTRE
@@ -51,9 +52,14 @@ def _bit_length(masks: np.ndarray) -> np.ndarray:
 
 
 class BlobMeasure:
-  """Measures the largest blob of (N, W) column masks; sizes fixed once."""
+  """Measures the largest blob of (N, W) column masks; sizes fixed once.
 
-  def __init__(self, width: int, min_pixels: int):
+  ``compiled``: measure in `projection_kernels.measure_blobs` (the same
+  numbers; None: where numba is installed).
+  """
+
+  def __init__(self, width: int, min_pixels: int, compiled: bool | None = None):
+    self._compiled = kernels.AVAILABLE if compiled is None else bool(compiled)
     self._width = width
     self._min_pixels = min_pixels
     self._centres = np.arange(width) + PIXEL_CENTRE
@@ -81,6 +87,14 @@ class BlobMeasure:
     """`ObjectFeatureBatch` (or `GoalFeatureBatch`) of (N, W) column masks
     (only scenes with any pixel are measured)."""
     n = masks.shape[0]
+    if self._compiled:
+      visible, centroid_x, area, bbox, left, right = kernels.measure_blobs(
+          np.ascontiguousarray(masks), self._min_pixels, self._edge_window,
+          EDGE_MIN_FRACTION, PIXEL_CENTRE)
+      fields = dict(visible=visible, centroid_x=centroid_x, area=area, bbox=bbox)
+      if not goal:
+        return ObjectFeatureBatch(**fields)
+      return GoalFeatureBatch(**fields, left_edge_height=left, right_edge_height=right)
     scenes = np.flatnonzero(masks.any(axis=1))
     if scenes.size == n:
       return self._measure(masks, goal)

@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer.perception import projection_kernels as kernels
 from mjsoccer.perception.camera_view import ROW_ROUNDING
 from mjsoccer.perception.camera_view import ColumnView
 from mjsoccer.perception.thresholds import CHANNEL_MAX
@@ -42,6 +43,8 @@ _THIRD_SAMPLE_SHIFT = 0.25  # Pixels between the 2nd and 3rd sample across.
 
 _SAMPLE_DX = np.array([dx for dx, _ in MSAA_SAMPLES])[:, None, None]
 _SAMPLE_DY = np.array([dy for _, dy in MSAA_SAMPLES])[:, None, None]
+_NO_LINES = np.zeros((0, 6))
+_NO_FLAGS = np.zeros(0, bool)
 
 
 def _half_blue_brightness_ratio(goal_rgb, frame_rgb, s_min: int) -> float:
@@ -95,11 +98,16 @@ class GoalGeometry:
 
 
 class GoalRaster:
-  """Column masks of the goal's blue face, for N camera poses at once."""
+  """Column masks of the goal's blue face, for N camera poses at once.
+
+  ``compiled``: sample the quads in `projection_kernels` (the same bits as
+  the numpy code; None: where numba is installed).
+  """
 
   def __init__(self, view: ColumnView, goal: GoalGeometry,
                headlight_ambient: float, headlight_diffuse: float,
-               goal_rgb, frame_rgb, goal_s_min: int):
+               goal_rgb, frame_rgb, goal_s_min: int, compiled: bool | None = None):
+    self._compiled = kernels.AVAILABLE if compiled is None else bool(compiled)
     self._view = view
     self._goal = goal
     self._ambient, self._diffuse = headlight_ambient, headlight_diffuse
@@ -163,12 +171,30 @@ class GoalRaster:
       corners[:, :2, 2] = goal.face_z_max
       corners[:, 2:, 2] = goal.face_z_min
       pos, mat = camera_pos[scenes], camera_mat[scenes]
-      first, stop, tops, outsides = self._quad_samples(
-          corners, pos, mat, *self._frame_edge_shifts(pos, mat))
-      masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
-          scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
+      shifts = self._frame_edge_shifts(pos, mat)
+      if self._compiled:
+        line_u, line_v = view.project(self._crossbar_points(scenes, left, right), pos, mat)
+        masks[scenes] = self._compiled_quads(
+            corners, pos, mat, *shifts, line_u, line_v, pos[:, 0] > goal.mouth_x_min,
+            pos[:, 0] < goal.mouth_x_max)
+      else:
+        first, stop, tops, outsides = self._quad_samples(corners, pos, mat, *shifts)
+        masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
+            scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
     self._add_end_strips(masks, camera_pos, camera_mat)
     return masks
+
+  def _compiled_quads(self, corners, camera_pos, camera_mat, left_shift, right_shift,
+                      line_u=_NO_LINES, line_v=_NO_LINES, inside_left=_NO_FLAGS,
+                      inside_right=_NO_FLAGS):
+    """`_quad_samples` then `ColumnView.row_masks`, with `_crossbar_row`
+    where the crossbar's lines are given, in one compiled call."""
+    view = self._view
+    u, v = view.project(corners, camera_pos, camera_mat)
+    return kernels.quad_masks(
+        u, v, left_shift[:, 0], right_shift[:, 0], view.pixel_centres, _SAMPLE_DX.ravel(),
+        _SAMPLE_DY.ravel(), view.height, ROW_ROUNDING, view.table, len(line_u) > 0, line_u,
+        line_v, inside_left, inside_right)
 
   def _add_end_strips(self, masks, camera_pos, camera_mat):
     """Adds the blue panel's end, where it shows above the wall.
@@ -201,6 +227,10 @@ class GoalRaster:
     corners[:, :2, 2] = goal.face_z_max
     corners[:, 2:, 2] = low[scenes, None]
     no_shift = np.zeros((scenes.size, 1))
+    if self._compiled:
+      masks[scenes] |= self._compiled_quads(corners, camera_pos[scenes], camera_mat[scenes],
+                                            no_shift, no_shift)
+      return
     first, stop, _, _ = self._quad_samples(
         corners, camera_pos[scenes], camera_mat[scenes], no_shift, no_shift)
     masks[scenes] |= view.row_masks(first, stop)
@@ -262,6 +292,22 @@ class GoalRaster:
     return ((face < ratio * left) * _THIRD_SAMPLE_SHIFT)[:, None], (
         (face < ratio * right) * _THIRD_SAMPLE_SHIFT)[:, None]
 
+  def _crossbar_points(self, scenes, left, right):
+    """(S, 6, 3) world ends of the lines `_crossbar_row` compares with: the
+    crossbar's lower back edge over the visible span, then the left and the
+    right side panel's top edge, each from the face forwards."""
+    goal = self._goal
+    points = np.empty((scenes.size, 6, 3))
+    points[:, 0:2, 0] = np.stack([left[scenes], right[scenes]], axis=1)
+    points[:, 0:2, 1] = goal.crossbar_back_y
+    points[:, 0:2, 2] = goal.crossbar_z
+    points[:, 2:6, 0] = (goal.mouth_x_min, goal.mouth_x_min,
+                         goal.mouth_x_max, goal.mouth_x_max)
+    points[:, 2:6, 1] = (goal.face_y, goal.frame_front_y,
+                         goal.face_y, goal.frame_front_y)
+    points[:, 2:6, 2] = goal.face_z_max
+    return points
+
   def _crossbar_row(self, scenes, left, right, camera_pos, camera_mat, first,
                     tops, outsides):
     """The row above the goal's top edge where white shows beside or just
@@ -276,16 +322,7 @@ class GoalRaster:
     view = self._view
     goal = self._goal
     pos, mat = camera_pos[scenes], camera_mat[scenes]
-    points = np.empty((scenes.size, 6, 3))
-    points[:, 0:2, 0] = np.stack([left[scenes], right[scenes]], axis=1)
-    points[:, 0:2, 1] = goal.crossbar_back_y
-    points[:, 0:2, 2] = goal.crossbar_z
-    points[:, 2:6, 0] = (goal.mouth_x_min, goal.mouth_x_min,
-                         goal.mouth_x_max, goal.mouth_x_max)
-    points[:, 2:6, 1] = (goal.face_y, goal.frame_front_y,
-                         goal.face_y, goal.frame_front_y)
-    points[:, 2:6, 2] = goal.face_z_max
-    u, v = view.project(points, pos, mat)
+    u, v = view.project(self._crossbar_points(scenes, left, right), pos, mat)
     with np.errstate(divide="ignore", invalid="ignore"):
       slopes = (v[:, 1::2] - v[:, 0::2]) / (u[:, 1::2] - u[:, 0::2])
     lines = [(u[:, k:k + 1], v[:, k:k + 1], slopes[:, k // 2:k // 2 + 1])

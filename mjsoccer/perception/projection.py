@@ -50,6 +50,7 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer.perception import projection_kernels as kernels
 from mjsoccer.perception.camera_view import CameraModel
 from mjsoccer.perception.camera_view import ColumnView
 from mjsoccer.perception.column_blobs import MAX_ROWS
@@ -141,13 +142,18 @@ class Projector:
   call with (N, ...) arrays of poses; everything is vectorised over scenes.
   Each object is only projected in the scenes where a sphere around it meets
   the view, so the cost follows how often objects are in sight.
+
+  ``compiled``: the per-column work in `projection_kernels`, one compiled
+  call per object and step, with the same bits as the numpy code (None:
+  where numba is installed; False: numpy alone).
   """
 
   def __init__(self, camera: CameraModel, geometry: SceneGeometry,
                min_blob_fraction: float | None = None,
                ball_growth: EdgeGrowth = BALL_GROWTH,
                enemy_growth: EdgeGrowth = ENEMY_GROWTH,
-               goal_s_min: int | None = None):
+               goal_s_min: int | None = None, compiled: bool | None = None):
+    self._compiled = kernels.AVAILABLE if compiled is None else bool(compiled)
     if min_blob_fraction is None:
       min_blob_fraction = DEFAULT_THRESHOLDS.min_blob_fraction
     if goal_s_min is None:
@@ -160,9 +166,9 @@ class Projector:
     self._focal = view.focal
     self._goal = GoalRaster(view, geometry.goal, geometry.headlight_ambient,
                             geometry.headlight_diffuse, geometry.goal_rgb,
-                            geometry.frame_rgb, goal_s_min)
+                            geometry.frame_rgb, goal_s_min, self._compiled)
     self._measure = BlobMeasure(camera.width, min_blob_pixels(
-        min_blob_fraction, camera.width, camera.height))
+        min_blob_fraction, camera.width, camera.height), self._compiled)
     enemy = geometry.enemy
     self._enemy_lower, self._enemy_upper = enemy.bounds
     self._enemy_centre = (self._enemy_lower + self._enemy_upper) / 2
@@ -275,6 +281,12 @@ class Projector:
 
   def _ball_masks(self, centre_cam, growth: EdgeGrowth):
     """(M, W) masks of balls centred at ``centre_cam`` (M, 3)."""
+    if self._compiled:
+      view = self._view
+      return kernels.sphere_masks(
+          np.ascontiguousarray(centre_cam), float(self._geometry.ball_radius), growth.top,
+          growth.bottom, growth.side, view.a, view.a_squared_plus_1, view.focal,
+          view.row_offset, view.height, view.table)
     top, bottom = self._sphere_rows(centre_cam, self._geometry.ball_radius,
                                     growth)
     return self._view.slope_masks(top, bottom)
@@ -282,14 +294,26 @@ class Projector:
   def _enemy_masks(self, camera_pos, camera_mat, enemy_pos, enemy_mat,
                    growth: EdgeGrowth):
     """(M, W) masks of the enemy, all its parts (poses (M, ...))."""
-    planes = self._column_planes(camera_mat)
     heading = enemy_mat[:, :2, 0]
     heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
+    box_centres = np.stack([enemy_pos + enemy_mat @ centre
+                            for centre in self._enemy_box_centres])
+    if self._compiled:
+      view = self._view
+      sphere_centres = np.stack([
+          view.to_camera(enemy_pos + enemy_mat @ centre, camera_pos, camera_mat)
+          for centre in self._enemy_sphere_centres]) if len(self._enemy_sphere_centres) else (
+              np.zeros((0, len(camera_pos), 3)))
+      return kernels.enemy_masks(
+          camera_pos, camera_mat, box_centres, heading,
+          np.ascontiguousarray(self._enemy_box_halves[:, 0, :]), sphere_centres,
+          self._enemy_sphere_radii.ravel(), growth.top, growth.bottom, growth.side, view.a,
+          view.a_squared_plus_1, view.focal, self._camera.near, view.row_offset,
+          view.height, view.table)
+    planes = self._column_planes(camera_mat)
     # Every box at once, then every sphere: (parts, M, W).
-    box_tops, box_bottoms = self._box_rows(
-        planes, camera_pos, np.stack([enemy_pos + enemy_mat @ centre
-                                      for centre in self._enemy_box_centres]),
-        heading, self._enemy_box_halves, growth)
+    box_tops, box_bottoms = self._box_rows(planes, camera_pos, box_centres, heading,
+                                           self._enemy_box_halves, growth)
     tops, bottoms = box_tops, box_bottoms
     if len(self._enemy_sphere_centres):
       sphere_centres = np.stack([self._view.to_camera(enemy_pos + enemy_mat @ centre,

@@ -177,13 +177,10 @@ class TabularLearner:
     # batch, so a pair drawn twice in a round is updated twice (as c grouped
     # updates); the rounds follow each other. Every round's draws are taken
     # at once (the generator gives the same numbers as one call per round)
-    # and gathered in one go.
+    # and applied in one go.
     drawn = self.replay_rng.integers(buffer.size, size=(self.replay_updates, len(held)))
-    state, action, reward, bootstrap, next_state, terminal = (
-        getattr(buffer, name)[drawn] for name in _BUFFER_FIELDS)
-    for k in range(self.replay_updates):
-      q_learning.batch_update(self.q, state[k], action[k], reward[k], bootstrap[k],
-                              next_state[k], terminal[k], self.alpha, self.backup)
+    q_learning.replay_update(self.q, drawn, *(getattr(buffer, name) for name in _BUFFER_FIELDS),
+                             self.alpha, self.backup)
 
 
 def schedule_temperature(schedule: exploration.TemperatureSchedule) -> Temperature:
