@@ -4,18 +4,27 @@
 fresh process loads it in milliseconds) with numpy's error model: ``x / 0``
 gives inf or nan, as numpy does, instead of raising. Every kernel of
 mjsoccer has a numpy twin that computes the same bits, and the tests hold
-them equal; without numba (`AVAILABLE` False) the twins run.
+them equal; without numba, or with ``MJSOCCER_COMPILED=0`` in the environment
+(`AVAILABLE` False), the twins run.
 """
 
 from __future__ import annotations
 
-try:
-  import numba
-except ImportError:  # pragma: no cover - numba is a dependency; the twins stay.
+import os
+
+ENV_VAR = "MJSOCCER_COMPILED"
+"""Set to 0 to run the numpy twins instead of the kernels (e.g. to time both)."""
+
+if os.environ.get(ENV_VAR, "1").strip() == "0":
   numba = None
+else:
+  try:
+    import numba
+  except ImportError:  # pragma: no cover - numba is a dependency; the twins stay.
+    numba = None
 
 AVAILABLE = numba is not None
-"""Whether the compiled kernels can run (numba is importable)."""
+"""Whether the compiled kernels run (numba is importable and not switched off)."""
 
 
 def jit(function):

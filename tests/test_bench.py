@@ -3,9 +3,11 @@ against its bare limit. Figures are timings, so only their shape and sense
 are checked here; speed targets live in `python -m mjsoccer.bench`."""
 
 import json
+import os
 import pathlib
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -86,3 +88,33 @@ def test_the_trainers_stages_add_up_to_its_measured_step_time():
   for stage in ("physics", "projection", "q_update", "loop"):
     assert result["us_per_step"][stage] > 0, stage
   assert result["control_steps"] >= 1024
+
+
+def test_the_bench_times_the_trainer_of_a_commit_against_this_checkout(capsys):
+  if subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"],
+                    capture_output=True).returncode:
+    pytest.skip("not a git checkout")
+  assert bench.main(["--compare-trainer", "HEAD", "--batched-steps", "80", "--rounds", "1",
+                     "--num-envs", "8", "--threads", "1"]) == 0
+  report = json.loads(capsys.readouterr().out)
+  assert report["reference"] == "HEAD"
+  assert report["trainer_steps_per_s"][0] > 0 and report["reference_trainer_steps_per_s"][0] > 0
+  assert report["ratio"] == pytest.approx(report["ratio_per_round"][0])
+
+
+def test_the_bench_refuses_a_trainer_commit_git_cannot_archive(capsys):
+  with pytest.raises(SystemExit) as stopped:
+    bench.main(["--compare-trainer", "no-such-commit"])
+  assert stopped.value.code == 2
+  assert "no-such-commit" in capsys.readouterr().err
+
+
+def test_the_numpy_twins_run_when_the_kernels_are_switched_off():
+  """MJSOCCER_COMPILED=0 runs the numpy code, which gives the same features."""
+  script = ("from mjsoccer import compiled; from mjsoccer.bench import stages; "
+            "stages.measure('shoot_avoid', steps=256, num_envs=4, threads=1); "
+            "print(compiled.AVAILABLE)")
+  done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                        cwd=REPO, env={**os.environ, "MJSOCCER_COMPILED": "0"})
+  assert done.returncode == 0, done.stderr
+  assert done.stdout.strip().splitlines()[-1] == "False"

@@ -27,6 +27,12 @@ against the batched trainer, interleaved round by round (`mjsoccer.bench.adapter
 ``--sweep`` measures instead the throughput of a small sweep (`mjsoccer.sweep`)
 with 1 and 2 local workers and on a local Ray with 2 CPUs, and the ratios.
 
+``--compare-trainer COMMIT`` times instead this checkout's batched trainer
+against that commit's, interleaved round by round, each in its own process
+(`mjsoccer.bench.trainer_compare`)::
+
+  python -m mjsoccer.bench --compare-trainer f15b6c3 --rounds 5 --batched-steps 20000
+
 ``--compare-models REF`` times instead the bare physics of today's model
 against another, ``REF``: a git commit of this checkout (its ``models/``) or
 a folder with ``field.xml`` and ``robot.xml``. The two alternate round by
@@ -340,10 +346,30 @@ def main(argv=None) -> int:
   parser.add_argument("--compare-models", metavar="COMMIT_OR_FOLDER", default=None,
                       help="time today's model against another (a git commit or a folder "
                            "with field.xml and robot.xml), interleaved; prints the ratio")
+  parser.add_argument("--compare-trainer", metavar="COMMIT", default=None,
+                      help="time this checkout's batched trainer against a commit's, "
+                           "interleaved (--batched-steps each round); prints the ratio")
   parser.add_argument("--rounds", type=int, default=9,
                       help="alternating rounds of --compare-models (--steps control steps "
-                           "each)")
+                           "each) or --compare-trainer")
   args = parser.parse_args(argv)
+  if args.compare_trainer is not None:
+    import contextlib
+
+    from mjsoccer.bench import trainer_compare
+    if args.rounds < 1 or args.batched_steps < 10 * args.num_envs:
+      parser.error("--rounds must be positive and --batched-steps at least 10 x --num-envs")
+    with contextlib.ExitStack() as stack:
+      try:
+        reference = trainer_compare.unpack_commit(args.compare_trainer, stack)
+      except ValueError as error:
+        parser.error(str(error))
+      report = trainer_compare.compare_trainers(
+          reference, args.task, args.batched_steps, args.rounds, args.num_envs, args.threads,
+          args.seed)
+    report["reference"] = args.compare_trainer
+    print(json.dumps(report, indent=2))
+    return 0
   if args.compare_models is not None:
     import contextlib
 
