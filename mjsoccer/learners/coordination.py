@@ -131,6 +131,41 @@ class CoordinatedPolicy:
     return q_learning.greedy_action(
         self.action_values(state_g, state_r, state_c), rng)
 
+  def action_values_many(self, state_g: np.ndarray, state_r: np.ndarray,
+                         state_c: np.ndarray) -> np.ndarray:
+    """(k, 9): `action_values` of k states at once (arrays of k indices)."""
+    return np.array([self.action_values(int(g), int(r), int(c))
+                     for g, r, c in zip(state_g.tolist(), state_r.tolist(),
+                                        state_c.tolist())]).reshape(-1, q_learning.N_ACTIONS)
+
+  @property
+  def greedy(self) -> bool:
+    """Whether `act` is eq. 5 on `action_values` (a policy that samples is not)."""
+    return type(self).act is CoordinatedPolicy.act
+
+  def act_many(self, state_g: np.ndarray, state_r: np.ndarray, state_c: np.ndarray,
+               rngs) -> np.ndarray:
+    """`act` in k states at once, the ties of state i broken through
+    ``rngs[i]``: the actions and draws of k calls of `act`."""
+    if not self.greedy:
+      return np.array([self.act(int(g), int(r), int(c), rng) for g, r, c, rng in
+                       zip(state_g.tolist(), state_r.tolist(), state_c.tolist(), rngs)],
+                      np.int64)
+    return q_learning.greedy_actions_each(
+        self.action_values_many(state_g, state_r, state_c), rngs)
+
+
+def _check_states(name: str, values: np.ndarray, upper: int) -> np.ndarray:
+  """`_check_state` of an array of state indices."""
+  values = np.asarray(values)
+  if values.size and (not np.issubdtype(values.dtype, np.integer) or values.min() < 0
+                      or values.max() >= upper):
+    bad = values[(values < 0) | (values >= upper)] if np.issubdtype(values.dtype, np.integer) \
+        else values
+    raise ValueError(f"{name} has {bad.ravel()[:3].tolist()} out of range; expected "
+                     f"integers 0 <= {name} < {upper}")
+  return values
+
 
 class OnlyQgPolicy(CoordinatedPolicy):
   """Q^g alone: shoots and ignores the enemy."""
@@ -140,6 +175,9 @@ class OnlyQgPolicy(CoordinatedPolicy):
 
   def action_values(self, state_g, state_r, state_c):
     return self.q_g[_check_state("state_g", state_g, len(self.q_g))]
+
+  def action_values_many(self, state_g, state_r, state_c):
+    return self.q_g[_check_states("state_g", state_g, len(self.q_g))]
 
 
 class SumPolicy(CoordinatedPolicy):
@@ -152,6 +190,10 @@ class SumPolicy(CoordinatedPolicy):
     g = _check_state("state_g", state_g, len(self.q_g))
     r = _check_state("state_r", state_r, states.N_STATES_R)
     return self.q_g[g] + self.q_r[r]  # eq. 10
+
+  def action_values_many(self, state_g, state_r, state_c):
+    return (self.q_g[_check_states("state_g", state_g, len(self.q_g))]
+            + self.q_r[_check_states("state_r", state_r, states.N_STATES_R)])  # eq. 10
 
 
 def summed_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:
@@ -337,6 +379,9 @@ class TablePolicy(CoordinatedPolicy):
 
   def action_values(self, state_g, state_r, state_c):
     return self.q_c[_check_state("state_c", state_c, len(self.q_c))]
+
+  def action_values_many(self, state_g, state_r, state_c):
+    return self.q_c[_check_states("state_c", state_c, len(self.q_c))]
 
 
 def learn_initial_table(q_g: np.ndarray, q_r: np.ndarray) -> np.ndarray:

@@ -61,6 +61,19 @@ def greedy_action(q_row: np.ndarray, rng: np.random.Generator) -> int:
   return _random_tie(q_row, q_row.max(), rng)  # eq. 5
 
 
+def greedy_actions_each(values: np.ndarray, rngs) -> np.ndarray:
+  """`greedy_action` of each row of ``values`` (k, 9), row i's ties broken
+  through ``rngs[i]``: the same actions and draws as k calls."""
+  if not len(values):
+    return np.zeros(0, np.int64)
+  best = values.max(axis=1)
+  is_best = values == best[:, None]
+  actions = is_best.argmax(axis=1)
+  for row in np.flatnonzero(is_best.sum(axis=1) > 1).tolist():
+    actions[row] = _random_tie(values[row], best[row], rngs[row])
+  return actions.astype(np.int64)
+
+
 def reflexive_learning_action(q_row: np.ndarray,
                               rng: np.random.Generator) -> int:
   """Eqs. 8-9: an action of minimal Q^r (collision-seeking), random ties.

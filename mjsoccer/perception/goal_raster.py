@@ -43,8 +43,6 @@ _THIRD_SAMPLE_SHIFT = 0.25  # Pixels between the 2nd and 3rd sample across.
 
 _SAMPLE_DX = np.array([dx for dx, _ in MSAA_SAMPLES])[:, None, None]
 _SAMPLE_DY = np.array([dy for _, dy in MSAA_SAMPLES])[:, None, None]
-_NO_LINES = np.zeros((0, 6))
-_NO_FLAGS = np.zeros(0, bool)
 
 
 def _half_blue_brightness_ratio(goal_rgb, frame_rgb, s_min: int) -> float:
@@ -163,6 +161,17 @@ class GoalRaster:
                           radius)
     masks = np.zeros((len(camera_pos), view.width), np.uint64)
     scenes = np.flatnonzero(seen)
+    if self._compiled:
+      if scenes.size:
+        masks[scenes] = kernels.goal_face_masks(
+            camera_pos[scenes], camera_mat[scenes], left[scenes], right[scenes], goal.face_y,
+            goal.face_z_min, goal.face_z_max, goal.crossbar_back_y, goal.crossbar_z,
+            goal.mouth_x_min, goal.mouth_x_max, goal.frame_front_y, self._ambient,
+            self._diffuse, self._half_blue_ratio, _THIRD_SAMPLE_SHIFT, view.width, view.focal,
+            view.pixel_centres, _SAMPLE_DX.ravel(), _SAMPLE_DY.ravel(), view.height,
+            ROW_ROUNDING, view.table)
+      self._add_end_strips(masks, camera_pos, camera_mat)
+      return masks
     if scenes.size:
       corners = np.empty((scenes.size, 4, 3))
       corners[:, 0::2, 0] = left[scenes, None]
@@ -172,29 +181,11 @@ class GoalRaster:
       corners[:, 2:, 2] = goal.face_z_min
       pos, mat = camera_pos[scenes], camera_mat[scenes]
       shifts = self._frame_edge_shifts(pos, mat)
-      if self._compiled:
-        line_u, line_v = view.project(self._crossbar_points(scenes, left, right), pos, mat)
-        masks[scenes] = self._compiled_quads(
-            corners, pos, mat, *shifts, line_u, line_v, pos[:, 0] > goal.mouth_x_min,
-            pos[:, 0] < goal.mouth_x_max)
-      else:
-        first, stop, tops, outsides = self._quad_samples(corners, pos, mat, *shifts)
-        masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
-            scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
+      first, stop, tops, outsides = self._quad_samples(corners, pos, mat, *shifts)
+      masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
+          scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
     self._add_end_strips(masks, camera_pos, camera_mat)
     return masks
-
-  def _compiled_quads(self, corners, camera_pos, camera_mat, left_shift, right_shift,
-                      line_u=_NO_LINES, line_v=_NO_LINES, inside_left=_NO_FLAGS,
-                      inside_right=_NO_FLAGS):
-    """`_quad_samples` then `ColumnView.row_masks`, with `_crossbar_row`
-    where the crossbar's lines are given, in one compiled call."""
-    view = self._view
-    u, v = view.project(corners, camera_pos, camera_mat)
-    return kernels.quad_masks(
-        u, v, left_shift[:, 0], right_shift[:, 0], view.pixel_centres, _SAMPLE_DX.ravel(),
-        _SAMPLE_DY.ravel(), view.height, ROW_ROUNDING, view.table, len(line_u) > 0, line_u,
-        line_v, inside_left, inside_right)
 
   def _add_end_strips(self, masks, camera_pos, camera_mat):
     """Adds the blue panel's end, where it shows above the wall.
@@ -220,6 +211,12 @@ class GoalRaster:
     scenes = np.flatnonzero(beyond)
     if not scenes.size:
       return
+    if self._compiled:
+      masks[scenes] |= kernels.end_strip_masks(
+          camera_pos[scenes], camera_mat[scenes], end_x[scenes], low[scenes], goal.face_y,
+          goal.face_back_y, goal.face_z_max, view.width, view.focal, view.pixel_centres,
+          _SAMPLE_DX.ravel(), _SAMPLE_DY.ravel(), view.height, ROW_ROUNDING, view.table)
+      return
     corners = np.empty((scenes.size, 4, 3))
     corners[:, :, 0] = end_x[scenes, None]
     corners[:, 0::2, 1] = goal.face_y
@@ -227,10 +224,6 @@ class GoalRaster:
     corners[:, :2, 2] = goal.face_z_max
     corners[:, 2:, 2] = low[scenes, None]
     no_shift = np.zeros((scenes.size, 1))
-    if self._compiled:
-      masks[scenes] |= self._compiled_quads(corners, camera_pos[scenes], camera_mat[scenes],
-                                            no_shift, no_shift)
-      return
     first, stop, _, _ = self._quad_samples(
         corners, camera_pos[scenes], camera_mat[scenes], no_shift, no_shift)
     masks[scenes] |= view.row_masks(first, stop)

@@ -8,8 +8,9 @@ numba call each:
 
 * `sphere_masks`: a sphere's rows in each column, as masks (the ball);
 * `enemy_masks`: the enemy's boxes and spheres, their union, as masks;
-* `quad_masks`: a flat quad sampled at the multisample positions (the goal's
-  face and its end strips), with the crossbar row above it;
+* `quad_masks`: a flat quad sampled at the multisample positions, with the
+  crossbar row above it; `goal_face_masks` and `end_strip_masks` project
+  the goal's face and the back panel's ends into it;
 * `measure_blobs`: the largest blob of each row of masks and its features.
 
 Each is the numpy code's twin, operation for operation in the same order and
@@ -28,7 +29,8 @@ import numpy as np
 from mjsoccer.compiled import AVAILABLE
 from mjsoccer.compiled import jit as _jit
 
-__all__ = ["AVAILABLE", "enemy_masks", "measure_blobs", "quad_masks", "sphere_masks"]
+__all__ = ["AVAILABLE", "end_strip_masks", "enemy_masks", "goal_face_masks", "measure_blobs",
+           "quad_masks", "sphere_masks"]
 
 
 # --- numpy's elementwise rules ---------------------------------------------------
@@ -273,6 +275,79 @@ def quad_masks(u, v, left_shift, right_shift, pixel_centres, sample_dx, sample_d
             mask |= np.uint64(1) << np.uint64(row)
       masks[s, w] = mask
   return masks
+
+
+@_jit
+def _project_into(u, v, s, k, x, y, z, camera_pos, camera_mat, width, height, focal):
+  """`ColumnView.project` of world point (x, y, z) seen from camera ``s``,
+  into ``u[s, k]``, ``v[s, k]`` (the einsum's sums in its order)."""
+  dx, dy, dz = x - camera_pos[s, 0], y - camera_pos[s, 1], z - camera_pos[s, 2]
+  local_x = camera_mat[s, 0, 0] * dx + camera_mat[s, 1, 0] * dy + camera_mat[s, 2, 0] * dz
+  local_y = camera_mat[s, 0, 1] * dx + camera_mat[s, 1, 1] * dy + camera_mat[s, 2, 1] * dz
+  local_z = camera_mat[s, 0, 2] * dx + camera_mat[s, 1, 2] * dy + camera_mat[s, 2, 2] * dz
+  depth = -local_z
+  u[s, k] = width / 2 + focal * local_x / depth
+  v[s, k] = height / 2 - focal * local_y / depth
+
+
+@_jit
+def goal_face_masks(camera_pos, camera_mat, left, right, face_y, face_z_min, face_z_max,
+                    crossbar_back_y, crossbar_z, mouth_x_min, mouth_x_max, frame_front_y,
+                    ambient, diffuse, half_blue_ratio, third_sample_shift, width, focal,
+                    pixel_centres, sample_dx, sample_dy, height, row_rounding, table):
+  """(S, W) masks of the goal's visible face seen from S cameras, the span
+  ``left .. right`` (S,) of each (`GoalRaster.__call__` after its culling):
+  the quad's corners and the crossbar's lines projected, the frame's edge
+  shifts (`GoalRaster._frame_edge_shifts`), then `quad_masks`."""
+  s_count = camera_pos.shape[0]
+  u, v = np.empty((s_count, 4)), np.empty((s_count, 4))
+  line_u, line_v = np.empty((s_count, 6)), np.empty((s_count, 6))
+  left_shift, right_shift = np.empty(s_count), np.empty(s_count)
+  inside_left, inside_right = np.empty(s_count, np.bool_), np.empty(s_count, np.bool_)
+  for s in range(s_count):
+    for k, (x, z) in enumerate(((left[s], face_z_max), (right[s], face_z_max),
+                                (left[s], face_z_min), (right[s], face_z_min))):
+      _project_into(u, v, s, k, x, face_y, z, camera_pos, camera_mat, width, height, focal)
+    _project_into(line_u, line_v, s, 0, left[s], crossbar_back_y, crossbar_z, camera_pos,
+                  camera_mat, width, height, focal)
+    _project_into(line_u, line_v, s, 1, right[s], crossbar_back_y, crossbar_z, camera_pos,
+                  camera_mat, width, height, focal)
+    for k, (x, y) in enumerate(((mouth_x_min, face_y), (mouth_x_min, frame_front_y),
+                                (mouth_x_max, face_y), (mouth_x_max, frame_front_y))):
+      _project_into(line_u, line_v, s, k + 2, x, y, face_z_max, camera_pos, camera_mat,
+                    width, height, focal)
+    forward_x, forward_y = -camera_mat[s, 0, 2], -camera_mat[s, 1, 2]
+    face = ambient + diffuse * _np_maximum(forward_y, 0.0)
+    left_panel = ambient + diffuse * _np_maximum(-forward_x, 0.0)
+    right_panel = ambient + diffuse * _np_maximum(forward_x, 0.0)
+    inside_left[s] = camera_pos[s, 0] > mouth_x_min
+    inside_right[s] = camera_pos[s, 0] < mouth_x_max
+    beside_left = left_panel if inside_left[s] else face
+    beside_right = right_panel if inside_right[s] else face
+    left_shift[s] = (face < half_blue_ratio * beside_left) * third_sample_shift
+    right_shift[s] = (face < half_blue_ratio * beside_right) * third_sample_shift
+  return quad_masks(u, v, left_shift, right_shift, pixel_centres, sample_dx, sample_dy,
+                    height, row_rounding, table, True, line_u, line_v, inside_left,
+                    inside_right)
+
+
+@_jit
+def end_strip_masks(camera_pos, camera_mat, end_x, low, face_y, face_back_y, face_z_max,
+                    width, focal, pixel_centres, sample_dx, sample_dy, height, row_rounding,
+                    table):
+  """(S, W) masks of the back panel's end at ``end_x`` (S,), above ``low``
+  (S,) (`GoalRaster._add_end_strips` after its culling)."""
+  s_count = camera_pos.shape[0]
+  u, v = np.empty((s_count, 4)), np.empty((s_count, 4))
+  for s in range(s_count):
+    for k, (y, z) in enumerate(((face_y, face_z_max), (face_back_y, face_z_max),
+                                (face_y, low[s]), (face_back_y, low[s]))):
+      _project_into(u, v, s, k, end_x[s], y, z, camera_pos, camera_mat, width, height, focal)
+  no_shift = np.zeros(s_count)
+  no_lines = np.zeros((0, 6))
+  no_flags = np.zeros(0, np.bool_)
+  return quad_masks(u, v, no_shift, no_shift, pixel_centres, sample_dx, sample_dy, height,
+                    row_rounding, table, False, no_lines, no_lines, no_flags, no_flags)
 
 
 # --- Blobs -----------------------------------------------------------------------

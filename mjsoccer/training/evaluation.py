@@ -124,19 +124,19 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   ties) is its own, so the trials are common to every method and seed, and
   to the dm_control tests'.
   """
-  def chooser(trial):
-    rng = tie_breaking_rng(args.eval_seed, trial, seed)
-    return lambda g, r, c, poses: policy.act(g, r, c, rng)
-  return run_batched_trials(args, decision_space(method), chooser, trials, distance,
+  return run_batched_trials(args, decision_space(method), None, trials, distance,
                             env_seed=[args.eval_seed, seed, TIE_SALT], table_seed=seed,
-                            design=split_job(method)[1])
+                            design=split_job(method)[1], policy=policy,
+                            tie_rng=lambda trial: tie_breaking_rng(args.eval_seed, trial, seed))
 
 
 def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
                        distance: float | None, env_seed, *,
                        max_hold_steps: int | None = None,
                        table_seed: int | None = None,
-                       design: str = memory.PAPER) -> list[dict]:
+                       design: str = memory.PAPER,
+                       policy: coordination.CoordinatedPolicy | None = None,
+                       tie_rng=None) -> list[dict]:
   """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
 
   ``chooser(trial)`` gives, at the start of each trial, the function
@@ -145,18 +145,27 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
   own); ``poses()`` gives that simulation's true ``{object: (x, y, yaw)}``,
   for the ground-truth controller. ``max_hold_steps`` defaults to the args'.
   The learned enemy is ``table_seed``'s (default: the first seed's). The
-  states are ``design``'s.
+  states are ``design``'s. Or, with ``chooser`` None, ``policy`` decides for
+  every trial, its ties in trial i broken through ``tie_rng(i)``: its
+  `act_many` for all deciding trials at once, the same actions and draws.
   """
   env = memory_env.with_memory(
       batched_env_for(args, "shoot_avoid", min(args.num_envs, trials), env_seed,
                       args.seeds[0] if table_seed is None else table_seed), design)
   deciders: list = [None] * env.num_envs
 
+  tie_rngs: list = [None] * env.num_envs
+
   def on_start(index, trial):
-    deciders[index] = chooser(trial)
+    if chooser is None:
+      tie_rngs[index] = tie_rng(trial)
+    else:
+      deciders[index] = chooser(trial)
 
   def choose(all_states, decision, ids):
     g, r, c = (all_states[s] for s in ("g", "r", "c"))
+    if chooser is None:
+      return policy.act_many(g[ids], r[ids], c[ids], [tie_rngs[i] for i in ids.tolist()])
     current: dict = {}
 
     def poses_of(index):
