@@ -146,3 +146,15 @@ def test_replay_kernel_gives_the_numpy_rounds(backup):
     q_learning.batch_update_numpy(slow, *(a[rows] for a in stored), 0.1, backup)
   assert fast.tobytes() == slow.tobytes()
   assert update_kernels.AVAILABLE
+
+
+def test_pose_kernel_gives_the_numpy_rotations():
+  from mjsoccer.tasks import pose_kernels
+  from mjsoccer.tasks.batched import _quat_to_mat
+  rng = np.random.default_rng(6)
+  joints = rng.normal(size=(5000, 3, 7))  # Unnormalised, as integration leaves them.
+  joints[0, 0, 3:] = (1.0, 0.0, 0.0, 0.0)
+  quats = joints[:, :, 3:]
+  assert pose_kernels.quat_to_mat(np.ascontiguousarray(quats)).tobytes() == (
+      _quat_to_mat(quats).tobytes())
+  assert pose_kernels.quat_to_mat(np.zeros((0, 3, 4))).shape == (0, 3, 3, 3)

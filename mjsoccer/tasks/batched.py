@@ -34,6 +34,7 @@ from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
+from mjsoccer.tasks import pose_kernels
 from mjsoccer.tasks import soccer
 from mjsoccer.tasks.physics import yaw_from_quat
 
@@ -64,7 +65,8 @@ class _RigidFrame:
 
 
 def _quat_to_mat(quat: np.ndarray) -> np.ndarray:
-  """(..., 3, 3) rotations of (..., 4) quaternions, normalised as mj_kinematics does."""
+  """(..., 3, 3) rotations of (..., 4) quaternions, normalised as mj_kinematics does
+  (the numpy twin of `pose_kernels.quat_to_mat`)."""
   quat = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
   w, x, y, z = np.moveaxis(quat, -1, 0)
   return np.stack([
@@ -341,7 +343,9 @@ class BatchedSoccerPhysics:
 
   def _world(self, frame: _RigidFrame) -> tuple[np.ndarray, np.ndarray]:
     if self._rotations_cache is None:
-      self._rotations_cache = _quat_to_mat(self._joints()[:, :, 3:])
+      quats = self._joints()[:, :, 3:]
+      self._rotations_cache = (pose_kernels.quat_to_mat(np.ascontiguousarray(quats))
+                               if pose_kernels.AVAILABLE else _quat_to_mat(quats))
     rotation = self._rotations_cache[:, frame.object_index]
     position = self._joints()[:, frame.object_index, :3]
     if frame.is_origin:
