@@ -139,6 +139,8 @@ class GoalRaster:
     """
     view = self._view
     goal = self._goal
+    if self._compiled:
+      return self._compiled_masks(camera_pos, camera_mat)
     left, right = self.span(camera_pos)
     middle_z = (goal.face_z_min + goal.face_z_max) / 2
     # Keep the face in front of the camera: cut it where its depth
@@ -161,17 +163,6 @@ class GoalRaster:
                           radius)
     masks = np.zeros((len(camera_pos), view.width), np.uint64)
     scenes = np.flatnonzero(seen)
-    if self._compiled:
-      if scenes.size:
-        masks[scenes] = kernels.goal_face_masks(
-            camera_pos[scenes], camera_mat[scenes], left[scenes], right[scenes], goal.face_y,
-            goal.face_z_min, goal.face_z_max, goal.crossbar_back_y, goal.crossbar_z,
-            goal.mouth_x_min, goal.mouth_x_max, goal.frame_front_y, self._ambient,
-            self._diffuse, self._half_blue_ratio, _THIRD_SAMPLE_SHIFT, view.width, view.focal,
-            view.pixel_centres, _SAMPLE_DX.ravel(), _SAMPLE_DY.ravel(), view.height,
-            ROW_ROUNDING, view.table)
-      self._add_end_strips(masks, camera_pos, camera_mat)
-      return masks
     if scenes.size:
       corners = np.empty((scenes.size, 4, 3))
       corners[:, 0::2, 0] = left[scenes, None]
@@ -185,6 +176,37 @@ class GoalRaster:
       masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
           scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
     self._add_end_strips(masks, camera_pos, camera_mat)
+    return masks
+
+  def _compiled_masks(self, camera_pos, camera_mat):
+    """`__call__` in compiled kernels (`projection_kernels`): the same culling
+    and masks, the views' tests in numpy."""
+    view = self._view
+    goal = self._goal
+    camera_pos = np.ascontiguousarray(camera_pos, float)
+    camera_mat = np.ascontiguousarray(camera_mat, float)
+    (left, right, face_seen, face_centre, face_radius, end_x, low, end_seen, end_centre,
+     end_radius) = kernels.goal_culling(
+        camera_pos, camera_mat, goal.face_y, goal.face_x_min, goal.face_x_max,
+        goal.face_z_min, goal.face_z_max, goal.mouth_x_min, goal.mouth_x_max,
+        goal.frame_front_y, goal.face_back_y, goal.wall_top_z, goal.wall_back_y,
+        MIN_FACE_DEPTH)
+    masks = np.zeros((len(camera_pos), view.width), np.uint64)
+    samples = (view.pixel_centres, _SAMPLE_DX.ravel(), _SAMPLE_DY.ravel(), view.height,
+               ROW_ROUNDING, view.table)
+    scenes = np.flatnonzero(face_seen & view.in_view(face_centre, face_radius))
+    if scenes.size:
+      masks[scenes] = kernels.goal_face_masks(
+          camera_pos[scenes], camera_mat[scenes], left[scenes], right[scenes], goal.face_y,
+          goal.face_z_min, goal.face_z_max, goal.crossbar_back_y, goal.crossbar_z,
+          goal.mouth_x_min, goal.mouth_x_max, goal.frame_front_y, self._ambient,
+          self._diffuse, self._half_blue_ratio, _THIRD_SAMPLE_SHIFT, view.width, view.focal,
+          *samples)
+    scenes = np.flatnonzero(end_seen & view.in_view(end_centre, end_radius))
+    if scenes.size:
+      masks[scenes] |= kernels.end_strip_masks(
+          camera_pos[scenes], camera_mat[scenes], end_x[scenes], low[scenes], goal.face_y,
+          goal.face_back_y, goal.face_z_max, view.width, view.focal, *samples)
     return masks
 
   def _add_end_strips(self, masks, camera_pos, camera_mat):
@@ -210,12 +232,6 @@ class GoalRaster:
                             radius)
     scenes = np.flatnonzero(beyond)
     if not scenes.size:
-      return
-    if self._compiled:
-      masks[scenes] |= kernels.end_strip_masks(
-          camera_pos[scenes], camera_mat[scenes], end_x[scenes], low[scenes], goal.face_y,
-          goal.face_back_y, goal.face_z_max, view.width, view.focal, view.pixel_centres,
-          _SAMPLE_DX.ravel(), _SAMPLE_DY.ravel(), view.height, ROW_ROUNDING, view.table)
       return
     corners = np.empty((scenes.size, 4, 3))
     corners[:, :, 0] = end_x[scenes, None]

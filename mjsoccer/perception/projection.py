@@ -90,6 +90,10 @@ HIDER_GROWTH = MSAA_HALF_COVERAGE_GROWTH
 """Growth of an object's outline where it hides another: the hidden one's
 colour needs 3 of 4 samples (a blend with a quarter of red or yellow keeps
 the goal's blue and the ball's red in range, half does not)."""
+_CULL_GROWTH, _CULL_MARGIN_M = 1.05, 0.005
+"""The compiled enemy masks skip the columns that pass farther than the
+parts' bounding sphere, grown by these (the parts pitch with the body, their
+footprints only yaw), from its centre."""
 RED_HIDES_YELLOW_GROWTH = 0.375
 """A quarter of red already moves yellow out of the enemy's hue range."""
 
@@ -304,12 +308,14 @@ class Projector:
           view.to_camera(enemy_pos + enemy_mat @ centre, camera_pos, camera_mat)
           for centre in self._enemy_sphere_centres]) if len(self._enemy_sphere_centres) else (
               np.zeros((0, len(camera_pos), 3)))
+      middle = enemy_pos + enemy_mat @ self._enemy_centre
       return kernels.enemy_masks(
           camera_pos, camera_mat, box_centres, heading,
           np.ascontiguousarray(self._enemy_box_halves[:, 0, :]), sphere_centres,
           self._enemy_sphere_radii.ravel(), growth.top, growth.bottom, growth.side, view.a,
           view.a_squared_plus_1, view.focal, self._camera.near, view.row_offset,
-          view.height, view.table)
+          view.height, view.table, middle, view.to_camera(middle, camera_pos, camera_mat),
+          0.0 if growth.side else self._enemy_radius * _CULL_GROWTH + _CULL_MARGIN_M)
     planes = self._column_planes(camera_mat)
     # Every box at once, then every sphere: (parts, M, W).
     box_tops, box_bottoms = self._box_rows(planes, camera_pos, box_centres, heading,

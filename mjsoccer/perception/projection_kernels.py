@@ -29,8 +29,8 @@ import numpy as np
 from mjsoccer.compiled import AVAILABLE
 from mjsoccer.compiled import jit as _jit
 
-__all__ = ["AVAILABLE", "end_strip_masks", "enemy_masks", "goal_face_masks", "measure_blobs",
-           "quad_masks", "sphere_masks"]
+__all__ = ["AVAILABLE", "end_strip_masks", "enemy_masks", "goal_culling", "goal_face_masks",
+           "measure_blobs", "quad_masks", "sphere_masks"]
 
 
 # --- numpy's elementwise rules ---------------------------------------------------
@@ -125,10 +125,18 @@ def sphere_masks(centres, radius, growth_top, growth_bottom, growth_side, a, a2p
 @_jit
 def enemy_masks(camera_pos, camera_mat, box_centres, heading, box_halves, sphere_centres,
                 sphere_radii, growth_top, growth_bottom, growth_side, a, a2p1, focal, near,
-                row_offset, height, table):
+                row_offset, height, table, centre, centre_cam, cull_radius):
   """(M, W) column masks of the enemy (`Projector._enemy_masks`): its upright
   boxes (centres (P, M, 3) world, half sizes (P, 3), ``heading`` (M, 2) unit)
-  and spheres (centres (Q, M, 3) camera, radii (Q,)), one run a column."""
+  and spheres (centres (Q, M, 3) camera, radii (Q,)), one run a column.
+
+  Columns that pass farther than ``cull_radius`` (> 0) from the enemy's
+  centre, ``centre`` (M, 3) world and ``centre_cam`` camera, miss every part
+  and are left empty unmeasured: both the box test's vertical plane and the
+  spheres' ray plane. The radius must hold every part with a margin far
+  above rounding (the caller's: the parts' bounding sphere, grown by 5 %
+  and 5 mm); 0 measures every column.
+  """
   m_count, width = camera_pos.shape[0], a.shape[0]
   parts, spheres = box_centres.shape[0], sphere_centres.shape[0]
   masks = np.zeros((m_count, width), np.uint64)
@@ -137,9 +145,16 @@ def enemy_masks(camera_pos, camera_mat, box_centres, heading, box_halves, sphere
     up_x, up_y, beta = camera_mat[m, 0, 1], camera_mat[m, 1, 1], camera_mat[m, 2, 1]
     back_x, back_y, delta = camera_mat[m, 0, 2], camera_mat[m, 1, 2], -camera_mat[m, 2, 2]
     hx, hy = heading[m, 0], heading[m, 1]
+    centre_x = centre[m, 0] - camera_pos[m, 0]
+    centre_y = centre[m, 1] - camera_pos[m, 1]
     for w in range(width):
       dx = a[w] * right_x - back_x
       dy = a[w] * right_y - back_y
+      if cull_radius > 0.0 and (
+          abs(dx * centre_y - dy * centre_x) > cull_radius * math.sqrt(dx * dx + dy * dy)
+          and abs(centre_cam[m, 0] + a[w] * centre_cam[m, 2])
+          > cull_radius * math.sqrt(a2p1[w])):
+        continue
       alpha = up_x * dx + up_y * dy
       gamma = -(back_x * dx + back_y * dy)
       inverse_x = 1.0 / (hx * dx + hy * dy)
@@ -288,6 +303,67 @@ def _project_into(u, v, s, k, x, y, z, camera_pos, camera_mat, width, height, fo
   depth = -local_z
   u[s, k] = width / 2 + focal * local_x / depth
   v[s, k] = height / 2 - focal * local_y / depth
+
+
+@_jit
+def _to_camera_into(out, s, x, y, z, camera_pos, camera_mat):
+  """`ColumnView.to_camera` of world point (x, y, z) from camera ``s`` into
+  ``out[s]`` (the einsum's sums in its order)."""
+  dx, dy, dz = x - camera_pos[s, 0], y - camera_pos[s, 1], z - camera_pos[s, 2]
+  for i in range(3):
+    out[s, i] = camera_mat[s, 0, i] * dx + camera_mat[s, 1, i] * dy + camera_mat[s, 2, i] * dz
+
+
+@_jit
+def goal_culling(camera_pos, camera_mat, face_y, face_x_min, face_x_max, face_z_min,
+                 face_z_max, mouth_x_min, mouth_x_max, frame_front_y, face_back_y, wall_top_z,
+                 wall_back_y, min_face_depth):
+  """What `GoalRaster.__call__` and `_add_end_strips` compute of N cameras
+  before their views' culling: the face's visible span ``left, right`` and
+  whether it is in front (before the view test), the sphere around it
+  (camera centres (N, 3), radii); the end strips' ``end_x``, ``low``, whether
+  a strip can show, and their spheres. The view test (a matrix product)
+  stays in numpy."""
+  n = camera_pos.shape[0]
+  left, right = np.empty(n), np.empty(n)
+  face_seen = np.empty(n, np.bool_)
+  face_centre, face_radius = np.empty((n, 3)), np.empty(n)
+  end_x, low = np.empty(n), np.empty(n)
+  end_seen = np.empty(n, np.bool_)
+  end_centre, end_radius = np.empty((n, 3)), np.empty(n)
+  middle_z = (face_z_min + face_z_max) / 2
+  depth_point = np.empty((n, 3))
+  beyond_x = max(face_x_max, -face_x_min)
+  strip_y = (face_y + face_back_y) / 2
+  for s in range(n):
+    cx, cy, cz = camera_pos[s, 0], camera_pos[s, 1], camera_pos[s, 2]
+    depth_ratio = (face_y - cy) / (frame_front_y - cy)
+    span_right = cx + (mouth_x_max - cx) * depth_ratio if cx > mouth_x_max else mouth_x_max
+    span_left = cx + (mouth_x_min - cx) * depth_ratio if cx < mouth_x_min else mouth_x_min
+    span_left = _np_maximum(span_left, face_x_min)
+    span_right = _np_minimum(span_right, face_x_max)
+    _to_camera_into(depth_point, s, 0.0, face_y, middle_z, camera_pos, camera_mat)
+    depth_at_0 = -depth_point[s, 2]
+    depth_per_x = -camera_mat[s, 0, 2]
+    limit = (min_face_depth - depth_at_0) / depth_per_x
+    if depth_per_x > 0:
+      span_left = _np_maximum(span_left, limit)
+    if depth_per_x < 0:
+      span_right = _np_minimum(span_right, limit)
+    left[s], right[s] = span_left, span_right
+    face_seen[s] = span_right > span_left and depth_at_0 + _np_minimum(
+        span_left * depth_per_x, span_right * depth_per_x) > 0
+    _to_camera_into(face_centre, s, (span_left + span_right) / 2, face_y, middle_z, camera_pos,
+                    camera_mat)
+    face_radius[s] = math.hypot((span_right - span_left) / 2, (face_z_max - face_z_min) / 2)
+    end_x[s] = face_x_max if cx > 0 else face_x_min
+    low[s] = cz + (wall_top_z - cz) * (face_y - cy) / (wall_back_y - cy)
+    end_seen[s] = abs(cx) > beyond_x and low[s] < face_z_max
+    _to_camera_into(end_centre, s, end_x[s], strip_y, (low[s] + face_z_max) / 2, camera_pos,
+                    camera_mat)
+    end_radius[s] = math.hypot(face_back_y - face_y, face_z_max - low[s])
+  return (left, right, face_seen, face_centre, face_radius, end_x, low, end_seen, end_centre,
+          end_radius)
 
 
 @_jit
