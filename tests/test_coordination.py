@@ -380,3 +380,29 @@ def test_learn_temperatures_on_a_memory_design_are_high_only_at_its_substates():
   assert (temperatures[3509 * 2:] == config.substate_temperature.value(0)).all()
   assert (temperatures[:3509 * 2] == config.normal_temperature.value(0)).all()
   assert config.temperature(0, 3509 * 2 + 1) == config.substate_temperature.value(0)
+
+
+def _random_tables(rng):
+  """Every table a method can read, with ties: values on a coarse grid."""
+  def table(n):
+    return rng.integers(-2, 3, (n, 9)).astype(float)
+  return {"qg": table(N_G), "qr": table(N_R), "learn": table(N_C), "scratch": table(N_C),
+          "w_learning_wg": rng.normal(size=N_G), "w_learning_wr": rng.normal(size=N_R),
+          "gm_sarsa_qg": table(N_G), "gm_sarsa_qr": table(N_R)}
+
+
+@pytest.mark.parametrize("name", list(coordination.COORDINATIONS))
+def test_acting_in_many_states_at_once_gives_the_actions_and_draws_of_one_by_one(name):
+  """The tests decide for every deciding trial in one call: each trial's
+  ties must come from its own generator, as they did one call at a time."""
+  rng = np.random.default_rng(11)
+  spec = coordination.get_coordination(name)
+  policy = spec.policy_from_tables(_random_tables(rng))
+  g, r, c = (rng.integers(0, n, 200) for n in (N_G, N_R, N_C))
+  together = [np.random.default_rng([5, k]) for k in range(200)]
+  alone = [np.random.default_rng([5, k]) for k in range(200)]
+  actions = policy.act_many(g, r, c, together)
+  assert actions.tolist() == [policy.act(int(a), int(b), int(d), gen)
+                              for a, b, d, gen in zip(g, r, c, alone)]
+  assert [gen.random() for gen in together] == [gen.random() for gen in alone]
+  assert policy.act_many(g[:0], r[:0], c[:0], []).shape == (0,)
