@@ -299,7 +299,6 @@ class Projector:
                    growth: EdgeGrowth):
     """(M, W) masks of the enemy, all its parts (poses (M, ...))."""
     heading = enemy_mat[:, :2, 0]
-    heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
     box_centres = np.stack([enemy_pos + enemy_mat @ centre
                             for centre in self._enemy_box_centres])
     if self._compiled:
@@ -310,12 +309,13 @@ class Projector:
               np.zeros((0, len(camera_pos), 3)))
       middle = enemy_pos + enemy_mat @ self._enemy_centre
       return kernels.enemy_masks(
-          camera_pos, camera_mat, box_centres, heading,
+          camera_pos, camera_mat, box_centres, np.ascontiguousarray(heading),
           np.ascontiguousarray(self._enemy_box_halves[:, 0, :]), sphere_centres,
           self._enemy_sphere_radii.ravel(), growth.top, growth.bottom, growth.side, view.a,
           view.a_squared_plus_1, view.focal, self._camera.near, view.row_offset,
           view.height, view.table, middle, view.to_camera(middle, camera_pos, camera_mat),
           0.0 if growth.side else self._enemy_radius * _CULL_GROWTH + _CULL_MARGIN_M)
+    heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
     planes = self._column_planes(camera_mat)
     # Every box at once, then every sphere: (parts, M, W).
     box_tops, box_bottoms = self._box_rows(planes, camera_pos, box_centres, heading,

@@ -127,7 +127,8 @@ def enemy_masks(camera_pos, camera_mat, box_centres, heading, box_halves, sphere
                 sphere_radii, growth_top, growth_bottom, growth_side, a, a2p1, focal, near,
                 row_offset, height, table, centre, centre_cam, cull_radius):
   """(M, W) column masks of the enemy (`Projector._enemy_masks`): its upright
-  boxes (centres (P, M, 3) world, half sizes (P, 3), ``heading`` (M, 2) unit)
+  boxes (centres (P, M, 3) world, half sizes (P, 3), ``heading`` (M, 2) its
+  first axis's horizontal part, normalised here as ``np.linalg.norm`` does)
   and spheres (centres (Q, M, 3) camera, radii (Q,)), one run a column.
 
   Columns that pass farther than ``cull_radius`` (> 0) from the enemy's
@@ -144,7 +145,8 @@ def enemy_masks(camera_pos, camera_mat, box_centres, heading, box_halves, sphere
     right_x, right_y = camera_mat[m, 0, 0], camera_mat[m, 1, 0]
     up_x, up_y, beta = camera_mat[m, 0, 1], camera_mat[m, 1, 1], camera_mat[m, 2, 1]
     back_x, back_y, delta = camera_mat[m, 0, 2], camera_mat[m, 1, 2], -camera_mat[m, 2, 2]
-    hx, hy = heading[m, 0], heading[m, 1]
+    length = math.sqrt(heading[m, 0] * heading[m, 0] + heading[m, 1] * heading[m, 1])
+    hx, hy = heading[m, 0] / length, heading[m, 1] / length
     centre_x = centre[m, 0] - camera_pos[m, 0]
     centre_y = centre[m, 1] - camera_pos[m, 1]
     for w in range(width):
