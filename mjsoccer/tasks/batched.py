@@ -39,6 +39,7 @@ from mjsoccer.tasks import soccer
 from mjsoccer.tasks.physics import yaw_from_quat
 
 _FREE_JOINT_QPOS = 7  # x, y, z, then the (w, x, y, z) quaternion.
+_ROBOT_MOTORS = paper.MOTOR_SIGNS * names.MOTOR_SPEED  # (9, 2) wheel commands by action.
 _STATE_KEYS = ("task", "enemy_mode", "physics", "placed")
 _ENEMY_STATE_PREFIX = "enemy/"
 
@@ -280,18 +281,17 @@ class BatchedSoccerPhysics:
         raise ValueError(f"active has shape {active.shape}; use ({self.num_envs},) booleans")
       if not active.all():
         ids = np.flatnonzero(active)
-    stepped = np.ones(self.num_envs, bool) if ids is None else active
-    if not self._placed[stepped].all():
-      unplaced = np.flatnonzero(stepped & ~self._placed)
+    every = ids is None  # The usual training step: no mask to apply.
+    if not (self._placed.all() if every else self._placed[active].all()):
+      unplaced = np.flatnonzero(~self._placed if every else active & ~self._placed)
       raise ValueError(f"simulations {unplaced[:5].tolist()}{'...' if unplaced.size > 5 else ''} "
                        "were never placed; call place(ids, poses) first")
     if enemy_motors is not None:
       enemy_motors = self._check_enemy_motors(enemy_motors)
-    self._ctrl[:, self._motor_ids[names.ROBOT]] = (
-        paper.MOTOR_SIGNS[robot_actions] * names.MOTOR_SPEED)
+    self._ctrl[:, self._motor_ids[names.ROBOT]] = _ROBOT_MOTORS[robot_actions]
     if self._enemy is not None and enemy_motors is None:
-      enemy_motors = self._enemy.motors(self.scenes(), None if ids is None else active)
-    if ids is not None and not ids.size:
+      enemy_motors = self._enemy.motors(self.scenes(), None if every else active)
+    if not every and not ids.size:
       return StepEvents(goal=self._no_events.copy(), collision=self._no_events.copy(),
                         fault=self._no_events.copy())
     if self._enemy is None:
@@ -301,16 +301,26 @@ class BatchedSoccerPhysics:
       self._ctrl[:, self._motor_ids[names.ENEMY]] = (
           np.clip(enemy_motors, -1, 1) * names.MOTOR_SPEED)
       # The sensor of each substep: the contacts its mj_step found.
-      out = (self._substep_sensors if ids is None else
+      out = (self._substep_sensors if every else
              {"sensordata": self._substep_sensors["sensordata"][:ids.size]})
       found = self._batch.rollout(self.substeps, record=("sensordata",), ids=ids,
                                   out=out)["sensordata"]
-      collision = self._no_events.copy()
-      collision[stepped] = (found[:, :, self._contact_adr] > 0).any(axis=1)
+      touched = (found[:, :, self._contact_adr] > 0).any(axis=1)
+      if every:
+        collision = touched
+      else:
+        collision = self._no_events.copy()
+        collision[active] = touched
     self._state_changed()
-    fault = self._faults() & stepped
-    return StepEvents(goal=self.ball_in_goal() & stepped & ~fault,
-                      collision=collision & ~fault, fault=fault)
+    fault = self._faults()
+    goal = self.ball_in_goal()
+    if not every:
+      fault &= active
+      goal &= active
+    if fault.any():
+      goal &= ~fault
+      collision &= ~fault
+    return StepEvents(goal=goal, collision=collision, fault=fault)
 
   def _faults(self) -> np.ndarray:
     """(N,) bool: the simulations MuJoCo warned in since they were placed,
