@@ -158,3 +158,35 @@ def test_pose_kernel_gives_the_numpy_rotations():
   assert pose_kernels.quat_to_mat(np.ascontiguousarray(quats)).tobytes() == (
       _quat_to_mat(quats).tobytes())
   assert pose_kernels.quat_to_mat(np.zeros((0, 3, 4))).shape == (0, 3, 3, 3)
+
+
+def test_percept_kernel_gives_the_numpy_codes_states_and_memory():
+  from mjsoccer import perception
+  fast_projector, _ = _projectors()
+  config = perception.PerceptionConfig()
+  fast, slow = (perception.BatchPerception(config, n_scenes=200, compiled=flag)
+                for flag in (True, False))
+  rng = np.random.default_rng(7)
+  sides = rng.integers(0, 2, 200)
+  for percept in (fast, slow):
+    percept.reset(np.arange(200), sides)
+  for step, poses in enumerate(_simulated_poses(num_scenes=200, steps=30, seed=3)):
+    features = fast_projector(*poses)
+    ids = None if step % 3 else np.sort(rng.choice(200, 200, replace=False)[:120])
+    if ids is not None:
+      features = perception.features.FeatureBatch(
+          **{name: _rows(getattr(features, name), ids) for name in ("ball", "goal", "enemy")},
+          width=features.width, height=features.height)
+    got, want = fast(features, ids), slow(features, ids)
+    for field in dataclasses.fields(want):
+      np.testing.assert_array_equal(getattr(got, field.name), getattr(want, field.name),
+                                    err_msg=field.name, strict=True)
+    for name in fast.memory.FIELDS:
+      np.testing.assert_array_equal(getattr(fast.memory, name), getattr(slow.memory, name),
+                                    err_msg=name, strict=True)
+  assert fast.memory.ball_seen.any()
+
+
+def _rows(object_batch, ids):
+  return type(object_batch)(**{field.name: getattr(object_batch, field.name)[ids]
+                               for field in dataclasses.fields(object_batch)})

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from mjsoccer.perception import percept_kernels
 from mjsoccer.perception import states
 from mjsoccer.perception.features import FeatureBatch
 from mjsoccer.perception.features import SceneFeatures
@@ -126,13 +127,15 @@ class BatchPerception:
   ``reset(ids, initial_sides)`` at the start of each scene's episode; each
   call quantises one batch (scene ``i`` of every batch is scene ``i`` of the
   memory) and then records its visible objects. Calling it twice on one
-  batch gives the same percept.
+  batch gives the same percept. ``compiled``: in `percept_kernels` (the same
+  codes; None: where numba is installed).
   """
 
   def __init__(self, config: PerceptionConfig | None = None,
-               n_scenes: int = 1):
+               n_scenes: int = 1, compiled: bool | None = None):
     self._config = PerceptionConfig() if config is None else config
     self._memory = ObjectMemory(n_scenes)
+    self._use_kernel = percept_kernels.AVAILABLE if compiled is None else bool(compiled)
 
   @property
   def config(self) -> PerceptionConfig:
@@ -157,6 +160,8 @@ class BatchPerception:
     memory, or, with ``ids`` (an index array), scene ``ids[i]``; the other
     scenes' memory is left as it is."""
     config = self._config
+    if self._use_kernel:
+      return self._compiled(batch, ids)
     memory = self._memory if ids is None else self._memory.take(ids)
     codes = quantise_batch(batch, memory, config.quantiser,
                            config.horizontal_fov_deg)
@@ -168,6 +173,27 @@ class BatchPerception:
         state_g=states.encode_g_batch(codes.ball_g, codes.goal),
         state_r=codes.enemy,
         state_c=states.encode_c_batch(codes.ball, codes.goal, codes.enemy))
+
+
+  def _compiled(self, batch: FeatureBatch, ids) -> BatchPercept:
+    """`__call__` in one compiled call (`percept_kernels.perceive`)."""
+    config, quantiser, memory = self._config, self._config.quantiser, self._memory
+    ids = (np.arange(len(memory)) if ids is None else np.asarray(ids, np.int64))
+    deg_per_pixel = config.horizontal_fov_deg / batch.width
+    ball, goal, enemy = batch.ball, batch.goal, batch.enemy
+    codes = percept_kernels.perceive(
+        ids, ball.visible, ball.centroid_x, ball.bbox, goal.visible, goal.centroid_x,
+        goal.left_edge_height, goal.right_edge_height, enemy.visible, enemy.centroid_x,
+        enemy.bbox, memory.ball_side, memory.goal_side, memory.enemy_side,
+        memory.last_ball_bbox, memory.ball_seen, batch.width, deg_per_pixel,
+        quantiser.ball_small_below_deg, quantiser.ball_large_from_deg,
+        quantiser.goal_small_below_deg, quantiser.goal_large_from_deg,
+        quantiser.enemy_small_below_deg, quantiser.enemy_large_from_deg,
+        quantiser.goal_orientation_tolerance, quantiser.occlusion_margin_deg / deg_per_pixel,
+        states.N_BALL_VISIBLE, states.N_GOAL_VISIBLE, states.N_ENEMY_VISIBLE,
+        states.BALL_OCCLUDED, len(states.SIZES), len(states.ORIENTATIONS), states.G_TABLE,
+        states.C_TABLE)
+    return BatchPercept(*codes)
 
 
 def percept_of(batch: BatchPercept, index: int, features: SceneFeatures,

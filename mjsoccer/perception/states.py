@@ -180,6 +180,10 @@ _G_TABLE = _encode_g_formula(*np.meshgrid(np.arange(N_BALL_CODES), np.arange(N_G
                                           indexing="ij"))
 _C_TABLE = _encode_c_formula(*np.meshgrid(np.arange(N_BALL_CODES), np.arange(N_GOAL_CODES),
                                           np.arange(N_ENEMY_CODES), indexing="ij"))
+_G_TABLE.setflags(write=False)
+_C_TABLE.setflags(write=False)
+G_TABLE, C_TABLE = _G_TABLE, _C_TABLE
+"""Every code pair's S^g state and every code triple's S^c state (read-only)."""
 
 
 def decode_c(index: int) -> tuple[int, int, int]:
