@@ -42,13 +42,18 @@ def test_two_models_are_timed_in_alternation_at_their_own_substeps(tmp_path):
     assert 0 < low <= figures["candidate_over_reference"] <= high
 
 
-def test_the_bench_compares_against_a_commit(capsys):
+def _bench_against_head(capsys, *flags) -> dict:
+  """The bench's report of a comparison with this checkout's HEAD commit."""
   if subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"],
                     capture_output=True).returncode:
     pytest.skip("not a git checkout")
-  assert bench.main(["--compare-models", "HEAD", "--steps", "10", "--rounds", "1",
-                     "--num-envs", "2", "--threads", "1"]) == 0
-  report = json.loads(capsys.readouterr().out)
+  assert bench.main([*flags, "--rounds", "1", "--threads", "1"]) == 0
+  return json.loads(capsys.readouterr().out)
+
+
+def test_the_bench_compares_against_a_commit(capsys):
+  report = _bench_against_head(capsys, "--compare-models", "HEAD", "--steps", "10",
+                               "--num-envs", "2")
   assert report["reference"] == "HEAD" and report["single"]["candidate_over_reference"] > 0
 
 
@@ -91,12 +96,8 @@ def test_the_trainers_stages_add_up_to_its_measured_step_time():
 
 
 def test_the_bench_times_the_trainer_of_a_commit_against_this_checkout(capsys):
-  if subprocess.run(["git", "-C", str(REPO), "rev-parse", "HEAD"],
-                    capture_output=True).returncode:
-    pytest.skip("not a git checkout")
-  assert bench.main(["--compare-trainer", "HEAD", "--batched-steps", "80", "--rounds", "1",
-                     "--num-envs", "8", "--threads", "1"]) == 0
-  report = json.loads(capsys.readouterr().out)
+  report = _bench_against_head(capsys, "--compare-trainer", "HEAD", "--batched-steps", "80",
+                               "--num-envs", "8")
   assert report["reference"] == "HEAD"
   assert report["trainer_steps_per_s"][0] > 0 and report["reference_trainer_steps_per_s"][0] > 0
   assert report["ratio"] == pytest.approx(report["ratio_per_round"][0])
