@@ -119,3 +119,12 @@ def test_the_numpy_twins_run_when_the_kernels_are_switched_off():
                         cwd=REPO, env={**os.environ, "MJSOCCER_COMPILED": "0"})
   assert done.returncode == 0, done.stderr
   assert done.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_the_trainer_and_the_bare_batch_alternate_round_by_round():
+  report = bench.trainer_against_bare("shoot", steps=768, num_envs=8, threads=1, seed=0,
+                                      rounds=3)
+  ratios = report["trainer_over_bare_per_round"]
+  assert len(ratios) == 3 and all(r > 0 for r in ratios)
+  assert min(ratios) <= report["trainer_over_bare"] <= max(ratios)
+  assert report["trainer_steps_per_s"] > 0 and report["bare_steps_per_s"] > 0

@@ -18,7 +18,8 @@ For one task (default ``shoot_avoid``) at one robot-camera size it measures:
   training loop (physics, projected states, rewards, held actions, Boltzmann
   choices and Q updates with the default replay, `mjsoccer.rollout.loop`)
   learning Q^c, ``bare_steps_per_s`` is ``mujoco.batch.Batch.step`` alone on
-  the same model, N and threads, and ``trainer_over_bare`` their ratio of
+  the same model, N and threads, the two alternating in `BATCHED_ROUNDS`
+  rounds, and ``trainer_over_bare`` the median of the rounds' ratios of
   rates; ``single_mjdata_steps_per_s`` is one MjData for reference.
 
 ``--adapter`` measures instead the deep-RL adapter (`mjsoccer.adapters`)
@@ -48,7 +49,7 @@ ratio is the median of the chunks' ratios.
 
 Targets on the 2-core CPU machine: ``env_over_bare <= 1.1``,
 ``env_steps_per_s >= 500``, ``trainer_steps_per_s >= 5000`` and
-``trainer_over_bare >= 0.8``.
+``trainer_over_bare >= 0.85``.
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ ENV_TARGET_STEPS_PER_S = 500
 RATIO_TARGET = 1.1
 RENDER_ROUNDS = 7  # Alternating chunks of the rendered env and its bare limit.
 TRAINER_TARGET_STEPS_PER_S = 5000
-TRAINER_RATIO_TARGET = 0.8
+TRAINER_RATIO_TARGET = 0.85
 
 
 def _time_env(task: str, steps: int, width: int, height: int, seed: int,
@@ -232,21 +233,55 @@ def _time_trainer(task: str, steps: int, num_envs: int, threads: int, width: int
   return elapsed / (runner.total_steps - warmed)
 
 
+BATCHED_ROUNDS = 7
+"""Alternating rounds of the trainer and the bare batch in `run_batched`."""
+
+
+def trainer_against_bare(task: str, steps: int, num_envs: int, threads: int, seed: int,
+                         rounds: int = BATCHED_ROUNDS, width: int = DEFAULT_IMAGE_WIDTH,
+                         height: int = DEFAULT_IMAGE_HEIGHT) -> dict:
+  """The trainer and bare `Batch.step` on the same task, N and threads, in
+  ``rounds`` alternating rounds of ``steps / rounds`` control steps each (the
+  order swapping each round, so a drifting machine weighs on both alike):
+  each one's median control steps/s and the median of the rounds' ratios."""
+  from mjsoccer.bench import batched as batched_bench
+  runner, _ = trainer(task, num_envs, threads, seed, width, height)
+  warm_up(runner)
+  sims = batched_bench._placed_batch(task, num_envs, threads, seed)
+  batched_bench._time_bare(sims, batched_bench._random_actions(
+      seed, batched_bench.WARMUP_STEPS, num_envs))
+  chunk = max(steps // rounds, num_envs)
+  trainer_rates, bare_rates = [], []
+  for round_index in range(rounds):
+    for which in (("trainer", "bare") if round_index % 2 == 0 else ("bare", "trainer")):
+      if which == "trainer":
+        before = runner.total_steps
+        start = time.perf_counter()
+        runner.run(until_steps=before + chunk)
+        trainer_rates.append((runner.total_steps - before) / (time.perf_counter() - start))
+      else:
+        actions = batched_bench._random_actions(seed + round_index, chunk // num_envs,
+                                                num_envs)
+        bare_rates.append(num_envs / batched_bench._time_bare(sims, actions))
+  ratios = [t / b for t, b in zip(trainer_rates, bare_rates)]
+  return {"trainer_steps_per_s": round(statistics.median(trainer_rates), 1),
+          "bare_steps_per_s": round(statistics.median(bare_rates), 1),
+          "trainer_over_bare": round(statistics.median(ratios), 3),
+          "trainer_over_bare_per_round": [round(r, 3) for r in ratios]}
+
+
 def run_batched(task: str = "shoot_avoid", steps: int = 100_000, num_envs: int = 128,
                 threads: int = 2, width: int = DEFAULT_IMAGE_WIDTH,
                 height: int = DEFAULT_IMAGE_HEIGHT, seed: int = 0) -> dict:
   """The batched simulator's measurements."""
   from mjsoccer.bench import batched as batched_bench
   from mjsoccer.bench import stages
-  trainer_s = _time_trainer(task, steps, num_envs, threads, width, height, seed)
-  bare_rate = batched_bench.bare_batch_steps_per_s(task, num_envs, threads, steps // 4)
-  trainer_rate = 1 / trainer_s
-  ratio = trainer_rate / bare_rate
+  timed = trainer_against_bare(task, steps, num_envs, threads, seed, width=width,
+                               height=height)
+  ratio = timed["trainer_over_bare"]
+  trainer_rate = timed["trainer_steps_per_s"]
   return {
-      "num_envs": num_envs, "threads": threads, "steps": steps,
-      "trainer_steps_per_s": round(trainer_rate, 1),
-      "bare_steps_per_s": round(bare_rate, 1),
-      "trainer_over_bare": round(ratio, 3),
+      "num_envs": num_envs, "threads": threads, "steps": steps, **timed,
       # Where a trainer step goes, in a second run with each stage timed.
       "trainer_stages": stages.measure(task, max(steps // 2, num_envs), num_envs, threads, seed),
       "single_mjdata_steps_per_s": round(batched_bench.single_data_steps_per_s(task, 2000), 1),
