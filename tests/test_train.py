@@ -485,3 +485,27 @@ def test_the_same_command_resumes_its_run_and_says_so(tmp_path, monkeypatch):
   folders = list((tmp_path / "runs").iterdir())
   assert len(folders) == 1 and f"resuming the run in runs/{folders[0].name}" in again.stderr
   assert "writing to" in first.stderr
+
+
+def test_the_bar_under_a_finished_jobs_line_shows_only_the_running_ones():
+  """A job's "done" line, then the bar tqdm redraws: it must not show that job
+  with figures older than its line's."""
+  import io
+
+  from tqdm import tqdm
+
+  from mjsoccer.training import scheduler
+  echo = io.StringIO()
+  bar = tqdm(total=100, file=echo, mininterval=0, bar_format="{desc} {postfix}")
+  finished = scheduler.Job("table", "qg", 0, 10)
+  other = scheduler.Job("table", "qr", 0, 10)
+  bar.set_postfix_str(f"{finished.id} {{'shoot%': 0.0}}")  # Its figures a moment ago.
+  scheduler.show_progress(bar, [finished], [other],
+                          {finished.id: {"shoot%": 100.0}, other.id: {"coll/step": 0.1}}, echo)
+  bar.refresh()
+  screen = echo.getvalue().replace("\r", "\n").splitlines()
+  done_line = next(i for i, line in enumerate(screen) if line.startswith("done: qg/seed0"))
+  assert "'shoot%': 100.0" in screen[done_line]
+  assert all("qg/seed0" not in line for line in screen[done_line + 1:] if line.strip())
+  assert any("qr/seed0" in line for line in screen[done_line + 1:])
+  bar.close()

@@ -219,6 +219,7 @@ def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
       done, _ = concurrent.futures.wait(running, timeout=0.5,
                                         return_when=concurrent.futures.FIRST_COMPLETED)
       _drain(updates, progress, figures, bar)
+      ended = []
       for future in done:
         job = running.pop(future)
         future.result()  # Re-raises a worker's error here.
@@ -226,9 +227,8 @@ def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
         progress[job.id] = job.steps
         if _finished_key(job) is not None:
           finished.add(_finished_key(job))
-        bar.write(f"done: {job.id} {figures.get(job.id, '')}", file=echo)
-      live = {job.id: figures.get(job.id, {}) for job in running.values()}
-      bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
+        ended.append(job)
+      show_progress(bar, ended, list(running.values()), figures, echo)
   except BaseException:
     stop_workers(pool)  # The others' last checkpoints stay for a resume.
     raise
@@ -236,6 +236,16 @@ def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
     pool.shutdown(wait=True, cancel_futures=True)
     bar.close()
     manager.shutdown()
+
+
+def show_progress(bar, ended: list[Job], running: list[Job], figures: dict[str, dict],
+                  echo) -> None:
+  """The bar's figures become the running jobs' alone, then each ended job's
+  line is printed: the bar tqdm redraws under it shows no finished job."""
+  live = {job.id: figures.get(job.id, {}) for job in running}
+  bar.set_postfix_str(" | ".join(f"{k} {v}" for k, v in live.items()), refresh=False)
+  for job in ended:
+    bar.write(f"done: {job.id} {figures.get(job.id, '')}", file=echo)
 
 
 def _drain(updates, progress, figures, bar) -> None:
