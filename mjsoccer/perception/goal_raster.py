@@ -98,7 +98,7 @@ class GoalGeometry:
 class GoalRaster:
   """Column masks of the goal's blue face, for N camera poses at once.
 
-  ``compiled``: sample the quads in `projection_kernels` (the same bits as
+  ``compiled``: cull and sample in `projection_kernels` (the same bits as
   the numpy code; None: where numba is installed).
   """
 
