@@ -143,3 +143,44 @@ def test_a_backend_that_cannot_start_is_refused_before_any_work_in_one_line(tmp_
     assert "cannot start off-screen rendering with MUJOCO_GL=osmesa" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 2  # The error and the --help hint.
   assert not (tmp_path / "run").exists()  # Refused before any work.
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["--trials", "-2"], "error: --trials -2 must be a positive number of trials"),
+    (["--width", "0"], "error: --width 0 is invalid; use an integer in [16, 640]"),
+    (["--time-limit-steps", "0"], "error: --time-limit-steps 0 is invalid"),
+    (["--enemy-mode", "nope"], "error: unknown --enemy-mode 'nope'"),
+    (["--mission-distance", "-1"], "error: --mission-distance -1.0 is invalid"),
+    (["--pause", "-1"], "error: --pause -1.0 must be zero or more seconds"),
+    (["--camera-port", "99999"], "error: --camera-port 99999 is no TCP port"),
+])
+def test_the_emulator_refuses_a_bad_option_before_it_starts(capsys, argv, says):
+  """Each used to start the emulator and fail in its simulation thread with a
+  traceback, or to wait for motor commands that would never come."""
+  from mjsoccer.hil import emulator
+  with pytest.raises(SystemExit) as exit_:
+    emulator.main(argv)
+  assert exit_.value.code == 2
+  assert says in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["--trials", "0", "--run", "x"], "error: --trials 0 must be a positive number"),
+    (["--stop-repeats", "-1", "--run", "x"], "error: --stop-repeats -1 must be zero or more"),
+    (["--time-limit-steps", "0", "--run", "x"], "error: --time-limit-steps 0 is invalid"),
+    (["--enemy-mode", "nope", "--run", "x"], "error: unknown --enemy-mode 'nope'"),
+])
+def test_the_hil_bench_refuses_a_bad_option_in_one_line(capsys, argv, says):
+  from mjsoccer.hil import bench_hil
+  with pytest.raises(SystemExit) as exit_:
+    bench_hil.main(argv)
+  assert exit_.value.code == 2
+  assert says in capsys.readouterr().err
+
+
+def test_the_hil_bench_names_a_run_folder_without_tables_in_one_line(capsys, tmp_path):
+  from mjsoccer.hil import bench_hil
+  assert bench_hil.main(["--run", str(tmp_path / "none"), "--method", "sum"]) == 2
+  err = capsys.readouterr().err
+  assert err.startswith("error: run folder") and "qg_seed0.npz" in err
+  assert len(err.strip().splitlines()) == 1

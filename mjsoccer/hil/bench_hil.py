@@ -55,6 +55,7 @@ from mjsoccer.rollout import episodes
 from mjsoccer.stats import mcnemar_exact_p
 from mjsoccer.stats import two_proportion_p
 from mjsoccer.stats import wilson_interval
+from mjsoccer.tasks import soccer
 from mjsoccer.training import jobs
 from mjsoccer.training import tables
 from mjsoccer.training.config import QUICK_OVERRIDES
@@ -200,27 +201,43 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   parser.add_argument("--stop-repeats", type=int, default=3,
                       help="pulled-port stop measurements")
   parser.add_argument("--json", help="write the figures to this file")
-  return parser.parse_args(argv)
+  args = parser.parse_args(argv)
+  if args.trials < 1:
+    parser.error(f"--trials {args.trials} must be a positive number of trials")
+  if args.stop_repeats < 0:
+    parser.error(f"--stop-repeats {args.stop_repeats} must be zero or more")
+  try:  # The trials' task options, as the simulator and the emulator will check them.
+    soccer.TaskOptions(time_limit_steps=args.time_limit_steps, enemy_mode=args.enemy_mode,
+                       mission_distance=args.mission_distance)
+  except ValueError as error:
+    parser.error(str(error).replace("time_limit_steps=", "--time-limit-steps ")
+                 .replace("enemy_mode", "--enemy-mode")
+                 .replace("mission_distance=", "--mission-distance "))
+  return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
   args = parse_args(argv)
-  run_dir = args.run
-  method = args.method
-  if args.quick_train:
-    method = method or "only_qg"
-    pathlib.Path(args.quick_train).mkdir(parents=True, exist_ok=True)
-    quick_tables(args.quick_train, method)
-    run_dir = args.quick_train
-  loaded = policy_lib.load_policy(method=method, policy=args.policy,
-                                  reflexive=args.reflexive, run_dir=run_dir,
-                                  seed=args.seed)
-  setup = TrialSetup(task=args.task, trials=args.trials,
-                     time_limit_steps=args.time_limit_steps,
-                     enemy_mode=args.enemy_mode,
-                     mission_distance=args.mission_distance,
-                     eval_seed=args.eval_seed,
-                     table_seed=args.seed)
+  try:
+    setup = TrialSetup(task=args.task, trials=args.trials,
+                       time_limit_steps=args.time_limit_steps,
+                       enemy_mode=args.enemy_mode,
+                       mission_distance=args.mission_distance,
+                       eval_seed=args.eval_seed,
+                       table_seed=args.seed)
+    run_dir = args.run
+    method = args.method
+    if args.quick_train:
+      method = method or "only_qg"
+      pathlib.Path(args.quick_train).mkdir(parents=True, exist_ok=True)
+      quick_tables(args.quick_train, method)
+      run_dir = args.quick_train
+    loaded = policy_lib.load_policy(method=method, policy=args.policy,
+                                    reflexive=args.reflexive, run_dir=run_dir,
+                                    seed=args.seed)
+  except (ValueError, OSError) as error:  # A bad table, run folder or option: one line.
+    print(f"error: {error}", file=sys.stderr)
+    return 2
   result = bench(loaded, setup, realtime=args.realtime,
                  stop_repeats=args.stop_repeats)
   print(text(result))

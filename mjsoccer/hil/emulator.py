@@ -137,14 +137,18 @@ class _MotorDrivenTask(soccer.SoccerTask):
     physics.set_motors(names.ROBOT, *self.wheel_command)
 
 
-def make_env(config: EmulatorConfig) -> control.Environment:
-  """The task as `mjsoccer.tasks.load` builds it, with motor-driven wheels."""
-  kind = soccer.TASK_KINDS[config.task]
-  options = soccer.TaskOptions(
+def task_options(config: EmulatorConfig) -> soccer.TaskOptions:
+  """The task's options (checked: a ValueError names the bad one)."""
+  return soccer.TaskOptions(
       image_width=config.image_width, image_height=config.image_height,
       time_limit_steps=config.time_limit_steps, enemy_mode=config.enemy_mode,
       mission_distance=config.mission_distance)
-  task = _MotorDrivenTask(kind, options, seed=0)
+
+
+def make_env(config: EmulatorConfig) -> control.Environment:
+  """The task as `mjsoccer.tasks.load` builds it, with motor-driven wheels."""
+  kind = soccer.TASK_KINDS[config.task]
+  task = _MotorDrivenTask(kind, task_options(config), seed=0)
   return soccer.environment(soccer.make_physics(kind), task)
 
 
@@ -518,7 +522,41 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
                       help="HTTP port of the camera stream (0: any free one)")
   parser.add_argument("--pause", type=float, default=1.0,
                       help="seconds between trials")
-  return parser.parse_args(argv)
+  args = parser.parse_args(argv)
+  if args.trials is not None and args.trials < 1:
+    parser.error(f"--trials {args.trials} must be a positive number of trials "
+                 "(leave it out to run on)")
+  if not args.pause >= 0:
+    parser.error(f"--pause {args.pause} must be zero or more seconds")
+  if not 0 <= args.camera_port <= 65535:
+    parser.error(f"--camera-port {args.camera_port} is no TCP port; use 1-65535, or 0 for "
+                 "any free one")
+  args.config = _config(args)
+  try:
+    task_options(args.config)
+  except ValueError as error:
+    parser.error(_as_flags(str(error)))
+  return args
+
+
+_FLAGS = {"image_width": "--width", "image_height": "--height",
+          "time_limit_steps": "--time-limit-steps", "enemy_mode": "--enemy-mode",
+          "mission_distance": "--mission-distance", "task": "--task"}
+"""The emulator configuration's fields, by the flags that set them."""
+
+
+def _config(args: argparse.Namespace) -> EmulatorConfig:
+  return EmulatorConfig(task=args.task, image_width=args.width,
+                        image_height=args.height, enemy_mode=args.enemy_mode,
+                        time_limit_steps=args.time_limit_steps,
+                        mission_distance=args.mission_distance)
+
+
+def _as_flags(message: str) -> str:
+  """A configuration error in the words of the command line."""
+  for field, flag in _FLAGS.items():
+    message = message.replace(f"{field}=", f"{flag} ").replace(f"{field} ", f"{flag} ")
+  return message
 
 
 def _newest_run(runs: pathlib.Path = pathlib.Path("runs")) -> tuple[str, str]:
@@ -533,10 +571,7 @@ def _newest_run(runs: pathlib.Path = pathlib.Path("runs")) -> tuple[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
   args = parse_args(argv)
-  config = EmulatorConfig(task=args.task, image_width=args.width,
-                          image_height=args.height, enemy_mode=args.enemy_mode,
-                          time_limit_steps=args.time_limit_steps,
-                          mission_distance=args.mission_distance)
+  config = args.config
   ended = threading.Event()
   emulator = RobotEmulator(config, on_trial_end=lambda report: (
       print(report.text(), flush=True), ended.set()))
