@@ -171,8 +171,8 @@ class GoalRaster:
       corners[:, :2, 2] = goal.face_z_max
       corners[:, 2:, 2] = goal.face_z_min
       pos, mat = camera_pos[scenes], camera_mat[scenes]
-      shifts = self._frame_edge_shifts(pos, mat)
-      first, stop, tops, outsides = self._quad_samples(corners, pos, mat, *shifts)
+      first, stop, tops, outsides = self._quad_samples(
+          corners, pos, mat, *self._frame_edge_shifts(pos, mat))
       masks[scenes] = view.row_masks(first, stop) | self._crossbar_row(
           scenes, left, right, camera_pos, camera_mat, first, tops, outsides)
     self._add_end_strips(masks, camera_pos, camera_mat)
@@ -301,22 +301,6 @@ class GoalRaster:
     return ((face < ratio * left) * _THIRD_SAMPLE_SHIFT)[:, None], (
         (face < ratio * right) * _THIRD_SAMPLE_SHIFT)[:, None]
 
-  def _crossbar_points(self, scenes, left, right):
-    """(S, 6, 3) world ends of the lines `_crossbar_row` compares with: the
-    crossbar's lower back edge over the visible span, then the left and the
-    right side panel's top edge, each from the face forwards."""
-    goal = self._goal
-    points = np.empty((scenes.size, 6, 3))
-    points[:, 0:2, 0] = np.stack([left[scenes], right[scenes]], axis=1)
-    points[:, 0:2, 1] = goal.crossbar_back_y
-    points[:, 0:2, 2] = goal.crossbar_z
-    points[:, 2:6, 0] = (goal.mouth_x_min, goal.mouth_x_min,
-                         goal.mouth_x_max, goal.mouth_x_max)
-    points[:, 2:6, 1] = (goal.face_y, goal.frame_front_y,
-                         goal.face_y, goal.frame_front_y)
-    points[:, 2:6, 2] = goal.face_z_max
-    return points
-
   def _crossbar_row(self, scenes, left, right, camera_pos, camera_mat, first,
                     tops, outsides):
     """The row above the goal's top edge where white shows beside or just
@@ -331,7 +315,16 @@ class GoalRaster:
     view = self._view
     goal = self._goal
     pos, mat = camera_pos[scenes], camera_mat[scenes]
-    u, v = view.project(self._crossbar_points(scenes, left, right), pos, mat)
+    points = np.empty((scenes.size, 6, 3))
+    points[:, 0:2, 0] = np.stack([left[scenes], right[scenes]], axis=1)
+    points[:, 0:2, 1] = goal.crossbar_back_y
+    points[:, 0:2, 2] = goal.crossbar_z
+    points[:, 2:6, 0] = (goal.mouth_x_min, goal.mouth_x_min,
+                         goal.mouth_x_max, goal.mouth_x_max)
+    points[:, 2:6, 1] = (goal.face_y, goal.frame_front_y,
+                         goal.face_y, goal.frame_front_y)
+    points[:, 2:6, 2] = goal.face_z_max
+    u, v = view.project(points, pos, mat)
     with np.errstate(divide="ignore", invalid="ignore"):
       slopes = (v[:, 1::2] - v[:, 0::2]) / (u[:, 1::2] - u[:, 0::2])
     lines = [(u[:, k:k + 1], v[:, k:k + 1], slopes[:, k // 2:k // 2 + 1])
