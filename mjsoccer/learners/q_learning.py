@@ -103,22 +103,17 @@ def batch_update(q: np.ndarray, s: np.ndarray, a: np.ndarray, hold_return: np.nd
   if s.size == 0:
     return
   if _compiled(q):
-    update_kernels.update_rounds(q, *_rows(s, a, hold_return, bootstrap, s_next, terminal),
-                                 float(alpha), backup == "max")
+    update_kernels.update_batch(
+        q, np.ascontiguousarray(s, np.int64), np.ascontiguousarray(a, np.int64),
+        np.ascontiguousarray(hold_return, np.float64),
+        np.ascontiguousarray(bootstrap, np.float64), np.ascontiguousarray(s_next, np.int64),
+        np.ascontiguousarray(terminal, bool), float(alpha), backup == "max")
     return
   batch_update_numpy(q, s, a, hold_return, bootstrap, s_next, terminal, alpha, backup)
 
 
 def _compiled(q: np.ndarray) -> bool:
   return update_kernels.AVAILABLE and q.flags.c_contiguous
-
-
-def _rows(s, a, hold_return, bootstrap, s_next, terminal):
-  """The transitions as one round: (1, n) arrays of the kernel's dtypes."""
-  def row(values, dtype):
-    return np.ascontiguousarray(values, dtype).reshape(1, -1)
-  return (row(s, np.int64), row(a, np.int64), row(hold_return, np.float64),
-          row(bootstrap, np.float64), row(s_next, np.int64), row(terminal, bool))
 
 
 def replay_update(q: np.ndarray, drawn: np.ndarray, s, a, hold_return, bootstrap, s_next,

@@ -7,7 +7,7 @@ one call instead of one numpy call chain per round. The arithmetic is the
 numpy code's, in its order: each round's targets from the table as it was
 before the round, and a pair updated ``c`` times in a round moving towards
 its targets' mean (summed in the order they come) by ``(1 - alpha)^c``.
-``tests/test_update_kernels.py`` holds both equal, bit for bit.
+``tests/test_compiled_kernels.py`` holds both equal, bit for bit.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 from mjsoccer.compiled import AVAILABLE
 from mjsoccer.compiled import jit
 
-__all__ = ["AVAILABLE", "update_rounds", "update_replayed"]
+__all__ = ["AVAILABLE", "update_batch", "update_replayed"]
 
 
 @jit
@@ -59,15 +59,12 @@ def _round(q, state, action, hold_return, bootstrap, next_state, terminal, alpha
 
 
 @jit
-def update_rounds(q, state, action, hold_return, bootstrap, next_state, terminal, alpha,
-                  use_max):
-  """Rounds of transitions, (R, n) arrays, applied one round after another."""
-  rounds, n = state.shape
-  targets = np.empty(n)
-  index = np.empty(n, np.int64)
-  for r in range(rounds):
-    _round(q, state[r], action[r], hold_return[r], bootstrap[r], next_state[r], terminal[r],
-           alpha, use_max, targets, index)
+def update_batch(q, state, action, hold_return, bootstrap, next_state, terminal, alpha,
+                 use_max):
+  """One batch of transitions, (n,) arrays: `q_learning.batch_update`."""
+  n = state.shape[0]
+  _round(q, state, action, hold_return, bootstrap, next_state, terminal, alpha, use_max,
+         np.empty(n), np.empty(n, np.int64))
 
 
 @jit
