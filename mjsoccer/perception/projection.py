@@ -296,8 +296,10 @@ class Projector:
     return self._view.slope_masks(top, bottom)
 
   def _enemy_masks(self, camera_pos, camera_mat, enemy_pos, enemy_mat,
-                   growth: EdgeGrowth):
-    """(M, W) masks of the enemy, all its parts (poses (M, ...))."""
+                   growth: EdgeGrowth, centre, centre_cam):
+    """(M, W) masks of the enemy, all its parts (poses (M, ...)); ``centre``
+    and ``centre_cam`` (M, 3) the middle of its parts in world and camera
+    coordinates, which the compiled masks cull columns by."""
     heading = enemy_mat[:, :2, 0]
     box_centres = np.stack([enemy_pos + enemy_mat @ centre
                             for centre in self._enemy_box_centres])
@@ -307,13 +309,12 @@ class Projector:
           view.to_camera(enemy_pos + enemy_mat @ centre, camera_pos, camera_mat)
           for centre in self._enemy_sphere_centres]) if len(self._enemy_sphere_centres) else (
               np.zeros((0, len(camera_pos), 3)))
-      middle = enemy_pos + enemy_mat @ self._enemy_centre
       return kernels.enemy_masks(
           camera_pos, camera_mat, box_centres, np.ascontiguousarray(heading),
           np.ascontiguousarray(self._enemy_box_halves[:, 0, :]), sphere_centres,
           self._enemy_sphere_radii.ravel(), growth.top, growth.bottom, growth.side, view.a,
           view.a_squared_plus_1, view.focal, self._camera.near, view.row_offset,
-          view.height, view.table, middle, view.to_camera(middle, camera_pos, camera_mat),
+          view.height, view.table, centre, centre_cam,
           0.0 if growth.side else self._enemy_radius * _CULL_GROWTH + _CULL_MARGIN_M)
     heading = heading / np.linalg.norm(heading, axis=1, keepdims=True)
     planes = self._column_planes(camera_mat)
@@ -374,13 +375,13 @@ class Projector:
       enemy_pos = np.asarray(enemy_pos, float)
       enemy_mat = np.asarray(enemy_mat, float)
       middle = enemy_pos + enemy_mat @ self._enemy_centre
+      middle_cam = self._view.to_camera(middle, camera_pos, camera_mat)
       enemy = np.zeros((n, width), np.uint64)
-      scenes = np.flatnonzero(self._view.in_view(
-          self._view.to_camera(middle, camera_pos, camera_mat), self._enemy_radius))
+      scenes = np.flatnonzero(self._view.in_view(middle_cam, self._enemy_radius))
       if scenes.size:
         enemy[scenes] = self._enemy_masks(
             camera_pos[scenes], camera_mat[scenes], enemy_pos[scenes],
-            enemy_mat[scenes], self._enemy_growth)
+            enemy_mat[scenes], self._enemy_growth, middle[scenes], middle_cam[scenes])
     # What lies in front hides what is behind, with the blend at the
     # boundary: the hider's outline grown by HIDER_GROWTH.
     hider = EdgeGrowth(HIDER_GROWTH, HIDER_GROWTH, HIDER_GROWTH)
