@@ -210,9 +210,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     soccer.TaskOptions(time_limit_steps=args.time_limit_steps, enemy_mode=args.enemy_mode,
                        mission_distance=args.mission_distance)
   except ValueError as error:
-    parser.error(str(error).replace("time_limit_steps=", "--time-limit-steps ")
-                 .replace("enemy_mode", "--enemy-mode")
-                 .replace("mission_distance=", "--mission-distance "))
+    parser.error(emulator_lib.as_flags(str(error)))
   return args
 
 

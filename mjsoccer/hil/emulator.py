@@ -535,7 +535,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
   try:
     task_options(args.config)
   except ValueError as error:
-    parser.error(_as_flags(str(error)))
+    parser.error(as_flags(str(error)))
   return args
 
 
@@ -552,8 +552,9 @@ def _config(args: argparse.Namespace) -> EmulatorConfig:
                         mission_distance=args.mission_distance)
 
 
-def _as_flags(message: str) -> str:
-  """A configuration error in the words of the command line."""
+def as_flags(message: str) -> str:
+  """A task-options error in the words of the command line (its fields as
+  the flags that set them, here and in `mjsoccer.hil.bench_hil`)."""
   for field, flag in _FLAGS.items():
     message = message.replace(f"{field}=", f"{flag} ").replace(f"{field} ", f"{flag} ")
   return message
