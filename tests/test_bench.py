@@ -128,3 +128,13 @@ def test_the_trainer_and_the_bare_batch_alternate_round_by_round():
   assert len(ratios) == 3 and all(r > 0 for r in ratios)
   assert min(ratios) <= report["trainer_over_bare"] <= max(ratios)
   assert report["trainer_steps_per_s"] > 0 and report["bare_steps_per_s"] > 0
+
+
+def test_alternating_rounds_reverse_the_order_every_other_round():
+  from mjsoccer.bench import rounds
+  calls = []
+  def timer(name):
+    return lambda round_index: calls.append((round_index, name)) or float(round_index)
+  figures = rounds.alternate(3, {"a": timer("a"), "b": timer("b")})
+  assert calls == [(0, "a"), (0, "b"), (1, "b"), (1, "a"), (2, "a"), (2, "b")]
+  assert figures == {"a": [0.0, 1.0, 2.0], "b": [0.0, 1.0, 2.0]}

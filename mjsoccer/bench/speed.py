@@ -63,6 +63,7 @@ import time
 import mjsoccer
 from mjsoccer import cli
 from mjsoccer import tasks
+from mjsoccer.bench import rounds as rounds_lib
 from mjsoccer.perception.pipeline import DEFAULT_IMAGE_HEIGHT
 from mjsoccer.perception.pipeline import DEFAULT_IMAGE_WIDTH
 
@@ -164,10 +165,9 @@ def _time_rendered_against_bare(task: str, steps: int, width: int, height: int, 
   env, bare = _RenderedEnv(task, width, height, seed), _BareLimit(task, width, height)
   chunk = max(steps // rounds, 10)
   env.time(10), bare.time(10)  # Warm-up: the renderers' first frames.
-  env_s, bare_s = [], []
-  for round_index in range(rounds):
-    for which in ((env, bare) if round_index % 2 == 0 else (bare, env)):
-      (env_s if which is env else bare_s).append(which.time(chunk))
+  timed = rounds_lib.alternate(rounds, {"env": lambda _: env.time(chunk),
+                                        "bare": lambda _: bare.time(chunk)})
+  env_s, bare_s = timed["env"], timed["bare"]
   env.close(), bare.close()
   ratios = [e / b for e, b in zip(env_s, bare_s)]
   return statistics.median(env_s), statistics.median(bare_s), ratios
@@ -251,18 +251,19 @@ def trainer_against_bare(task: str, steps: int, num_envs: int, threads: int, see
   batched_bench._time_bare(sims, batched_bench._random_actions(
       seed, batched_bench.WARMUP_STEPS, num_envs))
   chunk = max(steps // rounds, num_envs)
-  trainer_rates, bare_rates = [], []
-  for round_index in range(rounds):
-    for which in (("trainer", "bare") if round_index % 2 == 0 else ("bare", "trainer")):
-      if which == "trainer":
-        before = runner.total_steps
-        start = time.perf_counter()
-        runner.run(until_steps=before + chunk)
-        trainer_rates.append((runner.total_steps - before) / (time.perf_counter() - start))
-      else:
-        actions = batched_bench._random_actions(seed + round_index, chunk // num_envs,
-                                                num_envs)
-        bare_rates.append(num_envs / batched_bench._time_bare(sims, actions))
+
+  def time_trainer(_) -> float:
+    before = runner.total_steps
+    start = time.perf_counter()
+    runner.run(until_steps=before + chunk)
+    return (runner.total_steps - before) / (time.perf_counter() - start)
+
+  def time_bare(round_index) -> float:
+    actions = batched_bench._random_actions(seed + round_index, chunk // num_envs, num_envs)
+    return num_envs / batched_bench._time_bare(sims, actions)
+
+  timed = rounds_lib.alternate(rounds, {"trainer": time_trainer, "bare": time_bare})
+  trainer_rates, bare_rates = timed["trainer"], timed["bare"]
   ratios = [t / b for t, b in zip(trainer_rates, bare_rates)]
   return {"trainer_steps_per_s": round(statistics.median(trainer_rates), 1),
           "bare_steps_per_s": round(statistics.median(bare_rates), 1),

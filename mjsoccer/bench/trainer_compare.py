@@ -21,6 +21,8 @@ import subprocess
 import sys
 import tempfile
 
+from mjsoccer.bench import rounds as rounds_lib
+
 _TIMER = """
 import json, sys, time
 task, steps, num_envs, threads, seed = json.loads(sys.argv[1])
@@ -78,13 +80,11 @@ def compare_trainers(reference: pathlib.Path, task: str = "shoot_avoid", steps: 
                      rounds: int = 5, num_envs: int = 128, threads: int = 2,
                      seed: int = 0) -> dict:
   """Alternating rounds of this checkout's trainer and ``reference``'s."""
-  ours, theirs = [], []
-  for round_index in range(rounds):
-    order = ("ours", "theirs") if round_index % 2 == 0 else ("theirs", "ours")
-    for which in order:
-      code = this_checkout() if which == "ours" else reference
-      (ours if which == "ours" else theirs).append(
-          time_trainer(code, task, steps, num_envs, threads, seed))
+  def timer(code):
+    return lambda _: time_trainer(code, task, steps, num_envs, threads, seed)
+  timed = rounds_lib.alternate(rounds, {"ours": timer(this_checkout()),
+                                        "theirs": timer(reference)})
+  ours, theirs = timed["ours"], timed["theirs"]
   ratios = [a / b for a, b in zip(ours, theirs)]
   return {
       "task": task, "num_envs": num_envs, "threads": threads, "steps_per_round": steps,
