@@ -319,3 +319,43 @@ def test_the_trials_the_budget_cuts_are_marked_as_cut_when_they_end():
       max_hold_steps=30, time_limit_steps=30, rewards=loop.REWARDS["shoot"])
   runner.run(budget=80)  # Each env's first trial hits its time limit, its second the budget.
   assert sorted(marks) == [(False, 30), (False, 30), (True, 10), (True, 10)]
+
+
+class _HoldRecorder:
+  """A learner that keeps the holds it is given."""
+
+  def __init__(self, gamma, discounting):
+    self.gamma, self.discounting, self.steps = gamma, discounting, 0
+    self.returns = []
+
+  def update(self, held, next_states, terminal):
+    self.returns += held.hold_return.tolist()
+
+
+@pytest.mark.parametrize("cost, discounting, expected", [
+    # Two 5-step holds (the cap; the chain's state never changes without FORWARD),
+    # contact at steps 2, 3, 4 (the first hold's 2nd-4th) and 7, 10 (the second's 2nd, 5th).
+    ("step", "decision", [-3.0, -2.0]),
+    ("onset", "decision", [-1.0, -2.0]),
+    ("hold", "decision", [-1.0, -1.0]),
+    ("step", "smdp", [-(0.5 + 0.25 + 0.125), -(0.5 + 0.0625)]),
+    ("onset", "smdp", [-0.5, -(0.5 + 0.0625)]),
+    ("hold", "smdp", [-0.5, -0.5]),
+])
+def test_each_collision_cost_on_hand_made_holds(cost, discounting, expected):
+  learner = _HoldRecorder(0.5, discounting)
+  outcomes = []
+  env = ContactEnv(lambda step: np.isin(step, [2, 3, 4, 7, 10]), length=100)
+  loop.TrialRunner(env, key="g", decide=lambda s, d, ids: np.zeros(ids.size, np.int64),
+                   next_trial=lambda i: TrialStart() if not outcomes else None,
+                   on_trial_end=lambda i, o: outcomes.append(o), max_hold_steps=5,
+                   time_limit_steps=10, learner=learner, rewards=(3.0, -1.0),
+                   collision_cost=cost).run()
+  assert learner.returns == pytest.approx(expected)
+  assert (outcomes[0].collisions, outcomes[0].collision_onsets) == (5, 3)  # Counted as before.
+
+
+def test_an_unknown_collision_cost_is_refused():
+  with pytest.raises(ValueError, match="collision cost.*step, onset, hold"):
+    loop.TrialRunner(ChainEnv(1), key="g", decide=None, next_trial=None, on_trial_end=None,
+                     max_hold_steps=5, time_limit_steps=10, collision_cost="contact")

@@ -245,3 +245,32 @@ def test_a_w_table_round_trips_and_is_never_read_as_a_q_table(tmp_path):
   with pytest.raises(qtable_io.QTableShapeError, match="one W"):
     qtable_io.save_qtable(tmp_path / "bad.npz", np.zeros((319, 9)), space="g", kind="w",
                           hyperparameters={}, seed=0)
+
+
+def test_visits_round_trip_and_are_absent_from_older_files(tmp_path):
+  values = _values()
+  visits = np.random.default_rng(1).integers(0, 5, size=values.shape)
+  path = qtable_io.save_qtable(tmp_path / "q.npz", values, space="g", hyperparameters={},
+                               seed=0, visits=visits.astype(np.int32))
+  loaded = qtable_io.load_qtable(path)
+  assert loaded.visits.dtype == np.int64
+  np.testing.assert_array_equal(loaded.visits, visits)
+  _save(tmp_path / "old.npz")
+  assert qtable_io.load_qtable(tmp_path / "old.npz").visits is None
+
+
+@pytest.mark.parametrize("visits, what", [
+    (np.zeros((319, 8), np.int64), r"\(319, 8\)"),
+    (np.full((319, 9), -1), "non-negative"),
+    (np.zeros((319, 9)), "float64"),
+])
+def test_bad_visits_are_refused_on_save_and_load(tmp_path, visits, what):
+  with pytest.raises(qtable_io.QTableShapeError, match=what):
+    qtable_io.save_qtable(tmp_path / "q.npz", _values(), space="g", hyperparameters={},
+                          seed=0, visits=visits)
+  assert not (tmp_path / "q.npz").exists()
+  path = tmp_path / "raw.npz"
+  with open(path, "wb") as f:
+    np.savez(f, values=_values(), metadata=np.array(json.dumps(_metadata())), visits=visits)
+  with pytest.raises(qtable_io.QTableShapeError, match=what):
+    qtable_io.load_qtable(path)

@@ -9,6 +9,11 @@ A file holds two arrays: ``values``, the float64 ``(n_states, 9)`` table, and
    "hyperparameters": {...}, "seed": 0, "package_version": "0.1.0",
    "extra": {...}}
 
+A learned table may also hold ``visits``: int64 counts, shaped like
+``values``, of the real held actions that updated each (state, action) pair
+while it learned (replays and planning not counted); the scale report
+(`mjsoccer.learners.scales`) reads a table over the states it visited.
+
 A W-table (W-learning's per-state weights, Humphrys 1996) is the same file
 with ``"kind": "w"`` and one column, ``(n_states, 1)``; a file without
 ``kind`` is a Q-table (``"q"``, 9 columns).
@@ -43,6 +48,7 @@ FORMAT_VERSION = 1
 STATE_LAYOUT_VERSION = "mjsoccer-states-v1"
 VALUES_KEY = "values"
 METADATA_KEY = "metadata"
+VISITS_KEY = "visits"
 _UNKNOWN_VERSION = "unknown"
 _METADATA_KEYS = ("format", "format_version", "state_space", "hyperparameters",
                   "seed", "package_version", "extra")
@@ -92,6 +98,9 @@ class LoadedQTable:
   """A validated Q-table and the metadata it was saved with."""
   values: np.ndarray
   metadata: dict[str, Any]
+  visits: np.ndarray | None = None
+  """(n_states, columns) int64 counts of the real updates of each pair while
+  the table learned; None for a table saved without them."""
 
   @property
   def space(self) -> str:
@@ -171,10 +180,13 @@ def _json_default(value: Any) -> Any:
 
 def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
                 hyperparameters: dict[str, Any], seed: int | None,
-                extra: dict[str, Any] | None = None, kind: str = KIND_Q) -> pathlib.Path:
+                extra: dict[str, Any] | None = None, kind: str = KIND_Q,
+                visits: np.ndarray | None = None) -> pathlib.Path:
   """Atomically writes ``values`` and its metadata to the ``.npz`` ``path``.
 
   ``kind`` is "q" for a (n_states, 9) Q-table, "w" for a (n_states, 1) W-table.
+  ``visits``, where given, are the learner's counts of real updates per pair
+  (non-negative integers shaped like ``values``).
   ``hyperparameters`` and ``extra`` must be JSON-serialisable (numpy scalars
   and dataclasses are converted). The file is written to a temporary file in
   the same directory and renamed over ``path``, so readers never see a partial
@@ -185,6 +197,8 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
   _check_space(space, where)
   _check_kind(kind, where)
   _check_values(values, space, where, kind)
+  if visits is not None:
+    visits = _checked_visits(visits, values.shape, where)
   if seed is not None and (isinstance(seed, bool) or
                            not isinstance(seed, (int, np.integer))):
     raise QTableMetadataError(f"{where}: seed {seed!r} must be an int or None")
@@ -211,11 +225,25 @@ def save_qtable(path: str | os.PathLike, values: np.ndarray, *, space: str,
         f"{where}: metadata is not JSON: {error}") from None
 
   buffer = io.BytesIO()
-  np.savez(buffer, **{VALUES_KEY: values, METADATA_KEY: np.array(metadata_json)})
+  arrays = {VALUES_KEY: values, METADATA_KEY: np.array(metadata_json)}
+  if visits is not None:
+    arrays[VISITS_KEY] = visits
+  np.savez(buffer, **arrays)
   return atomic.write_bytes(path, buffer.getvalue(), make_parents=False)
 
 
-def _read_arrays(path: pathlib.Path, where: str) -> tuple[np.ndarray, str]:
+def _checked_visits(visits: Any, shape: tuple[int, ...], where: str) -> np.ndarray:
+  """Visit counts as int64, if they are non-negative integers of ``shape``."""
+  visits = np.asarray(visits)
+  if visits.shape != shape or not np.issubdtype(visits.dtype, np.integer) or (
+      visits.size and visits.min() < 0):
+    raise QTableShapeError(
+        f"{where}: visits must be non-negative integers of the table's shape {shape}, got "
+        f"{visits.dtype} {visits.shape}; pass the learner's counts (or None)")
+  return visits.astype(np.int64)
+
+
+def _read_arrays(path: pathlib.Path, where: str) -> tuple[np.ndarray, str, np.ndarray | None]:
   fix = "re-save it with save_qtable or retrain"
   try:
     archive = np.load(path, allow_pickle=False)
@@ -231,6 +259,7 @@ def _read_arrays(path: pathlib.Path, where: str) -> tuple[np.ndarray, str]:
               f"{fix}")
       values = archive[VALUES_KEY]
       metadata = archive[METADATA_KEY]
+      visits = archive[VISITS_KEY] if VISITS_KEY in archive.files else None
   except QTableError:
     raise
   except (zipfile.BadZipFile, zlib.error, EOFError, OSError,
@@ -241,7 +270,7 @@ def _read_arrays(path: pathlib.Path, where: str) -> tuple[np.ndarray, str]:
   if metadata.shape != () or metadata.dtype.kind != "U":
     raise QTableMetadataError(f"{where}: 'metadata' must be a JSON string, "
                               f"got {metadata.dtype} {metadata.shape}; {fix}")
-  return values, str(metadata[()])
+  return values, str(metadata[()]), visits
 
 
 def _parse_metadata(text: str, where: str) -> dict[str, Any]:
@@ -316,7 +345,7 @@ def load_qtable(path: str | os.PathLike, *, expected_space: str | None = None,
   if not path.is_file():
     raise QTableNotFoundError(f"{where}: no such file; check the path or "
                               "train and save the table first")
-  values, metadata_text = _read_arrays(path, where)
+  values, metadata_text, visits = _read_arrays(path, where)
   metadata = _parse_metadata(metadata_text, where)
   kind = metadata.get("kind", KIND_Q)
   _check_kind(kind, where)
@@ -326,4 +355,6 @@ def load_qtable(path: str | os.PathLike, *, expected_space: str | None = None,
         "load the table this method reads (see CoordinationSpec.tables)")
   space = _check_saved_space(metadata, expected_space, where, kind)
   _check_values(values, space, where, kind)
-  return LoadedQTable(values=values, metadata=metadata)
+  if visits is not None:
+    visits = _checked_visits(visits, values.shape, where)
+  return LoadedQTable(values=values, metadata=metadata, visits=visits)

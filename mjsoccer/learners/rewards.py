@@ -27,3 +27,31 @@ REWARDS = {"shoot": SHOOT, "avoid": AVOID, "combined": COMBINED,
 """Each learner's weights by name (`mjsoccer.training.jobs`' ``rewards``)."""
 TASK_REWARDS = {"shoot": SHOOT, "avoid": AVOID, "shoot_avoid": COMBINED}
 """Each task's own reward, as its dm_control task pays it (`mjsoccer.tasks`)."""
+
+COST_PER_STEP = "step"
+"""-1 for every control step with contact (the run's: the count the paper's
+"collision" reward is read as)."""
+COST_PER_ONSET = "onset"
+"""-1 for every contact that begins: a contact step after a step without one."""
+COST_PER_HOLD = "hold"
+"""-1 once for every held action that touched, at its first contact step."""
+COLLISION_COSTS = (COST_PER_STEP, COST_PER_ONSET, COST_PER_HOLD)
+"""What a collision costs a learner: the paper says -1 "when a collision
+happens", which leaves open what one collision is (`paid_collisions`)."""
+
+
+def paid_collisions(collision, in_contact, touched_in_hold, cost: str):
+  """(N,) bool: the control steps whose collision is paid under ``cost``.
+
+  ``collision``: this step's contacts; ``in_contact``: whether the step
+  before had one; ``touched_in_hold``: whether the held action has already
+  touched during an earlier step of its hold.
+  """
+  if cost == COST_PER_STEP:
+    return collision
+  if cost == COST_PER_ONSET:
+    return collision & ~in_contact
+  if cost == COST_PER_HOLD:
+    return collision & ~touched_in_hold
+  raise ValueError(f"collision cost {cost!r} is unknown; choose one of: "
+                   f"{', '.join(COLLISION_COSTS)}")

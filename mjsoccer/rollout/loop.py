@@ -25,6 +25,7 @@ import numpy as np
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import decisions
 from mjsoccer.learners import holding
+from mjsoccer.learners import rewards as reward_rules
 from mjsoccer.learners.decisions import decision_states
 from mjsoccer.learners.rewards import REWARDS
 from mjsoccer.tasks.vector import TrialStart
@@ -81,6 +82,9 @@ class TrialRunner:
       trials end), or None.
     rewards: the learner's (goal, collision) weights, from `REWARDS`.
     on_step: called after every control step with a `StepBatch`.
+    collision_cost: which contact steps the collision weight is paid for
+      (`mjsoccer.learners.rewards.COLLISION_COSTS`): every one, each
+      contact's first, or each hold's first.
   """
 
   def __init__(self, env: VectorEnv, *, key: str, decide: Decide,
@@ -88,8 +92,10 @@ class TrialRunner:
                on_trial_end: Callable[[int, TrialOutcome], None],
                max_hold_steps: int, time_limit_steps: int, learner=None,
                rewards: tuple[float, float] = REWARDS["combined"],
-               on_step: Callable[[StepBatch], None] | None = None):
+               on_step: Callable[[StepBatch], None] | None = None,
+               collision_cost: str = reward_rules.COST_PER_STEP):
     check_choice("decision key", key, DECISION_KEYS)
+    check_choice("collision cost", collision_cost, reward_rules.COLLISION_COSTS)
     if int(time_limit_steps) != time_limit_steps or time_limit_steps < 1:
       raise ValueError(f"time_limit_steps={time_limit_steps!r} must be a positive integer")
     self.env = env
@@ -101,6 +107,7 @@ class TrialRunner:
     self.learner = learner
     self.rewards = rewards
     self.on_step = on_step
+    self.collision_cost = collision_cost
     n = env.num_envs
     gamma = learner.gamma if learner is not None else 0.0
     discounting = learner.discounting if learner is not None else holding.DISCOUNTING_DECISION
@@ -112,6 +119,7 @@ class TrialRunner:
     self.trial_collisions = np.zeros(n, np.int64)
     self.trial_onsets = np.zeros(n, np.int64)
     self.in_contact = np.zeros(n, bool)  # Whether the last step had a contact.
+    self.hold_touched = np.zeros(n, bool)  # Whether the held action has touched yet.
     self.contact_run = np.zeros(n, np.int64)  # Steps of the contact going on, if any.
     self.contact_lengths: list[list[int]] = [[] for _ in range(n)]  # This trial's, ended.
     self.trial_decisions = np.zeros(n, np.int64)
@@ -128,6 +136,7 @@ class TrialRunner:
     arrays = {f"runner_{name}": getattr(self, name).copy() for name in self._ARRAYS}
     arrays |= {f"runner_state_{space}": values.copy() for space, values in self.states.items()}
     arrays["runner_total_steps"] = np.array([self.total_steps])
+    arrays["runner_hold_touched"] = self.hold_touched.copy()
     arrays["runner_contact_counts"] = np.array([len(c) for c in self.contact_lengths], np.int64)
     arrays["runner_contact_lengths"] = np.array(
         [length for lengths in self.contact_lengths for length in lengths], np.int64)
@@ -139,6 +148,8 @@ class TrialRunner:
     for space, values in self.states.items():
       values[:] = arrays[f"runner_state_{space}"]
     self.total_steps = int(arrays["runner_total_steps"][0])
+    if "runner_hold_touched" in arrays:  # Not in a checkpoint of an older version.
+      self.hold_touched[:] = arrays["runner_hold_touched"]
     ends = np.cumsum(arrays["runner_contact_counts"])
     flat = arrays["runner_contact_lengths"].tolist()
     self.contact_lengths = [flat[end - count:end] for end, count in
@@ -208,12 +219,17 @@ class TrialRunner:
     if ids.size:
       self.holds.start(deciding, decision, self.decide(self.states, decision, ids))
       self.trial_decisions[ids] += 1
+      self.hold_touched[ids] = False
     result = self.env.step(self.holds.action, self.running)
     fault = None if result.fault is None or not result.fault.any() else result.fault & self.running
     goal = result.goal & self.running
     collision = result.collision & self.running
     goal_weight, collision_weight = self.rewards
-    reward = goal_weight * goal + collision_weight * collision
+    paid = (collision if self.collision_cost == reward_rules.COST_PER_STEP else
+            reward_rules.paid_collisions(collision, self.in_contact, self.hold_touched,
+                                         self.collision_cost))
+    reward = goal_weight * goal + collision_weight * paid
+    self.hold_touched |= collision
     self.holds.tick(reward)
     stepped = self.running.copy()
     self.trial_steps[stepped] += 1

@@ -102,6 +102,9 @@ class TabularLearner:
       or None for one-step Q-learning. With traces, ``choose`` must be told
       the deciding environments (``envs``) and the trainer must call
       ``end_trials``.
+    visits: (n_states, 9) int64 counts of the real held actions that updated
+      each pair (replays and planning not counted), or None to keep none:
+      which states the table was learned in (`mjsoccer.learners.scales`).
   """
   q: np.ndarray
   alpha: float
@@ -119,9 +122,12 @@ class TabularLearner:
   planning_min_count: int = 3
   decisions_since_planning: int = 0
   traces: traces.EligibilityTraces | None = None
+  visits: np.ndarray | None = None
 
   def __post_init__(self):
     q_learning.check_qtable(self.q)
+    if self.visits is not None and self.visits.shape != self.q.shape:
+      raise ValueError(f"visits has shape {self.visits.shape}; use the table's {self.q.shape}")
     q_learning.check_alpha(self.alpha)
     holding.check_gamma(self.gamma)
     holding.check_discounting(self.discounting)
@@ -153,6 +159,8 @@ class TabularLearner:
              terminal: np.ndarray) -> None:
     """Eq. 4 (max) or eq. 7 (min) for finished holds, along the traces if
     any, then any replays."""
+    if self.visits is not None:
+      np.add.at(self.visits, (held.state, held.action), 1)
     if self.traces is not None:
       self.traces.update(self.q, held.env, held.state, held.action, held.hold_return,
                          held.bootstrap, next_states, terminal, self.alpha, self.backup)

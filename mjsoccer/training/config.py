@@ -16,6 +16,8 @@ from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.learners import holding
 from mjsoccer.learners import modular
+from mjsoccer.learners import rewards
+from mjsoccer.learners import scales
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.perception import pipeline
@@ -116,7 +118,16 @@ class TrainArgs:
                              "Q^r's discounting over a hold: 'decision' or 'smdp'")
   qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
   qr_temperature_end: float = _arg(0.05, "... and at the end")
+  collision_cost: str = _arg(rewards.COST_PER_STEP,
+                             "what -1 for a collision is paid for, by every learner: each "
+                             "contact 'step', each contact's 'onset', or once per 'hold' "
+                             "(held action) that touched")
   # Coordination.
+  coord_scale: str = _arg(scales.SCALE_NONE,
+                          "Q^r brought onto Q^g's scale before the fixed methods combine them "
+                          "and eq. 12 sums them: 'none' (the paper's), 'range' (each table's "
+                          "value range over its visited pairs) or 'spread' (its mean max_a - "
+                          "min_a over its visited states)")
   soft_sum_temperature: float = _arg(coordination.DEFAULT_SOFT_SUM_TEMPERATURE,
                                      "soft_sum's eq. 6 temperature at test (chosen on "
                                      "held-out placements)")
@@ -235,6 +246,8 @@ class TrainArgs:
       raise ValueError(f"sample_trials={self.sample_trials} must be >= 0")
     coordination.SoftSumConfig(self.soft_sum_temperature)  # Validates it.
     check_choice("switch_rule", self.switch_rule, coordination.SWITCH_RULES)
+    check_choice("collision_cost", self.collision_cost, rewards.COLLISION_COSTS)
+    check_choice("coord_scale", self.coord_scale, scales.SCALES)
     check_choice("enemy_mode", self.enemy_mode, ENEMY_MODES)
     if self.enemy_mode == LEARNED_ENEMY:
       self._check_learned_enemy()

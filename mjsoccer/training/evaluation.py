@@ -13,6 +13,7 @@ from mjsoccer import files
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
 from mjsoccer.learners import qtable_io
+from mjsoccer.learners import scales
 from mjsoccer.learners.decisions import decision_space
 from mjsoccer.learners.decisions import split_job
 from mjsoccer.learners.decisions import with_design
@@ -25,6 +26,7 @@ from mjsoccer.run_folder import reference_table_path
 from mjsoccer.tasks import memory_env
 from mjsoccer.training.config import TrainArgs
 from mjsoccer.training.factories import batched_env_for
+from mjsoccer.training.factories import load_pair
 from mjsoccer.training.factories import load_table
 from mjsoccer.training.factories import make_env
 from mjsoccer.training.jobs import Progress
@@ -35,6 +37,8 @@ def build_policy(args: TrainArgs, method: str, seed: int) -> coordination.Coordi
   base, design = split_job(method)
   spec = coordination.get_coordination(base)
   tables = {name: load_table(args, with_design(name, design), seed) for name in spec.tables}
+  if not spec.learns and {"qg", "qr"} <= set(tables):  # Combined on one scale, if asked.
+    tables["qg"], tables["qr"] = load_pair(args, design, seed)
   return spec.policy_from_tables(tables, None if spec.learns else method_config(args, base))
 
 
@@ -106,7 +110,10 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
   trials = args.gap_trials if gap_source else args.eval_trials
   policy = build_policy(args, method, seed)
   if source == "batched":
-    outcomes = _evaluate_batched(args, method, seed, policy, trials, test_distance(args, test))
+    counts = scales.DecisionCounts(memory.space_size(memory.space_name("g", split_job(method)[1])))
+    outcomes = _evaluate_batched(args, method, seed, policy, trials, test_distance(args, test),
+                                 counts)
+    files.write_npz_atomic(decisions_path(path), pairs=counts.pairs)
   else:
     outcomes = _evaluate_single(args, method, seed, policy, trials, test_distance(args, test),
                                 source, path.with_suffix(".partial.json"), progress)
@@ -116,8 +123,16 @@ def evaluate(args: TrainArgs, method: str, seed: int, progress: Progress | None 
     progress(sum(t["steps"] for t in outcomes), {"trials": len(outcomes)})
 
 
+def decisions_path(trials_path: pathlib.Path) -> pathlib.Path:
+  """Where a batched test's decision counts lie, beside its trials' file:
+  ``seed<k>.decisions.npz``, ``pairs`` (S^g rows, 11) counts of the (s^g,
+  s^r) pairs the method decided in (`scales.DecisionCounts`)."""
+  return trials_path.with_suffix(".decisions.npz")
+
+
 def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: int,
-                      distance: float | None) -> list[dict]:
+                      distance: float | None,
+                      decisions: scales.DecisionCounts | None = None) -> list[dict]:
   """The trials on the batched simulator; each trial's ties from its own generator.
 
   Every draw of a trial (placement, lost side, the enemy's coins and moves,
@@ -127,7 +142,8 @@ def _evaluate_batched(args: TrainArgs, method: str, seed: int, policy, trials: i
   return run_batched_trials(args, decision_space(method), None, trials, distance,
                             env_seed=[args.eval_seed, seed, TIE_SALT], table_seed=seed,
                             design=split_job(method)[1], policy=policy,
-                            tie_rng=lambda trial: tie_breaking_rng(args.eval_seed, trial, seed))
+                            tie_rng=lambda trial: tie_breaking_rng(args.eval_seed, trial, seed),
+                            decisions=decisions)
 
 
 def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
@@ -136,7 +152,8 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
                        table_seed: int | None = None,
                        design: str = memory.PAPER,
                        policy: coordination.CoordinatedPolicy | None = None,
-                       tie_rng=None) -> list[dict]:
+                       tie_rng=None,
+                       decisions: scales.DecisionCounts | None = None) -> list[dict]:
   """Common test trials 0..trials-1 of shoot_avoid on the batched simulator.
 
   ``chooser(trial)`` gives, at the start of each trial, the function
@@ -148,6 +165,7 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
   states are ``design``'s. Or, with ``chooser`` None, ``policy`` decides for
   every trial, its ties in trial i broken through ``tie_rng(i)``: its
   `act_many` for all deciding trials at once, the same actions and draws.
+  ``decisions``, where given, counts the (s^g, s^r) pairs decided in.
   """
   env = memory_env.with_memory(
       batched_env_for(args, "shoot_avoid", min(args.num_envs, trials), env_seed,
@@ -164,6 +182,8 @@ def run_batched_trials(args: TrainArgs, key: str, chooser, trials: int,
 
   def choose(all_states, decision, ids):
     g, r, c = (all_states[s] for s in ("g", "r", "c"))
+    if decisions is not None:
+      decisions.add(g[ids], r[ids])
     if chooser is None:
       return policy.act_many(g[ids], r[ids], c[ids], [tie_rngs[i] for i in ids.tolist()])
     current: dict = {}

@@ -14,6 +14,7 @@ from mjsoccer.learners import dyna
 from mjsoccer.learners import exploration
 from mjsoccer.learners import modular
 from mjsoccer.learners import qtable_io
+from mjsoccer.learners import scales
 from mjsoccer.learners import traces
 from mjsoccer.learners.decisions import split_job
 from mjsoccer.learners.decisions import with_design
@@ -62,6 +63,7 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
         args.qg_temperature_start, args.qg_temperature_end], mission_start=args.mission_start,
         mission_step=args.mission_step, mission_threshold=args.mission_threshold,
         mission_window=args.mission_window)
+  common["collision_cost"] = args.collision_cost  # Every table but Q^g is paid for contacts.
   if name == "qr":
     return common | dict(alpha=args.qr_alpha, gamma=args.qr_gamma, temperature=[
         args.qr_temperature_start, args.qr_temperature_end])
@@ -71,7 +73,8 @@ def _hyperparameters(args: TrainArgs, name: str) -> dict:
                          enemy_mode=args.enemy_mode, missions=args.coord_missions,
                          modules=[dataclasses.asdict(m) for m in _modules(args)])
   temperature = (dict(normal_temperature=list(args.learn_normal_temperature),
-                      substate_temperature=list(args.learn_substate_temperature))
+                      substate_temperature=list(args.learn_substate_temperature),
+                      initial_scale=args.coord_scale)
                  if name == "learn" else dict(temperature=list(args.scratch_temperature)))
   return common | dict(alpha=args.coord_alpha, gamma=args.qg_gamma, enemy_mode=args.enemy_mode,
                        missions=args.coord_missions) | temperature
@@ -91,7 +94,8 @@ def make_learner(args: TrainArgs, name: str, q: np.ndarray,
                 replay_updates=args.replay_updates, replay_rng=replay_rng,
                 model=dyna.TransitionModel(n_states, q.shape[1]) if args.planning_sweeps else None,
                 planning_interval=args.planning_interval, planning_sweeps=args.planning_sweeps,
-                planning_min_count=args.planning_min_count)
+                planning_min_count=args.planning_min_count,
+                visits=np.zeros(q.shape, np.int64))
   trace_lambda = _trace_lambda(args, name)
   if trace_lambda > 0:
     replay["traces"] = traces.EligibilityTraces(num_envs, n_states, q.shape[1], trace_lambda,
@@ -146,9 +150,23 @@ def _initial_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:
     value = args.qg_initial_value if base == "qg" else 0.0
     space = memory.space_name(TABLE_JOBS[base].space, design)
     return np.full((memory.space_size(space), memory.space_actions(space)), value)
-  q_g = load_table(args, with_design("qg", design), seed)
-  q_r = load_table(args, "qr", seed)
+  q_g, q_r = load_pair(args, design, seed)
   return np.array(coordination.get_coordination(base).initial_table(q_g, q_r), dtype=np.float64)
+
+
+def load_pair(args: TrainArgs, design: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+  """``seed``'s Q^g (of ``design``) and Q^r, Q^r on Q^g's scale as
+  ``args.coord_scale`` says (`mjsoccer.learners.scales.on_goal_scale`)."""
+  paths = (qtable_path(args.out, with_design("qg", design), seed), qtable_path(args.out, "qr", seed))
+  spaces = (memory.space_name("g", design), "r")
+  loaded_g, loaded_r = (qtable_io.load_qtable(path, expected_space=space)
+                        for path, space in zip(paths, spaces))
+  try:
+    q_r = scales.on_goal_scale(loaded_g.values, loaded_g.visits, loaded_r.values,
+                               loaded_r.visits, args.coord_scale)
+  except ValueError as error:
+    raise ValueError(f"{paths[0].name} and {paths[1].name}: {error}") from None
+  return loaded_g.values, q_r
 
 
 def load_table(args: TrainArgs, name: str, seed: int) -> np.ndarray:

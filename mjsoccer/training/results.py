@@ -20,6 +20,7 @@ from mjsoccer.training import plots
 from mjsoccer.training import results_json
 from mjsoccer.training import results_md
 from mjsoccer.training import samples
+from mjsoccer.training import scale_report
 from mjsoccer.training import selfplay
 from mjsoccer.training import versions
 from mjsoccer.training.config import LEARNED_ENEMY
@@ -337,11 +338,13 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
   gap = transfer_gap(args)
   collisions = {test: collision_measures(records[test]) for test in tables}
   faults = physics_faults(args, records)
+  scale_figures = scale_report.measure(args)
   extra = dict(wall_time_s=wall["total_s"], wall_time=wall, training_cost=training_cost(args),
                comparisons=main.comparisons, plots=written,
                design_comparisons={d: {t: design_tables[(t, d)].comparisons for t in records}
                                    for d in args.memory_designs} or None,
                transfer_gap=gap, collision_measures=collisions, physics_faults=faults,
+               scales=scale_figures,
                references={t: table.references for t, table in tables.items()},
                tables={t: dict(distribution=table.distribution, summary=table.summary,
                                comparisons=table.comparisons)
@@ -357,7 +360,8 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
                           + (selfplay.notes(args, selfplay_curves) if selfplay_curves else [])
                           + _collision_note(collisions["main"]) + _faults_note(faults),
                           distribution=first.distribution, references=first.references,
-                          extra_tables=shown[1:], recordings=recordings)
+                          extra_tables=shown[1:], recordings=recordings,
+                          sections=scale_report.markdown(scale_figures))
   return main.summary
 
 

@@ -475,12 +475,14 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
                       distribution: str | None = None,
                       recordings: Mapping[str, Sequence[Mapping[str, Any]]] | None = None,
                       references: Mapping[str, Mapping[str, Any]] | None = None,
-                      extra_tables: Sequence[TestTable] = ()) -> str:
+                      extra_tables: Sequence[TestTable] = (),
+                      sections: Sequence[str] = ()) -> str:
   """The text of results.md (see `write_results_md`).
 
   ``summary`` and ``comparisons`` are the main test's Table 1; each of
   ``extra_tables`` (another start distribution) gets its own table and
-  discussion of the paper's claims.
+  discussion of the paper's claims. ``sections``: lines of further sections
+  (the scale report), after the tables.
   """
   check_summary(summary)
   counts = sorted({(e["n_trials"], e["n_seeds"]) for e in summary.values()})
@@ -518,6 +520,7 @@ def render_results_md(summary: Mapping[str, Mapping[str, Any]],
     lines += [*_table_section(f"Table 1 again, from {table.distribution}", table),
               "### Discussion of this table", "",
               *_discussion(table.summary, table.comparisons, bool(banner))]
+  lines += list(sections)
   lines += _recordings_section(recordings or {})
   lines += ["## Notes: how this run differs from the paper", ""]
   lines += [f"- {note}" for note in notes] or ["- None recorded."]
@@ -552,7 +555,7 @@ def write_results_md(path: str | os.PathLike,
                      args: Mapping[str, Any], wall_time_s: float,
                      notes: Sequence[str], **tables) -> pathlib.Path:
   """results.md: Table 1 ours vs the paper's, the intervals, a discussion
-  (``tables``: `render_results_md`'s distribution, references, extra_tables)."""
+  (``tables``: `render_results_md`'s distribution, references, extra_tables, sections)."""
   text = render_results_md(summary, comparisons, args=args,
                            wall_time_s=wall_time_s, notes=notes, **tables)
   return atomic.write_bytes(path, text.encode())

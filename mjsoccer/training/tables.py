@@ -120,7 +120,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       env, key=job.space, decide=lambda states, decision, ids: learner.choose(decision[ids], rng, envs=ids),
       next_trial=next_trial, on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps, learner=learner,
-      rewards=loop.REWARDS[job.rewards], on_step=None if rates is None else on_step)
+      rewards=loop.REWARDS[job.rewards], on_step=None if rates is None else on_step,
+      collision_cost=args.collision_cost)
   if saved is not None:
     runner.restore(saved)
     env.set_state({k[len("env_"):]: saved[k] for k in saved.files if k.startswith("env_")},
@@ -171,7 +172,8 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
                           kind=table.kind,
                           hyperparameters=_hyperparameters(args, base), seed=seed,
                           extra=dict(trials=trials, steps=runner.total_steps,
-                                     final_mission_distance=curriculum.distance))
+                                     final_mission_distance=curriculum.distance),
+                          visits=None if with_modules else learner.visits)
   files.write_json_atomic(run_folder.curve_path(args.out, name, seed), curves)
   files.write_json_atomic(done_path(args.out, name, seed), dict(
       steps=runner.total_steps, trials=trials, faults=faults, wall_s=time.monotonic() - started))
@@ -184,6 +186,7 @@ def _learner_arrays(learner) -> dict[str, np.ndarray]:
   if not isinstance(learner, agents.TabularLearner):
     return {f"learner_{k}": v for k, v in learner.arrays().items()}
   arrays = {"q": learner.q}
+  arrays |= {"visits": learner.visits} if learner.visits is not None else {}
   arrays |= learner.replay.arrays() if learner.replay is not None else {}
   arrays |= learner.model.arrays() if learner.model is not None else {}
   return arrays | (learner.traces.arrays() if learner.traces is not None else {})
@@ -195,6 +198,8 @@ def _restore_learner(learner, saved, meta: dict) -> None:
     learner.restore({k[len("learner_"):]: saved[k] for k in saved.files
                      if k.startswith("learner_")})
     return
+  if learner.visits is not None and "visits" in saved.files:
+    learner.visits[:] = saved["visits"]
   if learner.replay is not None:
     learner.replay.restore(saved)
   if learner.model is not None:
