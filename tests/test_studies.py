@@ -311,3 +311,44 @@ def test_orbit_missions_learns_from_the_orbits_starts_and_reports(tmp_path):
   assert set(result["greedy_on_mission_starts"]) == {"60", "200", "455", "1000"}
   assert result["from_random_starts"]["goals"]["trials"] == 2
   assert (tmp_path / "bank_6.npz").exists() and (tmp_path / "q.npy").exists()
+
+
+def test_avoidance_speeds_and_the_privileged_avoider_turn_away():
+  from mjsoccer.studies import avoidance
+  figures = avoidance.speeds(steps=45)
+  assert figures["robot"] == figures["enemy"]  # the same robot, the same motors
+  assert 0.2 < figures["robot"]["straight"]["speed_m_s"] < 0.3
+  assert abs(figures["robot"]["spin"]["turn_deg_s"]) > abs(figures["robot"]["arc"]["turn_deg_s"])
+  # The enemy dead behind a robot facing +x at the middle: drive straight on (action 8);
+  # dead ahead: spin.
+  robot, ahead, behind = (np.array([[0.0, 0.0, 0.0]]), np.array([[0.3, 0.0, 0.0]]),
+                          np.array([[-0.3, 0.0, 0.0]]))
+  assert avoidance.privileged_actions(robot, behind).tolist() == [8]
+  assert avoidance.privileged_actions(robot, ahead).tolist() in ([2], [6])
+  # At the right wall, an enemy behind: turn back in rather than into the wall.
+  at_wall = np.array([[0.9, 0.0, 0.0]])
+  assert avoidance.privileged_actions(at_wall, np.array([[0.6, 0.0, 0.0]])).tolist() != [8]
+
+
+def test_coordination_readings_share_only_the_tables_a_reading_cannot_change(tmp_path):
+  from mjsoccer.studies import coordination_readings as readings
+  args = readings.ReadingsArgs(work=str(tmp_path), seeds=(0,), readings=("cost_onset",))
+  default, onset = (readings.train_args(args, name) for name in ("paper", "cost_onset"))
+  assert onset.collision_cost == "onset" and default.collision_cost == "step"
+  assert default.states == ("paper",) and default.gap_trials == 0
+  assert readings.READINGS["cost_onset"].shares == ("qg",)
+  with pytest.raises(RuntimeError, match="qg of seed 0 is not finished"):
+    readings.share_tables(default, onset, ("qg",))
+  run_folder.qtables_dir(default.out).mkdir(parents=True)
+  qtable_io.save_qtable(run_folder.qtable_path(default.out, "qg", 0),
+                        np.ones((states.N_STATES_G, 9)), space="g", hyperparameters={}, seed=0)
+  run_folder.phase_dir(default.out, "qg", 0).mkdir(parents=True)
+  for path in (run_folder.curve_path, run_folder.done_path):
+    path(default.out, "qg", 0).write_text("{}")
+  readings.share_tables(default, onset, ("qg",))
+  assert run_folder.qtable_path(onset.out, "qg", 0).read_bytes() == \
+      run_folder.qtable_path(default.out, "qg", 0).read_bytes()
+  assert run_folder.done_path(onset.out, "qg", 0).exists()
+  assert not run_folder.qtable_path(onset.out, "qr", 0).exists()
+  with pytest.raises(ValueError, match="unknown reading"):
+    readings.ReadingsArgs(readings=("sarsa",))

@@ -1,0 +1,165 @@
+"""Does Q^r avoid, and how hard is the enemy to avoid?
+
+In the ``avoid`` task (robot and enemy, no ball) on the batched simulator,
+on common trials (placements and enemy draws the same for every policy):
+
+* ``qr``: each training seed's learned Q^r, greedy (eq. 5, the least
+  collision value), its holds ending when S^r changes, as at test;
+* ``random``: a uniformly random action at every decision, the same holds;
+* ``still``: the robot stands still;
+* ``privileged``: it reads the true poses every control step and drives away
+  from the enemy, turning back towards the field's middle near the walls.
+
+Per policy: contact steps per control step, contact onsets per step, and the
+longest contact. Beside them the two robots' speeds, measured in the
+simulation: straight at full speed, the enemy's chasing arc (one wheel
+forward) and a spin on the spot.
+
+  python -m mjsoccer.studies.avoidance --run runs/default --trials 200
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+
+from mjsoccer import paper
+from mjsoccer import run_folder
+from mjsoccer.learners import exploration
+from mjsoccer.learners import qtable_io
+from mjsoccer.rollout import greedy
+from mjsoccer.studies import output
+from mjsoccer.tasks import model as names
+from mjsoccer.tasks.batched import BatchedSoccerPhysics
+from mjsoccer.tasks.batched_env import BatchedVectorEnv
+
+SEED = 20260123
+TIME_LIMIT_STEPS = 1000
+MAX_HOLD_STEPS = 30
+CONTROL_DT = 1 / 30
+WALL_MARGIN = 0.35  # Within this of a wall the privileged avoider turns back in.
+
+
+def _action(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+  """The actions of wheel signs in {-1, 0, 1} (`paper.MOTOR_SIGNS`)."""
+  return ((left + 1) * 3 + (right + 1)).astype(np.int64)
+
+
+def privileged_actions(robot: np.ndarray, enemy: np.ndarray) -> np.ndarray:
+  """(N,) actions of the avoider that reads the poses ((N, 3) x, y, yaw):
+  away from the enemy, plus a pull back to the middle that grows near the
+  walls; it spins when that way lies behind it, arcs when it is off by more
+  than 15 degrees, and drives straight otherwise."""
+  away = robot[:, :2] - enemy[:, :2]
+  away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-9)
+  edge = np.abs(robot[:, :2]) - (names.FIELD_HALF_SIZE - WALL_MARGIN)
+  inward = -np.sign(robot[:, :2]) * np.clip(edge / WALL_MARGIN, 0.0, None) * 2.0
+  way = away + inward
+  angle = np.arctan2(way[:, 1], way[:, 0]) - robot[:, 2]
+  angle = np.arctan2(np.sin(angle), np.cos(angle))
+  left = np.where(angle > 0, 0, 1)
+  right = np.where(angle > 0, 1, 0)
+  straight = np.abs(angle) <= math.radians(15)
+  left, right = np.where(straight, 1, left), np.where(straight, 1, right)
+  behind = np.abs(angle) > math.radians(100)
+  left = np.where(behind, np.where(angle > 0, -1, 1), left)
+  right = np.where(behind, np.where(angle > 0, 1, -1), right)
+  return _action(left, right)
+
+
+def _summary(outcomes) -> dict:
+  steps = sum(o.steps for o in outcomes)
+  contact = sum(o.collisions for o in outcomes)
+  onsets = sum(o.collision_onsets for o in outcomes)
+  lengths = [length for o in outcomes for length in o.contact_lengths]
+  return dict(trials=len(outcomes), steps=steps,
+              contact_steps_per_step=round(contact / steps, 4),
+              onsets_per_step=round(onsets / steps, 5),
+              trials_touched=sum(o.collisions > 0 for o in outcomes),
+              longest_contact=max(lengths, default=0))
+
+
+def _run(policy: str, trials: int, num_envs: int, q: np.ndarray | None = None) -> dict:
+  env = BatchedVectorEnv("avoid", min(num_envs, trials), seed=[SEED, 1])
+  rngs: list = [None] * env.num_envs
+
+  def on_start(index, trial):
+    rngs[index] = np.random.default_rng([SEED, trial, 2])
+
+  def decide(all_states, decision, ids):
+    if policy == "qr":
+      return exploration.greedy_actions_by(
+          q[decision[ids]], np.array([rngs[i].random() for i in ids.tolist()]))
+    if policy == "random":
+      return np.array([rngs[i].integers(paper.NUM_ACTIONS) for i in ids.tolist()], np.int64)
+    if policy == "still":
+      return np.full(ids.size, paper.STOP_ACTION, np.int64)
+    poses = env.physics.poses()
+    return privileged_actions(poses[names.ROBOT][ids], poses[names.ENEMY][ids])
+
+  outcomes = greedy.run_common_trials(
+      env, key="r", decide=decide, trials=trials, seed=SEED,
+      max_hold_steps=1 if policy == "privileged" else MAX_HOLD_STEPS,
+      time_limit_steps=TIME_LIMIT_STEPS, on_start=on_start)
+  env.close()
+  return _summary(outcomes)
+
+
+def speeds(steps: int = 90) -> dict:
+  """Each robot's speed (m/s) and turn rate (degrees/s) over the last third
+  of ``steps`` control steps from rest: straight, one-wheel arc, spin."""
+  rows = {}
+  for motion, signs in (("straight", (1, 1)), ("arc", (0, 1)), ("spin", (-1, 1))):
+    sims = BatchedSoccerPhysics("avoid", 1, nthread=1, enemy_mode="static")
+    sims.place(np.array([0]), {names.ROBOT: np.array([[-0.5, -0.5, 0.0]]),
+                               names.ENEMY: np.array([[0.5, 0.5, math.pi]])})
+    action = np.array([_action(np.array(signs[0]), np.array(signs[1]))])
+    track = []
+    for _ in range(steps):
+      sims.step(action, enemy_motors=np.array([signs], float))
+      track.append(sims.poses())
+    window = track[2 * steps // 3:]
+    seconds = (len(window) - 1) * CONTROL_DT
+    for name in (names.ROBOT, names.ENEMY):
+      moved = float(np.linalg.norm(window[-1][name][0, :2] - window[0][name][0, :2]))
+      yaw = np.unwrap([t[name][0, 2] for t in window])
+      turned = float(yaw[-1] - yaw[0])
+      rows.setdefault(name, {})[motion] = dict(
+          speed_m_s=round(moved / seconds, 3), turn_deg_s=round(math.degrees(turned) / seconds, 1))
+  return rows
+
+
+def run(run_dir: str | None, trials: int, num_envs: int = 128) -> dict:
+  """The study's rows: each fixed policy, each seed's Q^r, and the speeds."""
+  rows = {policy: _run(policy, trials, num_envs) for policy in ("random", "still", "privileged")}
+  if run_dir is not None:
+    tables = sorted(run_folder.qtables_dir(run_dir).glob("qr_seed*.npz"))
+    if not tables:
+      raise SystemExit(f"no qr_seed*.npz in {run_folder.qtables_dir(run_dir)}: give --run a "
+                       "finished run folder (python -m mjsoccer.train --out ...)")
+    for path in tables:
+      q = qtable_io.load_qtable(path, expected_space="r").values
+      rows[f"qr {path.stem.split('_')[-1]}"] = _run("qr", trials, num_envs, q)
+  return dict(trials=trials, time_limit_steps=TIME_LIMIT_STEPS, seed=SEED,
+              run=None if run_dir is None else str(pathlib.Path(run_dir)), policies=rows,
+              speeds=speeds())
+
+
+def main(argv=None) -> int:
+  parser = output.parser("avoidance", __doc__)
+  parser.add_argument("--run", default=None,
+                      help="a finished run folder whose Q^r tables (qtables/qr_seed*.npz) "
+                           "are tested (default: none, the other policies only)")
+  parser.add_argument("--trials", type=int, default=200, help="common trials per policy")
+  parser.add_argument("--num-envs", type=int, default=128, help="simulations in the batch")
+  args = parser.parse_args(argv)
+  if args.trials < 1:
+    parser.error(f"--trials {args.trials} must be >= 1")
+  output.write(args.out, run(args.run, args.trials, args.num_envs))
+  return 0
+
+
+if __name__ == "__main__":
+  raise SystemExit(main())
