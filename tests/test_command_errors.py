@@ -184,3 +184,25 @@ def test_the_hil_bench_names_a_run_folder_without_tables_in_one_line(capsys, tmp
   err = capsys.readouterr().err
   assert err.startswith("error: run folder") and "qg_seed0.npz" in err
   assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("argv,says", [
+    (["--collision-cost", "contact"], "--collision-cost contact: unknown collision_cost"),
+    (["--coord-scale", "log"], "--coord-scale log: unknown coord_scale"),
+])
+def test_the_coordination_readings_are_refused_by_flag(capsys, argv, says):
+  with pytest.raises(SystemExit):
+    config.parse_args(argv)
+  err = capsys.readouterr().err
+  assert says.split(": ")[1] in err and "Traceback" not in err
+
+
+def test_the_readings_and_avoidance_studies_refuse_bad_lists(capsys):
+  from mjsoccer.studies import avoidance
+  from mjsoccer.studies import coordination_readings
+  with pytest.raises(SystemExit) as exit_:
+    avoidance.main(["--policies", "dance"])
+  assert exit_.value.code == 2 and "unknown policy 'dance'" in capsys.readouterr().err
+  with pytest.raises(SystemExit) as exit_:
+    coordination_readings.main(["--readings", "sarsa"])
+  assert exit_.value.code == 2 and "unknown reading(s) ['sarsa']" in capsys.readouterr().err

@@ -25,6 +25,7 @@ import pathlib
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import paper
 from mjsoccer import run_folder
 from mjsoccer.learners import exploration
@@ -131,9 +132,14 @@ def speeds(steps: int = 90) -> dict:
   return rows
 
 
-def run(run_dir: str | None, trials: int, num_envs: int = 128) -> dict:
-  """The study's rows: each fixed policy, each seed's Q^r, and the speeds."""
-  rows = {policy: _run(policy, trials, num_envs) for policy in ("random", "still", "privileged")}
+FIXED_POLICIES = ("random", "still", "privileged")
+
+
+def run(run_dir: str | None, trials: int, num_envs: int = 128,
+        policies: tuple[str, ...] = FIXED_POLICIES) -> dict:
+  """The study's rows: each of the fixed ``policies``, each seed's Q^r of
+  ``run_dir`` (if given), and the speeds."""
+  rows = {policy: _run(policy, trials, num_envs) for policy in policies}
   if run_dir is not None:
     tables = sorted(run_folder.qtables_dir(run_dir).glob("qr_seed*.npz"))
     if not tables:
@@ -154,10 +160,14 @@ def main(argv=None) -> int:
                            "are tested (default: none, the other policies only)")
   parser.add_argument("--trials", type=int, default=200, help="common trials per policy")
   parser.add_argument("--num-envs", type=int, default=128, help="simulations in the batch")
+  parser.add_argument("--policies", type=cli.choice_list("policy", FIXED_POLICIES, allow_empty=True),
+                      default=FIXED_POLICIES,
+                      help="fixed policies to test beside the run's Q^r, comma list of: "
+                           + ", ".join(FIXED_POLICIES) + " (empty: none)")
   args = parser.parse_args(argv)
   if args.trials < 1:
     parser.error(f"--trials {args.trials} must be >= 1")
-  output.write(args.out, run(args.run, args.trials, args.num_envs))
+  output.write(args.out, run(args.run, args.trials, args.num_envs, args.policies))
   return 0
 
 
