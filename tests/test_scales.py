@@ -163,3 +163,29 @@ def test_a_scaled_run_refuses_tables_without_visits_and_names_them(tmp_path):
     factories.load_pair(args, "paper", 0)
   sum_policy = evaluation.build_policy(config.TrainArgs(out=str(tmp_path)), "sum", 0)
   assert sum_policy.action_values(0, 0, None).tolist() == [2.0] * 9  # 'none' reads no visits
+
+
+def test_a_scaled_run_reports_the_sum_it_acted_on(tmp_path):
+  args = config.TrainArgs(out=str(tmp_path), seeds=(0,), states=("paper",),
+                          methods=("only_qg", "sum"), coord_scale="range")
+  run_folder.qtables_dir(tmp_path).mkdir(parents=True)
+  q_g = np.zeros((states.N_STATES_G, 9))
+  q_g[7, 1] = 0.04
+  q_r = np.zeros((states.N_STATES_R, 9))
+  q_r[0, 1], q_r[0, 2], q_r[1, 5] = -1.0, 0.5, -3.0  # range 3.5 over the visited r 0, 1
+  visits_g, visits_r = np.zeros_like(q_g, np.int64), np.zeros_like(q_r, np.int64)
+  visits_g[7, :] = visits_r[:2, :] = 1
+  _save(tmp_path, "qg", 0, q_g, visits_g, "g")
+  _save(tmp_path, "qr", 0, q_r, visits_r, "r")
+  for test in evaluation.tests_run(args):
+    pairs = np.zeros((states.N_STATES_G, states.N_STATES_R), np.int64)
+    pairs[7, 0] = 4
+    path = evaluation.decisions_path(run_folder.eval_path(tmp_path, "sum", 0, test))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    files.write_npz_atomic(path, pairs=pairs)
+  entry = scale_report.measure(args)["paper"]["0"]
+  assert entry["qr_factor"] == pytest.approx(0.04 / 3.5)
+  # On one scale, in (7, 0): action 1 is 0.04 - 0.0114, action 2 is 0.5 * 0.0114: Q^g's wins.
+  assert entry["sum"]["main"] == dict(states=1, qr=0.0, qg=1.0)
+  policy = evaluation.build_policy(args, "sum", 0)
+  assert int(np.argmax(policy.action_values(7, 0, None))) == 1  # the policy the tests ran

@@ -156,9 +156,15 @@ def on_goal_scale(q_g: np.ndarray, visits_g: np.ndarray | None, q_r: np.ndarray,
   the two tables on one scale, in Q^g's units, so that eq. 12's sum still
   counts the goal reward as Q^c learns it. The greedy action of their sum is
   that of Q^g / scale(Q^g) + Q^r / scale(Q^r)."""
+  return np.asarray(q_r, float) * goal_scale_factor(q_g, visits_g, q_r, visits_r, mode)
+
+
+def goal_scale_factor(q_g: np.ndarray, visits_g: np.ndarray | None, q_r: np.ndarray,
+                      visits_r: np.ndarray | None, mode: str) -> float:
+  """scale(Q^g) / scale(Q^r) under ``mode`` (1 for `SCALE_NONE`): what
+  `on_goal_scale` multiplies Q^r by."""
   if mode not in SCALES:
     raise ValueError(f"coord_scale {mode!r} is unknown; choose one of: {', '.join(SCALES)}")
   if mode == SCALE_NONE:
-    return np.asarray(q_r, float)
-  ratio = table_scale(q_g, visits_g, mode, "Q^g") / table_scale(q_r, visits_r, mode, "Q^r")
-  return np.asarray(q_r, float) * ratio
+    return 1.0
+  return table_scale(q_g, visits_g, mode, "Q^g") / table_scale(q_r, visits_r, mode, "Q^r")

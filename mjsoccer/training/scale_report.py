@@ -7,7 +7,8 @@ Per state design and training seed:
   learned (the visits saved with it);
 * ``sum``: over the (s^g, s^r) pairs it decided in during each test where the
   enemy is seen and Q^r's values differ, how often its greedy action is one
-  of Q^r's best and how often one of Q^g's;
+  of Q^r's best and how often one of Q^g's (its values as the run combined
+  them: Q^r times ``qr_factor``, 1 unless ``--coord-scale``);
 * ``learn``: the same over the product states its Q^c visited while it
   learned, for its initial table (eq. 12) and its learned one; ``scratch``'s
   learned table beside it.
@@ -40,8 +41,9 @@ def _load(args: TrainArgs, name: str, seed: int) -> qtable_io.LoadedQTable | Non
 
 
 def _sum_shares(args: TrainArgs, design: str, seed: int, q_g: np.ndarray,
-                q_r: np.ndarray) -> dict:
-  """``sum``'s shares over the pairs it decided in, per test set."""
+                q_r: np.ndarray, q_r_used: np.ndarray) -> dict:
+  """``sum``'s shares over the pairs it decided in, per test set (its values
+  Q^g + ``q_r_used``, Q^r as the run combined it)."""
   shares = {}
   for test in evaluation.tests_run(args):
     path = evaluation.decisions_path(
@@ -50,7 +52,7 @@ def _sum_shares(args: TrainArgs, design: str, seed: int, q_g: np.ndarray,
       continue
     with np.load(path) as saved:
       g, r = np.nonzero(saved["pairs"])
-    shares[test] = scales.pair_shares(lambda g, r: q_g[g] + q_r[r], q_g, q_r, g, r)  # eq. 10
+    shares[test] = scales.pair_shares(lambda g, r: q_g[g] + q_r_used[r], q_g, q_r, g, r)  # eq. 10
   return shares
 
 
@@ -70,8 +72,12 @@ def _seed_entry(args: TrainArgs, design: str, seed: int) -> dict | None:
   q_g, q_r = loaded_g.values, loaded_r.values
   entry: dict[str, Any] = dict(qg=scales.value_range(q_g, loaded_g.visits),
                                qr=scales.value_range(q_r, loaded_r.visits))
+  # Q^r as eq. 10 and eq. 12 combined it (on Q^g's scale under --coord-scale).
+  factor = scales.goal_scale_factor(q_g, loaded_g.visits, q_r, loaded_r.visits, args.coord_scale)
+  q_r_used = q_r * factor
+  entry["qr_factor"] = factor
   if SUM_METHOD in args.methods:
-    entry["sum"] = _sum_shares(args, design, seed, q_g, q_r)
+    entry["sum"] = _sum_shares(args, design, seed, q_g, q_r, q_r_used)
   size = len(q_g) // states.N_STATES_G
   for method in (LEARN_METHOD, SCRATCH_METHOD):
     loaded = _load(args, with_design(method, design), seed) if method in args.methods else None
@@ -82,7 +88,7 @@ def _seed_entry(args: TrainArgs, design: str, seed: int) -> dict | None:
     if visits is not None:
       learned["shares"] = _table_shares(loaded.values, q_g, q_r, visits, size)
     if method == LEARN_METHOD:
-      start = coordination.learn_initial_table(q_g, q_r)  # Eq. 12: where it began.
+      start = coordination.learn_initial_table(q_g, q_r_used)  # Eq. 12: where it began.
       learned["start"] = dict(range=scales.value_range(start, visits))
       if visits is not None:
         learned["start"]["shares"] = _table_shares(start, q_g, q_r, visits, size)
