@@ -352,3 +352,6 @@ def test_coordination_readings_share_only_the_tables_a_reading_cannot_change(tmp
   assert not run_folder.qtable_path(onset.out, "qr", 0).exists()
   with pytest.raises(ValueError, match="unknown reading"):
     readings.ReadingsArgs(readings=("sarsa",))
+  # A reading runs after the one it copies from.
+  assert readings._in_order(("onset_scale_range", "scale_range")) == [
+      "paper", "cost_onset", "onset_scale_range", "scale_range"]

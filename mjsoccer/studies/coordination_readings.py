@@ -11,14 +11,17 @@ starts) with one choice changed:
   touched, instead of per contact step;
 * and, beyond the paper, Q^r brought onto Q^g's scale before eq. 10 and
   eq. 12 add them (`mjsoccer.learners.scales`): by each table's value range,
-  or by its mean spread between actions.
+  or by its mean spread between actions;
+* two readings at once: the onset cost with Q^r's per-step discounting, and
+  with the range scale.
 
-A reading's tables that its change cannot touch are the default reading's,
-copied (Q^g for a collision cost, Q^g, Q^r and scratch for a scale): the
-same tables, learned once. Per reading and test: each method's shoot rate,
-contact steps and onsets per step, steps to shoot, how many of the paper's
-five claims hold (`mjsoccer.training.orderings`), and how often ``sum``'s
-greedy action is Q^r's best (`mjsoccer.training.scale_report`).
+A reading's tables that its change cannot touch are copied from the reading it
+builds on (the default's, or the onset cost's): Q^g for a collision cost, Q^g,
+Q^r and scratch for a scale: the same tables, learned once. Per reading and
+test: each method's shoot rate, contact steps and onsets per step, steps to
+shoot, how many of the paper's five claims hold
+(`mjsoccer.training.orderings`), and how often ``sum``'s greedy action is
+Q^r's best (`mjsoccer.training.scale_report`).
 
   python -m mjsoccer.studies.coordination_readings --work runs/coordination_readings
 """
@@ -47,11 +50,13 @@ _arg = cli.arg
 @dataclasses.dataclass(frozen=True)
 class Reading:
   """One reading: the choice it makes, its `TrainArgs` fields, and the
-  learning jobs whose tables it shares with the default reading."""
+  learning jobs whose tables it shares with reading ``base`` (which must run
+  first and differ from it only where those tables cannot feel)."""
   choice: str
   setting: str
   overrides: dict
   shares: tuple[str, ...] = ()
+  base: str = "paper"
 
 
 DEFAULT_READING = "paper"
@@ -72,6 +77,14 @@ READINGS = {
     "scale_spread": Reading("one scale (beyond the paper)",
                             "Q^r times spread(Q^g) / spread(Q^r)",
                             dict(coord_scale="spread"), ("qg", "qr", "scratch")),
+    # Two readings at once, the collision cost's onset with each other choice.
+    "onset_qr_per_step": Reading("collision cost and Q^r's discounting",
+                                 "-1 per contact onset; Q^r gamma 0.1 per control step",
+                                 dict(collision_cost="onset", qr_discounting="smdp"), ("qg",)),
+    "onset_scale_range": Reading("collision cost and one scale",
+                                 "-1 per contact onset; Q^r times range(Q^g) / range(Q^r)",
+                                 dict(collision_cost="onset", coord_scale="range"),
+                                 ("qg", "qr", "scratch"), base="cost_onset"),
 }
 
 
@@ -188,14 +201,27 @@ def render(summaries: list[dict]) -> str:
   return "\n".join(lines)
 
 
+def _in_order(names) -> list[str]:
+  """``names`` with each reading's base before it (the default first)."""
+  ordered: list[str] = []
+
+  def add(name):
+    if name in ordered:
+      return
+    if name != DEFAULT_READING:
+      add(READINGS[name].base)
+    ordered.append(name)
+  for name in (DEFAULT_READING, *names):
+    add(name)
+  return ordered
+
+
 def run(args: ReadingsArgs, echo=sys.stderr) -> list[dict]:
-  names = [DEFAULT_READING] + [r for r in args.readings if r != DEFAULT_READING]
-  default = train_args(args, DEFAULT_READING)
   summaries = []
-  for name in names:
+  for name in _in_order(args.readings):
     targs = train_args(args, name)
     if name != DEFAULT_READING:
-      share_tables(default, targs, READINGS[name].shares)
+      share_tables(train_args(args, READINGS[name].base), targs, READINGS[name].shares)
     print(f"coordination_readings: {name} in {targs.out}", file=echo, flush=True)
     pipeline.run(targs, echo=echo)
     summaries.append(summarise(args, name))
