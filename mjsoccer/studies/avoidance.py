@@ -16,6 +16,7 @@ simulation: straight at full speed, the enemy's chasing arc (one wheel
 forward) and a spin on the spot.
 
   python -m mjsoccer.studies.avoidance --run runs/default --trials 200
+  python -m mjsoccer.studies.avoidance --train-qr runs/qr_300k --qr-steps 300000 --policies ""
 """
 
 from __future__ import annotations
@@ -153,6 +154,17 @@ def run(run_dir: str | None, trials: int, num_envs: int = 128,
               speeds=speeds())
 
 
+def train_qr(work: str, seeds: tuple[int, ...], overrides: dict) -> str:
+  """Learns Q^r for ``seeds`` in run folder ``work`` with the default run's
+  arguments and ``overrides`` (resumable); returns the folder."""
+  from mjsoccer.training import config
+  from mjsoccer.training import tables
+  args = config.TrainArgs(out=work, seeds=seeds, **overrides)
+  for seed in seeds:
+    tables.train_table(args, "qr", seed)
+  return work
+
+
 def main(argv=None) -> int:
   parser = output.parser("avoidance", __doc__)
   parser.add_argument("--run", default=None,
@@ -164,10 +176,28 @@ def main(argv=None) -> int:
                       default=FIXED_POLICIES,
                       help="fixed policies to test beside the run's Q^r, comma list of: "
                            + ", ".join(FIXED_POLICIES) + " (empty: none)")
+  parser.add_argument("--train-qr", default=None, metavar="FOLDER",
+                      help="learn Q^r in this folder first (5 seeds, the default run's "
+                           "arguments and --qr-steps, --collision-cost) and test those tables")
+  parser.add_argument("--qr-steps", type=int, default=None,
+                      help="with --train-qr: Q^r's budget (default: the run's, 100,000)")
+  parser.add_argument("--collision-cost", default=None,
+                      help="with --train-qr: what Q^r pays -1 for (step, onset, hold)")
   args = parser.parse_args(argv)
   if args.trials < 1:
     parser.error(f"--trials {args.trials} must be >= 1")
-  output.write(args.out, run(args.run, args.trials, args.num_envs, args.policies))
+  run_dir = args.run
+  if args.train_qr is not None:
+    if args.run is not None:
+      parser.error("give --run (tables already learned) or --train-qr (learn them), not both")
+    overrides = {key: value for key, value in (("qr_steps", args.qr_steps),
+                                               ("collision_cost", args.collision_cost))
+                 if value is not None}
+    try:
+      run_dir = train_qr(args.train_qr, (0, 1, 2, 3, 4), overrides)
+    except ValueError as error:
+      parser.error(str(error))
+  output.write(args.out, run(run_dir, args.trials, args.num_envs, args.policies))
   return 0
 
 
