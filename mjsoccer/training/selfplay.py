@@ -120,7 +120,8 @@ def _learn_half(args: TrainArgs, side: str, q_robot: np.ndarray, q_enemy: np.nda
                                                                             envs=ids),
       next_trial=lambda index: vector.TrialStart(mission_distance=mission_distance(args)),
       on_trial_end=on_trial_end, max_hold_steps=args.max_hold_steps,
-      time_limit_steps=args.train_time_limit_steps, learner=learner, rewards=rewards)
+      time_limit_steps=args.train_time_limit_steps, learner=learner, rewards=rewards,
+      collision_cost=args.collision_cost)
   runner.run(budget=steps)
   env.close()
   return dict(learner_shoot_rate=100.0 * tally["goals"] / max(tally["trials"], 1),
