@@ -129,6 +129,11 @@ class PairedDifference:
     return {"difference": self.difference, "ci95": list(self.ci95),
             "outcome": self.outcome}
 
+  @classmethod
+  def from_dict(cls, metric: str, entry: Mapping[str, Any]) -> "PairedDifference":
+    """The difference `as_dict` wrote (results.json's comparisons) of ``metric``."""
+    return cls(metric, entry["difference"], tuple(entry["ci95"]))
+
 
 @dataclasses.dataclass(frozen=True)
 class _Trials:

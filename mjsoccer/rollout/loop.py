@@ -225,9 +225,8 @@ class TrialRunner:
     goal = result.goal & self.running
     collision = result.collision & self.running
     goal_weight, collision_weight = self.rewards
-    paid = (collision if self.collision_cost == reward_rules.COST_PER_STEP else
-            reward_rules.paid_collisions(collision, self.in_contact, self.hold_touched,
-                                         self.collision_cost))
+    paid = reward_rules.paid_collisions(collision, self.in_contact, self.hold_touched,
+                                        self.collision_cost)
     reward = goal_weight * goal + collision_weight * paid
     self.hold_touched |= collision
     self.holds.tick(reward)

@@ -33,6 +33,7 @@ from mjsoccer.learners import exploration
 from mjsoccer.learners import qtable_io
 from mjsoccer.rollout import greedy
 from mjsoccer.studies import output
+from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.batched import BatchedSoccerPhysics
 from mjsoccer.tasks.batched_env import BatchedVectorEnv
@@ -44,9 +45,14 @@ CONTROL_DT = 1 / 30
 WALL_MARGIN = 0.35  # Within this of a wall the privileged avoider turns back in.
 
 
-def _action(left: np.ndarray, right: np.ndarray) -> np.ndarray:
-  """The actions of wheel signs in {-1, 0, 1} (`paper.MOTOR_SIGNS`)."""
-  return ((left + 1) * 3 + (right + 1)).astype(np.int64)
+_ACTION_OF_SIGNS = np.array([[paper.action_from_signs(left, right) for right in (-1, 0, 1)]
+                             for left in (-1, 0, 1)], np.int64)
+
+
+def _actions(motors: np.ndarray) -> np.ndarray:
+  """(N,) actions of (N, 2) wheel signs in {-1, 0, 1} (`paper.action_from_signs`)."""
+  signs = np.rint(motors).astype(np.int64) + 1
+  return _ACTION_OF_SIGNS[signs[:, 0], signs[:, 1]]
 
 
 def privileged_actions(robot: np.ndarray, enemy: np.ndarray) -> np.ndarray:
@@ -61,14 +67,9 @@ def privileged_actions(robot: np.ndarray, enemy: np.ndarray) -> np.ndarray:
   way = away + inward
   angle = np.arctan2(way[:, 1], way[:, 0]) - robot[:, 2]
   angle = np.arctan2(np.sin(angle), np.cos(angle))
-  left = np.where(angle > 0, 0, 1)
-  right = np.where(angle > 0, 1, 0)
-  straight = np.abs(angle) <= math.radians(15)
-  left, right = np.where(straight, 1, left), np.where(straight, 1, right)
+  spin = np.where((angle > 0)[:, None], (-1, 1), (1, -1))
   behind = np.abs(angle) > math.radians(100)
-  left = np.where(behind, np.where(angle > 0, -1, 1), left)
-  right = np.where(behind, np.where(angle > 0, 1, -1), right)
-  return _action(left, right)
+  return _actions(np.where(behind[:, None], spin, enemy_lib.steer_towards(angle, 15.0)))
 
 
 def _summary(outcomes) -> dict:
@@ -117,7 +118,7 @@ def speeds(steps: int = 90) -> dict:
     sims = BatchedSoccerPhysics("avoid", 1, nthread=1, enemy_mode="static")
     sims.place(np.array([0]), {names.ROBOT: np.array([[-0.5, -0.5, 0.0]]),
                                names.ENEMY: np.array([[0.5, 0.5, math.pi]])})
-    action = np.array([_action(np.array(signs[0]), np.array(signs[1]))])
+    action = np.array([paper.action_from_signs(*signs)])
     track = []
     for _ in range(steps):
       sims.step(action, enemy_motors=np.array([signs], float))

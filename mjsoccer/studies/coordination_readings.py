@@ -141,11 +141,8 @@ def share_tables(source: config.TrainArgs, target: config.TrainArgs, job_names: 
           shutil.copy2(path(source.out, name, seed), path(target.out, name, seed))
 
 
-def _row(results: dict, test: str, method: str) -> dict:
-  table = results["methods"] if test == "main" else results["extra"]["tables"][test]["summary"]
-  entry = table.get(method)
-  if entry is None:
-    return {}
+def _row(results: dict, test: str, summary: dict, method: str) -> dict:
+  entry = summary[method]
   measures = results["extra"]["collision_measures"][test].get(method, {})
   return dict(shoot_rate=entry[stats.SHOOT_RATE]["mean"],
               shoot_ci95=entry[stats.SHOOT_RATE]["ci95"],
@@ -166,7 +163,7 @@ def summarise(args: ReadingsArgs, name: str) -> dict:
       summary, comparisons = table["summary"], table["comparisons"]
     else:
       continue
-    tests[test] = dict(methods={m: _row(results, test, m) for m in summary},
+    tests[test] = dict(methods={m: _row(results, test, summary, m) for m in summary},
                        claims=orderings.claims(summary, comparisons))
   scales = results["extra"].get("scales", {}).get("paper", {})
   return dict(reading=name, **dataclasses.asdict(READINGS[name]), tests=tests, scales=scales,

@@ -25,7 +25,7 @@ CLAIMS = ("learn_best_or_tied", "learn_beats_scratch", "only_qg_collides_most",
 
 
 def _outcome(entry: Mapping[str, Any], metric: str) -> str:
-  return stats.PairedDifference(metric, entry["difference"], tuple(entry["ci95"])).outcome
+  return stats.PairedDifference.from_dict(metric, entry).outcome
 
 
 def _extreme(summary, metric: str, method: str, highest: bool) -> bool | None:

@@ -267,8 +267,7 @@ def _difference_text(metric: str, entry: Mapping[str, Any]) -> str:
 
 def _outcome(metric: str, entry: Mapping[str, Any]) -> str:
   """"better", "worse", "tied" or "undefined", from the interval itself."""
-  return stats.PairedDifference(metric, entry["difference"],
-                                tuple(entry["ci95"])).outcome
+  return stats.PairedDifference.from_dict(metric, entry).outcome
 
 
 def _best_section(summary, comparisons_) -> list[str]:
