@@ -335,6 +335,9 @@ def test_coordination_readings_share_only_the_tables_a_reading_cannot_change(tmp
   args = readings.ReadingsArgs(work=str(tmp_path), seeds=(0,), readings=("cost_onset",))
   default, onset = (readings.train_args(args, name) for name in ("paper", "cost_onset"))
   assert onset.collision_cost == "onset" and default.collision_cost == "step"
+  # The run's default is now the onset cost; the readings still build on the per-step one.
+  assert config.TrainArgs().collision_cost == "onset"
+  assert readings.train_args(args, "scale_range").collision_cost == "step"
   assert default.states == ("paper",) and default.gap_trials == 0
   assert readings.READINGS["cost_onset"].shares == ("qg",)
   with pytest.raises(RuntimeError, match="qg of seed 0 is not finished"):

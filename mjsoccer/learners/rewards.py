@@ -29,10 +29,11 @@ TASK_REWARDS = {"shoot": SHOOT, "avoid": AVOID, "shoot_avoid": COMBINED}
 """Each task's own reward, as its dm_control task pays it (`mjsoccer.tasks`)."""
 
 COST_PER_STEP = "step"
-"""-1 for every control step with contact (the run's: the count the paper's
-"collision" reward is read as)."""
+"""-1 for every control step with contact (the run's before the coordination
+readings: a pin of 30 steps costs -30)."""
 COST_PER_ONSET = "onset"
-"""-1 for every contact that begins: a contact step after a step without one."""
+"""-1 for every contact that begins: a contact step after a step without one
+(the run's default, chosen on the coordination readings)."""
 COST_PER_HOLD = "hold"
 """-1 once for every held action that touched, at its first contact step."""
 COLLISION_COSTS = (COST_PER_STEP, COST_PER_ONSET, COST_PER_HOLD)

@@ -1,8 +1,9 @@
 """The readings the paper leaves open, side by side, for the coordination.
 
-Each reading is the default run (the paper's states, the five Table 1
-methods, 5 seeds x 100 common trials from easy missions and from random
-starts) with one choice changed:
+Each reading is the ``paper`` reading (the default run as it was before these
+readings chose its collision cost: -1 per contact step; the paper's states,
+the five Table 1 methods, 5 seeds x 100 common trials from easy missions and
+from random starts) with one choice changed:
 
 * the discounting of each table: Q^g's (and so learn's and scratch's) gamma
   0.8 once per held action instead of per control step; Q^r's gamma 0.1 per
@@ -38,6 +39,7 @@ from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer import stats
+from mjsoccer.learners import rewards
 from mjsoccer.studies import output
 from mjsoccer.training import config
 from mjsoccer.training import jobs
@@ -60,8 +62,12 @@ class Reading:
 
 
 DEFAULT_READING = "paper"
+PAPER_SETTINGS = dict(collision_cost=rewards.COST_PER_STEP)
+"""The ``paper`` reading's choices where the run's defaults now differ: every
+reading's overrides apply on top of them (the run's default is ``cost_onset``'s)."""
 READINGS = {
-    DEFAULT_READING: Reading("none: the default run's", "Q^g, Q^c gamma 0.8 per control step; "
+    DEFAULT_READING: Reading("none: the default run's before the readings",
+                             "Q^g, Q^c gamma 0.8 per control step; "
                              "Q^r gamma 0.1 per held action; -1 per contact step; tables "
                              "summed as learned", {}),
     "qg_per_decision": Reading("discounting of Q^g (and Q^c)", "gamma 0.8 once per held action",
@@ -118,7 +124,7 @@ def train_args(args: ReadingsArgs, name: str) -> config.TrainArgs:
                for key in ("qg_steps", "qr_steps", "coord_steps")}
   return config.TrainArgs(out=str(pathlib.Path(args.work) / name), seeds=args.seeds, states=("paper",),
                    reference_policies=(), gap_trials=0, sample_trials=0,
-                   **budgets, **READINGS[name].overrides)
+                   **budgets, **{**PAPER_SETTINGS, **READINGS[name].overrides})
 
 
 def share_tables(source: config.TrainArgs, target: config.TrainArgs, job_names: tuple[str, ...]) -> None:

@@ -118,10 +118,10 @@ class TrainArgs:
                              "Q^r's discounting over a hold: 'decision' or 'smdp'")
   qr_temperature_start: float = _arg(0.5, "temperature of Q^r's collision seeking at the start")
   qr_temperature_end: float = _arg(0.05, "... and at the end")
-  collision_cost: str = _arg(rewards.COST_PER_STEP,
+  collision_cost: str = _arg(rewards.COST_PER_ONSET,
                              "what -1 for a collision is paid for, by every learner: each "
-                             "contact 'step', each contact's 'onset', or once per 'hold' "
-                             "(held action) that touched")
+                             "contact's 'onset' (chosen on the coordination readings), each "
+                             "contact 'step', or once per 'hold' (held action) that touched")
   # Coordination.
   coord_scale: str = _arg(scales.SCALE_NONE,
                           "Q^r brought onto Q^g's scale before the fixed methods combine them "
