@@ -204,6 +204,41 @@ def test_batched_paper_enemy_follows_the_scalar_rules_and_each_trials_own_draws(
   assert chased > 10  # The scenes exercised the chase.
 
 
+def test_the_calibrated_enemy_is_the_papers_at_its_calibrated_speed():
+  """The same decisions and draws as the paper's enemy, every wheel command
+  times CALIBRATED_SPEED, batched and scalar alike; and in the physics it runs
+  straight at that fraction of the robot's speed (and spins slower: the wheels'
+  friction makes a spin's rate less than proportional)."""
+  count, speed = 5, enemy_lib.CALIBRATED_SPEED
+  assert 0 < speed < 1
+  rng = np.random.default_rng(3)
+  keys = np.arange(40, 40 + count)
+  paper_enemy, calibrated = enemy_lib.BatchedPaperEnemy(count), enemy_lib.make_batched_enemy(
+      "calibrated", count)
+  scalars = [enemy_lib.make_enemy("calibrated") for _ in range(count)]
+  for batch in (paper_enemy, calibrated):
+    batch.reset(np.arange(count), keys)
+  for scalar, key in zip(scalars, keys):
+    scalar.reset(int(key))
+  moved = 0
+  for _ in range(60):
+    scenes = _random_scenes(rng, count)
+    full, slow = paper_enemy.motors(scenes), calibrated.motors(scenes)
+    np.testing.assert_array_equal(slow, speed * full)
+    for i in range(count):
+      assert scalars[i].motors(_scene(scenes, i)) == tuple(slow[i])
+    moved += int(np.abs(full).sum() > 0)
+  assert moved > 50
+  from mjsoccer.studies import avoidance
+  figures = avoidance.speeds(steps=45)
+  robot, slow_enemy = figures["robot"], figures["calibrated enemy"]
+  assert slow_enemy["straight"]["speed_m_s"] == pytest.approx(
+      speed * robot["straight"]["speed_m_s"], rel=0.05)
+  assert 0 < slow_enemy["spin"]["turn_deg_s"] < robot["spin"]["turn_deg_s"]
+  with pytest.raises(ValueError, match="enemy speed=1.5 must be a fraction"):
+    enemy_lib.BatchedPaperEnemy(1, speed=1.5)
+
+
 def test_a_trials_enemy_draws_do_not_depend_on_its_slot_or_neighbours():
   """The same key in slot 0 of a batch of one and in slot 5 of a batch of 9
   beside other trials: the same motors, step for step."""
@@ -378,7 +413,7 @@ def test_the_batch_keeps_the_tasks_timestep_and_substeps():
     (lambda: BatchedSoccerPhysics("shoot", 0), "num_envs=0 is invalid; use an integer >= 1"),
     (lambda: BatchedSoccerPhysics("shoot", 2.5), r"num_envs=2.5 is invalid"),
     (lambda: BatchedSoccerPhysics("avoid", 2, enemy_mode="hunter"),
-     "unknown enemy_mode 'hunter'; choose one of: paper, static, goalkeeper"),
+     "unknown enemy_mode 'hunter'; choose one of: paper, calibrated, static, goalkeeper"),
 ])
 def test_bad_construction_is_refused_clearly(make, message):
   with pytest.raises(ValueError, match=message):

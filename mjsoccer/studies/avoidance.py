@@ -11,12 +11,16 @@ on common trials (placements and enemy draws the same for every policy):
   from the enemy, turning back towards the field's middle near the walls.
 
 Per policy: contact steps per control step, contact onsets per step, and the
-longest contact. Beside them the two robots' speeds, measured in the
+longest contact. Beside them the robots' speeds, measured in the
 simulation: straight at full speed, the enemy's chasing arc (one wheel
-forward) and a spin on the spot.
+forward) and a spin on the spot, for the robot, the paper's enemy and the
+calibrated one (`mjsoccer.tasks.enemy.CalibratedEnemy`). ``--enemy
+calibrated`` tests (and with ``--train-qr`` learns) against the calibrated
+enemy instead of the paper's.
 
   python -m mjsoccer.studies.avoidance --run runs/default --trials 200
   python -m mjsoccer.studies.avoidance --train-qr runs/qr_300k --qr-steps 300000 --policies ""
+  python -m mjsoccer.studies.avoidance --enemy calibrated --train-qr runs/qr_calibrated
 """
 
 from __future__ import annotations
@@ -84,8 +88,12 @@ def _summary(outcomes) -> dict:
               longest_contact=max(lengths, default=0))
 
 
-def _run(policy: str, trials: int, num_envs: int, q: np.ndarray | None = None) -> dict:
-  env = BatchedVectorEnv("avoid", min(num_envs, trials), seed=[SEED, 1])
+ENEMIES = ("paper", "calibrated")
+
+
+def _run(policy: str, trials: int, num_envs: int, q: np.ndarray | None = None,
+         enemy_mode: str = "paper") -> dict:
+  env = BatchedVectorEnv("avoid", min(num_envs, trials), seed=[SEED, 1], enemy_mode=enemy_mode)
   rngs: list = [None] * env.num_envs
 
   def on_start(index, trial):
@@ -112,25 +120,30 @@ def _run(policy: str, trials: int, num_envs: int, q: np.ndarray | None = None) -
 
 def speeds(steps: int = 90) -> dict:
   """Each robot's speed (m/s) and turn rate (degrees/s) over the last third
-  of ``steps`` control steps from rest: straight, one-wheel arc, spin."""
+  of ``steps`` control steps from rest: straight, one-wheel arc, spin; the
+  paper's enemy (``enemy``) at full wheel commands, as its chase drives, and
+  the calibrated one (``calibrated enemy``) at `enemy_lib.CALIBRATED_SPEED`
+  of them."""
   rows = {}
-  for motion, signs in (("straight", (1, 1)), ("arc", (0, 1)), ("spin", (-1, 1))):
-    sims = BatchedSoccerPhysics("avoid", 1, nthread=1, enemy_mode="static")
-    sims.place(np.array([0]), {names.ROBOT: np.array([[-0.5, -0.5, 0.0]]),
-                               names.ENEMY: np.array([[0.5, 0.5, math.pi]])})
-    action = np.array([paper.action_from_signs(*signs)])
-    track = []
-    for _ in range(steps):
-      sims.step(action, enemy_motors=np.array([signs], float))
-      track.append(sims.poses())
-    window = track[2 * steps // 3:]
-    seconds = (len(window) - 1) * CONTROL_DT
-    for name in (names.ROBOT, names.ENEMY):
-      moved = float(np.linalg.norm(window[-1][name][0, :2] - window[0][name][0, :2]))
-      yaw = np.unwrap([t[name][0, 2] for t in window])
-      turned = float(yaw[-1] - yaw[0])
-      rows.setdefault(name, {})[motion] = dict(
-          speed_m_s=round(moved / seconds, 3), turn_deg_s=round(math.degrees(turned) / seconds, 1))
+  for enemy_name, scale in ((names.ENEMY, 1.0), ("calibrated enemy", enemy_lib.CALIBRATED_SPEED)):
+    for motion, signs in (("straight", (1, 1)), ("arc", (0, 1)), ("spin", (-1, 1))):
+      sims = BatchedSoccerPhysics("avoid", 1, nthread=1, enemy_mode="static")
+      sims.place(np.array([0]), {names.ROBOT: np.array([[-0.5, -0.5, 0.0]]),
+                                 names.ENEMY: np.array([[0.5, 0.5, math.pi]])})
+      action = np.array([paper.action_from_signs(*signs)])
+      track = []
+      for _ in range(steps):
+        sims.step(action, enemy_motors=scale * np.array([signs], float))
+        track.append(sims.poses())
+      window = track[2 * steps // 3:]
+      seconds = (len(window) - 1) * CONTROL_DT
+      for name, row in ((names.ROBOT, names.ROBOT), (names.ENEMY, enemy_name)):
+        moved = float(np.linalg.norm(window[-1][name][0, :2] - window[0][name][0, :2]))
+        yaw = np.unwrap([t[name][0, 2] for t in window])
+        turned = float(yaw[-1] - yaw[0])
+        rows.setdefault(row, {})[motion] = dict(
+            speed_m_s=round(moved / seconds, 3),
+            turn_deg_s=round(math.degrees(turned) / seconds, 1))
   return rows
 
 
@@ -138,10 +151,10 @@ FIXED_POLICIES = ("random", "still", "privileged")
 
 
 def run(run_dir: str | None, trials: int, num_envs: int = 128,
-        policies: tuple[str, ...] = FIXED_POLICIES) -> dict:
+        policies: tuple[str, ...] = FIXED_POLICIES, enemy_mode: str = "paper") -> dict:
   """The study's rows: each of the fixed ``policies``, each seed's Q^r of
-  ``run_dir`` (if given), and the speeds."""
-  rows = {policy: _run(policy, trials, num_envs) for policy in policies}
+  ``run_dir`` (if given), against ``enemy_mode``, and the speeds."""
+  rows = {policy: _run(policy, trials, num_envs, enemy_mode=enemy_mode) for policy in policies}
   if run_dir is not None:
     tables = sorted(run_folder.qtables_dir(run_dir).glob("qr_seed*.npz"))
     if not tables:
@@ -149,8 +162,8 @@ def run(run_dir: str | None, trials: int, num_envs: int = 128,
                        "finished run folder (python -m mjsoccer.train --out ...)")
     for path in tables:
       q = qtable_io.load_qtable(path, expected_space="r").values
-      rows[f"qr {path.stem.split('_')[-1]}"] = _run("qr", trials, num_envs, q)
-  return dict(trials=trials, time_limit_steps=TIME_LIMIT_STEPS, seed=SEED,
+      rows[f"qr {path.stem.split('_')[-1]}"] = _run("qr", trials, num_envs, q, enemy_mode)
+  return dict(trials=trials, time_limit_steps=TIME_LIMIT_STEPS, seed=SEED, enemy=enemy_mode,
               run=None if run_dir is None else str(pathlib.Path(run_dir)), policies=rows,
               speeds=speeds())
 
@@ -184,6 +197,9 @@ def main(argv=None) -> int:
                       help="with --train-qr: Q^r's budget (default: the run's, 100,000)")
   parser.add_argument("--collision-cost", default=None,
                       help="with --train-qr: what Q^r pays -1 for (step, onset, hold)")
+  parser.add_argument("--enemy", choices=ENEMIES, default="paper",
+                      help="the enemy tested against (and, with --train-qr, learned "
+                           "against): " + ", ".join(ENEMIES))
   args = parser.parse_args(argv)
   if args.trials < 1:
     parser.error(f"--trials {args.trials} must be >= 1")
@@ -194,11 +210,12 @@ def main(argv=None) -> int:
     overrides = {key: value for key, value in (("qr_steps", args.qr_steps),
                                                ("collision_cost", args.collision_cost))
                  if value is not None}
+    overrides["enemy_mode"] = args.enemy
     try:
       run_dir = train_qr(args.train_qr, (0, 1, 2, 3, 4), overrides)
     except ValueError as error:
       parser.error(str(error))
-  output.write(args.out, run(run_dir, args.trials, args.num_envs, args.policies))
+  output.write(args.out, run(run_dir, args.trials, args.num_envs, args.policies, args.enemy))
   return 0
 
 

@@ -14,7 +14,10 @@ from random starts) with one choice changed:
   eq. 12 add them (`mjsoccer.learners.scales`): by each table's value range,
   or by its mean spread between actions;
 * two readings at once: the onset cost with Q^r's per-step discounting, and
-  with the range scale.
+  with the range scale;
+* and the world's one choice the paper leaves open that changes the
+  collisions most: the onset cost against the calibrated enemy
+  (`mjsoccer.tasks.enemy.CalibratedEnemy`), Q^g shared (it learns without one).
 
 A reading's tables that its change cannot touch are copied from the reading it
 builds on (the default's, or the onset cost's): Q^g for a collision cost, Q^g,
@@ -91,6 +94,12 @@ READINGS = {
                                  "-1 per contact onset; Q^r times range(Q^g) / range(Q^r)",
                                  dict(collision_cost="onset", coord_scale="range"),
                                  ("qg", "qr", "scratch"), base="cost_onset"),
+    # The world, not a reading of the paper's text: its enemy's speed is left open.
+    "calibrated_enemy": Reading("the enemy's speed (the calibrated world)",
+                                "-1 per contact onset; the enemy at "
+                                "enemy.CALIBRATED_SPEED of the robot's wheel speed",
+                                dict(collision_cost="onset", enemy_mode="calibrated"), ("qg",),
+                                base="cost_onset"),
 }
 
 

@@ -7,6 +7,12 @@ learner, so it may read them) to wheel commands in [-1, 1]:
   `DECISION_STEPS` control steps) it flips a fair coin: heads, it moves at
   random for the decision; tails, it chases the robot while the robot is in
   its own 30 degree view, and moves at random otherwise.
+* `CalibratedEnemy`: the paper's enemy at `CALIBRATED_SPEED` of the robot's
+  wheel speed. The paper leaves the enemy's speed open; at the robot's own
+  (the ``paper`` mode) the enemy pins the robot and contact steps run 3-20x
+  the paper's collision rates. The calibrated speed brings the enemy-ignoring
+  ``only_qg``'s contact steps per step, from easy missions, to the paper's
+  0.0232 (measured in docs/results/coordination_readings.md).
 * `StaticEnemy`: stands still.
 * `Goalkeeper`: starts in its goal and stays between the ball and the goal
   (the paper's future work), going round the ball, never through it.
@@ -39,6 +45,7 @@ Pose = tuple[float, float, float]
 
 ENEMY_VIEW_DEG = DEFAULT_HORIZONTAL_FOV_DEG  # The enemy's visual angle: the robot's camera's, the paper's.
 CHASE_PROBABILITY = 0.5  # Section 5.2.
+CALIBRATED_SPEED = 0.55  # `CalibratedEnemy`'s wheel commands: this fraction of full.
 DECISION_STEPS = 15  # 0.5 s at the 1/30 s control period.
 # Chasing: drive straight when the robot is this close to dead ahead, else arc.
 CHASE_STRAIGHT_DEG = 5.0
@@ -155,8 +162,10 @@ class BatchedPaperEnemy:
   chases the robot it sees."""
 
   def __init__(self, num_envs: int, chase_probability: float = CHASE_PROBABILITY,
-               decision_steps: int = DECISION_STEPS):
+               decision_steps: int = DECISION_STEPS, speed: float = 1.0):
+    _check_speed(speed)
     self.num_envs = num_envs
+    self._speed = speed
     self._chase_probability = chase_probability
     self._decision_steps = decision_steps
     self._steps_left = np.zeros(num_envs, np.int64)
@@ -184,8 +193,9 @@ class BatchedPaperEnemy:
     self._steps_left -= stepping
     angle = bearings(scenes.enemy, scenes.robot[:, :2])
     chase = self._chasing & (np.abs(angle) <= math.radians(ENEMY_VIEW_DEG) / 2)
-    return np.where(chase[:, None], steer_towards(angle, CHASE_STRAIGHT_DEG),
-                    self._random_motors)
+    motors = np.where(chase[:, None], steer_towards(angle, CHASE_STRAIGHT_DEG),
+                      self._random_motors)
+    return self._speed * motors  # Exact at speed 1.
 
   def get_state(self) -> dict[str, np.ndarray]:
     return dict(steps_left=self._steps_left.copy(), chasing=self._chasing.copy(),
@@ -356,7 +366,9 @@ class PaperEnemy:
   """
 
   def __init__(self, chase_probability: float = CHASE_PROBABILITY,
-               decision_steps: int = DECISION_STEPS):
+               decision_steps: int = DECISION_STEPS, speed: float = 1.0):
+    _check_speed(speed)
+    self._speed = speed
     self._chase_probability = chase_probability
     self._decision_steps = decision_steps
     self._steps_left = 0
@@ -374,6 +386,10 @@ class PaperEnemy:
     return abs(_bearing(scene.enemy, scene.robot)) <= math.radians(ENEMY_VIEW_DEG) / 2
 
   def motors(self, scene: Scene) -> tuple[float, float]:
+    left, right = self._full_speed_motors(scene)
+    return left * self._speed, right * self._speed
+
+  def _full_speed_motors(self, scene: Scene) -> tuple[float, float]:
     if self._steps_left <= 0:
       coins, random_actions = decision_draws([self._key], [self._decisions])  # The batch's.
       self._decisions += 1
@@ -397,6 +413,25 @@ def _bearing(frm: Pose, to: Pose) -> float:
   return math.atan2(math.sin(angle), math.cos(angle))
 
 
+def _check_speed(speed: float) -> None:
+  if not (math.isfinite(speed) and 0 < speed <= 1):
+    raise ValueError(f"enemy speed={speed} must be a fraction of full wheel speed in (0, 1]")
+
+
+class CalibratedEnemy(PaperEnemy):
+  """`PaperEnemy` at `CALIBRATED_SPEED` of the robot's wheel speed."""
+
+  def __init__(self):
+    super().__init__(speed=CALIBRATED_SPEED)
+
+
+class BatchedCalibratedEnemy(BatchedPaperEnemy):
+  """`CalibratedEnemy` for N scenes."""
+
+  def __init__(self, num_envs: int):
+    super().__init__(num_envs, speed=CALIBRATED_SPEED)
+
+
 class StaticEnemy(_OneScene):
   """An enemy that does not move."""
 
@@ -416,9 +451,10 @@ class Goalkeeper(_OneScene):
     return float(x), float(y)
 
 
-ENEMY_MODES = {"paper": PaperEnemy, "static": StaticEnemy, "goalkeeper": Goalkeeper}
-BATCHED_ENEMY_MODES = {"paper": BatchedPaperEnemy, "static": BatchedStaticEnemy,
-                       "goalkeeper": BatchedGoalkeeper}
+ENEMY_MODES = {"paper": PaperEnemy, "calibrated": CalibratedEnemy, "static": StaticEnemy,
+               "goalkeeper": Goalkeeper}
+BATCHED_ENEMY_MODES = {"paper": BatchedPaperEnemy, "calibrated": BatchedCalibratedEnemy,
+                       "static": BatchedStaticEnemy, "goalkeeper": BatchedGoalkeeper}
 
 
 def _check_mode(mode: str) -> None:
