@@ -157,3 +157,18 @@ def test_the_hidden_module_check_sees_one():
   tree = ast.parse("from mjsoccer.training import tables\n"
                    "def f():\n  tables = []\n  tables.train_table()\n")
   assert list(_hidden_modules(tree)) == [(2, "f", "tables")]
+
+
+def test_only_simulated_learning_reads_the_privileged_poses():
+  """The teacher's true poses (`mjsoccer.tasks.privileged`) exist in simulation
+  only: no perception, learner, recording, real-robot, replay, adapter or
+  deep-RL module imports them, so no student, test path or robot can be fed them."""
+  readers = {source for _, _, source, target in _edges_to("mjsoccer.tasks.privileged")}
+  assert readers <= {"tasks", "studies", "training"}, readers
+
+
+def _edges_to(module: str):
+  for path in sorted(PACKAGE.rglob("*.py")):
+    for target, line in _imports(path):
+      if target == module:
+        yield path, line, _room(_module_name(path)), target

@@ -16,8 +16,10 @@ from mjsoccer.learners import coordination
 from mjsoccer.perception import memory
 from mjsoccer.perception import states as state_spaces
 
-KEYS = ("g", "r", "c", "gr")
-"""The decision keys."""
+KEYS = ("g", "r", "c", "gr", "p")
+"""The decision keys: a camera state space, the (S^g, S^r) pair, or "p", a
+privileged teacher's state (`mjsoccer.tasks.privileged`: simulation only; no
+observation of the real robot has it)."""
 OBSERVATION_KEYS = {"g": "state_g", "r": "state_r", "c": "state_c"}
 """An observation's entry of each state space."""
 
