@@ -38,9 +38,13 @@ def test_teacher_states_bin_bearing_distance_and_alignment():
       _poses((0.0, 0.2, math.pi / 2), (0.0, 0.5, 0.0)))
   assert (bearing[0], distance[0], alignment[0]) == pytest.approx((0.0, 0.3, 0.0), abs=1e-6)
   state = privileged.teacher_states(_poses((0.0, 0.2, math.pi / 2), (0.0, 0.5, 0.0)))[0]
-  b, rest = divmod(int(state), privileged.N_DISTANCES * privileged.N_ALIGNMENTS)
+  rest, flags = divmod(int(state), privileged.N_FLAGS)
+  b, rest = divmod(rest, privileged.N_DISTANCES * privileged.N_ALIGNMENTS)
   d, a = divmod(rest, privileged.N_ALIGNMENTS)
   assert (b, d, a) == (privileged.N_BEARINGS // 2, 1, privileged.N_ALIGNMENTS // 2)
+  assert flags == 0  # The ball 0.5 m from the goal, clear of the walls.
+  by_wall = privileged.teacher_states(_poses((0.0, -0.5, 0.0), (0.9, -0.5, 0.0)))[0]
+  assert by_wall % privileged.N_FLAGS == 3  # Near the right wall, 1.7 m from the goal.
   # The same ball seen from its goal side: the robot must go round it (|alignment| 180).
   _, _, behind = privileged.teacher_parts(_poses((0.0, 0.8, -math.pi / 2), (0.0, 0.5, 0.0)))
   assert abs(behind[0]) == pytest.approx(180.0, abs=1e-6)
@@ -48,8 +52,8 @@ def test_teacher_states_bin_bearing_distance_and_alignment():
   left, _, _ = privileged.teacher_parts(_poses((0.0, 0.0, 0.0), (0.0, 0.4, 0.0)))
   assert left[0] == pytest.approx(90.0)
   rng = np.random.default_rng(0)
-  many = {"robot": np.c_[rng.uniform(-1, 1, (500, 2)), rng.uniform(-4, 4, 500)],
-          "ball": np.c_[rng.uniform(-1, 1, (500, 2)), np.zeros(500)]}
+  many = {"robot": np.c_[rng.uniform(-1, 1, (20000, 2)), rng.uniform(-4, 4, 20000)],
+          "ball": np.c_[rng.uniform(-1, 1, (20000, 2)), np.zeros(20000)]}
   states = privileged.teacher_states(many)
   assert states.min() >= 0 and states.max() < privileged.N_STATES_P
   assert np.unique(states).size > privileged.N_STATES_P // 3
@@ -72,9 +76,12 @@ def test_the_privileged_env_adds_the_teachers_state_to_the_cameras():
 @pytest.mark.slow
 def test_the_teacher_study_learns_a_table_over_the_privileged_states(tmp_path):
   args = privileged_teacher.TeacherArgs(steps=1500, seeds=(0,), trials=4, curve_every=1000,
-                                        curve_trials=4, work=str(tmp_path / "work"),
-                                        out=str(tmp_path / "out"))
+                                        curve_trials=4, check_trials=6,
+                                        work=str(tmp_path / "work"), out=str(tmp_path / "out"))
   result = privileged_teacher.run(args)
+  check = result["state_check"]
+  assert check["controller"]["trials"] == 6 and check["cloned_table"]["trials"] == 4
+  assert check["states_seen"] > 10
   seed = result["seeds"][0]
   assert [p["step"] for p in seed["curve"]][-1] >= 1500
   assert seed["random_starts"]["trials"] == 4 and seed["easy_missions"]["trials"] == 4

@@ -212,6 +212,9 @@ def test_failure_episodes_screens_the_trials_and_writes_its_index(tmp_path, caps
   recorded = json.loads((tmp_path / "episodes" / "episodes.json").read_text())
   for episode in recorded:  # Each kept one: sum missed where only_qg shot, on camera.
     assert not episode["success"] and episode["contrast"]["success"]
+    name = f"sum_seed{episode['seed']}_trial{episode['trial']}"
+    for suffix in (".rrd", ".mp4", "_strip.png"):
+      assert (tmp_path / "episodes" / f"{name}{suffix}").stat().st_size > 0
   with pytest.raises(SystemExit):
     failure_episodes.main(["--run", str(run), "--methods", "magic", "--out", str(tmp_path)])
   assert "lacks methods ['magic']" in capsys.readouterr().err

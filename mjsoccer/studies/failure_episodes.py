@@ -17,7 +17,7 @@ easy trials it fails while the contrast (`--contrast`, default `only_qg`)
 shoots, longest contact first. Each candidate is then replayed with the camera; the first
 ``--per-method`` whose rendered replays agree (the method fails, the
 contrast shoots) are written with the contrast's replay beside them, as
-``<out>/<method>_seed<k>_trial<i>.rrd`` and ``.mp4`` (15 s from shortly
+``<out>/<method>_seed<k>_trial<i>.rrd``, ``.mp4`` and ``_strip.png`` (15 s from shortly
 before the longest contact, or from the start; view a .rrd with
 ``python -m mjsoccer.replay FILE``), and ``<out>/episodes.json`` says what
 happened in each: steps, goal, collision steps, the longest contact, and the
@@ -105,6 +105,7 @@ def _write(args: TrainArgs, test: str, out: pathlib.Path, name: str, method: str
   record_episode(out / f"{name}.rrd", records[start:end], recording_name=f"mjsoccer {name}",
                  metadata=summary)
   write_episode_video(out / f"{name}.mp4", records[start:end], fps=round(1 / paper.CONTROL_TIMESTEP))
+  atomic.write_bytes(out / f"{name}_strip.png", samples.frame_strip(records[start:end]))
   return summary
 
 

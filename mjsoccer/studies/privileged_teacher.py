@@ -3,19 +3,31 @@
 The first half of learning with privileged information: a tabular Q^g that
 reads the true poses (`mjsoccer.tasks.privileged.teacher_states`: the
 ball's bearing and distance, and how far the robot's line to the ball is off
-the ball's line to the goal) instead of the camera, learned exactly as the
-default run learns the camera's Q^g (eq. 4-6, the same step size, discount,
-temperatures, held actions and easy-mission curriculum, in ``shoot``), with
-no hand-written controller anywhere in its learning. Each seed's greedy
+the ball's line to the goal) instead of the camera, learned as the
+default run learns the camera's Q^g (eq. 4-6, the same step size,
+temperatures, held actions and easy-mission curriculum, in ``shoot``; its
+discount below), with no hand-written controller anywhere in its learning. Each seed's greedy
 teacher is then tested on Table 1's common trials in ``shoot_avoid`` against
 the run's enemy, from random starts and from easy missions, as ``only_qg``
 is: it ignores the enemy, as Q^g does.
 
   python -m mjsoccer.studies.privileged_teacher [--steps 300000] [--seeds 0,1,2] [--trials 100]
 
+Its defaults differ from the run's Q^g in one choice, measured on seed 0 at
+300k steps (easy missions / random starts): gamma 0.9 once per held action
+(65 % / 1 %) instead of 0.8 per control step (the run's; 0 % from random
+starts at every curve point), or 0.99 per control step (15 % / 0 %).
+
+Beside it, a measure of the state alone (``state_check``, not part of any
+learning): the ground-truth controller (`mjsoccer.baselines.ground_truth`)
+drives ``--check-trials`` trials in ``shoot``, its actions are counted per
+teacher state, and that table, each state's most counted action, is tested
+greedily on the teacher's test trials in ``shoot``: what a deterministic
+policy over the teacher's states can keep of the controller.
+
 Writes ``<out>/results.json``: per seed the learning curve (greedy shoot rate
 from random starts every ``--curve-every`` steps) and the two tests, and the
-pooled shoot rates with Wilson 95 % intervals; ``<work>/teacher_seed<k>.npy``
+pooled shoot rates with Wilson 95 % intervals, and the state check; ``<work>/teacher_seed<k>.npy``
 keeps each table (``q``, and ``visits``: its updates per pair).
 """
 
@@ -28,9 +40,11 @@ import numpy as np
 
 from mjsoccer import cli
 from mjsoccer import files
+from mjsoccer.baselines import ground_truth
 from mjsoccer.rollout import greedy
 from mjsoccer.rollout import loop
 from mjsoccer.studies import output
+from mjsoccer.tasks import model as names
 from mjsoccer.tasks import privileged
 from mjsoccer.tasks import vector
 from mjsoccer.training import config
@@ -39,6 +53,7 @@ from mjsoccer.training.factories import batched_env_for
 from mjsoccer.training.factories import make_learner
 
 SALT = 9301  # The teacher's own training streams, apart from every run job's.
+CHECK_SEED_OFFSET = 4409  # The state check's controller trials, apart from the tests'.
 _arg = cli.arg
 
 
@@ -50,11 +65,20 @@ class TeacherArgs:
   trials: int = _arg(100, "common test trials per seed and start distribution")
   curve_every: int = _arg(50_000, "steps between learning-curve points")
   curve_trials: int = _arg(100, "held-out trials per curve point (random starts)")
+  gamma: float = _arg(0.9, "the teacher's discount (the run's Q^g: 0.8)")
+  discounting: str = _arg("decision", "per held action ('decision') or per control step "
+                                      "('smdp', the run's Q^g)")
+  check_trials: int = _arg(400, "the state check's ground-truth trials (0: no check)")
+  alpha: float = _arg(0.05, "the teacher's step size (the run's Q^g: 0.05)")
+  temperature_start: float = _arg(0.1, "Boltzmann temperature at the start (the run's Q^g: 0.1)")
+  temperature_end: float = _arg(0.02, "... and at the end (the run's Q^g: 0.02)")
   enemy_mode: str = _arg("paper", "the test's enemy (as train's --enemy-mode)")
   work: str = _arg("runs/privileged_teacher", "folder for the learned tables")
   out: str = _arg(output.report_dir("privileged_teacher"), "folder for results.json")
 
   def __post_init__(self):
+    if self.check_trials < 0:
+      raise ValueError(f"check_trials={self.check_trials} must be >= 0")
     for name in ("steps", "trials", "curve_every", "curve_trials"):
       if getattr(self, name) < 1:
         raise ValueError(f"{name}={getattr(self, name)} must be >= 1")
@@ -63,8 +87,12 @@ class TeacherArgs:
 
 
 def run_args(args: TeacherArgs) -> config.TrainArgs:
-  """The default run's arguments with Q^g's budget set to the teacher's."""
-  return config.TrainArgs(qg_steps=args.steps, enemy_mode=args.enemy_mode)
+  """The default run's arguments with Q^g's budget, discount, step size and
+  temperatures set to the teacher's."""
+  return config.TrainArgs(qg_steps=args.steps, qg_gamma=args.gamma,
+                          qg_discounting=args.discounting, qg_alpha=args.alpha,
+                          qg_temperature_start=args.temperature_start,
+                          qg_temperature_end=args.temperature_end, enemy_mode=args.enemy_mode)
 
 
 def _greedy(targs: config.TrainArgs, q: np.ndarray, task: str, trials: int, seed: int,
@@ -116,6 +144,36 @@ def learn_teacher(args: TeacherArgs, seed: int) -> tuple[np.ndarray, np.ndarray,
   return learner.q.copy(), learner.visits.copy(), curve
 
 
+def state_check(args: TeacherArgs) -> dict:
+  """The ground-truth controller's shoot rate in ``shoot`` from random starts,
+  and that of its actions counted per teacher state, greedy, on the test's trials."""
+  targs = run_args(args)
+  env = privileged.PrivilegedVectorEnv(
+      batched_env_for(targs, "shoot", min(targs.num_envs, args.check_trials), 0, 0))
+  counts = np.zeros((privileged.N_STATES_P, 9))
+
+  def controller(states, decision, ids):
+    poses = env.physics.poses()
+    actions = np.array([ground_truth.ground_truth_action(
+        tuple(poses[names.ROBOT][i]), tuple(poses[names.BALL][i])) for i in ids.tolist()],
+        np.int64)
+    np.add.at(counts, (decision[ids], actions), 1)
+    return actions
+
+  try:
+    driven = greedy.run_common_trials(
+        env, key=privileged.PRIVILEGED_KEY, decide=controller, trials=args.check_trials,
+        seed=targs.eval_seed + CHECK_SEED_OFFSET, max_hold_steps=1,
+        time_limit_steps=targs.time_limit_steps)
+  finally:
+    env.close()
+  cloned = _greedy(targs, counts / np.maximum(counts.sum(1, keepdims=True), 1), "shoot",
+                   args.trials, targs.eval_seed, None)
+  return dict(controller=output.rate(sum(o.success for o in driven), len(driven)),
+              cloned_table=output.rate(cloned.goals, len(cloned.outcomes)),
+              states_seen=int((counts.sum(1) > 0).sum()))
+
+
 def _summary(result: greedy.GreedyResult) -> dict:
   goals = sum(o.success for o in result.outcomes)
   steps = sum(o.steps for o in result.outcomes)
@@ -150,7 +208,9 @@ def run(args: TeacherArgs) -> dict:
   return dict(args=dataclasses.asdict(args), state=dict(
       n_states=privileged.N_STATES_P, bearing_edges_deg=privileged.BALL_BEARING_EDGES_DEG,
       distance_edges_m=privileged.BALL_DISTANCE_EDGES_M,
-      alignment_edges_deg=privileged.ALIGNMENT_EDGES_DEG), seeds=seeds, pooled=pooled)
+      alignment_edges_deg=privileged.ALIGNMENT_EDGES_DEG, wall_near_m=privileged.WALL_NEAR_M,
+      goal_far_m=privileged.GOAL_FAR_M), seeds=seeds, pooled=pooled,
+      state_check=state_check(args) if args.check_trials else None)
 
 
 def main(argv=None) -> int:

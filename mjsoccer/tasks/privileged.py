@@ -12,8 +12,9 @@ this module, so none can feed them to a student.
   the left, metres), the enemy's (x, y) and its heading's (cos, sin) in that
   frame, and whether there is an enemy.
 * `teacher_states`: a discretised true state for a tabular teacher,
-  `N_STATES_P` of them: the ball's bearing and distance from the robot, and
-  how far the robot's line to the ball is off the ball's line to the goal.
+  `N_STATES_P` (1936) of them: the ball's bearing and distance from the
+  robot, how far the robot's line to the ball is off the ball's line to the
+  goal, whether the ball is near a wall, and whether it is far from the goal.
 * `PrivilegedVectorEnv`: a batched env whose states also hold "p", the
   teacher's state, beside the camera's "g", "r" and "c"; the trial loop then
   holds a teacher's action until "p" changes.
@@ -32,14 +33,19 @@ GOAL_CENTRE = (0.0, names.GOAL_LINE_Y)
 PRIVILEGED_KEY = "p"
 """The teacher's decision key (`mjsoccer.learners.decisions.KEYS`)."""
 
-# The teacher's state: 9 ball bearings x 4 distances x 9 alignments.
-BALL_BEARING_EDGES_DEG = (-100.0, -45.0, -20.0, -7.0, 7.0, 20.0, 45.0, 100.0)
+# The teacher's state: 11 ball bearings x 4 distances x 11 alignments, finest
+# round 0, where a kick (the ball rolls off along the robot's heading) must
+# be lined up to a few degrees.
+BALL_BEARING_EDGES_DEG = (-100.0, -45.0, -20.0, -8.0, -3.0, 3.0, 8.0, 20.0, 45.0, 100.0)
 BALL_DISTANCE_EDGES_M = (0.2, 0.4, 0.8)
-ALIGNMENT_EDGES_DEG = (-120.0, -60.0, -25.0, -8.0, 8.0, 25.0, 60.0, 120.0)
+ALIGNMENT_EDGES_DEG = (-120.0, -60.0, -30.0, -15.0, -6.0, 6.0, 15.0, 30.0, 60.0, 120.0)
+WALL_NEAR_M = 0.2  # The ball's centre this near a wall: no kick but one along it fits.
+GOAL_FAR_M = 0.7  # The ball's centre this far from the goal's centre: one kick falls short.
 N_BEARINGS = len(BALL_BEARING_EDGES_DEG) + 1
 N_DISTANCES = len(BALL_DISTANCE_EDGES_M) + 1
 N_ALIGNMENTS = len(ALIGNMENT_EDGES_DEG) + 1
-N_STATES_P = N_BEARINGS * N_DISTANCES * N_ALIGNMENTS
+N_FLAGS = 4  # (ball near a wall) x (ball far from the goal).
+N_STATES_P = N_BEARINGS * N_DISTANCES * N_ALIGNMENTS * N_FLAGS
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -85,13 +91,18 @@ def teacher_parts(poses: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray,
 
 
 def teacher_states(poses: dict[str, np.ndarray]) -> np.ndarray:
-  """(N,) int64 in [0, N_STATES_P): (bearing bin * N_DISTANCES + distance bin)
-  * N_ALIGNMENTS + alignment bin, of `teacher_parts`."""
+  """(N,) int64 in [0, N_STATES_P): ((bearing bin * N_DISTANCES + distance
+  bin) * N_ALIGNMENTS + alignment bin) * N_FLAGS + 2 * near a wall + far
+  from the goal, of `teacher_parts` and the ball's position."""
   bearing, distance, alignment = teacher_parts(poses)
   b = np.digitize(bearing, BALL_BEARING_EDGES_DEG)
   d = np.digitize(distance, BALL_DISTANCE_EDGES_M)
   a = np.digitize(alignment, ALIGNMENT_EDGES_DEG)
-  return ((b * N_DISTANCES + d) * N_ALIGNMENTS + a).astype(np.int64)
+  ball = poses[names.BALL][:, :2]
+  near_wall = (np.abs(ball) > names.FIELD_HALF_SIZE - WALL_NEAR_M).any(axis=1)
+  far = np.hypot(ball[:, 0] - GOAL_CENTRE[0], ball[:, 1] - GOAL_CENTRE[1]) > GOAL_FAR_M
+  return ((((b * N_DISTANCES + d) * N_ALIGNMENTS + a) * N_FLAGS)
+          + 2 * near_wall + far).astype(np.int64)
 
 
 class PrivilegedVectorEnv:
