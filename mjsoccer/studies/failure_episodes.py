@@ -143,7 +143,7 @@ def main(argv=None) -> int:
                         window=(0, WINDOW_STEPS))
       if summary["success"] or not contrast["success"]:  # The camera saw it otherwise.
         for name in names:
-          for suffix in (".rrd", ".mp4"):
+          for suffix in (".rrd", ".mp4", "_strip.png"):
             (out / f"{name}{suffix}").unlink()
         continue
       recorded.append(dict(summary, projected=dict(
