@@ -161,10 +161,12 @@ def test_the_hidden_module_check_sees_one():
 
 def test_only_simulated_learning_reads_the_privileged_poses():
   """The teacher's true poses (`mjsoccer.tasks.privileged`) exist in simulation
-  only: no perception, learner, recording, real-robot, replay, adapter or
-  deep-RL module imports them, so no student, test path or robot can be fed them."""
+  only: no perception, learner, recording, real-robot, replay, hil or baseline
+  module imports them, so no robot or camera-only policy can be fed them; the
+  adapters offer them as a teacher's observation ('privileged'), whose agent
+  the deep-RL report names a teacher."""
   readers = {source for _, _, source, target in _edges_to("mjsoccer.tasks.privileged")}
-  assert readers <= {"tasks", "studies", "training"}, readers
+  assert readers <= {"tasks", "studies", "training", "adapters"}, readers
 
 
 def _edges_to(module: str):

@@ -10,11 +10,14 @@ from mjsoccer.learners import holding
 from mjsoccer.perception import memory
 from mjsoccer.perception import pipeline
 
-OBSERVATIONS = ("state", "onehot", "features", "pixels")
+OBSERVATIONS = ("state", "onehot", "features", "pixels", "privileged")
 """``state``: the design's quantised state as `Discrete`; ``onehot``: the same
 as a one-hot vector; ``features``: the camera's features per colour, scaled
 (`mjsoccer.perception.features.feature_vectors`); ``pixels``: the rendered
-camera image (the rendered simulator: slower)."""
+camera image (the rendered simulator: slower); ``privileged``: the true poses
+in the robot's frame (`mjsoccer.tasks.privileged.FIELDS`), a teacher's in
+simulation only: an agent on them is a teacher, never a camera-only robot."""
+PRIVILEGED = "privileged"
 TASKS = ("shoot", "avoid", "shoot_avoid")
 DECISION_SPACE = {"shoot": "g", "avoid": "r", "shoot_avoid": "c"}
 """The state a task's agent acts on, as for the tabular learners."""
@@ -54,6 +57,9 @@ class AdapterConfig:
                        "adapter's actions are the nine motor pairs")
     if design.size > 1 and (self.view or self.task) == "avoid":
       raise ValueError("avoid acts on S^r, which takes no memory; use design 'paper'")
+    if self.observation == PRIVILEGED and (self.hold or self.viewed_task == "avoid"):
+      raise ValueError("observation 'privileged' reads the ball and acts every control step: "
+                       "it takes a task with a ball and hold false")
     if design.size > 1 and self.observation not in ("state", "onehot"):
       raise ValueError(f"design {self.design!r} shapes the quantised states only; "
                        f"observation {self.observation!r} takes design 'paper'")

@@ -45,12 +45,14 @@ from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from mjsoccer import paper
+from mjsoccer.adapters.config import PRIVILEGED
 from mjsoccer.adapters.config import AdapterConfig
 from mjsoccer.gym_envs import check_can_step
 from mjsoccer.learners import holding
 from mjsoccer.learners import rewards as reward_weights
 from mjsoccer.perception import features as feature_lib
 from mjsoccer.perception import memory
+from mjsoccer.tasks import privileged
 from mjsoccer.tasks.vector import TrialStart
 
 
@@ -71,6 +73,8 @@ def make_inner_env(config: AdapterConfig, seed):
                          image_width=config.image_width, image_height=config.image_height,
                          camera_fov_deg=config.camera_fov_deg, max_hold_steps=config.max_hold_steps,
                          with_features=config.observation == "features")
+  if config.observation == PRIVILEGED:  # A teacher's, in simulation only.
+    return privileged.PrivilegedVectorEnv(with_memory(env, config.design))
   return with_memory(env, config.design)
 
 
@@ -82,12 +86,16 @@ def single_observation_space(config: AdapterConfig) -> spaces.Space:
     return spaces.Box(0.0, 1.0, (n_states,), np.float32)
   if config.observation == "features":
     return spaces.Box(0.0, 1.0, (len(feature_lib.VECTOR_FIELDS),), np.float32)
+  if config.observation == PRIVILEGED:
+    return spaces.Box(-4.0, 4.0, (len(privileged.FIELDS),), np.float32)
   return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
 
 
 FINAL_INFO = ("goal", "trial_steps", "collisions", "fault")
 """What ``infos["final_info"]`` holds of an ended trial."""
 _ENEMY_COLUMNS = [i for i, name in enumerate(feature_lib.VECTOR_FIELDS) if name.startswith("enemy_")]
+_PRIVILEGED_ENEMY_COLUMNS = [i for i, name in enumerate(privileged.FIELDS)
+                             if name.startswith("enemy_")]
 
 
 class SoccerVectorEnv(VectorEnv):
@@ -218,6 +226,11 @@ def observe(config: AdapterConfig, env) -> np.ndarray:
   """The observations of every simulation of ``env`` (`make_inner_env`'s) as
   ``config`` makes them: the batch of `single_observation_space`."""
   kind = config.observation
+  if kind == PRIVILEGED:
+    vectors = env.privileged_observations()
+    if config.viewed_task == "shoot":
+      vectors[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0  # As a shoot agent's features: no enemy.
+    return vectors
   if kind == "pixels":
     return np.stack([obs["pixels"] for obs in env.observations]).astype(np.uint8)
   if kind == "features":

@@ -15,6 +15,7 @@ from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer import stats
 from mjsoccer import wall_time
+from mjsoccer.adapters.config import PRIVILEGED
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
@@ -84,8 +85,11 @@ def render_md(args: DeepArgs, summaries: dict, wall: dict, trained: list[int] = 
   metrics = stats.METRICS
   seeds = f"{len(args.seeds)} seed{'s' if len(args.seeds) != 1 else ''}"
   banner = results_md.smoke_banner(dict(eval_trials=args.test_trials, seeds=args.seeds))
+  teacher = (["**A teacher, not a camera-only robot:** it reads the true poses of the ball, "
+              "the goal and the enemy in its own frame, which exist in simulation only.", ""]
+             if args.observation == PRIVILEGED else [])
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
-           *banner, f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
+           *banner, *teacher, f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
            + ("from easy missions moving out with success (Q^g's curriculum); " if args.curriculum
               else "from random starts; " if args.train_mission_distance is None
               else f"from easy missions within {args.train_mission_distance} m; ") +
