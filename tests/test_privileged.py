@@ -91,3 +91,19 @@ def test_the_teacher_study_learns_a_table_over_the_privileged_states(tmp_path):
   assert privileged_teacher.run(args)["seeds"][0]["curve"] == seed["curve"]  # Kept, not relearned.
   with pytest.raises(ValueError, match="steps=0 must be >= 1"):
     privileged_teacher.TeacherArgs(steps=0)
+
+
+def test_the_adapters_offer_the_poses_as_a_teachers_observation():
+  from mjsoccer.adapters.gym_vector import SoccerVectorEnv
+  env = SoccerVectorEnv("shoot_avoid", 3, observation="privileged")
+  first, _ = env.reset(seed=2)
+  assert env.observation_space.contains(first) and first.shape == (3, len(privileged.FIELDS))
+  np.testing.assert_allclose(first, privileged.privileged_observations(env._env.physics.poses()))
+  assert (first[:, privileged.FIELDS.index("enemy_present")] == 1).all()
+  after = env.step(np.full(3, 8))[0]
+  assert env.observation_space.contains(after)
+  shooter = SoccerVectorEnv("shoot_avoid", 2, observation="privileged", view="shoot")
+  seen = shooter.reset(seed=2)[0]
+  assert (seen[:, [i for i, f in enumerate(privileged.FIELDS) if f.startswith("enemy_")]] == 0).all()
+  with pytest.raises(ValueError, match="acts every control step"):
+    SoccerVectorEnv("shoot", 2, observation="privileged", hold=True)
