@@ -43,7 +43,8 @@ HOW_EACH_IS_CHECKED = {
     "python -m mjsoccer.sweep --preset tiny --out sweeps/smoke": RUN,
     "mkdir -p sweeps && cp -r docs/results/compare sweeps/compare && "
     "python -m mjsoccer.sweep --preset compare --out sweeps/compare": RUN,
-    # Too long for the suite; each is parsed by test_documented_commands.py.
+    # Too long for the suite; each is parsed by test_documented_commands.py, and
+    # was started as written in a fresh clone where a time is given.
     "pip install -e . && python -m mjsoccer.train":
         "the default run, 22.9 min in a fresh clone (docs/results/table1_default_run.md)",
     'pip install -e ".[test,ray,deep]" && ruff check && pytest -n auto --dist loadfile':
@@ -53,15 +54,16 @@ HOW_EACH_IS_CHECKED = {
     'pip install -e ".[deep]"': "part of the README's test install",
     "python -m mjsoccer.sweep --method only_qg,sum,top_q,min_worst --enemies paper,goalkeeper "
     '--seeds 5 --grid "qg_alpha=0.05,0.1;coord_steps=100000" --out sweeps/alpha':
-        "20 runs (2 enemies x 2 step sizes x 5 seeds)",
+        "20 runs (2 enemies x 2 step sizes x 5 seeds) of 12-14 min on a core; started, "
+        "interrupted and resumed",
     "python -m mjsoccer.sweep ... --executor ray [--address ADDR]":
         "a pattern, not a command: the Ray executor runs in tests/test_sweep.py",
     "python -m mjsoccer.deeprl --algo ppo --observation features --task shoot --steps 300000":
-        "3 seeds of 300k PPO steps",
+        "3 seeds of 300k PPO steps, about 2.5 min each; interrupted and resumed",
     "python -m mjsoccer.bench --sweep": "12 timed training runs",
     "python -m mjsoccer.sweep --preset deep": "the deep comparison, hours",
     "python -m mjsoccer.bench --compare-models f15b6c3":
-        "interleaved timing rounds against a commit's model",
+        "interleaved timing rounds against a commit's model: 11.4 min, busy",
 }
 
 
