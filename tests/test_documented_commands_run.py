@@ -60,7 +60,7 @@ HOW_EACH_IS_CHECKED = {
         "a pattern, not a command: the Ray executor runs in tests/test_sweep.py",
     "python -m mjsoccer.deeprl --algo ppo --observation features --task shoot --steps 300000":
         "3 seeds of 300k PPO steps, about 2.5 min each; interrupted and resumed",
-    "python -m mjsoccer.bench --sweep": "12 timed training runs",
+    "python -m mjsoccer.bench --sweep": "12 timed training runs: 3.2 min, busy",
     "python -m mjsoccer.sweep --preset deep": "the deep comparison, hours",
     "python -m mjsoccer.bench --compare-models f15b6c3":
         "interleaved timing rounds against a commit's model: 11.4 min, busy",
