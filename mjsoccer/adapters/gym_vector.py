@@ -73,8 +73,6 @@ def make_inner_env(config: AdapterConfig, seed):
                          image_width=config.image_width, image_height=config.image_height,
                          camera_fov_deg=config.camera_fov_deg, max_hold_steps=config.max_hold_steps,
                          with_features=config.observation == "features")
-  if config.observation == PRIVILEGED:  # A teacher's, in simulation only.
-    return privileged.PrivilegedVectorEnv(with_memory(env, config.design))
   return with_memory(env, config.design)
 
 
@@ -227,7 +225,7 @@ def observe(config: AdapterConfig, env) -> np.ndarray:
   ``config`` makes them: the batch of `single_observation_space`."""
   kind = config.observation
   if kind == PRIVILEGED:
-    vectors = env.privileged_observations()
+    vectors = privileged.privileged_observations(env.physics.poses())  # A teacher's, simulated.
     if config.viewed_task == "shoot":
       vectors[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0  # As a shoot agent's features: no enemy.
     return vectors

@@ -2,8 +2,9 @@
 
 The first half of learning with privileged information: a tabular Q^g that
 reads the true poses (`mjsoccer.tasks.privileged.teacher_states`: the
-ball's bearing and distance, and how far the robot's line to the ball is off
-the ball's line to the goal) instead of the camera, learned as the
+ball's bearing and distance, how far the robot's line to the ball is off the
+ball's line to the goal, and whether the ball is near a wall or far from the
+goal) instead of the camera, learned as the
 default run learns the camera's Q^g (eq. 4-6, the same step size,
 temperatures, held actions and easy-mission curriculum, in ``shoot``; its
 discount below), with no hand-written controller anywhere in its learning. Each seed's greedy
@@ -27,7 +28,7 @@ policy over the teacher's states can keep of the controller.
 
 Writes ``<out>/results.json``: per seed the learning curve (greedy shoot rate
 from random starts every ``--curve-every`` steps) and the two tests, and the
-pooled shoot rates with Wilson 95 % intervals, and the state check; ``<work>/teacher_seed<k>.npy``
+pooled shoot rates with Wilson 95 % intervals, and the state check; ``<work>/teacher_seed<k>.npz``
 keeps each table (``q``, and ``visits``: its updates per pair).
 """
 
@@ -54,6 +55,7 @@ from mjsoccer.training.factories import make_learner
 
 SALT = 9301  # The teacher's own training streams, apart from every run job's.
 CHECK_SEED_OFFSET = 4409  # The state check's controller trials, apart from the tests'.
+CURVE_SEED_OFFSET = 7919  # The curve's held-out placements, apart from the tests'.
 _arg = cli.arg
 
 
@@ -137,7 +139,7 @@ def learn_teacher(args: TeacherArgs, seed: int) -> tuple[np.ndarray, np.ndarray,
     target = (runner.total_steps // args.curve_every + 1) * args.curve_every
     done = runner.run(until_steps=min(target, args.steps), budget=args.steps)
     result = _greedy(targs, learner.q, "shoot", args.curve_trials,
-                     targs.eval_seed + 7919, None)
+                     targs.eval_seed + CURVE_SEED_OFFSET, None)
     curve.append(dict(step=runner.total_steps, greedy_shoot_rate=result.shoot_rate,
                       mission_m=curriculum.distance))
   env.close()
@@ -175,9 +177,8 @@ def state_check(args: TeacherArgs) -> dict:
 
 
 def _summary(result: greedy.GreedyResult) -> dict:
-  goals = sum(o.success for o in result.outcomes)
   steps = sum(o.steps for o in result.outcomes)
-  return dict(trials=len(result.outcomes), goals=int(goals), shoot_rate=result.shoot_rate,
+  return dict(trials=len(result.outcomes), goals=int(result.goals), shoot_rate=result.shoot_rate,
               steps_to_shoot=result.steps_to_shoot,
               contact_steps_per_step=sum(o.collisions for o in result.outcomes) / steps)
 

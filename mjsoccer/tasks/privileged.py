@@ -4,8 +4,9 @@ The camera-only robot, in simulation as on the real robot, sees only its
 quantised states. A teacher (`mjsoccer.studies.privileged_teacher`) may read
 more while it learns in simulation: where the ball, the goal and the enemy
 really are. Only the simulated world has them; `tests/test_layers.py` holds
-that no perception, learner, recording, real-robot or deep-RL path imports
-this module, so none can feed them to a student.
+that no perception, learner, recording, real-robot, replay, hil or baseline
+module imports this one, so no robot or camera-only policy can be fed them
+(the adapters offer them as a teacher's observation).
 
 * `privileged_observations`: (N, 9) floats per simulation, `FIELDS`: the
   ball's and the goal centre's (x, y) in the robot's frame (x ahead, y to
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.vector import VectorStep
 
@@ -84,7 +86,7 @@ def teacher_parts(poses: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray,
   robot, ball = poses[names.ROBOT], poses[names.BALL][:, :2]
   to_ball = ball - robot[:, :2]
   to_goal = np.asarray(GOAL_CENTRE) - ball
-  bearing = _wrap(np.arctan2(to_ball[:, 1], to_ball[:, 0]) - robot[:, 2])
+  bearing = enemy_lib.bearings(robot, ball)
   alignment = _wrap(np.arctan2(to_goal[:, 1], to_goal[:, 0])
                     - np.arctan2(to_ball[:, 1], to_ball[:, 0]))
   return np.degrees(bearing), np.hypot(to_ball[:, 0], to_ball[:, 1]), np.degrees(alignment)
