@@ -9,6 +9,7 @@ from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory
 from mjsoccer.perception import pipeline
+from mjsoccer.tasks.privileged import SHAPINGS
 
 OBSERVATIONS = ("state", "onehot", "features", "pixels", "privileged")
 """``state``: the design's quantised state as `Discrete`; ``onehot``: the same
@@ -44,6 +45,11 @@ class AdapterConfig:
   image_width: int = _arg(pipeline.DEFAULT_IMAGE_WIDTH, "camera image width (pixels)")
   image_height: int = _arg(pipeline.DEFAULT_IMAGE_HEIGHT, "camera image height (pixels)")
   nthread: int = _arg(1, "physics threads")
+  shaping: str = _arg("none", "a shaping reward on the true poses, simulation only: "
+                              f"{', '.join(SHAPINGS)} (mjsoccer.tasks.privileged.SHAPINGS)")
+  with_privileged: bool = _arg(False, "append the true poses (mjsoccer.tasks.privileged.FIELDS) "
+                                     "to each observation, for an asymmetric critic "
+                                     "(mjsoccer.deeprl.asymmetric); simulation only")
   view: str | None = _arg(None, "the task whose view the agent gets (its state space; shoot's "
                                 "features show no enemy); none: the task's own. A shoot agent "
                                 "is tested in shoot_avoid with view shoot, as only_qg is")
@@ -60,6 +66,17 @@ class AdapterConfig:
     if self.observation == PRIVILEGED and (self.hold or self.viewed_task == "avoid"):
       raise ValueError("observation 'privileged' reads the ball and acts every control step: "
                        "it takes a task with a ball and hold false")
+    check_choice("shaping", self.shaping, SHAPINGS)
+    if self.with_privileged and self.observation not in ("onehot", "features"):
+      raise ValueError(f"with_privileged appends the true poses to a vector; observation "
+                       f"{self.observation!r} is not one: take onehot or features")
+    if self.with_privileged and self.viewed_task == "avoid":
+      raise ValueError("with_privileged reads the ball, which task 'avoid' has not")
+    if self.shaping != "none" and self.observation == "pixels":
+      raise ValueError(f"shaping {self.shaping!r} reads the batched simulator's true poses; "
+                       "observation 'pixels' renders dm_control's: take shaping 'none'")
+    if self.shaping != "none" and self.viewed_task == "avoid":
+      raise ValueError(f"shaping {self.shaping!r} reads the ball, which task 'avoid' has not")
     if design.size > 1 and self.observation not in ("state", "onehot"):
       raise ValueError(f"design {self.design!r} shapes the quantised states only; "
                        f"observation {self.observation!r} takes design 'paper'")

@@ -9,8 +9,12 @@ one for ``observation="pixels"``) with the paper's nine actions, one per
 control step or, with ``hold``, each held until the quantised state changes
 (or the cap) as the tabular methods hold them. Rewards are the paper's
 (section 5: 3 for a goal, -1 for each step in contact with the enemy in
-shoot_avoid). An episode is one trial: it terminates with a goal and is
-truncated at ``time_limit_steps``, or where its physics faulted (MuJoCo
+shoot_avoid), plus, with ``shaping``, the change of a potential on the true
+poses over each step (`mjsoccer.tasks.privileged.potentials`: simulation
+only). With ``with_privileged`` the true poses follow each observation, for
+an asymmetric critic (`actor_inputs` columns are the agent's own). An
+episode is one trial: it terminates with a goal and is truncated at
+``time_limit_steps``, or where its physics faulted (MuJoCo
 warned: ``infos["fault"]``; the simulation is placed anew for its next trial).
 
 Autoreset is Gymnasium's same-step mode (``metadata["autoreset_mode"]``): an
@@ -77,6 +81,23 @@ def make_inner_env(config: AdapterConfig, seed):
 
 
 def single_observation_space(config: AdapterConfig) -> spaces.Space:
+  """One simulation's observation space, with the true poses appended where
+  ``config.with_privileged`` (`privileged_columns` of it)."""
+  space = _own_observation_space(config)
+  if not config.with_privileged:
+    return space
+  low = np.concatenate([space.low, np.full(len(privileged.FIELDS), -4.0, np.float32)])
+  high = np.concatenate([space.high, np.full(len(privileged.FIELDS), 4.0, np.float32)])
+  return spaces.Box(low, high, dtype=np.float32)
+
+
+def actor_inputs(config: AdapterConfig) -> int:
+  """The columns of an observation that are the agent's own (not the
+  appended true poses)."""
+  return int(np.prod(_own_observation_space(config).shape))
+
+
+def _own_observation_space(config: AdapterConfig) -> spaces.Space:
   n_states = memory.space_size(config.space)
   if config.observation == "state":
     return spaces.Discrete(n_states)
@@ -89,6 +110,8 @@ def single_observation_space(config: AdapterConfig) -> spaces.Space:
   return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
 
 
+PRIVILEGED_FIELDS = len(privileged.FIELDS)
+"""The true poses' columns, appended by ``with_privileged``."""
 FINAL_INFO = ("goal", "trial_steps", "collisions", "fault")
 """What ``infos["final_info"]`` holds of an ended trial."""
 _ENEMY_COLUMNS = [i for i, name in enumerate(feature_lib.VECTOR_FIELDS) if name.startswith("enemy_")]
@@ -201,11 +224,20 @@ class SoccerVectorEnv(VectorEnv):
     goal = np.zeros(n, bool)
     collision = np.zeros(n, bool)
     fault = np.zeros(n, bool)
+    shaping = self.config.shaping != "none"
+    if shaping:
+      potential = privileged.potentials(self._env.physics.poses(), self.config.shaping)
     while holds.active.any():
       running = holds.active.copy()
       result = self._env.step(holds.action, running)
       hit_goal, hit = result.goal & running, result.collision & running
-      holds.tick(self._weights[0] * hit_goal + self._weights[1] * hit)
+      reward = self._weights[0] * hit_goal + self._weights[1] * hit
+      if shaping:  # The potential's change over the step (none over a faulted one).
+        after = privileged.potentials(self._env.physics.poses(), self.config.shaping)
+        ok = running if result.fault is None else running & ~result.fault
+        reward = reward + np.where(ok, after - potential, 0.0)
+        potential = after
+      holds.tick(reward)
       goal |= hit_goal
       collision |= hit
       if result.fault is not None:
@@ -223,6 +255,16 @@ class SoccerVectorEnv(VectorEnv):
 def observe(config: AdapterConfig, env) -> np.ndarray:
   """The observations of every simulation of ``env`` (`make_inner_env`'s) as
   ``config`` makes them: the batch of `single_observation_space`."""
+  own = _own_observations(config, env)
+  if not config.with_privileged:
+    return own
+  truth = privileged.privileged_observations(env.physics.poses())  # For a critic, simulated.
+  if config.viewed_task == "shoot":
+    truth[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0
+  return np.concatenate([own, truth], axis=1)
+
+
+def _own_observations(config: AdapterConfig, env) -> np.ndarray:
   kind = config.observation
   if kind == PRIVILEGED:
     vectors = privileged.privileged_observations(env.physics.poses())  # A teacher's, simulated.

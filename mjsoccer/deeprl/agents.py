@@ -65,7 +65,12 @@ def rollout_steps(args: DeepArgs) -> int:
 def policy(args: DeepArgs):
   """The policy ``make_model`` builds: the library's, by name, except that
   RecurrentPPO's runs each sequence through its LSTM in one call
-  (`mjsoccer.deeprl.lstm_policy`: the same arithmetic, faster)."""
+  (`mjsoccer.deeprl.lstm_policy`: the same arithmetic, faster), and that a
+  privileged critic's is asymmetric (`mjsoccer.deeprl.asymmetric`)."""
+  if args.critic == "privileged":
+    from mjsoccer.deeprl import asymmetric
+    return (asymmetric.AsymmetricMlpLstmPolicy if args.algo == "recurrent_ppo"
+            else asymmetric.AsymmetricMlpPolicy)
   if args.algo == "recurrent_ppo":
     from mjsoccer.deeprl import lstm_policy
     return getattr(lstm_policy, policy_name(args))
@@ -83,10 +88,28 @@ def _with_lookups(model):
   return model
 
 
+def hyperparameters(args: DeepArgs) -> dict[str, Any]:
+  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` if it sets
+  one, and a privileged critic's ``actor_inputs``."""
+  found = dict(HYPERPARAMETERS[args.algo])
+  if args.gamma is not None:
+    found["gamma"] = args.gamma
+  if args.critic == "privileged":
+    found["policy_kwargs"] = dict(found.get("policy_kwargs", {}), actor_inputs=actor_inputs(args))
+  return found
+
+
+def actor_inputs(args: DeepArgs) -> int:
+  """The columns of a privileged critic's observation that its actor reads."""
+  from mjsoccer.adapters.config import AdapterConfig
+  from mjsoccer.adapters.gym_vector import actor_inputs as columns
+  return columns(AdapterConfig(task=args.task, observation=args.observation, design=args.design))
+
+
 def make_model(args: DeepArgs, env, seed: int):
   """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv)."""
   return _with_lookups(algorithm_class(args.algo)(
-      policy(args), env, seed=seed, device="cpu", verbose=0, **HYPERPARAMETERS[args.algo]))
+      policy(args), env, seed=seed, device="cpu", verbose=0, **hyperparameters(args)))
 
 
 def load_model(args: DeepArgs, path, env):

@@ -6,6 +6,7 @@ import dataclasses
 
 from mjsoccer import cli
 from mjsoccer.adapters.config import OBSERVATIONS
+from mjsoccer.adapters.config import SHAPINGS
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import holding
 from mjsoccer.perception import memory
@@ -13,6 +14,10 @@ from mjsoccer.training.config import SEEDS_FORMAT
 from mjsoccer.training.config import TrainArgs
 
 ALGOS = ("ppo", "recurrent_ppo", "dqn")
+CRITICS = ("own", "privileged")
+"""``own``: the critic reads the agent's observation; ``privileged``: an
+asymmetric actor-critic (`mjsoccer.deeprl.asymmetric`), the critic also reads
+the true poses in training, the actor (what is tested) never."""
 TRAIN_TASKS = ("shoot", "shoot_avoid")
 _arg = cli.arg
 _TABULAR = TrainArgs()
@@ -54,6 +59,14 @@ class DeepArgs:
                                                     "missions at this ball-to-goal distance "
                                                     "(m); none: random starts")
   max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
+  shaping: str = _arg("none", "the training reward's shaping on the true poses, simulation "
+                              f"only (the tests count goals): {', '.join(SHAPINGS)} "
+                              "(mjsoccer.tasks.privileged.SHAPINGS)")
+  critic: str = _arg("own", "own (the critic reads the actor's observation) or privileged "
+                            "(an asymmetric actor-critic: in training the critic also reads "
+                            "the true poses; the actor, as tested, never does)")
+  gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
+                                   "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
   num_envs: int = _arg(64, "simulations stepped together while training")
   checkpoint_steps: int = _arg(50_000, "control steps between checkpoints (a rerun resumes "
                                        "from the last)")
@@ -68,11 +81,20 @@ class DeepArgs:
     check_choice("task", self.task, TRAIN_TASKS)
     check_choice("observation", self.observation, OBSERVATIONS)
     memory.get_design(self.design)
+    check_choice("shaping", self.shaping, SHAPINGS)
+    check_choice("critic", self.critic, CRITICS)
+    if self.critic == "privileged" and (self.algo == "dqn"
+                                        or self.observation not in ("onehot", "features")):
+      raise ValueError(f"critic 'privileged' is an actor-critic's on a vector: it takes algo "
+                       f"ppo or recurrent_ppo and observation onehot or features, not "
+                       f"{self.algo} on {self.observation}")
     if self.curriculum and self.train_mission_distance is not None:
       raise ValueError(f"train_mission_distance={self.train_mission_distance} fixes the "
                        "training starts, which the curriculum moves: add --curriculum false")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
+      raise ValueError(f"gamma={self.gamma} must be in (0, 1]")
     if self.greedy_trials < 0:
       raise ValueError(f"greedy_trials={self.greedy_trials} must be >= 0 (0: no greedy curve)")
     for name in ("steps", "test_trials", "time_limit_steps", "train_time_limit_steps",
@@ -84,7 +106,9 @@ class DeepArgs:
   @property
   def row(self) -> str:
     """The agent's row in results.json: ``<algo>_<observation>[_hold][@design]``."""
-    name = f"{self.algo}_{self.observation}" + ("_hold" if self.hold else "")
+    name = (f"{self.algo}_{self.observation}" + ("_hold" if self.hold else "")
+            + ("" if self.shaping == "none" else f"_shaped-{self.shaping}")
+            + ("_privileged-critic" if self.critic == "privileged" else ""))
     return name if self.design == memory.PAPER else f"{name}@{self.design}"
 
   def default_out(self) -> str:

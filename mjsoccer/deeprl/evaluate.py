@@ -6,7 +6,8 @@ easy missions ("easy"), on the batched simulator, each trial up to
 ``time_limit_steps``. An agent trained in shoot sees shoot's view (its
 state space, and features without the enemy), as only_qg does. Actions are
 the policy's most probable (``deterministic=True``); a recurrent policy's
-memory starts empty at each trial.
+memory starts empty at each trial. An asymmetric actor-critic's actor acts on
+its own observation alone, NaN where the critic's true poses were.
 """
 
 from __future__ import annotations
@@ -16,9 +17,11 @@ import dataclasses
 import numpy as np
 
 from mjsoccer.adapters.config import AdapterConfig
+from mjsoccer.adapters.gym_vector import PRIVILEGED_FIELDS
 from mjsoccer.adapters.gym_vector import make_inner_env
 from mjsoccer.adapters.gym_vector import observe
 from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import asymmetric
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.rollout import greedy
 from mjsoccer.training import evaluation
@@ -75,6 +78,8 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
 
   def decide(all_states, decision, ids):
     observations = observe(config, env)[ids]
+    if args.critic == "privileged":  # The robot has no true poses: NaN where they were.
+      observations = asymmetric.student_observations(observations, PRIVILEGED_FIELDS)
     if not recurrent:
       actions, _ = model.predict(observations, deterministic=True)
       return np.asarray(actions, np.int64).reshape(-1)

@@ -78,7 +78,8 @@ def make_train_env(args: DeepArgs, curriculum: MissionCurriculum | None = None):
       args.task, args.num_envs, starts=curriculum, observation=args.observation,
       design=args.design, hold=args.hold, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps,
-      mission_distance=args.train_mission_distance))
+      mission_distance=args.train_mission_distance, shaping=args.shaping,
+      with_privileged=args.critic == "privileged"))
 
 
 def _chunk_steps(args: DeepArgs) -> int:

@@ -58,7 +58,7 @@ def write(args: DeepArgs, out, wall: dict) -> pathlib.Path:
                                                     / "progress.json")["curve"])
               for seed in args.seeds}
   extra = dict(
-      kind="deeprl", algo=args.algo, hyperparameters=agents.HYPERPARAMETERS[args.algo],
+      kind="deeprl", algo=args.algo, hyperparameters=agents.hyperparameters(args),
       policy=agents.policy_name(args), training=training, wall_time=wall,
       training_cost={args.row: {seed: dict(steps=entry["control_steps"], wall_s=entry["wall_s"])
                                 for seed, entry in training.items()}},

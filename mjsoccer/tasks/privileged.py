@@ -16,6 +16,8 @@ module imports this one, so no robot or camera-only policy can be fed them
   `N_STATES_P` (1936) of them: the ball's bearing and distance from the
   robot, how far the robot's line to the ball is off the ball's line to the
   goal, whether the ball is near a wall, and whether it is far from the goal.
+* `potentials`: a shaping potential on the true poses (Ng et al. 1999), for
+  a learner in simulation that the goal's reward alone leaves unguided.
 * `PrivilegedVectorEnv`: a batched env whose states also hold "p", the
   teacher's state, beside the camera's "g", "r" and "c"; the trial loop then
   holds a teacher's action until "p" changes.
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mjsoccer.checks import check_choice
 from mjsoccer.tasks import enemy as enemy_lib
 from mjsoccer.tasks import model as names
 from mjsoccer.tasks.vector import VectorStep
@@ -105,6 +108,34 @@ def teacher_states(poses: dict[str, np.ndarray]) -> np.ndarray:
   far = np.hypot(ball[:, 0] - GOAL_CENTRE[0], ball[:, 1] - GOAL_CENTRE[1]) > GOAL_FAR_M
   return ((((b * N_DISTANCES + d) * N_ALIGNMENTS + a) * N_FLAGS)
           + 2 * near_wall + far).astype(np.int64)
+
+
+SHAPINGS = ("none", "ball", "ball_and_robot", "behind_ball")
+"""Shaping potentials (`potentials`): none; ``ball``: minus the ball's
+distance from the goal's centre (metres); ``ball_and_robot``: that, less
+half the robot's distance from the ball; ``behind_ball``: that, plus half
+the cosine of the alignment (`teacher_parts`: 1 with the robot behind the
+ball on its line to the goal, -1 in front of it)."""
+ROBOT_TO_BALL_WEIGHT = 0.5
+ALIGNMENT_WEIGHT = 0.5
+
+
+def potentials(poses: dict[str, np.ndarray], shaping: str) -> np.ndarray:
+  """(N,) float64 potential of every simulation's true ``poses`` under
+  ``shaping`` (`SHAPINGS`). A learner rewarded the potential's change over
+  each step, beside the goal's reward, gets over a trial the change from its
+  start to its end: where the trial ends counts, how it got there does not,
+  and no controller's choices enter it."""
+  check_choice("shaping", shaping, SHAPINGS)
+  robot, ball = poses[names.ROBOT], poses[names.BALL][:, :2]
+  if shaping == "none":
+    return np.zeros(robot.shape[0])
+  value = -np.hypot(ball[:, 0] - GOAL_CENTRE[0], ball[:, 1] - GOAL_CENTRE[1])
+  if shaping in ("ball_and_robot", "behind_ball"):
+    value -= ROBOT_TO_BALL_WEIGHT * np.hypot(*(ball - robot[:, :2]).T)
+  if shaping == "behind_ball":
+    value += ALIGNMENT_WEIGHT * np.cos(np.radians(teacher_parts(poses)[2]))
+  return value
 
 
 class PrivilegedVectorEnv:

@@ -1,0 +1,164 @@
+"""Training with privileged information in simulation: shaping on the true poses,
+and asymmetric actor-critics whose critic reads them while the actor does not."""
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+import torch  # noqa: E402
+
+from mjsoccer.adapters.gym_vector import SoccerVectorEnv  # noqa: E402
+from mjsoccer.adapters.gym_vector import actor_inputs  # noqa: E402
+from mjsoccer.deeprl import agents  # noqa: E402
+from mjsoccer.deeprl import asymmetric  # noqa: E402
+from mjsoccer.deeprl.config import DeepArgs  # noqa: E402
+from mjsoccer.perception import features as feature_lib  # noqa: E402
+from mjsoccer.tasks import privileged  # noqa: E402
+
+N_TRUE = len(privileged.FIELDS)
+
+
+def _poses(robot, ball):
+  return {"robot": np.array([robot], float), "ball": np.array([ball], float)}
+
+
+def test_the_shaping_potentials_read_the_ball_the_robot_and_the_alignment():
+  # The ball 0.5 m below the goal's centre, the robot 0.3 m behind it on its line.
+  behind = _poses((0.0, 0.2, math.pi / 2), (0.0, 0.5, 0.0))
+  assert privileged.potentials(behind, "none")[0] == 0.0
+  assert privileged.potentials(behind, "ball")[0] == pytest.approx(-0.5)
+  assert privileged.potentials(behind, "ball_and_robot")[0] == pytest.approx(-0.5 - 0.5 * 0.3)
+  assert privileged.potentials(behind, "behind_ball")[0] == pytest.approx(-0.65 + 0.5)
+  in_front = _poses((0.0, 0.8, -math.pi / 2), (0.0, 0.5, 0.0))
+  assert privileged.potentials(in_front, "behind_ball")[0] == pytest.approx(-0.65 - 0.5)
+  with pytest.raises(ValueError, match="unknown shaping 'nope'"):
+    privileged.potentials(behind, "nope")
+
+
+def test_a_shaped_trial_earns_its_potentials_change_beside_the_goals_reward():
+  """The shaping adds, over a trial, the potential at its end less the one
+  at its start: no path to an end state earns more than another."""
+  plain = SoccerVectorEnv("shoot", 4, observation="features", time_limit_steps=40)
+  shaped = SoccerVectorEnv("shoot", 4, observation="features", time_limit_steps=40,
+                           shaping="behind_ball")
+  plain.reset(seed=3)
+  shaped.reset(seed=3)
+  start = privileged.potentials(shaped._env.physics.poses(), "behind_ball")
+  rng = np.random.default_rng(0)
+  gains, ends = np.zeros(4), np.full(4, np.nan)
+  done = np.zeros(4, bool)
+  for _ in range(40):
+    actions = rng.integers(0, 9, 4)
+    _, base, *_ = plain.step(actions)
+    before = privileged.potentials(shaped._env.physics.poses(), "behind_ball")
+    _, reward, terminated, truncated, _ = shaped.step(actions)
+    gains += np.where(done, 0.0, reward - base)
+    ended = (terminated | truncated) & ~done
+    # An ended trial's last step ran in the simulation that now holds the next one.
+    ends[ended] = (before + (reward - base))[ended]
+    done |= ended
+  assert done.all()
+  np.testing.assert_allclose(gains, ends - start, atol=1e-9)
+  assert np.abs(gains).max() > 1e-3
+
+
+def test_shaping_and_appended_poses_are_refused_where_they_cannot_be_read():
+  with pytest.raises(ValueError, match="take shaping 'none'"):
+    SoccerVectorEnv("shoot", 2, observation="pixels", shaping="ball")
+  with pytest.raises(ValueError, match="take onehot or features"):
+    SoccerVectorEnv("shoot", 2, observation="state", with_privileged=True)
+  with pytest.raises(ValueError, match="algo ppo or recurrent_ppo"):
+    DeepArgs(algo="dqn", observation="features", critic="privileged")
+
+
+def test_the_appended_poses_follow_the_actors_own_observation():
+  env = SoccerVectorEnv("shoot_avoid", 3, observation="features", with_privileged=True,
+                        view="shoot")
+  first, _ = env.reset(seed=1)
+  own = len(feature_lib.VECTOR_FIELDS)
+  assert actor_inputs(env.config) == own and first.shape == (3, own + N_TRUE)
+  assert env.observation_space.contains(first)
+  truth = privileged.privileged_observations(env._env.physics.poses())
+  enemy = [i for i, f in enumerate(privileged.FIELDS) if f.startswith("enemy_")]
+  truth[:, enemy] = 0.0  # Shoot's view: no enemy, in the critic's columns too.
+  np.testing.assert_allclose(first[:, own:], truth)
+
+
+def _model(algo: str, observation: str = "features"):
+  args = DeepArgs(algo=algo, observation=observation, critic="privileged", num_envs=4)
+  from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
+  venv = SoccerSB3VecEnv("shoot", 4, observation=observation, with_privileged=True)
+  return args, agents.make_model(args, venv, seed=0), venv
+
+
+def _observation_gradients(policy, obs: torch.Tensor, recurrent: bool):
+  obs = obs.clone().requires_grad_(True)
+  if recurrent:
+    states = torch.zeros(policy.lstm_hidden_state_shape[0], obs.shape[0],
+                         policy.lstm_hidden_state_shape[2])
+    starts = torch.ones(obs.shape[0])
+    distribution, _ = policy.get_distribution(obs, (states, states), starts)
+    value = policy.predict_values(obs, (states, states), starts)
+  else:
+    distribution = policy.get_distribution(obs)
+    value = policy.predict_values(obs)
+  actor, = torch.autograd.grad(distribution.distribution.logits.sum(), obs, retain_graph=True)
+  critic, = torch.autograd.grad(value.sum(), obs)
+  return actor, critic
+
+
+@pytest.mark.parametrize("algo", ["ppo", "recurrent_ppo"])
+def test_the_critic_reads_the_true_poses_and_the_actor_does_not(algo):
+  args, model, venv = _model(algo)
+  own = len(feature_lib.VECTOR_FIELDS)
+  policy = model.policy
+  if algo == "ppo":
+    assert policy.mlp_extractor.policy_net[0].in_features == own
+    assert policy.mlp_extractor.value_net[0].in_features == own + N_TRUE
+  else:
+    assert policy.lstm_actor.input_size == own
+    assert policy.lstm_critic.input_size == own + N_TRUE
+  obs = torch.as_tensor(venv.reset())
+  actor, critic = _observation_gradients(policy, obs, recurrent=algo == "recurrent_ppo")
+  assert torch.all(actor[:, own:] == 0) and torch.any(actor[:, :own] != 0)
+  assert torch.any(critic[:, own:] != 0)
+  venv.close()
+
+
+@pytest.mark.parametrize("algo", ["ppo", "recurrent_ppo"])
+def test_a_student_acts_the_same_without_the_true_poses(algo, tmp_path):
+  """At test time the robot has no true poses (NaN where they were): the
+  actor's actions are those it takes beside them, and they survive a save."""
+  args, model, venv = _model(algo)
+  obs = venv.reset()
+  own = len(feature_lib.VECTOR_FIELDS)
+  blind = asymmetric.student_observations(obs[:, :own], N_TRUE)
+  assert np.isnan(blind[:, own:]).all()
+  seen, _ = model.predict(obs, deterministic=True)
+  acted, _ = model.predict(blind, deterministic=True)
+  np.testing.assert_array_equal(seen, acted)
+  model.save(tmp_path / "student.zip")
+  loaded = agents.load_model(args, tmp_path / "student.zip", env=None)
+  np.testing.assert_array_equal(loaded.predict(blind, deterministic=True)[0], acted)
+  assert loaded.policy.actor_inputs == own
+  venv.close()
+
+
+def test_a_tabular_actor_is_a_table_of_preferences_per_state():
+  """On one-hot states with no hidden layer for the actor, its logits for a
+  state are one row of a table (and the bias)."""
+  from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
+  venv = SoccerSB3VecEnv("shoot", 2, observation="onehot", with_privileged=True)
+  from stable_baselines3 import PPO
+  n_states = actor_inputs(venv.env.config)
+  model = PPO(asymmetric.AsymmetricMlpPolicy, venv, seed=0, device="cpu", n_steps=8,
+              batch_size=16, policy_kwargs=dict(actor_inputs=n_states, net_arch=dict(pi=[], vf=[16])))
+  obs = torch.as_tensor(venv.reset())
+  logits = model.policy.get_distribution(obs).distribution.logits
+  state = obs[:, :n_states].argmax(dim=1)
+  table = model.policy.action_net.weight.T + model.policy.action_net.bias
+  torch.testing.assert_close(logits, torch.log_softmax(table[state], dim=1))
+  venv.close()
