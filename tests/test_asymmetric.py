@@ -38,31 +38,33 @@ def test_the_shaping_potentials_read_the_ball_the_robot_and_the_alignment():
     privileged.potentials(behind, "nope")
 
 
-def test_a_shaped_trial_earns_its_potentials_change_beside_the_goals_reward():
-  """The shaping adds, over a trial, the potential at its end less the one
-  at its start: no path to an end state earns more than another."""
-  plain = SoccerVectorEnv("shoot", 4, observation="features", time_limit_steps=40)
-  shaped = SoccerVectorEnv("shoot", 4, observation="features", time_limit_steps=40,
-                           shaping="behind_ball")
+def test_a_shaped_decision_earns_gamma_times_the_next_potential_less_this_one():
+  """Ng et al.'s shaping: each decision earns ``gamma * phi(after) - phi(before)``
+  beside the goal's reward, ``-phi(before)`` where it scores (the trial's end has
+  potential 0), so that the best policy is the unshaped one's."""
+  gamma = 0.9
+  plain = SoccerVectorEnv("shoot", 6, observation="features", time_limit_steps=60,
+                          mission_distance=0.3)
+  shaped = SoccerVectorEnv("shoot", 6, observation="features", time_limit_steps=60,
+                           mission_distance=0.3, shaping="behind_ball", shaping_gamma=gamma)
   plain.reset(seed=3)
   shaped.reset(seed=3)
-  start = privileged.potentials(shaped._env.physics.poses(), "behind_ball")
   rng = np.random.default_rng(0)
-  gains, ends = np.zeros(4), np.full(4, np.nan)
-  done = np.zeros(4, bool)
-  for _ in range(40):
-    actions = rng.integers(0, 9, 4)
+  goals = 0
+  for _ in range(60):
+    actions = np.where(rng.random(6) < 0.6, 8, rng.integers(0, 9, 6))  # Mostly ahead.
     _, base, *_ = plain.step(actions)
     before = privileged.potentials(shaped._env.physics.poses(), "behind_ball")
-    _, reward, terminated, truncated, _ = shaped.step(actions)
-    gains += np.where(done, 0.0, reward - base)
-    ended = (terminated | truncated) & ~done
-    # An ended trial's last step ran in the simulation that now holds the next one.
-    ends[ended] = (before + (reward - base))[ended]
-    done |= ended
-  assert done.all()
-  np.testing.assert_allclose(gains, ends - start, atol=1e-9)
-  assert np.abs(gains).max() > 1e-3
+    inner = shaped._env
+    _, reward, terminated, truncated, info = shaped.step(actions)
+    after = privileged.potentials(inner.physics.poses(), "behind_ball")
+    # An ended trial's next one is placed after the step: its potential is the new start's.
+    ended = terminated | truncated
+    expected = np.where(terminated, -before, gamma * after - before)
+    np.testing.assert_allclose((reward - base)[~ended], expected[~ended], atol=1e-5)
+    np.testing.assert_allclose((reward - base)[terminated], expected[terminated], atol=1e-5)
+    goals += int(terminated.sum())
+  assert goals > 0
 
 
 def test_shaping_and_appended_poses_are_refused_where_they_cannot_be_read():
@@ -162,3 +164,19 @@ def test_a_tabular_actor_is_a_table_of_preferences_per_state():
   table = model.policy.action_net.weight.T + model.policy.action_net.bias
   torch.testing.assert_close(logits, torch.log_softmax(table[state], dim=1))
   venv.close()
+
+
+def test_a_repeated_action_lasts_its_count_in_training_and_in_the_tests():
+  env = SoccerVectorEnv("shoot", 3, observation="privileged", action_repeat=4)
+  env.reset(seed=1)
+  _, _, terminated, truncated, info = env.step(np.full(3, 8))
+  assert (info["control_steps"][~(terminated | truncated)] == 4).all()
+  with pytest.raises(ValueError, match="take one or the other"):
+    SoccerVectorEnv("shoot", 2, hold=True, action_repeat=2)
+  from mjsoccer.deeprl import evaluate
+  repeats = evaluate.Repeats(2, 3)
+  chosen = iter([np.array([5, 6]), np.array([7, 1]), np.array([2])])
+  seen = [repeats.actions(np.arange(2), lambda ids: next(chosen)).tolist() for _ in range(4)]
+  assert seen == [[5, 6], [5, 6], [5, 6], [7, 1]]
+  repeats.restart(1)  # A new trial in simulation 1 chooses at once.
+  assert repeats.actions(np.arange(2), lambda ids: next(chosen)).tolist() == [7, 2]

@@ -28,6 +28,8 @@ def test_observations_are_in_the_robots_frame():
   assert (obs["enemy_x"], obs["enemy_y"]) == pytest.approx((0.0, -0.5), abs=1e-6)
   assert (obs["enemy_heading_cos"], obs["enemy_heading_sin"]) == pytest.approx((-1.0, 0.0), abs=1e-6)
   assert obs["enemy_present"] == 1.0
+  assert (obs["robot_x"], obs["robot_y"]) == (0.0, 0.0)
+  assert (obs["robot_heading_cos"], obs["robot_heading_sin"]) == pytest.approx((0.0, 1.0), abs=1e-6)
   no_enemy = privileged.privileged_observations(_poses((0, 0, 0), (0.1, 0, 0)))[0]
   assert no_enemy[privileged.FIELDS.index("enemy_present")] == 0.0
 

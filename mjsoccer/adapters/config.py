@@ -37,6 +37,8 @@ class AdapterConfig:
   hold: bool = _arg(False, "hold each action until the quantised state changes (or the cap), "
                            "as the tabular methods do; else one action per control step")
   max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
+  action_repeat: int = _arg(1, "without hold: each action lasts this many control steps (or "
+                               "to the trial's end)")
   time_limit_steps: int = _arg(400, "control steps per episode (the tabular training trials')")
   mission_distance: float | None = _arg(None, "easy missions: the ball within this distance "
                                               "(m) of the goal; none: random starts")
@@ -47,6 +49,8 @@ class AdapterConfig:
   nthread: int = _arg(1, "physics threads")
   shaping: str = _arg("none", "a shaping reward on the true poses, simulation only: "
                               f"{', '.join(SHAPINGS)} (mjsoccer.tasks.privileged.SHAPINGS)")
+  shaping_gamma: float = _arg(1.0, "the shaping's discount per decision (mjsoccer.adapters."
+                                   "gym_vector.shaping_rewards)")
   with_privileged: bool = _arg(False, "append the true poses (mjsoccer.tasks.privileged.FIELDS) "
                                      "to each observation, for an asymmetric critic "
                                      "(mjsoccer.deeprl.asymmetric); simulation only")
@@ -67,6 +71,8 @@ class AdapterConfig:
       raise ValueError("observation 'privileged' reads the ball and acts every control step: "
                        "it takes a task with a ball and hold false")
     check_choice("shaping", self.shaping, SHAPINGS)
+    if not 0.0 < self.shaping_gamma <= 1.0:
+      raise ValueError(f"shaping_gamma={self.shaping_gamma} must be in (0, 1]")
     if self.with_privileged and self.observation not in ("onehot", "features"):
       raise ValueError(f"with_privileged appends the true poses to a vector; observation "
                        f"{self.observation!r} is not one: take onehot or features")
@@ -80,7 +86,10 @@ class AdapterConfig:
     if design.size > 1 and self.observation not in ("state", "onehot"):
       raise ValueError(f"design {self.design!r} shapes the quantised states only; "
                        f"observation {self.observation!r} takes design 'paper'")
-    for name in ("num_envs", "max_hold_steps", "time_limit_steps", "image_width",
+    if self.hold and self.action_repeat != 1:
+      raise ValueError(f"action_repeat={self.action_repeat} with hold: a held action lasts "
+                       "until the state changes; take one or the other")
+    for name in ("num_envs", "max_hold_steps", "action_repeat", "time_limit_steps", "image_width",
                  "image_height", "nthread"):
       if getattr(self, name) < 1:
         raise ValueError(f"{name}={getattr(self, name)} must be a positive integer")

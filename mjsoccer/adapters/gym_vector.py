@@ -9,10 +9,12 @@ one for ``observation="pixels"``) with the paper's nine actions, one per
 control step or, with ``hold``, each held until the quantised state changes
 (or the cap) as the tabular methods hold them. Rewards are the paper's
 (section 5: 3 for a goal, -1 for each step in contact with the enemy in
-shoot_avoid), plus, with ``shaping``, the change of a potential on the true
-poses over each step (`mjsoccer.tasks.privileged.potentials`: simulation
-only). With ``with_privileged`` the true poses follow each observation, for
-an asymmetric critic (`actor_inputs` columns are the agent's own). An
+shoot_avoid), plus, with ``shaping``, a potential-based shaping of each
+decision on the true poses (`shaping_rewards` of
+`mjsoccer.tasks.privileged.potentials`: simulation only). Without ``hold``,
+``action_repeat`` makes each action last that many control steps. With
+``with_privileged`` the true poses follow each observation, for an
+asymmetric critic (`actor_inputs` columns are the agent's own). An
 episode is one trial: it terminates with a goal and is truncated at
 ``time_limit_steps``, or where its physics faulted (MuJoCo
 warned: ``infos["fault"]``; the simulation is placed anew for its next trial).
@@ -218,26 +220,22 @@ class SoccerVectorEnv(VectorEnv):
     n = self.num_envs
     # A held action's reward is the plain sum of its control steps' (the agent's
     # library discounts per decision), whatever the tabular runs' default is.
-    holds = holding.HeldActions(n, self.config.max_hold_steps if self.config.hold else 1,
+    hold = self.config.hold
+    holds = holding.HeldActions(n, self.config.max_hold_steps if hold else self.config.action_repeat,
                                 discounting=holding.DISCOUNTING_DECISION)
-    holds.start(np.ones(n, bool), self._env.observe()[self.config.key], actions)
+    unchanging = np.zeros(n, np.int64)  # A repeated action lasts its count, whatever is seen.
+    holds.start(np.ones(n, bool), self._env.observe()[self.config.key] if hold else unchanging,
+                actions)
     goal = np.zeros(n, bool)
     collision = np.zeros(n, bool)
     fault = np.zeros(n, bool)
-    shaping = self.config.shaping != "none"
-    if shaping:
-      potential = privileged.potentials(self._env.physics.poses(), self.config.shaping)
+    if self.config.shaping != "none":
+      before = privileged.potentials(self._env.physics.poses(), self.config.shaping)
     while holds.active.any():
       running = holds.active.copy()
       result = self._env.step(holds.action, running)
       hit_goal, hit = result.goal & running, result.collision & running
-      reward = self._weights[0] * hit_goal + self._weights[1] * hit
-      if shaping:  # The potential's change over the step (none over a faulted one).
-        after = privileged.potentials(self._env.physics.poses(), self.config.shaping)
-        ok = running if result.fault is None else running & ~result.fault
-        reward = reward + np.where(ok, after - potential, 0.0)
-        potential = after
-      holds.tick(reward)
+      holds.tick(self._weights[0] * hit_goal + self._weights[1] * hit)
       goal |= hit_goal
       collision |= hit
       if result.fault is not None:
@@ -245,11 +243,31 @@ class SoccerVectorEnv(VectorEnv):
       self._collisions += hit
       self._steps += running
       holds.drop(running & (goal | fault | (self._steps >= self.config.time_limit_steps)
-                            | holds.needs_decision(result.states[self.config.key])))
-    return holds.hold_return.astype(np.float32), goal, collision, fault, holds.steps.copy()
+                            | holds.needs_decision(result.states[self.config.key] if hold
+                                                   else unchanging)))
+    rewards = holds.hold_return
+    if self.config.shaping != "none":  # A simulation steps only while its action lasts.
+      after = privileged.potentials(self._env.physics.poses(), self.config.shaping)
+      rewards = rewards + shaping_rewards(before, after, goal, fault, self.config.shaping_gamma)
+    return rewards.astype(np.float32), goal, collision, fault, holds.steps.copy()
 
   def _observations(self) -> np.ndarray:
     return observe(self.config, self._env)
+
+
+def shaping_rewards(before: np.ndarray, after: np.ndarray, terminal: np.ndarray,
+                    fault: np.ndarray, gamma: float) -> np.ndarray:
+  """Potential-based shaping of one decision per simulation (Ng et al.
+  1999): ``gamma * after - before``, the potential after the decision taken
+  as 0 where it ended the trial (``terminal``: a goal), and no shaping over a
+  faulted step. With ``gamma`` the agent's discount per decision it leaves
+  the agent's best policy as it was; the adapter's default, 1, is the
+  potential's plain change, which with potentials below 0 (every one of
+  `mjsoccer.tasks.privileged.SHAPINGS` but near the goal) also costs each
+  decision (1 - the agent's gamma) times the potential's size: a push to end
+  sooner, where the agent's own gamma pays each decision to go on."""
+  shaped = np.where(terminal, 0.0, gamma * after) - before
+  return np.where(fault, 0.0, shaped)
 
 
 def observe(config: AdapterConfig, env) -> np.ndarray:

@@ -59,12 +59,19 @@ class DeepArgs:
                                                     "missions at this ball-to-goal distance "
                                                     "(m); none: random starts")
   max_hold_steps: int = _arg(holding.DEFAULT_MAX_HOLD_STEPS, "the hold cap (control steps)")
+  action_repeat: int = _arg(1, "without --hold: each action lasts this many control steps, in "
+                               "training and in the tests")
   shaping: str = _arg("none", "the training reward's shaping on the true poses, simulation "
                               f"only (the tests count goals): {', '.join(SHAPINGS)} "
                               "(mjsoccer.tasks.privileged.SHAPINGS)")
   critic: str = _arg("own", "own (the critic reads the actor's observation) or privileged "
                             "(an asymmetric actor-critic: in training the critic also reads "
                             "the true poses; the actor, as tested, never does)")
+  teacher: str = _arg("", "a teacher to imitate first (DAgger: mjsoccer.deeprl.dagger): a "
+                          "deep-RL run folder of ppo on privileged, with a finished run of "
+                          "each of these seeds; needs --critic privileged")
+  dagger_steps: int = _arg(0, "control steps of DAgger before the RL, of the --steps budget")
+  dagger_rounds: int = _arg(4, "DAgger's rounds: beta falls from 1 to 0 over them")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
   num_envs: int = _arg(64, "simulations stepped together while training")
@@ -93,12 +100,24 @@ class DeepArgs:
                        "training starts, which the curriculum moves: add --curriculum false")
     if not self.seeds or len(set(self.seeds)) != len(self.seeds) or min(self.seeds) < 0:
       raise ValueError(f"seeds={self.seeds!r} must be distinct non-negative integers")
+    if bool(self.teacher) != (self.dagger_steps > 0):
+      raise ValueError(f"teacher={self.teacher!r} and dagger_steps={self.dagger_steps} go "
+                       "together: a teacher to imitate for that many control steps")
+    if self.teacher and self.critic != "privileged":
+      raise ValueError("a student imitates its teacher on the true poses appended to its "
+                       "observation: add --critic privileged")
+    if not 0 <= self.dagger_steps <= self.steps:
+      raise ValueError(f"dagger_steps={self.dagger_steps} must be in 0..steps={self.steps}")
+    if self.dagger_rounds < 1:
+      raise ValueError(f"dagger_rounds={self.dagger_rounds} must be a positive integer")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
       raise ValueError(f"gamma={self.gamma} must be in (0, 1]")
     if self.greedy_trials < 0:
       raise ValueError(f"greedy_trials={self.greedy_trials} must be >= 0 (0: no greedy curve)")
+    if self.hold and self.action_repeat != 1:
+      raise ValueError(f"action_repeat={self.action_repeat} with --hold: take one or the other")
     for name in ("steps", "test_trials", "time_limit_steps", "train_time_limit_steps",
-                 "max_hold_steps", "num_envs", "checkpoint_steps", "n_bootstrap",
+                 "max_hold_steps", "action_repeat", "num_envs", "checkpoint_steps", "n_bootstrap",
                  "torch_threads"):
       if getattr(self, name) < 1:
         raise ValueError(f"{name}={getattr(self, name)} must be a positive integer")
@@ -107,8 +126,10 @@ class DeepArgs:
   def row(self) -> str:
     """The agent's row in results.json: ``<algo>_<observation>[_hold][@design]``."""
     name = (f"{self.algo}_{self.observation}" + ("_hold" if self.hold else "")
+            + ("" if self.action_repeat == 1 else f"_repeat{self.action_repeat}")
             + ("" if self.shaping == "none" else f"_shaped-{self.shaping}")
-            + ("_privileged-critic" if self.critic == "privileged" else ""))
+            + ("_privileged-critic" if self.critic == "privileged" else "")
+            + ("_dagger" if self.teacher else ""))
     return name if self.design == memory.PAPER else f"{name}@{self.design}"
 
   def default_out(self) -> str:

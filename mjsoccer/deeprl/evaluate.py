@@ -72,11 +72,16 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
     memory_state = (np.zeros((layers, env.num_envs, size), np.float32),
                     np.zeros((layers, env.num_envs, size), np.float32))
   fresh = np.ones(env.num_envs, bool)
+  repeat = Repeats(env.num_envs, args.action_repeat)
 
   def on_start(index, trial):
     fresh[index] = True
+    repeat.restart(index)
 
   def decide(all_states, decision, ids):
+    return repeat.actions(ids, choose)
+
+  def choose(ids):
     observations = observe(config, env)[ids]
     if args.critic == "privileged":  # The robot has no true poses: NaN where they were.
       observations = asymmetric.student_observations(observations, PRIVILEGED_FIELDS)
@@ -95,6 +100,29 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
       env, key=config.key, decide=decide, trials=trials, seed=placement_seed,
       max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
+
+
+class Repeats:
+  """Each simulation's action repeated for ``count`` control steps from its
+  trial's first, as the adapter's ``action_repeat`` does in training."""
+
+  def __init__(self, num_envs: int, count: int):
+    self.count = count
+    self.action = np.zeros(num_envs, np.int64)
+    self.age = np.zeros(num_envs, np.int64)
+
+  def restart(self, index: int) -> None:
+    self.age[index] = 0
+
+  def actions(self, ids: np.ndarray, choose) -> np.ndarray:
+    """The actions of ``ids`` this control step: new ones from ``choose(ids)``
+    where their last has lasted ``count`` steps (or a trial starts)."""
+    ids = np.asarray(ids)
+    due = ids[self.age[ids] % self.count == 0]
+    if due.size:
+      self.action[due] = choose(due)
+    self.age[ids] += 1
+    return self.action[ids].copy()
 
 
 class GreedyCurve:

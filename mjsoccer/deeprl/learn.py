@@ -79,6 +79,7 @@ def make_train_env(args: DeepArgs, curriculum: MissionCurriculum | None = None):
       design=args.design, hold=args.hold, max_hold_steps=args.max_hold_steps,
       time_limit_steps=args.train_time_limit_steps,
       mission_distance=args.train_mission_distance, shaping=args.shaping,
+      action_repeat=args.action_repeat,
       with_privileged=args.critic == "privileged"))
 
 
@@ -154,13 +155,24 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
   chunk_steps = _chunk_steps(args)
   greedy_curve = evaluate.GreedyCurve(args, seed) if args.greedy_trials else None
   chunks_run = 0
+  if args.teacher and "dagger" not in state:  # One piece: an interruption repeats it.
+    state["dagger"] = _imitate(args, model, env, seed)
+    state["control_steps"] = state["dagger"]["control_steps"]
+    state["curve"].append(dict(control_steps=state["control_steps"], episodes=0,
+                               shoot_rate=None, mission_distance=None, phase="dagger"))
+    if greedy_curve is not None:
+      state["curve"][-1] |= greedy_curve.point(model)
+    state["wall_s"] = time.monotonic() - started
+    _save(model, args, folder, state)
+    chunks_run += 1
+  imitated = state.get("dagger", {}).get("control_steps", 0)
   while state["control_steps"] < args.steps:
     if max_chunks is not None and chunks_run >= max_chunks:
       env.close()
       if greedy_curve is not None:
         greedy_curve.close()
       return
-    until = min(args.steps, (state["chunk"] + 1) * chunk_steps)
+    until = min(args.steps, imitated + (state["chunk"] + 1) * chunk_steps)
     budget = _Budget(state["control_steps"], until)
     env.seed(int(np.random.SeedSequence([seed, state["chunk"]]).generate_state(1)[0]))
     model._last_obs = None  # Every chunk restarts its simulations, resumed or not.
@@ -191,6 +203,13 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
   env.close()
   if greedy_curve is not None:
     greedy_curve.close()
+
+
+def _imitate(args: DeepArgs, model, env, seed: int) -> dict:
+  """DAgger from ``args.teacher`` (`mjsoccer.deeprl.dagger`) on ``env``'s simulations."""
+  from mjsoccer.adapters.gym_vector import PRIVILEGED_FIELDS
+  from mjsoccer.deeprl import dagger
+  return dagger.train(args, model, env, seed, agents.actor_inputs(args), PRIVILEGED_FIELDS)
 
 
 def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:

@@ -8,10 +8,12 @@ that no perception, learner, recording, real-robot, replay, hil or baseline
 module imports this one, so no robot or camera-only policy can be fed them
 (the adapters offer them as a teacher's observation).
 
-* `privileged_observations`: (N, 9) floats per simulation, `FIELDS`: the
+* `privileged_observations`: (N, 13) floats per simulation, `FIELDS`: the
   ball's and the goal centre's (x, y) in the robot's frame (x ahead, y to
   the left, metres), the enemy's (x, y) and its heading's (cos, sin) in that
-  frame, and whether there is an enemy.
+  frame, whether there is an enemy, and the robot's own (x, y) and heading's
+  (cos, sin) on the field (without them the goal's centre alone leaves the
+  robot's place on a circle round it, and so the walls, unknown).
 * `teacher_states`: a discretised true state for a tabular teacher,
   `N_STATES_P` (1936) of them: the ball's bearing and distance from the
   robot, how far the robot's line to the ball is off the ball's line to the
@@ -33,7 +35,8 @@ from mjsoccer.tasks import model as names
 from mjsoccer.tasks.vector import VectorStep
 
 FIELDS = ("ball_x", "ball_y", "goal_x", "goal_y", "enemy_x", "enemy_y",
-          "enemy_heading_cos", "enemy_heading_sin", "enemy_present")
+          "enemy_heading_cos", "enemy_heading_sin", "enemy_present",
+          "robot_x", "robot_y", "robot_heading_cos", "robot_heading_sin")
 GOAL_CENTRE = (0.0, names.GOAL_LINE_Y)
 PRIVILEGED_KEY = "p"
 """The teacher's decision key (`mjsoccer.learners.decisions.KEYS`)."""
@@ -78,6 +81,8 @@ def privileged_observations(poses: dict[str, np.ndarray]) -> np.ndarray:
     out[:, 4:6] = in_robot_frame(robot, enemy[:, :2])
     heading = _wrap(enemy[:, 2] - robot[:, 2])
     out[:, 6], out[:, 7], out[:, 8] = np.cos(heading), np.sin(heading), 1.0
+  out[:, 9:11] = robot[:, :2]
+  out[:, 11], out[:, 12] = np.cos(robot[:, 2]), np.sin(robot[:, 2])
   return out
 
 
@@ -122,10 +127,9 @@ ALIGNMENT_WEIGHT = 0.5
 
 def potentials(poses: dict[str, np.ndarray], shaping: str) -> np.ndarray:
   """(N,) float64 potential of every simulation's true ``poses`` under
-  ``shaping`` (`SHAPINGS`). A learner rewarded the potential's change over
-  each step, beside the goal's reward, gets over a trial the change from its
-  start to its end: where the trial ends counts, how it got there does not,
-  and no controller's choices enter it."""
+  ``shaping`` (`SHAPINGS`), for potential-based shaping
+  (`mjsoccer.adapters.gym_vector.shaping_rewards`): a function of the state
+  alone, into which no controller's choices enter."""
   check_choice("shaping", shaping, SHAPINGS)
   robot, ball = poses[names.ROBOT], poses[names.BALL][:, :2]
   if shaping == "none":

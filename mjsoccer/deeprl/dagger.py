@@ -1,0 +1,236 @@
+"""DAgger: a camera-only student imitates a privileged teacher on the states it visits.
+
+Ross et al. 2011; Chen et al. 2019 (*Learning by Cheating*). The teacher
+is a deep-RL run on the true poses (``--observation privileged``); the
+student's observation is its own (the camera's features or one-hot states)
+with the true poses appended (`mjsoccer.adapters.config.AdapterConfig.with_privileged`),
+which only the teacher's labels and the student's critic read
+(`mjsoccer.deeprl.asymmetric`).
+
+Each of ``dagger_rounds`` rounds drives the simulations for its share of
+``dagger_steps`` control steps. At every step each simulation takes the
+teacher's action with probability beta (1 in the first round, falling
+linearly to 0 in the last) and the student's otherwise; either way the
+teacher's action probabilities on the true poses are recorded beside the
+student's own observation. After each round the student is trained on
+everything recorded so far, by cross-entropy to the teacher's probabilities
+(policy distillation: Rusu et al. 2016), a recurrent student on its
+sequences from the memory it had when they were recorded.
+
+What is random (beta's draws, the teacher's and the student's sampling, the
+minibatches) is drawn from generators seeded by ``[seed, round]``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+import torch
+
+from mjsoccer import files
+from mjsoccer.deeprl import agents
+from mjsoccer.deeprl.config import DeepArgs
+
+SEQUENCE_STEPS = 32
+"""A recurrent student learns on sequences of this many steps."""
+EPOCHS = 4
+BATCH_SEQUENCES = 64
+LEARNING_RATE = 1e-3
+
+
+def teacher_model(args: DeepArgs, seed: int):
+  """The teacher of ``args`` for training seed ``seed``: its run's agent of
+  the same seed, checked to read the true poses."""
+  from mjsoccer.deeprl import learn
+  folder = pathlib.Path(args.teacher)
+  saved = folder / "args.json"
+  if not saved.exists():
+    raise ValueError(f"teacher {args.teacher!r} is not a deep-RL run folder (no args.json); "
+                     "train one with python -m mjsoccer.deeprl --observation privileged")
+  teacher_args = DeepArgs.from_json(files.read_json(saved))
+  if teacher_args.observation != "privileged" or teacher_args.algo != "ppo":
+    raise ValueError(f"teacher {args.teacher!r} is {teacher_args.algo} on "
+                     f"{teacher_args.observation}; a teacher is ppo on privileged")
+  if teacher_args.task != args.task:
+    raise ValueError(f"teacher {args.teacher!r} learned task {teacher_args.task!r}; the "
+                     f"student learns {args.task!r}")
+  path = learn.model_path(folder, seed)
+  if not (learn.seed_dir(folder, seed) / "done.json").exists():
+    raise ValueError(f"teacher {args.teacher!r} has no finished seed {seed} ({path}); "
+                     f"train it with --seeds {seed},")
+  return agents.load_model(teacher_args, path, env=None)
+
+
+@dataclasses.dataclass
+class Recording:
+  """What the rounds recorded, in time-major chunks of `SEQUENCE_STEPS`:
+  the student's observations (chunks, steps, envs, features), the teacher's
+  probabilities (chunks, steps, envs, 9), episode starts (chunks, steps,
+  envs), and a recurrent student's memory at each chunk's start."""
+  observations: list
+  targets: list
+  starts: list
+  memories: list
+
+
+def _probabilities(model, observations: np.ndarray) -> np.ndarray:
+  with torch.no_grad():
+    obs = torch.as_tensor(observations, dtype=torch.float32)
+    return model.policy.get_distribution(obs).distribution.probs.numpy()
+
+
+class _Student:
+  """The student acting step by step, its memory carried (a recurrent one)."""
+
+  def __init__(self, model, num_envs: int):
+    self.model = model
+    self.recurrent = hasattr(model.policy, "lstm_actor")
+    if self.recurrent:
+      lstm = model.policy.lstm_actor
+      self.memory = (torch.zeros(lstm.num_layers, num_envs, lstm.hidden_size),
+                     torch.zeros(lstm.num_layers, num_envs, lstm.hidden_size))
+
+  def memory_now(self):
+    return tuple(m.clone() for m in self.memory) if self.recurrent else None
+
+  def probabilities(self, observations: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    obs = torch.as_tensor(observations, dtype=torch.float32)
+    with torch.no_grad():
+      if not self.recurrent:
+        return self.model.policy.get_distribution(obs).distribution.probs.numpy()
+      distribution, self.memory = self.model.policy.get_distribution(
+          obs, self.memory, torch.as_tensor(starts, dtype=torch.float32))
+      return distribution.distribution.probs.numpy()
+
+
+def _sample(rng: np.random.Generator, probabilities: np.ndarray) -> np.ndarray:
+  cumulative = probabilities.cumsum(axis=1)
+  draws = rng.random((probabilities.shape[0], 1)) * cumulative[:, -1:]
+  return np.minimum((draws > cumulative).sum(axis=1), probabilities.shape[1] - 1)
+
+
+def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta: float,
+            rng: np.random.Generator, recording: Recording, budget) -> None:
+  """Drives ``env`` (an SB3 VecEnv of student observations with the true
+  poses appended) for ``steps`` control steps, recording into ``recording``."""
+  n = env.num_envs
+  obs = env.reset()
+  starts = np.ones(n, np.float32)
+  chunk = None
+  for step in range(max(1, steps // n)):
+    if step % SEQUENCE_STEPS == 0:
+      if chunk is not None:
+        _close_chunk(recording, chunk)
+      chunk = dict(observations=[], targets=[], starts=[], memory=student.memory_now())
+    taught = _probabilities(teacher, obs[:, own_columns:])
+    own = student.probabilities(obs, starts)
+    use_teacher = rng.random(n) < beta
+    actions = np.where(use_teacher, _sample(rng, taught), _sample(rng, own))
+    chunk["observations"].append(obs[:, :own_columns].copy())
+    chunk["targets"].append(taught)
+    chunk["starts"].append(starts.copy())
+    obs, _, dones, infos = env.step(actions)
+    starts = dones.astype(np.float32)
+    budget.add(sum(info["control_steps"] for info in infos))
+  if chunk is not None and len(chunk["observations"]) == SEQUENCE_STEPS:
+    _close_chunk(recording, chunk)
+
+
+def _close_chunk(recording: Recording, chunk: dict) -> None:
+  recording.observations.append(np.stack(chunk["observations"]))
+  recording.targets.append(np.stack(chunk["targets"]))
+  recording.starts.append(np.stack(chunk["starts"]))
+  recording.memories.append(chunk["memory"])
+
+
+def fit(model, recording: Recording, own_columns: int, privileged_columns: int,
+        rng: np.random.Generator) -> float:
+  """`EPOCHS` passes of cross-entropy to the teacher over ``recording``;
+  returns the last pass's mean loss."""
+  policy = model.policy
+  recurrent = hasattr(policy, "lstm_actor")
+  optimizer = torch.optim.Adam([p for name, p in policy.named_parameters()
+                                if _is_actor(name)], lr=LEARNING_RATE)
+  # Every (chunk, env) pair is one sequence.
+  pairs = [(c, e) for c in range(len(recording.observations))
+           for e in range(recording.observations[c].shape[1])]
+  loss_value = float("nan")
+  for _ in range(EPOCHS):
+    order = rng.permutation(len(pairs))
+    losses = []
+    for begin in range(0, len(order), BATCH_SEQUENCES):
+      batch = [pairs[i] for i in order[begin:begin + BATCH_SEQUENCES]]
+      obs = torch.as_tensor(np.stack([recording.observations[c][:, e] for c, e in batch], 1))
+      target = torch.as_tensor(np.stack([recording.targets[c][:, e] for c, e in batch], 1))
+      starts = torch.as_tensor(np.stack([recording.starts[c][:, e] for c, e in batch], 1))
+      log_probs = _log_probabilities(policy, obs, starts, recurrent,
+                                     [recording.memories[c] for c, _ in batch], [e for _, e in batch],
+                                     privileged_columns)
+      loss = -(target * log_probs).sum(dim=-1).mean()
+      optimizer.zero_grad()
+      loss.backward()
+      torch.nn.utils.clip_grad_norm_(policy.parameters(), 0.5)
+      optimizer.step()
+      losses.append(float(loss.detach()))
+    loss_value = float(np.mean(losses))
+  return loss_value
+
+
+def _is_actor(name: str) -> bool:
+  return not any(part in name for part in ("value_net", "lstm_critic", "critic"))
+
+
+def _log_probabilities(policy, obs, starts, recurrent, memories, envs, privileged_columns):
+  """The student's log-probabilities on (steps, sequences, features) ``obs``."""
+  steps, sequences = obs.shape[:2]
+  padded = torch.cat([obs, torch.zeros(steps, sequences, privileged_columns)], dim=2)
+  flat = padded.reshape(steps * sequences, -1)
+  if not recurrent:
+    return policy.get_distribution(flat).distribution.logits.reshape(steps, sequences, -1)
+  hidden = torch.cat([m[0][:, e:e + 1] for m, e in zip(memories, envs)], dim=1)
+  cell = torch.cat([m[1][:, e:e + 1] for m, e in zip(memories, envs)], dim=1)
+  # The library's sequence layout: sequence-major, then time.
+  features = padded.swapaxes(0, 1).reshape(sequences * steps, -1)
+  episode_starts = starts.swapaxes(0, 1).reshape(-1)
+  latent, _ = policy._process_sequence(features, (hidden, cell), episode_starts, policy.lstm_actor)
+  latent = policy.mlp_extractor.forward_actor(latent)
+  logits = policy._get_action_dist_from_latent(latent).distribution.logits
+  return logits.reshape(sequences, steps, -1).swapaxes(0, 1)
+
+
+class _Counter:
+  def __init__(self):
+    self.control_steps = 0
+
+  def add(self, steps: int) -> None:
+    self.control_steps += int(steps)
+
+
+def train(args: DeepArgs, model, env, seed: int, own_columns: int,
+          privileged_columns: int) -> dict:
+  """The DAgger phase of seed ``seed``'s student ``model`` on ``env``: its
+  control steps, and each round's beta and imitation loss."""
+  teacher = teacher_model(args, seed)
+  student = _Student(model, env.num_envs)
+  recording = Recording([], [], [], [])
+  counter = _Counter()
+  rounds = []
+  for index in range(args.dagger_rounds):
+    beta = 1.0 - index / max(1, args.dagger_rounds - 1)
+    rng = np.random.default_rng([seed, index])
+    env.seed(int(np.random.SeedSequence([seed, DAGGER_SEED_OFFSET + index])
+                 .generate_state(1)[0]))
+    share = (args.dagger_steps * (index + 1)) // args.dagger_rounds - counter.control_steps
+    student.__init__(model, env.num_envs)  # Each round's simulations start afresh.
+    collect(env, student, teacher, own_columns, share, beta, rng, recording, counter)
+    loss = fit(model, recording, own_columns, privileged_columns, rng)
+    rounds.append(dict(beta=round(beta, 4), control_steps=counter.control_steps,
+                       imitation_loss=round(loss, 5)))
+  return dict(control_steps=counter.control_steps, rounds=rounds)
+
+
+DAGGER_SEED_OFFSET = 1_000_000
+"""Round r's simulations are seeded by [seed, DAGGER_SEED_OFFSET + r], apart
+from the RL chunks' [seed, chunk]."""
