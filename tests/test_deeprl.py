@@ -1,6 +1,7 @@
 """python -m mjsoccer.deeprl: the agents train, resume exactly and report as training does."""
 
 import builtins
+import dataclasses
 import json
 
 import pytest
@@ -178,3 +179,27 @@ def test_the_budget_table_puts_budgets_side_by_side_and_names_what_is_missing():
   assert lines[3] == ("| `ppo_features` | 4.0 [3.0, 5.0] | 80.0 [79.0, 81.0] "
                       "| 7.0 [6.0, 8.0] (2 seeds) | 84.0 [83.0, 85.0] (2 seeds) |")
   assert deep_comparison.budget_table([], "shoot_avoid") == []
+
+
+def test_a_sampling_test_draws_each_trials_actions_from_its_own_generator():
+  """As its policy samples, an agent's test trials do not depend on how many
+  simulations run them, and a second test repeats the first."""
+  from mjsoccer.adapters.gym_vector import make_inner_env
+  from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
+  args = DeepArgs(observation="privileged", test_sampling=True, time_limit_steps=150,
+                  action_repeat=3, **{k: v for k, v in TINY.items() if k not in (
+                      "time_limit_steps",)})
+  model = agents.make_model(args, SoccerSB3VecEnv("shoot", 2, observation="privileged"), seed=0)
+  outcomes = []
+  for num_envs in (2, 3, 3):
+    config = evaluate.test_config(args, num_envs)
+    env = make_inner_env(config, seed=[1, 0])
+    outcomes.append(evaluate.play(args, model, config, env, trials=8, placement_seed=4,
+                                  distance=0.2))
+    env.close()
+  assert outcomes[0] == outcomes[1] == outcomes[2]
+  deterministic = dataclasses.replace(args, test_sampling=False)
+  config = evaluate.test_config(deterministic, 3)
+  env = make_inner_env(config, seed=[1, 0])
+  assert evaluate.play(deterministic, model, config, env, trials=8, placement_seed=4,
+                       distance=0.2) != outcomes[0]

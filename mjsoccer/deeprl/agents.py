@@ -89,11 +89,15 @@ def _with_lookups(model):
 
 
 def hyperparameters(args: DeepArgs) -> dict[str, Any]:
-  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` if it sets
-  one, and a privileged critic's ``actor_inputs``."""
+  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` and
+  ``hidden`` layers if it sets them, and a privileged critic's ``actor_inputs``."""
   found = dict(HYPERPARAMETERS[args.algo])
   if args.gamma is not None:
     found["gamma"] = args.gamma
+  if args.hidden:
+    found["policy_kwargs"] = dict(found.get("policy_kwargs", {}),
+                                  net_arch=dict(pi=list(args.hidden), vf=list(args.hidden))
+                                  if args.algo != "dqn" else list(args.hidden))
   if args.critic == "privileged":
     found["policy_kwargs"] = dict(found.get("policy_kwargs", {}), actor_inputs=actor_inputs(args))
   return found

@@ -49,6 +49,9 @@ class DeepArgs:
                                           "the easy-mission test's ball-to-goal distance (m); "
                                           "none: random starts only")
   time_limit_steps: int = _arg(_TABULAR.time_limit_steps, "control steps per test trial")
+  test_sampling: bool = _arg(False, "test (and the greedy curve) as the policy samples its "
+                                    "actions, each trial from a generator of its own; false: "
+                                    "its most probable action")
   train_time_limit_steps: int = _arg(_TABULAR.train_time_limit_steps,
                                      "control steps per training episode")
   curriculum: bool = _arg(True, "learn from easy missions as Q^g does (mjsoccer.train's "
@@ -72,6 +75,8 @@ class DeepArgs:
                           "each of these seeds; needs --critic privileged")
   dagger_steps: int = _arg(0, "control steps of DAgger before the RL, of the --steps budget")
   dagger_rounds: int = _arg(4, "DAgger's rounds: beta falls from 1 to 0 over them")
+  hidden: tuple[int, ...] = _arg((), "hidden layers of the actor's and the critic's MLPs, "
+                                    "e.g. 256,256; empty: the library's (64,64)")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
   num_envs: int = _arg(64, "simulations stepped together while training")
@@ -110,6 +115,8 @@ class DeepArgs:
       raise ValueError(f"dagger_steps={self.dagger_steps} must be in 0..steps={self.steps}")
     if self.dagger_rounds < 1:
       raise ValueError(f"dagger_rounds={self.dagger_rounds} must be a positive integer")
+    if any(size < 1 for size in self.hidden):
+      raise ValueError(f"hidden={self.hidden} must be positive layer sizes")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
       raise ValueError(f"gamma={self.gamma} must be in (0, 1]")
     if self.greedy_trials < 0:

@@ -3,7 +3,9 @@
 The tests are `mjsoccer.train`'s: trial i placed by ``[eval_seed, i]`` in
 shoot_avoid against the paper's enemy, from random starts ("main") and from
 easy missions ("easy"), on the batched simulator, each trial up to
-``time_limit_steps``. An agent trained in shoot sees shoot's view (its
+``time_limit_steps``. With ``test_sampling`` the agent samples its actions,
+trial t from a generator of its own, so that its draws do not depend on
+which simulation runs it. An agent trained in shoot sees shoot's view (its
 state space, and features without the enemy), as only_qg does. Actions are
 the policy's most probable (``deterministic=True``); a recurrent policy's
 memory starts empty at each trial. An asymmetric actor-critic's actor acts on
@@ -62,9 +64,11 @@ def test_seed(args: DeepArgs, model_path, seed: int, distance: float | None) -> 
 
 def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, placement_seed: int,
          distance: float | None) -> tuple:
-  """``model`` acting deterministically on trials 0..trials-1 of ``env``, trial i
-  placed by ``[placement_seed, i]``; the outcomes in trial order. It draws from
-  no random generator, so it may run in the middle of training."""
+  """``model`` acting deterministically (or, with ``args.test_sampling``, as
+  its policy samples, trial i from its own generator) on trials
+  0..trials-1 of ``env``, trial i placed by ``[placement_seed, i]``; the
+  outcomes in trial order. It draws from no shared random generator, so it
+  may run in the middle of training."""
   recurrent = args.algo == "recurrent_ppo"
   memory_state = None
   if recurrent:
@@ -73,10 +77,13 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
                     np.zeros((layers, env.num_envs, size), np.float32))
   fresh = np.ones(env.num_envs, bool)
   repeat = Repeats(env.num_envs, args.action_repeat)
+  draws: list = [None] * env.num_envs  # Each trial's own generator, where the policy samples.
 
   def on_start(index, trial):
     fresh[index] = True
     repeat.restart(index)
+    if args.test_sampling:
+      draws[index] = np.random.default_rng([placement_seed, trial, SAMPLING_SALT])
 
   def decide(all_states, decision, ids):
     return repeat.actions(ids, choose)
@@ -85,6 +92,8 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
     observations = observe(config, env)[ids]
     if args.critic == "privileged":  # The robot has no true poses: NaN where they were.
       observations = asymmetric.student_observations(observations, PRIVILEGED_FIELDS)
+    if args.test_sampling:
+      return _sampled(ids, observations)
     if not recurrent:
       actions, _ = model.predict(observations, deterministic=True)
       return np.asarray(actions, np.int64).reshape(-1)
@@ -96,10 +105,33 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
     fresh[ids] = False
     return np.asarray(actions, np.int64).reshape(-1)
 
+  def _sampled(ids, observations):
+    import torch
+    obs = torch.as_tensor(observations, dtype=torch.float32)
+    with torch.no_grad():
+      if not recurrent:
+        probabilities = model.policy.get_distribution(obs).distribution.probs.numpy()
+      else:
+        hidden, cell = memory_state
+        distribution, (new_hidden, new_cell) = model.policy.get_distribution(
+            obs, (torch.as_tensor(hidden[:, ids]), torch.as_tensor(cell[:, ids])),
+            torch.as_tensor(fresh[ids], dtype=torch.float32))
+        probabilities = distribution.distribution.probs.numpy()
+        hidden[:, ids], cell[:, ids] = new_hidden.numpy(), new_cell.numpy()
+        fresh[ids] = False
+    uniforms = np.array([draws[i].random() for i in ids.tolist()])
+    cumulative = probabilities.cumsum(axis=1)
+    chosen = (uniforms[:, None] * cumulative[:, -1:] > cumulative).sum(axis=1)
+    return np.minimum(chosen, probabilities.shape[1] - 1).astype(np.int64)
+
   return greedy.run_common_trials(
       env, key=config.key, decide=decide, trials=trials, seed=placement_seed,
       max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
+
+
+SAMPLING_SALT = 7_777
+"""A sampling test's trial t draws its actions from [placement seed, t, SAMPLING_SALT]."""
 
 
 class Repeats:
@@ -127,7 +159,7 @@ class Repeats:
 
 class GreedyCurve:
   """The learning curve's test: at each checkpoint the agent acts
-  deterministically on ``greedy_trials`` held-out trials of its training task,
+  as the tests do on ``greedy_trials`` held-out trials of its training task,
   from random starts and from easy missions at the easy test's distance,
   placed as `mjsoccer.train`'s greedy curves are (``eval_seed`` +
   `tables.GREEDY_SEED_OFFSET`)."""

@@ -81,6 +81,23 @@ def _experience_text(asked: int, trained: list[int]) -> str:
                                     if trained != [asked] else "")
 
 
+def _privileged_training(args: DeepArgs) -> list[str]:
+  """What the run's training read of the true poses, beside its observation."""
+  aids = []
+  if args.teacher:
+    aids.append(f"it imitated the teacher `{args.teacher}` by DAgger for its first "
+                f"{args.dagger_steps:,} control steps ({args.dagger_rounds} rounds)")
+  if args.critic == "privileged":
+    aids.append("its critic read the true poses (an asymmetric actor-critic); its actor, "
+                "which is what is tested, never did")
+  if args.shaping != "none":
+    aids.append(f"its reward was shaped by the potential `{args.shaping}` on the true poses")
+  if not aids:
+    return []
+  return ["**Trained with privileged information, in simulation only:** "
+          + "; ".join(aids) + ".", ""]
+
+
 def render_md(args: DeepArgs, summaries: dict, wall: dict, trained: list[int] = ()) -> str:
   metrics = stats.METRICS
   seeds = f"{len(args.seeds)} seed{'s' if len(args.seeds) != 1 else ''}"
@@ -89,13 +106,16 @@ def render_md(args: DeepArgs, summaries: dict, wall: dict, trained: list[int] = 
               "the goal and the enemy in its own frame, which exist in simulation only.", ""]
              if args.observation == PRIVILEGED else [])
   lines = [f"# {args.row}: {args.algo} on {args.observation}, trained in {args.task}", "",
-           *banner, *teacher, f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
+           *banner, *teacher, *_privileged_training(args),
+           f"{seeds} x {_experience_text(args.steps, list(trained))} of experience each, "
            + ("from easy missions moving out with success (Q^g's curriculum); " if args.curriculum
               else "from random starts; " if args.train_mission_distance is None
               else f"from easy missions within {args.train_mission_distance} m; ") +
            f"{args.test_trials} common test trials per seed, in shoot_avoid against the "
-           f"paper's enemy, acting deterministically. Wall time "
-           f"{wall_time.text(wall)}.", ""]
+           f"paper's enemy, "
+           + ("sampling its actions" if args.test_sampling else "acting deterministically")
+           + (f", each action for {args.action_repeat} control steps" if args.action_repeat > 1
+              else "") + f". Wall time {wall_time.text(wall)}.", ""]
   for test, distance in evaluate.tests(args).items():
     lines += [f"## {'Random starts' if distance is None else 'Easy missions'}", "",
               f"Trials: {distribution_text(distance)}.", "",
