@@ -133,6 +133,7 @@ def test_the_student_learns_the_best_policy_its_sensor_allows(monkeypatch):
                          privileged_columns=N_TRUE)
   assert summary["control_steps"] == 4000
   assert [r["beta"] for r in summary["rounds"]] == [1.0, 0.75, 0.5, 0.25, 0.0]
+  assert [r["control_steps"] for r in summary["rounds"]] == [800, 1600, 2400, 3200, 4000]
   assert _greedy_success(model) == 1.0
   with torch.no_grad():
     sensed = torch.eye(N_SENSED + N_TRUE)[:N_SENSED]

@@ -119,7 +119,9 @@ def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta:
   obs = env.reset()
   starts = np.ones(n, np.float32)
   chunk = None
-  for step in range(max(1, steps // n)):
+  until = budget.control_steps + steps
+  step = 0
+  while budget.control_steps < until:
     if step % SEQUENCE_STEPS == 0:
       if chunk is not None:
         _close_chunk(recording, chunk)
@@ -134,6 +136,7 @@ def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta:
     obs, _, dones, infos = env.step(actions)
     starts = dones.astype(np.float32)
     budget.add(sum(info["control_steps"] for info in infos))
+    step += 1
   if chunk is not None and len(chunk["observations"]) == SEQUENCE_STEPS:
     _close_chunk(recording, chunk)
 
