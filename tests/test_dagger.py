@@ -173,7 +173,8 @@ def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_p
                      shaping="ball_and_robot", action_repeat=2, **TINY)
   deeprl_main.run(teacher)
   student = DeepArgs(algo=algo, observation="features", critic="privileged",
-                     teacher=teacher.out, dagger_steps=1024, dagger_rounds=2, steps=3072, **TINY)
+                     teacher=teacher.out, dagger_steps=1024, dagger_rounds=2, steps=3072,
+                     action_repeat=2, **TINY)
   learn.train_seed(student, tmp_path / "whole", 0)
   learn.train_seed(student, tmp_path / "resumed", 0, max_chunks=1)
   progress = files.read_json(learn.seed_dir(tmp_path / "resumed", 0) / "progress.json")
@@ -189,3 +190,9 @@ def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_p
   row = student.row
   assert row.endswith("_privileged-critic_dagger")
   assert files.read_json(path)["methods"][row]["n_trials"] == 2
+  from mjsoccer.studies import student_gap
+  gap = student_gap.measure(teacher.out, str(tmp_path / "whole"), seed=0, trials=2)
+  student_rate = files.read_json(path)["methods"][row]["shoot_rate"]["mean"]
+  assert gap["student_drives"]["shoot_rate"] == pytest.approx(student_rate)  # The same trials.
+  for driver in ("teacher_drives", "student_drives"):
+    assert 0.0 <= gap[driver]["agreement"] <= 1.0 and gap[driver]["kl_teacher_student"] >= 0.0

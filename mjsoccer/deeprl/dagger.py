@@ -181,6 +181,14 @@ def fit(model, recording: Recording, own_columns: int, privileged_columns: int,
   return loss_value
 
 
+def _mean_entropy(targets: list) -> float:
+  """The teacher's mean entropy over the recorded steps: the least the
+  imitation loss (a cross-entropy) can be, reached where the student's
+  probabilities are the teacher's."""
+  probabilities = np.concatenate([t.reshape(-1, t.shape[-1]) for t in targets])
+  return float(-(probabilities * np.log(np.clip(probabilities, 1e-12, 1.0))).sum(axis=1).mean())
+
+
 def _is_actor(name: str) -> bool:
   return not any(part in name for part in ("value_net", "lstm_critic", "critic"))
 
@@ -214,7 +222,9 @@ class _Counter:
 def train(args: DeepArgs, model, env, seed: int, own_columns: int,
           privileged_columns: int) -> dict:
   """The DAgger phase of seed ``seed``'s student ``model`` on ``env``: its
-  control steps, and each round's beta and imitation loss."""
+  control steps, and each round's beta, imitation loss (the cross-entropy to
+  the teacher's probabilities) and the teacher's entropy (the least that loss
+  can be)."""
   teacher = teacher_model(args, seed)
   student = _Student(model, env.num_envs)
   recording = Recording([], [], [], [])
@@ -230,7 +240,8 @@ def train(args: DeepArgs, model, env, seed: int, own_columns: int,
     collect(env, student, teacher, own_columns, share, beta, rng, recording, counter)
     loss = fit(model, recording, own_columns, privileged_columns, rng)
     rounds.append(dict(beta=round(beta, 4), control_steps=counter.control_steps,
-                       imitation_loss=round(loss, 5)))
+                       imitation_loss=round(loss, 5),
+                       teacher_entropy=round(_mean_entropy(recording.targets), 5)))
   return dict(control_steps=counter.control_steps, rounds=rounds)
 
 
