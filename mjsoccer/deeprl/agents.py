@@ -94,9 +94,10 @@ def hyperparameters(args: DeepArgs) -> dict[str, Any]:
   found = dict(HYPERPARAMETERS[args.algo])
   if args.gamma is not None:
     found["gamma"] = args.gamma
-  if args.hidden:
+  if args.hidden or args.table_actor:
+    critic = list(args.hidden) or [64, 64]  # The library's MLP.
     found["policy_kwargs"] = dict(found.get("policy_kwargs", {}),
-                                  net_arch=dict(pi=list(args.hidden), vf=list(args.hidden))
+                                  net_arch=dict(pi=[] if args.table_actor else critic, vf=critic)
                                   if args.algo != "dqn" else list(args.hidden))
   if args.critic == "privileged":
     found["policy_kwargs"] = dict(found.get("policy_kwargs", {}), actor_inputs=actor_inputs(args))

@@ -77,6 +77,9 @@ class DeepArgs:
   dagger_rounds: int = _arg(4, "DAgger's rounds: beta falls from 1 to 0 over them")
   hidden: tuple[int, ...] = _arg((), "hidden layers of the actor's and the critic's MLPs, "
                                     "e.g. 256,256; empty: the library's (64,64)")
+  table_actor: bool = _arg(False, "the actor is a table of action preferences, one row per "
+                                  "state: no hidden layer between its one-hot state and its "
+                                  "logits (ppo on onehot); the critic keeps --hidden")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
   num_envs: int = _arg(64, "simulations stepped together while training")
@@ -115,6 +118,9 @@ class DeepArgs:
       raise ValueError(f"dagger_steps={self.dagger_steps} must be in 0..steps={self.steps}")
     if self.dagger_rounds < 1:
       raise ValueError(f"dagger_rounds={self.dagger_rounds} must be a positive integer")
+    if self.table_actor and (self.algo != "ppo" or self.observation != "onehot"):
+      raise ValueError(f"table_actor is a table over one-hot states: it takes algo ppo and "
+                       f"observation onehot, not {self.algo} on {self.observation}")
     if any(size < 1 for size in self.hidden):
       raise ValueError(f"hidden={self.hidden} must be positive layer sizes")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
@@ -136,7 +142,7 @@ class DeepArgs:
             + ("" if self.action_repeat == 1 else f"_repeat{self.action_repeat}")
             + ("" if self.shaping == "none" else f"_shaped-{self.shaping}")
             + ("_privileged-critic" if self.critic == "privileged" else "")
-            + ("_dagger" if self.teacher else ""))
+            + ("_dagger" if self.teacher else "") + ("_table" if self.table_actor else ""))
     return name if self.design == memory.PAPER else f"{name}@{self.design}"
 
   def default_out(self) -> str:

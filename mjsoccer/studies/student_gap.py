@@ -22,13 +22,13 @@ acts on, or has not learned it.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import pathlib
 
 import numpy as np
 
+from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.adapters.config import AdapterConfig
 from mjsoccer.adapters.gym_vector import PRIVILEGED_FIELDS
@@ -133,8 +133,8 @@ def _student_step(student, obs: np.ndarray, fresh: np.ndarray, ids: np.ndarray) 
 
 
 def main(argv=None) -> None:
-  parser = argparse.ArgumentParser(prog="python -m mjsoccer.studies.student_gap",
-                                   description=__doc__.split("\n\n")[0])
+  parser = cli.Parser(prog="python -m mjsoccer.studies.student_gap",
+                      description=__doc__.split("\n\n")[0])
   parser.add_argument("--teacher", required=True, help="the teacher's deep-RL run folder")
   parser.add_argument("--student", required=True, help="the student's deep-RL run folder")
   parser.add_argument("--seed", type=int, default=0, help="the training seed of both")
@@ -144,7 +144,7 @@ def main(argv=None) -> None:
   try:
     found = measure(args.teacher, args.student, args.seed, args.trials)
   except ValueError as error:
-    parser.exit(2, f"{parser.prog}: error: {error}\n")
+    parser.error(str(error))
   text = json.dumps(dict(teacher=args.teacher, student=args.student, seed=args.seed,
                          trials=args.trials, **found), indent=1)
   if args.out:
