@@ -203,3 +203,13 @@ def test_a_sampling_test_draws_each_trials_actions_from_its_own_generator():
   env = make_inner_env(config, seed=[1, 0])
   assert evaluate.play(deterministic, model, config, env, trials=8, placement_seed=4,
                        distance=0.2) != outcomes[0]
+
+
+def test_a_run_folder_from_before_a_field_existed_resumes_with_its_default(tmp_path):
+  args = DeepArgs(observation="privileged", shaping="behind_ball", action_repeat=4)
+  older = {k: v for k, v in args.to_json().items() if k not in ("table_actor", "test_sampling")}
+  (tmp_path / "args.json").write_text(json.dumps(older))
+  deeprl_main.check_arguments(tmp_path, args)  # Resumes: the fields it lacks had their defaults.
+  other = dataclasses.replace(args, observation="onehot", table_actor=True)
+  with pytest.raises(ValueError, match="table_actor: False -> True"):
+    deeprl_main.check_arguments(tmp_path, other)

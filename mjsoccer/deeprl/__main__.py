@@ -44,6 +44,13 @@ def _percent(rate) -> str:
   return "none yet" if rate is None else f"{rate:.1f} %"
 
 
+def check_arguments(out: pathlib.Path, args: DeepArgs) -> None:
+  """Refuses a folder of another run; a folder written before a field
+  existed ran with that field's default."""
+  files.check_resumable(out / "args.json", args.to_json(), may_differ=(),
+                        what="a deep-RL run", defaults=DeepArgs().to_json())
+
+
 def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   """Trains and tests every seed of ``args`` into ``args.out``; returns results.json."""
   _check_deep_extra()
@@ -51,8 +58,7 @@ def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   from mjsoccer.deeprl import report
   out = pathlib.Path(args.out)
   with files.RunLock(out):  # Checks the folder, then makes it.
-    files.check_resumable(out / "args.json", args.to_json(), may_differ=(),
-                          what="a deep-RL run")
+    check_arguments(out, args)
     with wall_time.InvocationClock(out) as clock:
       for seed in args.seeds:
         learn.train_seed(args, out, seed, progress=lambda seed, state: print(
