@@ -180,3 +180,23 @@ def test_a_repeated_action_lasts_its_count_in_training_and_in_the_tests():
   assert seen == [[5, 6], [5, 6], [5, 6], [7, 1]]
   repeats.restart(1)  # A new trial in simulation 1 chooses at once.
   assert repeats.actions(np.arange(2), lambda ids: next(chosen)).tolist() == [7, 2]
+
+
+def test_rendered_features_are_what_projection_computes_from_the_poses():
+  """The rendered camera's features (dm_control, segmented images) agree with
+  the batched simulator's projected ones on the same placements."""
+  projected = SoccerVectorEnv("shoot", 2, observation="features")
+  rendered = SoccerVectorEnv("shoot", 2, observation="features", rendered=True)
+  for _ in range(3):
+    a, _ = projected.reset(seed=4)
+    b, _ = rendered.reset(seed=4)
+    for _ in range(4):
+      a = projected.step(np.full(2, 3))[0]
+      b = rendered.step(np.full(2, 3))[0]
+  visible = [i for i, f in enumerate(feature_lib.VECTOR_FIELDS) if f.endswith("visible")]
+  np.testing.assert_array_equal(a[:, visible], b[:, visible])
+  np.testing.assert_allclose(a, b, atol=0.05)
+  with pytest.raises(ValueError, match="take shaping 'none' and with_privileged false"):
+    SoccerVectorEnv("shoot", 2, observation="features", rendered=True, shaping="ball")
+  projected.close()
+  rendered.close()

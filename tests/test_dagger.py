@@ -196,3 +196,7 @@ def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_p
   assert gap["student_drives"]["shoot_rate"] == pytest.approx(student_rate)  # The same trials.
   for driver in ("teacher_drives", "student_drives"):
     assert 0.0 <= gap[driver]["agreement"] <= 1.0 and gap[driver]["kl_teacher_student"] >= 0.0
+  from mjsoccer.studies import rendered_check
+  seen = rendered_check.check(str(tmp_path / "whole"), seed=0, trials=2)
+  assert seen["projected"]["shoot_rate"] == pytest.approx(student_rate)
+  assert len(seen["outcomes"]) == 2 and seen["trials"] == 2

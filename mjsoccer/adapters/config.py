@@ -51,6 +51,8 @@ class AdapterConfig:
                               f"{', '.join(SHAPINGS)} (mjsoccer.tasks.privileged.SHAPINGS)")
   shaping_gamma: float = _arg(1.0, "the shaping's discount per decision (mjsoccer.adapters."
                                    "gym_vector.shaping_rewards)")
+  rendered: bool = _arg(False, "states and features from the rendered camera (dm_control, "
+                               "slower), not projected from the poses (pixels always are)")
   with_privileged: bool = _arg(False, "append the true poses (mjsoccer.tasks.privileged.FIELDS) "
                                      "to each observation, for an asymmetric critic "
                                      "(mjsoccer.deeprl.asymmetric); simulation only")
@@ -73,6 +75,9 @@ class AdapterConfig:
     check_choice("shaping", self.shaping, SHAPINGS)
     if not 0.0 < self.shaping_gamma <= 1.0:
       raise ValueError(f"shaping_gamma={self.shaping_gamma} must be in (0, 1]")
+    if self.rendered and (self.shaping != "none" or self.with_privileged):
+      raise ValueError("rendered simulations are dm_control's, whose true poses the adapter "
+                       "does not read: take shaping 'none' and with_privileged false")
     if self.with_privileged and self.observation not in ("onehot", "features"):
       raise ValueError(f"with_privileged appends the true poses to a vector; observation "
                        f"{self.observation!r} is not one: take onehot or features")

@@ -65,7 +65,7 @@ from mjsoccer.tasks.vector import TrialStart
 def make_inner_env(config: AdapterConfig, seed):
   """The simulator behind the adapter: batched (projected states) or, for
   pixels, rendered dm_control environments."""
-  if config.observation == "pixels":
+  if config.observation == "pixels" or config.rendered:
     from mjsoccer import tasks
     from mjsoccer.tasks.vector import DmControlVectorEnv
     envs = [tasks.load(config.task, seed=[seed, index], image_width=config.image_width,
@@ -292,7 +292,8 @@ def _own_observations(config: AdapterConfig, env) -> np.ndarray:
   if kind == "pixels":
     return np.stack([obs["pixels"] for obs in env.observations]).astype(np.uint8)
   if kind == "features":
-    vectors = env.feature_vectors()
+    vectors = (rendered_feature_vectors(env) if config.rendered
+               else env.feature_vectors())
     if config.viewed_task == "shoot":
       vectors[:, _ENEMY_COLUMNS] = 0.0  # Shoot has no enemy: its agent never saw one.
     return vectors
@@ -302,6 +303,13 @@ def _own_observations(config: AdapterConfig, env) -> np.ndarray:
   onehot = np.zeros((len(states), memory.space_size(config.space)), np.float32)
   onehot[np.arange(len(states)), states] = 1.0
   return onehot
+
+
+def rendered_feature_vectors(env) -> np.ndarray:
+  """The camera's features of every rendered simulation (`DmControlVectorEnv`),
+  from its last perceived image, scaled as the batched env's are."""
+  scenes = [e.task.last_percept.features for e in env.envs]
+  return feature_lib.feature_vectors(feature_lib.FeatureBatch.from_scenes(scenes))
 
 
 class SoccerEnv(gymnasium.Env):
