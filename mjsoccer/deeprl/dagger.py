@@ -106,9 +106,8 @@ class _Student:
 
 
 def _sample(rng: np.random.Generator, probabilities: np.ndarray) -> np.ndarray:
-  cumulative = probabilities.cumsum(axis=1)
-  draws = rng.random((probabilities.shape[0], 1)) * cumulative[:, -1:]
-  return np.minimum((draws > cumulative).sum(axis=1), probabilities.shape[1] - 1)
+  from mjsoccer.deeprl.evaluate import sample_actions
+  return sample_actions(probabilities, rng.random(probabilities.shape[0]))
 
 
 def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta: float,

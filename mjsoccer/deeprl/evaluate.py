@@ -119,15 +119,20 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
         probabilities = distribution.distribution.probs.numpy()
         hidden[:, ids], cell[:, ids] = new_hidden.numpy(), new_cell.numpy()
         fresh[ids] = False
-    uniforms = np.array([draws[i].random() for i in ids.tolist()])
-    cumulative = probabilities.cumsum(axis=1)
-    chosen = (uniforms[:, None] * cumulative[:, -1:] > cumulative).sum(axis=1)
-    return np.minimum(chosen, probabilities.shape[1] - 1).astype(np.int64)
+    return sample_actions(probabilities, np.array([draws[i].random() for i in ids.tolist()]))
 
   return greedy.run_common_trials(
       env, key=config.key, decide=decide, trials=trials, seed=placement_seed,
       max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
+
+
+def sample_actions(probabilities: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
+  """One action per row of (N, actions) ``probabilities``, by inverting its
+  cumulative distribution at (N,) ``uniforms`` in [0, 1)."""
+  cumulative = probabilities.cumsum(axis=1)
+  chosen = (uniforms[:, None] * cumulative[:, -1:] > cumulative).sum(axis=1)
+  return np.minimum(chosen, probabilities.shape[1] - 1).astype(np.int64)
 
 
 SAMPLING_SALT = 7_777

@@ -100,9 +100,8 @@ def _drive(driver, teacher, student_model, config: AdapterConfig, env, own: int,
     probabilities = taught if driver == "teacher" else learned
     if not sampled:
       return probabilities.argmax(axis=1).astype(np.int64)
-    uniforms = np.array([draws[i].random() for i in ids.tolist()])
-    cumulative = probabilities.cumsum(axis=1)
-    return np.minimum((uniforms[:, None] * cumulative[:, -1:] > cumulative).sum(1), 8)
+    return evaluate.sample_actions(probabilities,
+                                   np.array([draws[i].random() for i in ids.tolist()]))
 
   outcomes = greedy.run_common_trials(
       env, key=config.key, decide=lambda states, decision, ids: repeat.actions(ids, choose),
