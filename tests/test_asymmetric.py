@@ -200,3 +200,13 @@ def test_rendered_features_are_what_projection_computes_from_the_poses():
     SoccerVectorEnv("shoot", 2, observation="features", rendered=True, shaping="ball")
   projected.close()
   rendered.close()
+
+
+def test_the_table_actor_option_builds_a_table_over_the_students_states():
+  args = DeepArgs(observation="onehot", design="clock_near", hold=True, critic="privileged",
+                  table_actor=True, hidden=(32,))
+  kwargs = agents.hyperparameters(args)["policy_kwargs"]
+  assert kwargs["net_arch"] == dict(pi=[], vf=[32]) and kwargs["actor_inputs"] == agents.actor_inputs(args)
+  assert args.row.endswith("_table@clock_near")
+  with pytest.raises(ValueError, match="table_actor is a table over one-hot states"):
+    DeepArgs(observation="features", table_actor=True)
