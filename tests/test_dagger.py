@@ -159,9 +159,20 @@ TINY = dict(seeds=(0,), num_envs=8, checkpoint_steps=1024, test_trials=2, time_l
             train_time_limit_steps=60, n_bootstrap=50, greedy_trials=2, curriculum=False)
 
 
+@pytest.fixture(scope="module")
+def tiny_teacher(tmp_path_factory):
+  """A teacher run: PPO on the true poses, shaped, its actions repeated."""
+  from mjsoccer.deeprl import __main__ as deeprl_main
+  teacher = DeepArgs(out=str(tmp_path_factory.mktemp("teacher")), observation="privileged",
+                     steps=2048, shaping="ball_and_robot", action_repeat=2, **TINY)
+  deeprl_main.run(teacher)
+  return teacher
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["ppo", "recurrent_ppo"])
-def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_path, algo):
+def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_path, algo,
+                                                                           tiny_teacher):
   """The teacher (PPO on the true poses, shaped and with repeated actions)
   teaches a camera-features student by DAgger, then RL with the privileged
   critic; interrupted after its DAgger chunk, the student resumes to the same
@@ -169,9 +180,7 @@ def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_p
   from mjsoccer.deeprl import __main__ as deeprl_main
   from mjsoccer.deeprl import agents
   from mjsoccer.deeprl import learn
-  teacher = DeepArgs(out=str(tmp_path / "teacher"), observation="privileged", steps=2048,
-                     shaping="ball_and_robot", action_repeat=2, **TINY)
-  deeprl_main.run(teacher)
+  teacher = tiny_teacher
   student = DeepArgs(algo=algo, observation="features", critic="privileged",
                      teacher=teacher.out, dagger_steps=1024, dagger_rounds=2, steps=3072,
                      action_repeat=2, **TINY)
