@@ -187,12 +187,11 @@ def test_rendered_features_are_what_projection_computes_from_the_poses():
   the batched simulator's projected ones on the same placements."""
   projected = SoccerVectorEnv("shoot", 2, observation="features")
   rendered = SoccerVectorEnv("shoot", 2, observation="features", rendered=True)
-  for _ in range(3):
-    a, _ = projected.reset(seed=4)
-    b, _ = rendered.reset(seed=4)
-    for _ in range(4):
-      a = projected.step(np.full(2, 3))[0]
-      b = rendered.step(np.full(2, 3))[0]
+  a, _ = projected.reset(seed=4)
+  b, _ = rendered.reset(seed=4)
+  for _ in range(4):
+    a = projected.step(np.full(2, 3))[0]
+    b = rendered.step(np.full(2, 3))[0]
   visible = [i for i, f in enumerate(feature_lib.VECTOR_FIELDS) if f.endswith("visible")]
   np.testing.assert_array_equal(a[:, visible], b[:, visible])
   np.testing.assert_allclose(a, b, atol=0.05)

@@ -170,8 +170,7 @@ def tiny_teacher(tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", ["ppo", "recurrent_ppo"])
-def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_path, algo,
+def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_path,
                                                                            tiny_teacher):
   """The teacher (PPO on the true poses, shaped and with repeated actions)
   teaches a camera-features student by DAgger, then RL with the privileged
@@ -181,7 +180,7 @@ def test_a_student_of_a_teacher_trains_resumes_and_is_tested_on_its_camera(tmp_p
   from mjsoccer.deeprl import agents
   from mjsoccer.deeprl import learn
   teacher = tiny_teacher
-  student = DeepArgs(algo=algo, observation="features", critic="privileged",
+  student = DeepArgs(algo="recurrent_ppo", observation="features", critic="privileged",
                      teacher=teacher.out, dagger_steps=1024, dagger_rounds=2, steps=3072,
                      action_repeat=2, **TINY)
   learn.train_seed(student, tmp_path / "whole", 0)

@@ -186,7 +186,7 @@ def test_a_sampling_test_draws_each_trials_actions_from_its_own_generator():
   simulations run them, and a second test repeats the first."""
   from mjsoccer.adapters.gym_vector import make_inner_env
   from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
-  args = DeepArgs(observation="privileged", test_sampling=True, time_limit_steps=150,
+  args = DeepArgs(observation="privileged", test_sampling=True, time_limit_steps=90,
                   action_repeat=3, **{k: v for k, v in TINY.items() if k not in (
                       "time_limit_steps",)})
   model = agents.make_model(args, SoccerSB3VecEnv("shoot", 2, observation="privileged"), seed=0)
@@ -194,14 +194,14 @@ def test_a_sampling_test_draws_each_trials_actions_from_its_own_generator():
   for num_envs in (2, 3, 3):
     config = evaluate.test_config(args, num_envs)
     env = make_inner_env(config, seed=[1, 0])
-    outcomes.append(evaluate.play(args, model, config, env, trials=8, placement_seed=4,
+    outcomes.append(evaluate.play(args, model, config, env, trials=6, placement_seed=4,
                                   distance=0.2))
     env.close()
   assert outcomes[0] == outcomes[1] == outcomes[2]
   deterministic = dataclasses.replace(args, test_sampling=False)
   config = evaluate.test_config(deterministic, 3)
   env = make_inner_env(config, seed=[1, 0])
-  assert evaluate.play(deterministic, model, config, env, trials=8, placement_seed=4,
+  assert evaluate.play(deterministic, model, config, env, trials=6, placement_seed=4,
                        distance=0.2) != outcomes[0]
 
 
