@@ -88,9 +88,13 @@ def single_observation_space(config: AdapterConfig) -> spaces.Space:
   space = _own_observation_space(config)
   if not config.with_privileged:
     return space
-  low = np.concatenate([space.low, np.full(len(privileged.FIELDS), -4.0, np.float32)])
-  high = np.concatenate([space.high, np.full(len(privileged.FIELDS), 4.0, np.float32)])
-  return spaces.Box(low, high, dtype=np.float32)
+  truth = _true_pose_space()
+  return spaces.Box(np.concatenate([space.low, truth.low]),
+                    np.concatenate([space.high, truth.high]), dtype=np.float32)
+
+
+def _true_pose_space() -> spaces.Box:
+  return spaces.Box(-4.0, 4.0, (PRIVILEGED_FIELDS,), np.float32)
 
 
 def actor_inputs(config: AdapterConfig) -> int:
@@ -108,7 +112,7 @@ def _own_observation_space(config: AdapterConfig) -> spaces.Space:
   if config.observation == "features":
     return spaces.Box(0.0, 1.0, (len(feature_lib.VECTOR_FIELDS),), np.float32)
   if config.observation == PRIVILEGED:
-    return spaces.Box(-4.0, 4.0, (len(privileged.FIELDS),), np.float32)
+    return _true_pose_space()
   return spaces.Box(0, 255, (config.image_height, config.image_width, 3), np.uint8)
 
 
@@ -276,19 +280,22 @@ def observe(config: AdapterConfig, env) -> np.ndarray:
   own = _own_observations(config, env)
   if not config.with_privileged:
     return own
-  truth = privileged.privileged_observations(env.physics.poses())  # For a critic, simulated.
+  return np.concatenate([own, _true_poses(config, env)], axis=1)  # For a critic.
+
+
+def _true_poses(config: AdapterConfig, env) -> np.ndarray:
+  """`privileged.privileged_observations` of ``env``'s simulations (a
+  teacher's or a critic's, simulated), without the enemy in shoot's view."""
+  vectors = privileged.privileged_observations(env.physics.poses())
   if config.viewed_task == "shoot":
-    truth[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0
-  return np.concatenate([own, truth], axis=1)
+    vectors[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0  # As a shoot agent's features: no enemy.
+  return vectors
 
 
 def _own_observations(config: AdapterConfig, env) -> np.ndarray:
   kind = config.observation
   if kind == PRIVILEGED:
-    vectors = privileged.privileged_observations(env.physics.poses())  # A teacher's, simulated.
-    if config.viewed_task == "shoot":
-      vectors[:, _PRIVILEGED_ENEMY_COLUMNS] = 0.0  # As a shoot agent's features: no enemy.
-    return vectors
+    return _true_poses(config, env)
   if kind == "pixels":
     return np.stack([obs["pixels"] for obs in env.observations]).astype(np.uint8)
   if kind == "features":

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import pathlib
 
 from mjsoccer import cli
+from mjsoccer import files
 from mjsoccer.adapters.config import OBSERVATIONS
 from mjsoccer.adapters.config import SHAPINGS
 from mjsoccer.checks import check_choice
@@ -155,3 +157,11 @@ class DeepArgs:
   def from_json(cls, values: dict) -> "DeepArgs":
     """The inverse of `to_json`; unknown fields are refused."""
     return cli.from_json(cls, values)
+
+
+def read_run_args(folder) -> DeepArgs:
+  """The arguments deep-RL run ``folder`` was made with (its args.json)."""
+  path = pathlib.Path(folder) / "args.json"
+  if not path.exists():
+    raise ValueError(f"{str(folder)!r} is not a deep-RL run folder (no args.json)")
+  return DeepArgs.from_json(files.read_json(path))

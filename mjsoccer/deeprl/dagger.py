@@ -29,9 +29,10 @@ import pathlib
 import numpy as np
 import torch
 
-from mjsoccer import files
 from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.deeprl.config import read_run_args
 
 SEQUENCE_STEPS = 32
 """A recurrent student learns on sequences of this many steps."""
@@ -45,11 +46,11 @@ def teacher_model(args: DeepArgs, seed: int):
   the same seed, checked to read the true poses."""
   from mjsoccer.deeprl import learn
   folder = pathlib.Path(args.teacher)
-  saved = folder / "args.json"
-  if not saved.exists():
-    raise ValueError(f"teacher {args.teacher!r} is not a deep-RL run folder (no args.json); "
-                     "train one with python -m mjsoccer.deeprl --observation privileged")
-  teacher_args = DeepArgs.from_json(files.read_json(saved))
+  try:
+    teacher_args = read_run_args(folder)
+  except ValueError as error:
+    raise ValueError(f"teacher {error}; train one with python -m mjsoccer.deeprl "
+                     "--observation privileged") from None
   if teacher_args.observation != "privileged" or teacher_args.algo != "ppo":
     raise ValueError(f"teacher {args.teacher!r} is {teacher_args.algo} on "
                      f"{teacher_args.observation}; a teacher is ppo on privileged")
@@ -76,13 +77,12 @@ class Recording:
 
 
 def _probabilities(model, observations: np.ndarray) -> np.ndarray:
-  with torch.no_grad():
-    obs = torch.as_tensor(observations, dtype=torch.float32)
-    return model.policy.get_distribution(obs).distribution.probs.numpy()
+  return evaluate.action_probabilities(model.policy, observations)[0]
 
 
-class _Student:
-  """The student acting step by step, its memory carried (a recurrent one)."""
+class Student:
+  """A student acting step by step, a recurrent one's memory carried for
+  each of ``num_envs`` simulations."""
 
   def __init__(self, model, num_envs: int):
     self.model = model
@@ -95,22 +95,20 @@ class _Student:
   def memory_now(self):
     return tuple(m.clone() for m in self.memory) if self.recurrent else None
 
-  def probabilities(self, observations: np.ndarray, starts: np.ndarray) -> np.ndarray:
-    obs = torch.as_tensor(observations, dtype=torch.float32)
-    with torch.no_grad():
-      if not self.recurrent:
-        return self.model.policy.get_distribution(obs).distribution.probs.numpy()
-      distribution, self.memory = self.model.policy.get_distribution(
-          obs, self.memory, torch.as_tensor(starts, dtype=torch.float32))
-      return distribution.distribution.probs.numpy()
+  def probabilities(self, observations: np.ndarray, starts: np.ndarray,
+                    ids: np.ndarray | None = None) -> np.ndarray:
+    """The student's action probabilities on the observations of simulations
+    ``ids`` (all, if None), their episode ``starts``; their memory advances."""
+    if not self.recurrent:
+      return _probabilities(self.model, observations)
+    where = slice(None) if ids is None else ids
+    hidden, cell = self.memory
+    probabilities, (hidden[:, where], cell[:, where]) = evaluate.action_probabilities(
+        self.model.policy, observations, (hidden[:, where], cell[:, where]), starts)
+    return probabilities
 
 
-def _sample(rng: np.random.Generator, probabilities: np.ndarray) -> np.ndarray:
-  from mjsoccer.deeprl.evaluate import sample_actions
-  return sample_actions(probabilities, rng.random(probabilities.shape[0]))
-
-
-def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta: float,
+def collect(env, student: Student, teacher, own_columns: int, steps: int, beta: float,
             rng: np.random.Generator, recording: Recording, budget) -> None:
   """Drives ``env`` (an SB3 VecEnv of student observations with the true
   poses appended) for ``steps`` control steps, recording into ``recording``."""
@@ -128,7 +126,8 @@ def collect(env, student: _Student, teacher, own_columns: int, steps: int, beta:
     taught = _probabilities(teacher, obs[:, own_columns:])
     own = student.probabilities(obs, starts)
     use_teacher = rng.random(n) < beta
-    actions = np.where(use_teacher, _sample(rng, taught), _sample(rng, own))
+    actions = np.where(use_teacher, evaluate.sample_actions(taught, rng.random(n)),
+                       evaluate.sample_actions(own, rng.random(n)))
     chunk["observations"].append(obs[:, :own_columns].copy())
     chunk["targets"].append(taught)
     chunk["starts"].append(starts.copy())
@@ -147,8 +146,7 @@ def _close_chunk(recording: Recording, chunk: dict) -> None:
   recording.memories.append(chunk["memory"])
 
 
-def fit(model, recording: Recording, own_columns: int, privileged_columns: int,
-        rng: np.random.Generator) -> float:
+def fit(model, recording: Recording, privileged_columns: int, rng: np.random.Generator) -> float:
   """`EPOCHS` passes of cross-entropy to the teacher over ``recording``;
   returns the last pass's mean loss."""
   policy = model.policy
@@ -189,7 +187,7 @@ def _mean_entropy(targets: list) -> float:
 
 
 def _is_actor(name: str) -> bool:
-  return not any(part in name for part in ("value_net", "lstm_critic", "critic"))
+  return "value_net" not in name and "critic" not in name
 
 
 def _log_probabilities(policy, obs, starts, recurrent, memories, envs, privileged_columns):
@@ -225,7 +223,6 @@ def train(args: DeepArgs, model, env, seed: int, own_columns: int,
   the teacher's probabilities) and the teacher's entropy (the least that loss
   can be)."""
   teacher = teacher_model(args, seed)
-  student = _Student(model, env.num_envs)
   recording = Recording([], [], [], [])
   counter = _Counter()
   rounds = []
@@ -235,9 +232,9 @@ def train(args: DeepArgs, model, env, seed: int, own_columns: int,
     env.seed(int(np.random.SeedSequence([seed, DAGGER_SEED_OFFSET + index])
                  .generate_state(1)[0]))
     share = (args.dagger_steps * (index + 1)) // args.dagger_rounds - counter.control_steps
-    student.__init__(model, env.num_envs)  # Each round's simulations start afresh.
+    student = Student(model, env.num_envs)  # Each round's simulations start afresh.
     collect(env, student, teacher, own_columns, share, beta, rng, recording, counter)
-    loss = fit(model, recording, own_columns, privileged_columns, rng)
+    loss = fit(model, recording, privileged_columns, rng)
     rounds.append(dict(beta=round(beta, 4), control_steps=counter.control_steps,
                        imitation_loss=round(loss, 5),
                        teacher_entropy=round(_mean_entropy(recording.targets), 5)))

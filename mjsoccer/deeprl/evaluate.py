@@ -106,25 +106,35 @@ def play(args: DeepArgs, model, config: AdapterConfig, env, *, trials: int, plac
     return np.asarray(actions, np.int64).reshape(-1)
 
   def _sampled(ids, observations):
-    import torch
-    obs = torch.as_tensor(observations, dtype=torch.float32)
-    with torch.no_grad():
-      if not recurrent:
-        probabilities = model.policy.get_distribution(obs).distribution.probs.numpy()
-      else:
-        hidden, cell = memory_state
-        distribution, (new_hidden, new_cell) = model.policy.get_distribution(
-            obs, (torch.as_tensor(hidden[:, ids]), torch.as_tensor(cell[:, ids])),
-            torch.as_tensor(fresh[ids], dtype=torch.float32))
-        probabilities = distribution.distribution.probs.numpy()
-        hidden[:, ids], cell[:, ids] = new_hidden.numpy(), new_cell.numpy()
-        fresh[ids] = False
+    if not recurrent:
+      probabilities, _ = action_probabilities(model.policy, observations)
+    else:
+      hidden, cell = memory_state
+      probabilities, (new_hidden, new_cell) = action_probabilities(
+          model.policy, observations, (hidden[:, ids], cell[:, ids]), fresh[ids])
+      hidden[:, ids], cell[:, ids] = new_hidden.numpy(), new_cell.numpy()
+      fresh[ids] = False
     return sample_actions(probabilities, np.array([draws[i].random() for i in ids.tolist()]))
 
   return greedy.run_common_trials(
       env, key=config.key, decide=decide, trials=trials, seed=placement_seed,
       max_hold_steps=args.max_hold_steps if args.hold else 1,
       time_limit_steps=args.time_limit_steps, mission_distance=distance, on_start=on_start)
+
+
+def action_probabilities(policy, observations: np.ndarray, memory=None, starts=None):
+  """(N, actions) probabilities of SB3 ``policy`` on ``observations``, and
+  None; a recurrent policy's from its ``memory`` of these N ((hidden, cell),
+  arrays or tensors) and their episode ``starts``, and its memory after (tensors)."""
+  import torch
+  obs = torch.as_tensor(observations, dtype=torch.float32)
+  with torch.no_grad():
+    if memory is None:
+      return policy.get_distribution(obs).distribution.probs.numpy(), None
+    distribution, after = policy.get_distribution(
+        obs, tuple(torch.as_tensor(m) for m in memory),
+        torch.as_tensor(starts, dtype=torch.float32))
+    return distribution.distribution.probs.numpy(), after
 
 
 def sample_actions(probabilities: np.ndarray, uniforms: np.ndarray) -> np.ndarray:

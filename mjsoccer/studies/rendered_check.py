@@ -24,8 +24,8 @@ from mjsoccer.adapters.gym_vector import make_inner_env
 from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
-from mjsoccer.deeprl.config import DeepArgs
-from mjsoccer.stats import wilson_interval
+from mjsoccer.deeprl.config import read_run_args
+from mjsoccer.studies import output
 from mjsoccer.training import evaluation
 
 RENDERED_ENVS = 8
@@ -35,10 +35,7 @@ RENDERED_ENVS = 8
 def check(run: str, seed: int, trials: int, test: str = "main") -> dict:
   """The agent of ``run``'s ``seed`` on ``trials`` common trials of ``test``,
   rendered, beside the run's own projected test of the same trials."""
-  path = pathlib.Path(run) / "args.json"
-  if not path.exists():
-    raise ValueError(f"{run!r} is not a deep-RL run folder (no args.json)")
-  args = DeepArgs.from_json(files.read_json(path))
+  args = read_run_args(run)
   if args.observation not in ("state", "onehot", "features"):
     raise ValueError(f"{run!r} acts on {args.observation!r}: only the camera's states and "
                      "features are projected in training, so only they can be re-tested rendered")
@@ -59,9 +56,8 @@ def check(run: str, seed: int, trials: int, test: str = "main") -> dict:
   rendered = [dataclasses.asdict(o) for o in outcomes]
 
   def rate(found):
-    interval = wilson_interval(sum(o["success"] for o in found), len(found))
-    return dict(shoot_rate=round(100 * interval.rate, 1),
-                ci95=[round(100 * interval.low, 1), round(100 * interval.high, 1)])
+    counted = output.rate(sum(o["success"] for o in found), len(found))
+    return dict(shoot_rate=counted["rate"], ci95=counted["ci95"])
 
   both = sum(p["success"] and r["success"] for p, r in zip(projected, rendered))
   return dict(run=run, seed=seed, test=test, trials=len(rendered), projected=rate(projected),

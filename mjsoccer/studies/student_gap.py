@@ -35,27 +35,22 @@ from mjsoccer.adapters.gym_vector import PRIVILEGED_FIELDS
 from mjsoccer.adapters.gym_vector import make_inner_env
 from mjsoccer.adapters.gym_vector import observe
 from mjsoccer.deeprl import agents
+from mjsoccer.deeprl import asymmetric
 from mjsoccer.deeprl import dagger
 from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.deeprl.config import read_run_args
 from mjsoccer.rollout import greedy
-from mjsoccer.stats import wilson_interval
+from mjsoccer.studies import output
 from mjsoccer.training import evaluation
 
 DRIVERS = ("teacher", "student")
 
 
-def _load(run: str) -> DeepArgs:
-  path = pathlib.Path(run) / "args.json"
-  if not path.exists():
-    raise ValueError(f"{run!r} is not a deep-RL run folder (no args.json)")
-  return DeepArgs.from_json(files.read_json(path))
-
-
 def measure(teacher_run: str, student_run: str, seed: int, trials: int) -> dict:
   """The study's figures for training seed ``seed`` (module doc)."""
-  teacher_args, student_args = _load(teacher_run), _load(student_run)
+  teacher_args, student_args = read_run_args(teacher_run), read_run_args(student_run)
   if not student_args.teacher or student_args.critic != "privileged":
     raise ValueError(f"{student_run!r} is not a student of a teacher (no --teacher)")
   if student_args.action_repeat != teacher_args.action_repeat:
@@ -77,7 +72,7 @@ def measure(teacher_run: str, student_run: str, seed: int, trials: int) -> dict:
 
 def _drive(driver, teacher, student_model, config: AdapterConfig, env, own: int,
            args: DeepArgs, trials: int, sampled: bool) -> dict:
-  student = dagger._Student(student_model, env.num_envs)
+  student = dagger.Student(student_model, env.num_envs)
   fresh = np.ones(env.num_envs, np.float32)
   draws = [None] * env.num_envs
   repeat = evaluate.Repeats(env.num_envs, args.action_repeat)
@@ -91,9 +86,9 @@ def _drive(driver, teacher, student_model, config: AdapterConfig, env, own: int,
   def choose(ids):
     obs = observe(config, env)[ids]
     taught = dagger._probabilities(teacher, obs[:, own:])
-    own_obs = np.concatenate([obs[:, :own], np.full((len(ids), PRIVILEGED_FIELDS), np.nan,
-                                                    np.float32)], axis=1)
-    learned = _student_step(student, own_obs, fresh, ids)
+    learned = student.probabilities(
+        asymmetric.student_observations(obs[:, :own], PRIVILEGED_FIELDS), fresh[ids], ids)
+    fresh[ids] = 0.0
     agree.extend((taught.argmax(1) == learned.argmax(1)).tolist())
     divergence.extend((taught * (np.log(np.clip(taught, 1e-12, 1))
                                  - np.log(np.clip(learned, 1e-12, 1)))).sum(1).tolist())
@@ -108,27 +103,9 @@ def _drive(driver, teacher, student_model, config: AdapterConfig, env, own: int,
       trials=trials, seed=args.eval_seed, max_hold_steps=1,
       time_limit_steps=args.time_limit_steps, on_start=on_start)
   goals = sum(o.success for o in outcomes)
-  interval = wilson_interval(goals, trials)
-  return dict(shoot_rate=100.0 * goals / trials,
-              shoot_rate_ci=[round(100.0 * interval.low, 1), round(100.0 * interval.high, 1)],
+  return dict(shoot_rate=100.0 * goals / trials, shoot_rate_ci=output.rate(goals, trials)["ci95"],
               agreement=float(np.mean(agree)), kl_teacher_student=float(np.mean(divergence)),
               decisions=len(agree))
-
-
-def _student_step(student, obs: np.ndarray, fresh: np.ndarray, ids: np.ndarray) -> np.ndarray:
-  """The student's probabilities at ``ids``, its memory advanced there only."""
-  import torch
-  policy = student.model.policy
-  tensor = torch.as_tensor(obs, dtype=torch.float32)
-  with torch.no_grad():
-    if not student.recurrent:
-      return policy.get_distribution(tensor).distribution.probs.numpy()
-    hidden, cell = student.memory
-    distribution, (new_hidden, new_cell) = policy.get_distribution(
-        tensor, (hidden[:, ids], cell[:, ids]), torch.as_tensor(fresh[ids]))
-    hidden[:, ids], cell[:, ids] = new_hidden, new_cell
-    fresh[ids] = 0.0
-    return distribution.distribution.probs.numpy()
 
 
 def main(argv=None) -> None:
