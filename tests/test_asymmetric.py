@@ -3,6 +3,7 @@ and asymmetric actor-critics whose critic reads them while the actor does not.""
 
 import math
 
+import gymnasium
 import numpy as np
 import pytest
 
@@ -209,3 +210,22 @@ def test_the_table_actor_option_builds_a_table_over_the_students_states():
   assert args.row.endswith("_table@clock_near")
   with pytest.raises(ValueError, match="table_actor is a table over one-hot states"):
     DeepArgs(observation="features", table_actor=True)
+
+
+def test_ppos_epochs_and_minibatch_are_options_of_the_run():
+  from stable_baselines3 import PPO
+  args = DeepArgs(observation="privileged", n_epochs=10, batch_size=256)
+  found = agents.hyperparameters(args)
+  assert (found["n_epochs"], found["batch_size"]) == (10, 256)
+  model = PPO("MlpPolicy", _Box(), device="cpu", **found)
+  assert (model.n_epochs, model.batch_size) == (10, 256)
+  assert agents.hyperparameters(DeepArgs())["n_epochs"] == agents.HYPERPARAMETERS["ppo"]["n_epochs"]
+  with pytest.raises(ValueError, match="n_epochs=10 is PPO's"):
+    DeepArgs(algo="dqn", n_epochs=10)
+  with pytest.raises(ValueError, match="batch_size=0 is PPO's"):
+    DeepArgs(batch_size=0)
+
+
+class _Box(gymnasium.Env):
+  observation_space = gymnasium.spaces.Box(-1.0, 1.0, (3,))
+  action_space = gymnasium.spaces.Discrete(9)

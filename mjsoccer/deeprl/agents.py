@@ -89,11 +89,13 @@ def _with_lookups(model):
 
 
 def hyperparameters(args: DeepArgs) -> dict[str, Any]:
-  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` and
-  ``hidden`` layers if it sets them, and a privileged critic's ``actor_inputs``."""
+  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma``, PPO's
+  ``n_epochs`` and ``batch_size``, and ``hidden`` layers if it sets them, and
+  a privileged critic's ``actor_inputs``."""
   found = dict(HYPERPARAMETERS[args.algo])
-  if args.gamma is not None:
-    found["gamma"] = args.gamma
+  for name in ("gamma", "n_epochs", "batch_size"):
+    if getattr(args, name) is not None:
+      found[name] = getattr(args, name)
   if args.hidden or args.table_actor:
     critic = list(args.hidden) or [64, 64]  # The library's MLP.
     found["policy_kwargs"] = dict(found.get("policy_kwargs", {}),

@@ -84,6 +84,8 @@ class DeepArgs:
                                   "logits (ppo on onehot); the critic keeps --hidden")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
+  n_epochs: int | None = _arg(None, "PPO's epochs over each rollout; none: the agent's table's (4)")
+  batch_size: int | None = _arg(None, "PPO's minibatch size; none: the agent's table's (1024)")
   num_envs: int = _arg(64, "simulations stepped together while training")
   checkpoint_steps: int = _arg(50_000, "control steps between checkpoints (a rerun resumes "
                                        "from the last)")
@@ -127,6 +129,10 @@ class DeepArgs:
       raise ValueError(f"hidden={self.hidden} must be positive layer sizes")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
       raise ValueError(f"gamma={self.gamma} must be in (0, 1]")
+    for name in ("n_epochs", "batch_size"):
+      if getattr(self, name) is not None and (self.algo == "dqn" or getattr(self, name) < 1):
+        raise ValueError(f"{name}={getattr(self, name)} is PPO's: a positive integer, with "
+                         "algo ppo or recurrent_ppo")
     if self.greedy_trials < 0:
       raise ValueError(f"greedy_trials={self.greedy_trials} must be >= 0 (0: no greedy curve)")
     if self.hold and self.action_repeat != 1:

@@ -362,8 +362,8 @@ def parse_value(kind, text: str, name: str):
     return text.lower() in ("true", "1", "yes")
   if kind in (int, float, str):
     return kind(text)
-  if kind == float | None:
-    return None if text.lower() == "none" else float(text)
+  if kind in (float | None, int | None):
+    return None if text.lower() == "none" else typing.get_args(kind)[0](text)
   if kind == str | None or kind == typing.Optional[str]:
     return text
   if origin is tuple:

@@ -1,0 +1,154 @@
+"""A Q-table student: a camera-only deep student read through a state design.
+
+A deep student (a `mjsoccer.deeprl` run on the camera's features, by DAgger
+and RL with the privileged critic) acts on what its camera can explain, so
+its actions, unlike its teacher's, can be counted in the camera's quantised
+states. Read through a state design's S^g (``clock_near``, or the paper's) it
+becomes a Q^g like any other, as the orbit policy becomes one in
+`mjsoccer.baselines.memory_proxy`:
+
+* round 0, cloning: the deep student drives ``fit_trials`` training trials
+  from random starts in its training task; every control step of its won
+  trials counts its action in the design's state it was taken in;
+* rounds 1..``dagger_rounds`` (DAgger, Ross et al. 2011): the table of the
+  counts so far drives, holding each action until its state changes (or the
+  hold cap) as a greedy Q^g does; the deep student runs along on the same
+  images, its memory its own, and every control step counts its action in
+  the table's state. Counts add up over the rounds.
+
+The table takes each state's most counted action (states never counted: the
+hand-written memoryless table's, `memory_proxy.proxy_table`), written as a
+Q^g of 1 at its action and 0 elsewhere (`memory_proxy.proxy_q`). The deep
+student acts on its most probable action, as its tests do; nothing here
+reads the true poses. Trial i of round k is placed by
+``[FIT_SEED, seed, k, i]``, apart from every test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mjsoccer.adapters.config import AdapterConfig
+from mjsoccer.adapters.gym_vector import make_inner_env
+from mjsoccer.adapters.gym_vector import observe
+from mjsoccer.baselines.memory_proxy import FIT_SEED
+from mjsoccer.baselines.memory_proxy import proxy_q
+from mjsoccer.baselines.memory_proxy import proxy_table
+from mjsoccer.deeprl import dagger
+from mjsoccer.deeprl import evaluate
+from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.learners import holding
+from mjsoccer.paper import NUM_ACTIONS
+from mjsoccer.perception import memory
+from mjsoccer.rollout import loop
+from mjsoccer.tasks.memory_env import with_memory
+from mjsoccer.tasks.vector import TrialStart
+
+
+def fit_config(args: DeepArgs, trials: int) -> AdapterConfig:
+  """The simulations the table is fitted in: the deep student's training
+  task and camera features (``design``'s states are added by `fit_env`)."""
+  if args.observation != "features":
+    raise ValueError(f"a table student reads a deep student on the camera's features; this "
+                     f"run is {args.algo} on {args.observation}")
+  return AdapterConfig(task=args.task, num_envs=min(64, trials), observation="features",
+                       time_limit_steps=args.train_time_limit_steps)
+
+
+def fit_env(config: AdapterConfig, design: str, seed):
+  """``config``'s simulations with ``design``'s S^g as their "g" states."""
+  return with_memory(make_inner_env(config, seed=seed), design)
+
+
+def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int, round_index: int,
+                  table: np.ndarray | None = None,
+                  max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS) -> tuple[np.ndarray, dict]:
+  """(states, actions) counts of deep student ``model``'s actions in
+  ``design``'s S^g over ``trials`` trials, and their figures: the student
+  drives and its won trials count (``table`` None), or ``table`` (an action
+  per state) drives, holding, and every step counts (module doc)."""
+  config = fit_config(args, trials)
+  env = fit_env(config, design, [FIT_SEED, seed, round_index])
+  n = env.num_envs
+  student = dagger.Student(model, n)
+  repeats = evaluate.Repeats(n, args.action_repeat)
+  fresh = np.ones(n, np.float32)
+  proposal = np.zeros(n, np.int64)  # The student's action at this step.
+  held = np.full(n, -1, np.int64)  # The table's held action (-1: decide anew) ...
+  held_state = np.full(n, -1, np.int64)  # ... the state it was decided in ...
+  held_steps = np.zeros(n, np.int64)  # ... and how long it has lasted.
+  steps: list[list] = [[] for _ in range(n)]
+  counts = np.zeros((memory.space_size(memory.space_name(config.key, design)), NUM_ACTIONS))
+  counter = iter(range(trials))
+  goals: list[bool] = []
+  driven = [0]  # Control steps of all trials.
+
+  def next_trial(index):
+    trial = next(counter, None)
+    if trial is None:
+      return None
+    fresh[index] = 1.0
+    repeats.restart(index)
+    held[index] = -1
+    steps[index] = []
+    return TrialStart(seed=[FIT_SEED, seed, round_index, trial])
+
+  def choose(ids):
+    observations = observe(config, env)[ids]
+    probabilities = student.probabilities(observations, fresh[ids], ids)
+    fresh[ids] = 0.0
+    return probabilities.argmax(axis=1)
+
+  def decide(all_states, decision, ids):
+    proposal[ids] = repeats.actions(ids, choose)
+    if table is None:
+      return proposal[ids].copy()
+    anew = ids[(held[ids] < 0) | (decision[ids] != held_state[ids])
+               | (held_steps[ids] >= max_hold_steps)]
+    held[anew], held_state[anew], held_steps[anew] = table[decision[anew]], decision[anew], 0
+    held_steps[ids] += 1
+    return held[ids].copy()
+
+  def on_step(batch: loop.StepBatch):
+    for index in np.flatnonzero(batch.running).tolist():
+      steps[index].append((int(batch.decision_state[index]), int(proposal[index])))
+
+  def on_trial_end(index, outcome):
+    goals.append(outcome.success)
+    driven[0] += outcome.steps
+    if table is not None or outcome.success:
+      for state, action in steps[index]:
+        counts[state, action] += 1
+
+  loop.TrialRunner(env, key=config.key, decide=decide, next_trial=next_trial,
+                   on_trial_end=on_trial_end, max_hold_steps=1,
+                   time_limit_steps=config.time_limit_steps, on_step=on_step).run()
+  env.close()
+  return counts, dict(round=round_index, driver="student" if table is None else "table",
+                      trials=trials, goals=int(sum(goals)), steps=driven[0],
+                      states_counted=int((counts.sum(axis=1) > 0).sum()))
+
+
+def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
+              dagger_rounds: int, dagger_trials: int, on_round=None) -> tuple[np.ndarray, list]:
+  """The table student of ``model`` on ``design`` (module doc): its Q^g, and
+  each round's figures. ``on_round(round, q)`` hears each round's table."""
+  design_spec = memory.get_design(design)
+  if design_spec.action_bit:
+    raise ValueError(f"design {design!r} sets a memory bit by its actions; a table student "
+                     "takes the camera's 9 actions")
+  counts, figures = count_actions(args, model, design, trials=fit_trials, seed=seed,
+                                  round_index=0)
+  rounds = [figures]
+  table = proxy_table(design_spec, counts)
+  if on_round is not None:
+    on_round(0, proxy_q(table))
+  for index in range(1, dagger_rounds + 1):
+    more, figures = count_actions(args, model, design, trials=dagger_trials, seed=seed,
+                                  round_index=index, table=table)
+    counts += more
+    rounds.append(figures)
+    table = proxy_table(design_spec, counts)
+    if on_round is not None:
+      on_round(index, proxy_q(table))
+  return proxy_q(table), rounds
