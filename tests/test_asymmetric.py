@@ -1,6 +1,7 @@
 """Training with privileged information in simulation: shaping on the true poses,
 and asymmetric actor-critics whose critic reads them while the actor does not."""
 
+import dataclasses
 import math
 
 import gymnasium
@@ -229,3 +230,32 @@ def test_ppos_epochs_and_minibatch_are_options_of_the_run():
 class _Box(gymnasium.Env):
   observation_space = gymnasium.spaces.Box(-1.0, 1.0, (3,))
   action_space = gymnasium.spaces.Discrete(9)
+
+
+def test_a_table_actor_starts_from_a_tables_greedy_actions(tmp_path):
+  from mjsoccer.deeprl import evaluate
+  from mjsoccer.learners import qtable_io
+  from mjsoccer.perception import memory
+  space = memory.space_name("g", "clock_near")
+  n_states = memory.space_size(space)
+  actions = np.random.default_rng(3).integers(0, 9, n_states)
+  path = tmp_path / "qg@clock_near.npz"
+  qtable_io.save_qtable(path, np.eye(9)[actions], space=space, hyperparameters={}, seed=0)
+  args = DeepArgs(observation="onehot", design="clock_near", hold=True, critic="privileged",
+                  table_actor=True, table_start=str(path), hidden=(16,))
+  from mjsoccer.deeprl import learn
+  env = learn.make_train_env(dataclasses.replace(args, num_envs=2))
+  model = agents.make_model(args, env, 0)
+  observations = np.concatenate([np.eye(n_states, dtype=np.float32),
+                                 np.full((n_states, N_TRUE), np.nan, np.float32)], axis=1)
+  probabilities, _ = evaluate.action_probabilities(model.policy, observations)
+  np.testing.assert_array_equal(probabilities.argmax(axis=1), actions)
+  np.testing.assert_allclose(probabilities.max(axis=1), agents.TABLE_START_PROBABILITY, rtol=1e-5)
+  assert args.row.endswith("_table-started@clock_near")
+  env.close()
+  with pytest.raises(ValueError, match="add --table-actor true"):
+    DeepArgs(observation="onehot", table_start=str(path))
+  paper = DeepArgs(observation="onehot", critic="privileged", table_actor=True,
+                   table_start=str(path))
+  with pytest.raises(ValueError, match="table_start: "):
+    agents.table_start_actions(paper)

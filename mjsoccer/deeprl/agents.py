@@ -25,6 +25,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from mjsoccer.deeprl.config import DeepArgs
 
 HYPERPARAMETERS: dict[str, dict[str, Any]] = {
@@ -114,9 +116,46 @@ def actor_inputs(args: DeepArgs) -> int:
 
 
 def make_model(args: DeepArgs, env, seed: int):
-  """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv)."""
-  return _with_lookups(algorithm_class(args.algo)(
+  """A fresh agent for ``seed`` on ``env`` (an SB3 VecEnv); a table actor
+  started from ``args.table_start``'s greedy actions, if given."""
+  model = _with_lookups(algorithm_class(args.algo)(
       policy(args), env, seed=seed, device="cpu", verbose=0, **hyperparameters(args)))
+  if args.table_start:
+    start_table_actor(model, table_start_actions(args))
+  return model
+
+
+TABLE_START_PROBABILITY = 0.8
+"""A started table actor's probability of its start action in each state."""
+
+
+def table_start_actions(args: DeepArgs) -> np.ndarray:
+  """The greedy action of each state of ``args.table_start`` (first of ties)."""
+  from mjsoccer.adapters.config import AdapterConfig
+  from mjsoccer.learners import qtable_io
+  space = AdapterConfig(task=args.task, observation=args.observation, design=args.design).space
+  try:
+    values = qtable_io.load_qtable(args.table_start, expected_space=space).values
+  except qtable_io.QTableError as error:
+    raise ValueError(f"table_start: {error}") from None
+  return values.argmax(axis=1)
+
+
+def start_table_actor(model, actions: np.ndarray) -> None:
+  """Sets a table actor's rows (its action net over the one-hot state) so
+  that state s takes ``actions[s]`` with `TABLE_START_PROBABILITY`."""
+  import torch
+  net = model.policy.action_net
+  n_actions = net.out_features
+  if net.in_features != len(actions):
+    raise ValueError(f"the table actor has {net.in_features} states; the start table "
+                     f"{len(actions)}")
+  rest = (1.0 - TABLE_START_PROBABILITY) / (n_actions - 1)
+  logits = np.full((len(actions), n_actions), np.log(rest))
+  logits[np.arange(len(actions)), actions] = np.log(TABLE_START_PROBABILITY)
+  with torch.no_grad():
+    net.weight.copy_(torch.as_tensor(logits.T, dtype=net.weight.dtype))
+    net.bias.zero_()
 
 
 def load_model(args: DeepArgs, path, env):

@@ -82,6 +82,10 @@ class DeepArgs:
   table_actor: bool = _arg(False, "the actor is a table of action preferences, one row per "
                                   "state: no hidden layer between its one-hot state and its "
                                   "logits (ppo on onehot); the critic keeps --hidden")
+  table_start: str = _arg("", "with --table-actor: a Q^g file (.npz) on --design's states "
+                              "whose greedy actions start the table (each row "
+                              "most probable at its action; mjsoccer.studies.table_student "
+                              "writes one), instead of a teacher")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
   n_epochs: int | None = _arg(None, "PPO's epochs over each rollout; none: the agent's table's (4)")
@@ -125,6 +129,9 @@ class DeepArgs:
     if self.table_actor and (self.algo != "ppo" or self.observation != "onehot"):
       raise ValueError(f"table_actor is a table over one-hot states: it takes algo ppo and "
                        f"observation onehot, not {self.algo} on {self.observation}")
+    if self.table_start and (not self.table_actor or self.teacher):
+      raise ValueError(f"table_start={self.table_start!r} starts a table actor: add "
+                       "--table-actor true, and no --teacher")
     if any(size < 1 for size in self.hidden):
       raise ValueError(f"hidden={self.hidden} must be positive layer sizes")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
@@ -150,7 +157,8 @@ class DeepArgs:
             + ("" if self.action_repeat == 1 else f"_repeat{self.action_repeat}")
             + ("" if self.shaping == "none" else f"_shaped-{self.shaping}")
             + ("_privileged-critic" if self.critic == "privileged" else "")
-            + ("_dagger" if self.teacher else "") + ("_table" if self.table_actor else ""))
+            + ("_dagger" if self.teacher else "") + ("_table" if self.table_actor else "")
+            + ("-started" if self.table_start else ""))
     return name if self.design == memory.PAPER else f"{name}@{self.design}"
 
   def default_out(self) -> str:

@@ -130,9 +130,11 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
 
 
 def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
-              dagger_rounds: int, dagger_trials: int, on_round=None) -> tuple[np.ndarray, list]:
+              dagger_rounds: int, dagger_trials: int, on_round=None,
+              max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS) -> tuple[np.ndarray, list]:
   """The table student of ``model`` on ``design`` (module doc): its Q^g, and
-  each round's figures. ``on_round(round, q)`` hears each round's table."""
+  each round's figures. ``on_round(round, q)`` hears each round's table;
+  ``max_hold_steps`` caps the table's holds where it drives."""
   design_spec = memory.get_design(design)
   if design_spec.action_bit:
     raise ValueError(f"design {design!r} sets a memory bit by its actions; a table student "
@@ -145,7 +147,7 @@ def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
     on_round(0, proxy_q(table))
   for index in range(1, dagger_rounds + 1):
     more, figures = count_actions(args, model, design, trials=dagger_trials, seed=seed,
-                                  round_index=index, table=table)
+                                  round_index=index, table=table, max_hold_steps=max_hold_steps)
     counts += more
     rounds.append(figures)
     table = proxy_table(design_spec, counts)

@@ -25,6 +25,7 @@ from mjsoccer.deeprl import agents
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl import table_student
 from mjsoccer.deeprl.config import read_run_args
+from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
 from mjsoccer.perception import memory
 from mjsoccer.studies import output
@@ -34,10 +35,13 @@ from mjsoccer.training.config import TrainArgs
 PROG = "python -m mjsoccer.studies.table_student"
 
 
-def test_table(work: pathlib.Path, q, design: str, seed: int, trials: int, extra: dict) -> dict:
+def test_table(work: pathlib.Path, q, design: str, seed: int, trials: int, extra: dict,
+               max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS) -> dict:
   """``q`` saved as run ``work``'s Q^g of ``design`` and ``seed``, tested as
-  `mjsoccer.train` tests only_qg on it: the rate and its interval."""
-  args = TrainArgs(out=str(work), seeds=(seed,), eval_trials=trials)
+  `mjsoccer.train` tests only_qg on it (with its hold cap): the rate and its
+  interval."""
+  args = TrainArgs(out=str(work), seeds=(seed,), eval_trials=trials,
+                   max_hold_steps=max_hold_steps)
   name = "qg" if design == memory.PAPER else f"qg@{design}"
   path = run_folder.qtable_path(args.out, name, seed)
   path.parent.mkdir(parents=True, exist_ok=True)
@@ -59,7 +63,8 @@ def run(options) -> dict:
   def on_round(index, q):
     started = time.monotonic()
     found = test_table(work / f"round{index}", q, options.design, options.seed, options.trials,
-                       extra=dict(student_of=str(options.run), round=index))
+                       extra=dict(student_of=str(options.run), round=index),
+                       max_hold_steps=options.max_hold_steps)
     rounds_tested.append(dict(round=index, only_qg=found,
                               test_s=round(time.monotonic() - started, 1)))
     print(f"round {index}: only_qg@{options.design} {found['rate']} %", flush=True)
@@ -68,12 +73,13 @@ def run(options) -> dict:
   _, fits = table_student.fit_table(args, model, options.design, seed=options.seed,
                                     fit_trials=options.fit_trials,
                                     dagger_rounds=options.dagger_rounds,
-                                    dagger_trials=options.dagger_trials, on_round=on_round)
+                                    dagger_trials=options.dagger_trials, on_round=on_round,
+                                    max_hold_steps=options.max_hold_steps)
   deep = files.read_json(run_folder.deeprl_test_path(options.run, "main", options.seed))
   deep = deep[:options.trials]
   return dict(run=str(options.run), seed=options.seed, design=options.design,
               fit_trials=options.fit_trials, dagger_rounds=options.dagger_rounds,
-              dagger_trials=options.dagger_trials,
+              dagger_trials=options.dagger_trials, max_hold_steps=options.max_hold_steps,
               deep_student=output.rate(sum(o["success"] for o in deep), len(deep)),
               rounds=[dict(fit, **tested) for fit, tested in zip(fits, rounds_tested)],
               wall_s=round(time.monotonic() - started, 1))
@@ -90,6 +96,10 @@ def main(argv=None) -> int:
   parser.add_argument("--dagger-rounds", type=int, default=2, help="rounds the table drives")
   parser.add_argument("--dagger-trials", type=int, default=512, help="trials per DAgger round")
   parser.add_argument("--trials", type=int, default=100, help="common test trials")
+  parser.add_argument("--max-hold-steps", type=int, default=holding.DEFAULT_MAX_HOLD_STEPS,
+                      help="the hold cap of the table, in its DAgger rounds and its test "
+                           "(default: the run's, %(default)s; the deep student's action repeat "
+                           "makes the table decide as often as the student)")
   parser.add_argument("--work", default="runs/table_student",
                       help="folder for the tables and their tests (default: %(default)s)")
   parser.add_argument("--out", default="", help="where results.json goes (default: --work)")
