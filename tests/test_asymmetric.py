@@ -215,14 +215,17 @@ def test_the_table_actor_option_builds_a_table_over_the_students_states():
 
 def test_ppos_epochs_and_minibatch_are_options_of_the_run():
   from stable_baselines3 import PPO
-  args = DeepArgs(observation="privileged", n_epochs=10, batch_size=256)
+  args = DeepArgs(observation="privileged", n_epochs=10, batch_size=256, learning_rate=1e-3)
   found = agents.hyperparameters(args)
-  assert (found["n_epochs"], found["batch_size"]) == (10, 256)
+  assert (found["n_epochs"], found["batch_size"], found["learning_rate"]) == (10, 256, 1e-3)
   model = PPO("MlpPolicy", _Box(), device="cpu", **found)
   assert (model.n_epochs, model.batch_size) == (10, 256)
+  assert model.policy.optimizer.param_groups[0]["lr"] == 1e-3
   assert agents.hyperparameters(DeepArgs())["n_epochs"] == agents.HYPERPARAMETERS["ppo"]["n_epochs"]
   with pytest.raises(ValueError, match="n_epochs=10 is PPO's"):
     DeepArgs(algo="dqn", n_epochs=10)
+  with pytest.raises(ValueError, match="learning_rate=0.0 must be > 0"):
+    DeepArgs(learning_rate=0.0)
   with pytest.raises(ValueError, match="batch_size=0 is PPO's"):
     DeepArgs(batch_size=0)
 

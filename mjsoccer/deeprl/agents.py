@@ -91,11 +91,11 @@ def _with_lookups(model):
 
 
 def hyperparameters(args: DeepArgs) -> dict[str, Any]:
-  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma``, PPO's
-  ``n_epochs`` and ``batch_size``, and ``hidden`` layers if it sets them, and
+  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` and
+  ``learning_rate``, PPO's ``n_epochs`` and ``batch_size``, and ``hidden`` layers if it sets them, and
   a privileged critic's ``actor_inputs``."""
   found = dict(HYPERPARAMETERS[args.algo])
-  for name in ("gamma", "n_epochs", "batch_size"):
+  for name in ("gamma", "learning_rate", "n_epochs", "batch_size"):
     if getattr(args, name) is not None:
       found[name] = getattr(args, name)
   if args.hidden or args.table_actor:

@@ -88,6 +88,8 @@ class DeepArgs:
                               "writes one), instead of a teacher")
   gamma: float | None = _arg(None, "the discount per decision; none: the agent's table's "
                                    "(mjsoccer.deeprl.agents.HYPERPARAMETERS: 0.99)")
+  learning_rate: float | None = _arg(None, "the optimiser's step size; none: the library's "
+                                           "(3e-4 for PPO, 1e-4 for DQN)")
   n_epochs: int | None = _arg(None, "PPO's epochs over each rollout; none: the agent's table's (4)")
   batch_size: int | None = _arg(None, "PPO's minibatch size; none: the agent's table's (1024)")
   num_envs: int = _arg(64, "simulations stepped together while training")
@@ -136,6 +138,8 @@ class DeepArgs:
       raise ValueError(f"hidden={self.hidden} must be positive layer sizes")
     if self.gamma is not None and not 0.0 < self.gamma <= 1.0:
       raise ValueError(f"gamma={self.gamma} must be in (0, 1]")
+    if self.learning_rate is not None and not self.learning_rate > 0:
+      raise ValueError(f"learning_rate={self.learning_rate} must be > 0")
     for name in ("n_epochs", "batch_size"):
       if getattr(self, name) is not None and (self.algo == "dqn" or getattr(self, name) < 1):
         raise ValueError(f"{name}={getattr(self, name)} is PPO's: a positive integer, with "
