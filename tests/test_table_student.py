@@ -62,3 +62,16 @@ def test_the_student_driving_counts_only_its_won_trials_and_the_table_takes_thei
 def test_a_camera_student_is_needed():
   with pytest.raises(ValueError, match="camera's features"):
     table_student.fit_config(DeepArgs(observation="privileged"), 4)
+
+
+def test_a_table_students_q_is_tested_as_the_run_tests_only_qg_and_loads_for_the_robot(tmp_path):
+  from mjsoccer.realrobot import policy as policy_lib
+  from mjsoccer.studies import table_student as study
+  size = memory.space_size(memory.space_name("g", "clock_near"))
+  q = np.eye(9)[np.random.default_rng(0).integers(0, 9, size)]
+  found = study.test_table(tmp_path, q, "clock_near", seed=3, trials=2, extra=dict(round=0),
+                           max_hold_steps=12)
+  assert found["trials"] == 2 and 0 <= found["goals"] <= 2
+  loaded = policy_lib.load_policy(run_dir=tmp_path, method="only_qg@clock_near", seed=3)
+  assert loaded.method == "only_qg@clock_near" and loaded.design == "clock_near"
+  assert loaded.max_hold_steps == 12
