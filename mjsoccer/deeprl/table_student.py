@@ -19,7 +19,9 @@ becomes a Q^g like any other, as the orbit policy becomes one in
 The table takes each state's most counted action (states never counted: the
 hand-written memoryless table's, `memory_proxy.proxy_table`), written as a
 Q^g of 1 at its action and 0 elsewhere (`memory_proxy.proxy_q`). The deep
-student acts on its most probable action, as its tests do; nothing here
+student acts on its most probable action, as its tests do, at its run's
+cadence (each action repeated ``action_repeat`` control steps, or, with
+``hold``, held until the paper's S^g changes or the cap); nothing here
 reads the true poses. Trial i of round k is placed by
 ``[FIT_SEED, seed, k, i]``, apart from every test.
 """
@@ -35,7 +37,6 @@ from mjsoccer.baselines.memory_proxy import FIT_SEED
 from mjsoccer.baselines.memory_proxy import proxy_q
 from mjsoccer.baselines.memory_proxy import proxy_table
 from mjsoccer.deeprl import dagger
-from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl.config import DeepArgs
 from mjsoccer.learners import holding
 from mjsoccer.paper import NUM_ACTIONS
@@ -68,12 +69,14 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
   drives and its won trials count (``table`` None), or ``table`` (an action
   per state) drives, holding, and every step counts (module doc)."""
   config = fit_config(args, trials)
+  design_spec = memory.get_design(design)
   env = fit_env(config, design, [FIT_SEED, seed, round_index])
   n = env.num_envs
   student = dagger.Student(model, n)
-  repeats = evaluate.Repeats(n, args.action_repeat)
   fresh = np.ones(n, np.float32)
-  proposal = np.zeros(n, np.int64)  # The student's action at this step.
+  proposal = np.zeros(n, np.int64)  # The student's action at this step ...
+  proposed_in = np.full(n, -1, np.int64)  # ... the paper S^g it was decided in ...
+  proposal_age = np.zeros(n, np.int64)  # ... and how long it has lasted.
   held = np.full(n, -1, np.int64)  # The table's held action (-1: decide anew) ...
   held_state = np.full(n, -1, np.int64)  # ... the state it was decided in ...
   held_steps = np.zeros(n, np.int64)  # ... and how long it has lasted.
@@ -88,7 +91,7 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
     if trial is None:
       return None
     fresh[index] = 1.0
-    repeats.restart(index)
+    proposed_in[index], proposal_age[index] = -1, 0
     held[index] = -1
     steps[index] = []
     return TrialStart(seed=[FIT_SEED, seed, round_index, trial])
@@ -100,7 +103,16 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
     return probabilities.argmax(axis=1)
 
   def decide(all_states, decision, ids):
-    proposal[ids] = repeats.actions(ids, choose)
+    paper, _ = memory.reduce(decision[ids], design_spec)
+    if args.hold:  # As it learned: a new action when its S^g changes, or at the cap.
+      due = (paper != proposed_in[ids]) | (proposal_age[ids] >= args.max_hold_steps)
+    else:  # Each action for args.action_repeat control steps.
+      due = proposal_age[ids] % args.action_repeat == 0
+    if due.any():
+      proposal[ids[due]] = choose(ids[due])
+      proposed_in[ids[due]] = paper[due]
+      proposal_age[ids[due]] = 0
+    proposal_age[ids] += 1
     if table is None:
       return proposal[ids].copy()
     anew = ids[(held[ids] < 0) | (decision[ids] != held_state[ids])
