@@ -27,7 +27,7 @@ def test_the_figure_draws_each_students_seeds_and_the_lines(tmp_path):
   assert student_curves.curves(student) == {0: [(750_000, 10.0), (1e6, 30.0)],
                                             1: [(750_000, 10.0), (1e6, 30.0)]}
   out = tmp_path / "curves.png"
-  assert student_curves.main(["--students", student, "--teacher", teacher, "--reference",
+  assert student_curves.main(["--students", student, "--teachers", teacher, "--reference",
                               "hand-written orbit=53", "--out", str(out),
                               "--with-teacher-steps"]) == 0
   assert out.read_bytes().startswith(PNG_SIGNATURE)

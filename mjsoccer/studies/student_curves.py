@@ -1,15 +1,15 @@
 """Camera-only students' greedy shoot rate against their training, beside their teacher's.
 
-  python -m mjsoccer.studies.student_curves --students RUN[,RUN...] --teacher RUN \\
+  python -m mjsoccer.studies.student_curves --students RUN[,RUN...] --teachers RUN[,RUN...] \\
       --reference "hand-written orbit=53" --out docs/results/privileged_teacher/student_curves.png
 
 Each student (a `mjsoccer.deeprl` run) is a line per seed: its greedy
 curve (``greedy_shoot_rate``: random starts, held-out trials, acting as its
 tests act) against its control steps of experience, DAgger's included; with
 ``--with-teacher-steps`` each line starts after its teacher's steps. The
-teacher's own curve is drawn dashed, and its test rate (Table 1's common
-trials, the run's results.json) and each ``--reference NAME=RATE`` as
-horizontal lines.
+teachers' own curves are drawn dashed, and the mean of their test rates
+(Table 1's common trials, each run's results.json) and each ``--reference
+NAME=RATE`` as horizontal lines.
 """
 
 from __future__ import annotations
@@ -63,22 +63,26 @@ def parse_reference(text: str) -> tuple[str, float]:
     raise argparse.ArgumentTypeError(f"{text!r} is not NAME=RATE, e.g. orbit=53") from None
 
 
-def plot(path, students: list[str], teacher: str | None, references, labels: list[str],
+def plot(path, students: list[str], teachers: list[str], references, labels: list[str],
          with_teacher_steps: bool = False) -> pathlib.Path:
   """The figure (module doc), written atomically as PNG to ``path``."""
   figure = Figure(figsize=(7.0, 4.5), dpi=120)
   axis = figure.subplots()
   offset = 0
-  if teacher:
+  rates = []
+  for teacher in teachers:
     teacher_curves = curves(teacher)
     for seed, points in teacher_curves.items():
-      axis.plot([s / 1e6 for s, _ in points], [r for _, r in points], "--", color="0.5",
+      axis.plot([s / 1e6 for s, _ in points], [r for _, r in points], "--", color="0.6",
                 label=f"teacher (true poses), seed {seed}")
-    rate = test_rate(teacher)
-    if rate is not None:
-      axis.axhline(rate, color="0.3", linewidth=1.0, label=f"teacher's test: {rate:.0f} %")
-    if with_teacher_steps:
-      offset = max(points[-1][0] for points in teacher_curves.values())
+      offset = max(offset, points[-1][0]) if with_teacher_steps else 0
+    if test_rate(teacher) is not None:
+      rates.append(test_rate(teacher))
+  if rates:
+    mean = sum(rates) / len(rates)
+    axis.axhline(mean, color="0.3", linewidth=1.0,
+                 label=f"teachers' test: {mean:.0f} %" + (f" (mean of {len(rates)})"
+                                                           if len(rates) > 1 else ""))
   for run, label in zip(students, labels):
     for seed, points in curves(run).items():
       axis.plot([(offset + s) / 1e6 for s, _ in points], [r for _, r in points], "-o",
@@ -105,7 +109,8 @@ def main(argv=None) -> int:
                       help="comma list of student run folders")
   parser.add_argument("--labels", default="", help="comma list of their labels (default: "
                                                    "the folders' names)")
-  parser.add_argument("--teacher", default="", help="their teacher's run folder")
+  parser.add_argument("--teachers", type=cli.text_list, default=(),
+                      help="comma list of their teachers' run folders")
   parser.add_argument("--reference", type=parse_reference, action="append", default=[],
                       help="a horizontal line NAME=RATE (%%), e.g. \"hand-written orbit=53\"; "
                            "may repeat")
@@ -118,7 +123,7 @@ def main(argv=None) -> int:
   if len(labels) != len(students):
     parser.error(f"--labels has {len(labels)} names for {len(students)} students")
   try:
-    path = plot(options.out, students, options.teacher or None, options.reference, labels,
+    path = plot(options.out, students, list(options.teachers), options.reference, labels,
                 options.with_teacher_steps)
   except ValueError as error:
     parser.error(str(error))
