@@ -91,9 +91,9 @@ def _with_lookups(model):
 
 
 def hyperparameters(args: DeepArgs) -> dict[str, Any]:
-  """``HYPERPARAMETERS`` of the run's agent, with its own ``gamma`` and
-  ``learning_rate``, PPO's ``n_epochs`` and ``batch_size``, and ``hidden`` layers if it sets them, and
-  a privileged critic's ``actor_inputs``."""
+  """``HYPERPARAMETERS`` of the run's agent, with the ``gamma``,
+  ``learning_rate``, PPO's ``n_epochs`` and ``batch_size`` and the ``hidden``
+  layers it sets, and a privileged critic's ``actor_inputs``."""
   found = dict(HYPERPARAMETERS[args.algo])
   for name in ("gamma", "learning_rate", "n_epochs", "batch_size"):
     if getattr(args, name) is not None:

@@ -11,10 +11,12 @@ becomes a Q^g like any other, as the orbit policy becomes one in
   from random starts in its training task; every control step of its won
   trials counts its action in the design's state it was taken in;
 * rounds 1..``dagger_rounds`` (DAgger, Ross et al. 2011): the table of the
-  counts so far drives, holding each action until its state changes (or the
-  hold cap) as a greedy Q^g does; the deep student runs along on the same
-  images, its memory its own, and every control step counts its action in
-  the table's state. Counts add up over the rounds.
+  counts so far drives, holding each action until its state changes as a
+  greedy Q^g does (a deterministic table that decides again in the same
+  state repeats its action, so it acts on the state of each control step,
+  whatever the hold cap); the deep student runs along on the same images,
+  its memory its own, and every control step counts its action in the
+  table's state. Counts add up over the rounds.
 
 The table takes each state's most counted action (states never counted: the
 hand-written memoryless table's, `memory_proxy.proxy_table`), written as a
@@ -38,7 +40,6 @@ from mjsoccer.baselines.memory_proxy import proxy_q
 from mjsoccer.baselines.memory_proxy import proxy_table
 from mjsoccer.deeprl import dagger
 from mjsoccer.deeprl.config import DeepArgs
-from mjsoccer.learners import holding
 from mjsoccer.paper import NUM_ACTIONS
 from mjsoccer.perception import memory
 from mjsoccer.rollout import loop
@@ -62,12 +63,11 @@ def fit_env(config: AdapterConfig, design: str, seed):
 
 
 def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int, round_index: int,
-                  table: np.ndarray | None = None,
-                  max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS) -> tuple[np.ndarray, dict]:
+                  table: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
   """(states, actions) counts of deep student ``model``'s actions in
   ``design``'s S^g over ``trials`` trials, and their figures: the student
   drives and its won trials count (``table`` None), or ``table`` (an action
-  per state) drives, holding, and every step counts (module doc)."""
+  per state) drives and every step counts (module doc)."""
   config = fit_config(args, trials)
   design_spec = memory.get_design(design)
   env = fit_env(config, design, [FIT_SEED, seed, round_index])
@@ -77,9 +77,6 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
   proposal = np.zeros(n, np.int64)  # The student's action at this step ...
   proposed_in = np.full(n, -1, np.int64)  # ... the paper S^g it was decided in ...
   proposal_age = np.zeros(n, np.int64)  # ... and how long it has lasted.
-  held = np.full(n, -1, np.int64)  # The table's held action (-1: decide anew) ...
-  held_state = np.full(n, -1, np.int64)  # ... the state it was decided in ...
-  held_steps = np.zeros(n, np.int64)  # ... and how long it has lasted.
   steps: list[list] = [[] for _ in range(n)]
   counts = np.zeros((memory.space_size(memory.space_name(config.key, design)), NUM_ACTIONS))
   counter = iter(range(trials))
@@ -92,7 +89,6 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
       return None
     fresh[index] = 1.0
     proposed_in[index], proposal_age[index] = -1, 0
-    held[index] = -1
     steps[index] = []
     return TrialStart(seed=[FIT_SEED, seed, round_index, trial])
 
@@ -113,13 +109,7 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
       proposed_in[ids[due]] = paper[due]
       proposal_age[ids[due]] = 0
     proposal_age[ids] += 1
-    if table is None:
-      return proposal[ids].copy()
-    anew = ids[(held[ids] < 0) | (decision[ids] != held_state[ids])
-               | (held_steps[ids] >= max_hold_steps)]
-    held[anew], held_state[anew], held_steps[anew] = table[decision[anew]], decision[anew], 0
-    held_steps[ids] += 1
-    return held[ids].copy()
+    return proposal[ids].copy() if table is None else table[decision[ids]]
 
   def on_step(batch: loop.StepBatch):
     for index in np.flatnonzero(batch.running).tolist():
@@ -142,11 +132,10 @@ def count_actions(args: DeepArgs, model, design: str, *, trials: int, seed: int,
 
 
 def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
-              dagger_rounds: int, dagger_trials: int, on_round=None,
-              max_hold_steps: int = holding.DEFAULT_MAX_HOLD_STEPS) -> tuple[np.ndarray, list]:
+              dagger_rounds: int, dagger_trials: int,
+              on_round=None) -> tuple[np.ndarray, list]:
   """The table student of ``model`` on ``design`` (module doc): its Q^g, and
-  each round's figures. ``on_round(round, q)`` hears each round's table;
-  ``max_hold_steps`` caps the table's holds where it drives."""
+  each round's figures. ``on_round(round, q)`` hears each round's table."""
   design_spec = memory.get_design(design)
   if design_spec.action_bit:
     raise ValueError(f"design {design!r} sets a memory bit by its actions; a table student "
@@ -159,7 +148,7 @@ def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
     on_round(0, proxy_q(table))
   for index in range(1, dagger_rounds + 1):
     more, figures = count_actions(args, model, design, trials=dagger_trials, seed=seed,
-                                  round_index=index, table=table, max_hold_steps=max_hold_steps)
+                                  round_index=index, table=table)
     counts += more
     rounds.append(figures)
     table = proxy_table(design_spec, counts)

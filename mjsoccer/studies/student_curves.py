@@ -75,9 +75,11 @@ def plot(path, students: list[str], teachers: list[str], references, labels: lis
     for seed, points in teacher_curves.items():
       axis.plot([s / 1e6 for s, _ in points], [r for _, r in points], "--", color="0.6",
                 label=f"teacher (true poses), seed {seed}")
-      offset = max(offset, points[-1][0]) if with_teacher_steps else 0
-    if test_rate(teacher) is not None:
-      rates.append(test_rate(teacher))
+      if with_teacher_steps:
+        offset = max(offset, points[-1][0])
+    rate = test_rate(teacher)
+    if rate is not None:
+      rates.append(rate)
   if rates:
     mean = sum(rates) / len(rates)
     axis.axhline(mean, color="0.3", linewidth=1.0,

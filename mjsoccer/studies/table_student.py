@@ -27,6 +27,7 @@ from mjsoccer.deeprl import table_student
 from mjsoccer.deeprl.config import read_run_args
 from mjsoccer.learners import holding
 from mjsoccer.learners import qtable_io
+from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.studies import output
 from mjsoccer.training import evaluation
@@ -42,13 +43,12 @@ def test_table(work: pathlib.Path, q, design: str, seed: int, trials: int, extra
   interval."""
   args = TrainArgs(out=str(work), seeds=(seed,), eval_trials=trials,
                    max_hold_steps=max_hold_steps)
-  name = "qg" if design == memory.PAPER else f"qg@{design}"
-  path = run_folder.qtable_path(args.out, name, seed)
+  path = run_folder.qtable_path(args.out, with_design("qg", design), seed)
   path.parent.mkdir(parents=True, exist_ok=True)
   qtable_io.save_qtable(path, q, space=memory.space_name("g", design), seed=seed, extra=extra,
                         hyperparameters=dict(max_hold_steps=args.max_hold_steps,
                                              image_size=[args.image_width, args.image_height]))
-  method = "only_qg" if design == memory.PAPER else f"only_qg@{design}"
+  method = with_design("only_qg", design)
   evaluation.evaluate(args, method, seed)
   outcomes = files.read_json(run_folder.eval_path(args.out, method, seed))
   return output.rate(sum(o["success"] for o in outcomes), len(outcomes))
@@ -73,8 +73,7 @@ def run(options) -> dict:
   _, fits = table_student.fit_table(args, model, options.design, seed=options.seed,
                                     fit_trials=options.fit_trials,
                                     dagger_rounds=options.dagger_rounds,
-                                    dagger_trials=options.dagger_trials, on_round=on_round,
-                                    max_hold_steps=options.max_hold_steps)
+                                    dagger_trials=options.dagger_trials, on_round=on_round)
   deep = files.read_json(run_folder.deeprl_test_path(options.run, "main", options.seed))
   deep = deep[:options.trials]
   return dict(run=str(options.run), seed=options.seed, design=options.design,
@@ -97,9 +96,8 @@ def main(argv=None) -> int:
   parser.add_argument("--dagger-trials", type=int, default=512, help="trials per DAgger round")
   parser.add_argument("--trials", type=int, default=100, help="common test trials")
   parser.add_argument("--max-hold-steps", type=int, default=holding.DEFAULT_MAX_HOLD_STEPS,
-                      help="the hold cap of the table, in its DAgger rounds and its test "
-                           "(default: the run's, %(default)s; the deep student's action repeat "
-                           "makes the table decide as often as the student)")
+                      help="the hold cap of the table's test and of its file, which the "
+                           "real robot holds by (default: the run's, %(default)s)")
   parser.add_argument("--work", default="runs/table_student",
                       help="folder for the tables and their tests (default: %(default)s)")
   parser.add_argument("--out", default="", help="where results.json goes (default: --work)")
