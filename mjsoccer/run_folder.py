@@ -11,6 +11,11 @@ pipeline, the sweep and the real robot read or write under ``--out``.
   <out>/phases/reference/<test>/<policy>.json
   <out>/phases/reference/tables/state@<design>.npz
 
+A design taught by a privileged teacher (``--states clock_near+teacher``)
+keeps its teacher's and student's deep-RL run folders inside the run::
+
+  <out>/taught/teacher/, <out>/taught/student/  (each laid out as below)
+
 A deep-RL run (`python -m mjsoccer.deeprl`) keeps the same top files and::
 
   <out>/phases/deeprl/seed<k>/model.zip, progress.json, generators.pkl, done.json
@@ -85,3 +90,9 @@ def deeprl_seed_dir(out, seed: int) -> pathlib.Path:
 def deeprl_test_path(out, test: str, seed: int) -> pathlib.Path:
   """A deep-RL agent's test trials."""
   return pathlib.Path(out) / "phases" / "deeprl_test" / test / f"seed{seed}.json"
+
+
+def taught_run_dir(out, agent: str) -> pathlib.Path:
+  """The deep-RL run folder of a taught design's ``agent`` ("teacher" or
+  "student") inside training run ``out``."""
+  return pathlib.Path(out) / "taught" / agent

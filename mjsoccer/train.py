@@ -10,13 +10,15 @@ run; ``--help`` lists every argument.
 from __future__ import annotations
 
 from mjsoccer import cli
+from mjsoccer.deeprl.config import taught_runner
 from mjsoccer.training import config
 from mjsoccer.training import pipeline
 
 
 def main(argv=None) -> int:
   args = pipeline.with_default_out(config.parse_args(argv))
-  return cli.run_resumable("mjsoccer", lambda: pipeline.run(args), out=args.out)
+  return cli.run_resumable("mjsoccer", lambda: pipeline.run(
+      args, taught_runner=taught_runner(args)), out=args.out)
 
 
 if __name__ == "__main__":

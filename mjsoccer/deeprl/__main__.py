@@ -19,6 +19,7 @@ from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer import wall_time
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.deeprl.config import check_deep_extra
 from mjsoccer.training.config import parse_value
 
 PROG = "python -m mjsoccer.deeprl"
@@ -28,16 +29,6 @@ def parse_args(argv=None) -> DeepArgs:
   args = cli.parse_preset_args(DeepArgs, None, parse_value, prog=PROG,
                                description=__doc__.split("\n\n")[0], argv=argv)
   return args if args.out else dataclasses.replace(args, out=args.default_out())
-
-
-def _check_deep_extra() -> None:
-  try:
-    import sb3_contrib  # noqa: F401
-    import stable_baselines3  # noqa: F401
-    import torch  # noqa: F401
-  except ImportError as error:
-    raise RuntimeError(f"the deep-RL agents need the [deep] extra ({error.name} is missing): "
-                       "pip install -e \".[deep]\"") from None
 
 
 def _percent(rate) -> str:
@@ -53,7 +44,7 @@ def check_arguments(out: pathlib.Path, args: DeepArgs) -> None:
 
 def run(args: DeepArgs, echo=sys.stderr) -> pathlib.Path:
   """Trains and tests every seed of ``args`` into ``args.out``; returns results.json."""
-  _check_deep_extra()
+  check_deep_extra()
   from mjsoccer.deeprl import learn
   from mjsoccer.deeprl import report
   out = pathlib.Path(args.out)

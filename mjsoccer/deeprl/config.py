@@ -177,6 +177,28 @@ class DeepArgs:
     return cli.from_json(cls, values)
 
 
+def check_deep_extra() -> None:
+  """Refuses, with the install command, where the [deep] extra is missing."""
+  try:
+    import sb3_contrib  # noqa: F401
+    import stable_baselines3  # noqa: F401
+    import torch  # noqa: F401
+  except ImportError as error:
+    raise RuntimeError(f"the deep-RL agents need the [deep] extra ({error.name} is missing): "
+                       "pip install -e \".[deep]\"") from None
+
+
+def taught_runner(args: TrainArgs):
+  """The runner of a training run's taught-design jobs (``--states
+  <design>+teacher``: `mjsoccer.deeprl.taught.run_job`), for
+  `mjsoccer.training.pipeline.run`; None for a run without one."""
+  if not args.taught_designs:
+    return None
+  check_deep_extra()
+  from mjsoccer.deeprl import taught
+  return taught.run_job
+
+
 def read_run_args(folder) -> DeepArgs:
   """The arguments deep-RL run ``folder`` was made with (its args.json)."""
   path = pathlib.Path(folder) / "args.json"

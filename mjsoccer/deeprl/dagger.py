@@ -234,6 +234,11 @@ def train(args: DeepArgs, model, env, seed: int, own_columns: int,
     share = (args.dagger_steps * (index + 1)) // args.dagger_rounds - counter.control_steps
     student = Student(model, env.num_envs)  # Each round's simulations start afresh.
     collect(env, student, teacher, own_columns, share, beta, rng, recording, counter)
+    if not recording.observations:
+      raise ValueError(f"dagger_steps={args.dagger_steps} is too few for {args.dagger_rounds} "
+                       f"DAgger rounds: a round's {share} control steps hold no whole sequence "
+                       f"of {SEQUENCE_STEPS} decisions in each of the {env.num_envs} "
+                       "simulations; give more dagger_steps, or fewer rounds or simulations")
     loss = fit(model, recording, privileged_columns, rng)
     rounds.append(dict(beta=round(beta, 4), control_steps=counter.control_steps,
                        imitation_loss=round(loss, 5),

@@ -48,11 +48,36 @@ DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_S
 """The same decision states as functions of one observation (the real robot's)."""
 
 
+TAUGHT = "teacher"
+"""The source of a taught design's Q^g, ``<design>+teacher``: a camera-only
+student of a teacher that read the true poses in simulation
+(`mjsoccer.training.taught`), not eq. 4. Its states are the design's."""
+SOURCES = (TAUGHT,)
+
+
+def check_variant(variant: str) -> str:
+  """``variant``, a state design or ``<design>+<source>``, checked; the
+  error names the designs and sources."""
+  design, mark, source = variant.partition(memory.SOURCE_MARK)
+  memory.get_design(design)
+  if mark and source not in SOURCES:
+    raise ValueError(f"state design {variant!r}: the part after {mark!r} names where its Q^g "
+                     f"comes from and must be one of: {', '.join(SOURCES)} (e.g. "
+                     f"{design}+{TAUGHT}); got {source!r}")
+  return variant
+
+
+def is_taught(variant: str) -> bool:
+  """Whether ``variant``'s Q^g is a teacher's student (``<design>+teacher``)."""
+  return variant.endswith(memory.SOURCE_MARK + TAUGHT)
+
+
 def split_job(name: str) -> tuple[str, str]:
   """(paper job, state design) of a job, table or method name: "qg" -> ("qg",
-  "paper"), "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`)."""
+  "paper"), "qg@clock" -> ("qg", "clock") (`mjsoccer.perception.memory`),
+  "only_qg@clock_near+teacher" -> ("only_qg", "clock_near+teacher")."""
   base, _, design = name.partition("@")
-  return base, memory.get_design(design or memory.PAPER).name
+  return base, check_variant(design or memory.PAPER)
 
 
 def with_design(name: str, design: str) -> str:

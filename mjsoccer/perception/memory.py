@@ -192,8 +192,14 @@ DESIGNS = {design.name: design for design in (
 )}
 
 
+SOURCE_MARK = "+"
+"""``<design>+<source>`` names tables on a design's states learned another way
+(the main command's ``clock_near+teacher``); their states are the design's."""
+
+
 def get_design(name: str) -> MemoryDesign:
-  """The design called ``name``."""
+  """The design called ``name`` (of ``<design>+<source>``: ``<design>``)."""
+  name = name.partition(SOURCE_MARK)[0]
   check_choice("state design", name, DESIGNS)
   return DESIGNS[name]
 

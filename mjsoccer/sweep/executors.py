@@ -35,8 +35,10 @@ def execute_run(args_json: dict, kind: str = "train") -> dict:
       from mjsoccer.deeprl.config import DeepArgs
       deeprl.run(DeepArgs.from_json(args_json), echo=log)
     else:
+      from mjsoccer.deeprl.config import taught_runner
       from mjsoccer.training import pipeline  # In the worker: MuJoCo loads there.
-      pipeline.run(train_config.TrainArgs.from_json(args_json), echo=log)
+      train_args = train_config.TrainArgs.from_json(args_json)
+      pipeline.run(train_args, echo=log, taught_runner=taught_runner(train_args))
   return dict(out=str(out))
 
 

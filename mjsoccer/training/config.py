@@ -14,6 +14,7 @@ from mjsoccer import files
 from mjsoccer import paper
 from mjsoccer.checks import check_choice
 from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
 from mjsoccer.learners import holding
 from mjsoccer.learners import modular
 from mjsoccer.learners import rewards
@@ -37,6 +38,8 @@ ENEMY_MODES = tuple(enemy_lib.ENEMY_MODES) + (LEARNED_ENEMY,)
 EVAL_SOURCES = ("batched", "rendered", "projected")
 GREEDY_TABLES = ("qg", "learn", "scratch")
 REFERENCE_POLICIES = ("ground_truth", "state", "state_stochastic", "state_memoryless")
+TEACHER_ROW = "teacher"
+"""The reference row of the taught designs' teacher (it reads the true poses)."""
 
 
 _arg = cli.arg
@@ -61,7 +64,9 @@ class TrainArgs:
       ("paper", "clock_near"), "state designs, comma list of: " + ", ".join(TRAINABLE_DESIGNS)
       + " (the paper's states, and designs with a memory, mjsoccer.perception.memory); "
       "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
-      "its rows are named <method>@<design>")
+      "its rows are named <method>@<design>; <design>+teacher takes as its Q^g a "
+      "camera-only student of a teacher that reads the true poses (mjsoccer.training.taught: "
+      "needs the [deep] extra, about 25 min per seed on one core at the default budgets)")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
                              "mujoco.batch.Batch, states projected from geometry) or 'rendered' "
@@ -182,6 +187,15 @@ class TrainArgs:
   reference_fit_trials: int = _arg(512, "orbit-policy trials (in shoot, placements apart from "
                                         "the tests') that fit state@<design>, the orbit read "
                                         "through each memory design's states")
+  teacher_steps: int = _arg(3_000_000, "<design>+teacher: control steps of the teacher's PPO "
+                                        "on the true poses, per seed")
+  student_steps: int = _arg(2_000_000, "<design>+teacher: control steps of the camera-only "
+                                       "recurrent student, per seed, DAgger included")
+  student_dagger_steps: int = _arg(500_000, "<design>+teacher: of student_steps, those of DAgger "
+                                            "from the teacher before the RL")
+  student_table_trials: int = _arg(512, "<design>+teacher: training trials of each round that "
+                                        "reads the student into the design's table")
+  student_table_rounds: int = _arg(2, "<design>+teacher: DAgger rounds of that table, driving")
   n_bootstrap: int = _arg(2000, "bootstrap resamples for the 95% intervals")
   curve_interval: int = _arg(10_000, "training steps between behaviour-curve points (narrower "
                                      "for a budget under ten intervals); a trial counts where "
@@ -205,11 +219,17 @@ class TrainArgs:
     unknown = [m for m in self.methods if m not in ALL_METHODS]
     if unknown or not self.methods:
       raise ValueError(f"unknown method(s) {unknown}; choose from: {', '.join(ALL_METHODS)}")
-    unknown = [d for d in self.states if d not in memory.DESIGNS]
+    unknown = [d for d in self.states if d.partition(memory.SOURCE_MARK)[0] not in memory.DESIGNS]
     if unknown or not self.states or len(set(self.states)) != len(self.states):
-      raise ValueError(f"states={self.states!r}: give distinct state designs from: "
-                       f"{', '.join(TRAINABLE_DESIGNS)}")
-    with_bits = [d for d in self.states if memory.DESIGNS[d].action_bit]
+      raise ValueError(f"states={','.join(self.states)}: give distinct state designs from: "
+                       f"{', '.join(TRAINABLE_DESIGNS)} (or <design>+{decisions.TAUGHT}: its "
+                       "Q^g taught by a privileged teacher)")
+    for variant in self.states:
+      try:
+        decisions.check_variant(variant)
+      except ValueError as error:
+        raise ValueError(f"states={','.join(self.states)}: {error}") from None
+    with_bits = [d for d in self.states if memory.get_design(d).action_bit]
     if with_bits:
       raise ValueError(f"states={self.states!r}: design {with_bits[0]!r} sets its memory by the "
                        "action (18 actions), and the coordination methods combine 9-action "
@@ -232,9 +252,14 @@ class TrainArgs:
     for name in ("workers", "num_envs", "sim_threads", "image_width", "image_height",
                  "time_limit_steps", "max_hold_steps", "train_time_limit_steps",
                  "qg_steps", "qr_steps", "coord_steps", "eval_trials", "mission_window",
-                 "n_bootstrap", "curve_interval", "checkpoint_interval"):
+                 "n_bootstrap", "curve_interval", "checkpoint_interval", "teacher_steps",
+                 "student_steps", "student_table_trials"):
       if getattr(self, name) < 1:
         raise ValueError(f"{name}={getattr(self, name)!r} must be a positive integer")
+    if not 0 <= self.student_dagger_steps <= self.student_steps or self.student_table_rounds < 0:
+      raise ValueError(f"student_dagger_steps={self.student_dagger_steps} must be in "
+                       f"0..student_steps={self.student_steps}, and student_table_rounds="
+                       f"{self.student_table_rounds} >= 0")
     if self.greedy_interval < 1 or self.greedy_trials < 0:
       raise ValueError(f"greedy_interval={self.greedy_interval} must be >= 1 and "
                        f"greedy_trials={self.greedy_trials} >= 0")
@@ -311,9 +336,26 @@ class TrainArgs:
     """The reference policies tested: ``reference_policies``, and with "state"
     among them ``state@<design>`` for each memory design (the orbit policy read
     through the design's states: `mjsoccer.baselines.memory_proxy`)."""
-    extra = (tuple(f"state@{d}" for d in self.memory_designs)
+    extra = (tuple(f"state@{d}" for d in self.memory_designs if not decisions.is_taught(d))
              if "state" in self.reference_policies else ())
     return tuple(self.reference_policies) + extra
+
+  @property
+  def taught_designs(self) -> tuple[str, ...]:
+    """The ``<design>+teacher`` variants: their Q^g is a teacher's student."""
+    return tuple(d for d in self.states if decisions.is_taught(d))
+
+  @property
+  def recorded_methods(self) -> tuple[str, ...]:
+    """The rows whose goals and failures are recorded: the paper's states', and
+    each taught design's (its student's)."""
+    return tuple(m for d in self.states if d == memory.PAPER or decisions.is_taught(d)
+                 for m in self.design_methods(d))
+
+  @property
+  def teacher_rows(self) -> tuple[str, ...]:
+    """The teacher's reference row, tested per seed, where a design is taught."""
+    return (TEACHER_ROW,) if self.taught_designs else ()
 
   @property
   def all_methods(self) -> tuple[str, ...]:

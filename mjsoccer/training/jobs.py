@@ -6,7 +6,9 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 
+from mjsoccer import run_folder
 from mjsoccer.learners import coordination
+from mjsoccer.learners import decisions
 from mjsoccer.learners.decisions import split_job
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.run_folder import done_path
@@ -34,6 +36,9 @@ TABLE_JOBS = {
 }
 SELFPLAY_JOB = "selfplay"
 """Learns the enemy of ``--enemy-mode learned`` (`mjsoccer.training.selfplay`)."""
+TAUGHT_AGENTS = ("teacher", "student")
+"""The deep-RL jobs of a taught design (``--states <design>+teacher``), one run
+folder each (`run_folder.taught_run_dir`), shared by every taught design."""
 MODULAR_JOBS = ("w_learning", "gm_sarsa")
 """Jobs of `mjsoccer.learners.modular` learners: fixed or relearned Q^g, Q^r."""
 
@@ -55,3 +60,15 @@ def table_job_done(out, name: str, seed: int) -> bool:
 
 
 _JOB_SALT = {"qg": 11, "qr": 12, "learn": 13, "scratch": 14, "w_learning": 15, "gm_sarsa": 16}
+
+
+def taught_agent_done(out, agent: str, seed: int) -> bool:
+  """Whether a taught design's ``agent`` of ``seed`` has finished training."""
+  return (run_folder.deeprl_seed_dir(run_folder.taught_run_dir(out, agent), seed)
+          / "done.json").exists()
+
+
+def is_taught_table(name: str) -> bool:
+  """Whether table job ``name`` is a taught design's Q^g (a teacher's student)."""
+  base, design = split_job(name)
+  return base == "qg" and decisions.is_taught(design)

@@ -35,8 +35,10 @@ def with_default_out(args: TrainArgs) -> TrainArgs:
   return dataclasses.replace(args, out=str(pathlib.Path("runs") / args.run_name()))
 
 
-def run(args: TrainArgs, echo=sys.stderr) -> dict:
-  """Runs (or resumes) the whole reproduction; returns the summary."""
+def run(args: TrainArgs, echo=sys.stderr, taught_runner=None) -> dict:
+  """Runs (or resumes) the whole reproduction; returns the summary.
+  ``taught_runner``: the deep agents' jobs of taught designs
+  (`scheduler.run_jobs`), where ``--states`` has one."""
   args = with_default_out(args)
   out = pathlib.Path(args.out)
   start = time.monotonic()
@@ -46,7 +48,7 @@ def run(args: TrainArgs, echo=sys.stderr) -> dict:
     with wall_time.InvocationClock(out) as clock:  # Every invocation, resumes included.
       print(f"mjsoccer: resuming the run in {out} (what is done is kept)" if resumed
             else f"mjsoccer: writing to {out}", file=echo)
-      run_jobs(args, plan(args), echo)
+      run_jobs(args, plan(args), echo, taught_runner)
       summary = write_report(args, clock.summary(outcome="finished"), echo)  # Its last step.
   print(f"mjsoccer: results in {out / 'results.md'} ({time.monotonic() - start:.0f} s "
         "this invocation)", file=echo)

@@ -46,7 +46,9 @@ def design_text(design: str) -> str:
                      for space in ("g", "r", "c"))
   if design == memory.PAPER:
     return f"the paper's states (S^g / S^r / S^c: {sizes})"
-  return f"state design {design}, {spec.description} (S^g / S^r / S^c: {sizes})"
+  taught = (", its Q^g a camera-only student of a teacher that read the true poses in "
+            "simulation" if decisions.is_taught(design) else "")
+  return f"state design {design}, {spec.description}{taught} (S^g / S^r / S^c: {sizes})"
 
 
 def _trials(records: dict) -> dict:
@@ -56,8 +58,14 @@ def _trials(records: dict) -> dict:
 
 
 def _reference_trials(args: TrainArgs, test: str) -> dict:
-  return {policy: {0: stats.trial_results(files.read_json(run_folder.reference_path(args.out, policy, test)))}
-          for policy in args.reference_rows}
+  """The reference rows' trials: each hand-written policy's one run, and the
+  taught designs' teacher, one per seed."""
+  found = {policy: {0: stats.trial_results(files.read_json(
+      run_folder.reference_path(args.out, policy, test)))} for policy in args.reference_rows}
+  for row in args.teacher_rows:
+    found[row] = {seed: stats.trial_results(files.read_json(
+        run_folder.eval_path(args.out, row, seed, test))) for seed in args.seeds}
+  return found
 
 
 def transfer_gap(args: TrainArgs) -> dict | None:
@@ -164,8 +172,9 @@ def _curves(args: TrainArgs) -> dict:
   training, and its greedy policy's tests under "<name> greedy" (random
   starts) and "<name> greedy, easy missions"."""
   curves = {}
-  names = ("qg", "qr", *args.learned_methods) + tuple(
-      decisions.with_design(n, d) for d in args.memory_designs for n in ("qg", *args.learned_methods))
+  names = ("qg", "qr") + tuple(  # Q^g and Q^r of the paper's states are always learned.
+      decisions.with_design(n, d) for d in args.states for n in ("qg", *args.learned_methods)
+      if (d, n) != (memory.PAPER, "qg"))
   for name in names:
     curves[name] = {seed: files.read_json(run_folder.curve_path(args.out, name, seed))
                     for seed in args.seeds}
@@ -243,7 +252,8 @@ def _test_table(args: TrainArgs, test: str, records: dict,
                                     seed=args.eval_seed)
                  if "learn" in args.methods and len(args.methods) > 1 else None)
   references = (stats.summarise(_reference_trials(args, test), n_bootstrap=args.n_bootstrap,
-                                seed=args.eval_seed) if args.reference_rows else None)
+                                seed=args.eval_seed)
+                if args.reference_rows or args.teacher_rows else None)
   distribution = distribution_text(evaluation.test_distance(args, test))
   if args.memory_designs:
     distribution = f"{design_text(design)}; {distribution}"
@@ -328,8 +338,8 @@ def write_report(args: TrainArgs, wall: dict, echo) -> dict:
                                reference_lines=reference_lines)
   written.append("behaviour_curves.png")
   recorded = []
-  recordings = {method: samples.manifest(args, method) for method in args.methods}
-  for method in args.methods:  # Written by the samples jobs.
+  recordings = {method: samples.manifest(args, method) for method in args.recorded_methods}
+  for method in args.recorded_methods:  # Written by the samples jobs.
     recorded += samples.sample_paths(args, method)
   selfplay_curves = selfplay.read_curves(args) if args.enemy_mode == LEARNED_ENEMY else {}
   if selfplay_curves:

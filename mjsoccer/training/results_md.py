@@ -393,7 +393,9 @@ REFERENCE_LABELS = {
     "state": "hand-written on S^g with an orbit and a 2-value memory",
     "state_stochastic": "the orbit's stochastic shadow: memoryless, each S^g state's action "
                         "drawn from the orbit's frequencies there (the memoryless ceiling)",
-    "state_memoryless": "hand-written pure S^g table (what a greedy Q-table can express)"}
+    "state_memoryless": "hand-written pure S^g table (what a greedy Q-table can express)",
+    "teacher": "the taught designs' teacher: PPO on the true poses, in simulation only, each "
+               "seed's own, sampling; ignores the enemy"}
 
 
 def reference_label(name: str) -> str:
@@ -433,8 +435,14 @@ def _table_section(title: str, table: TestTable) -> list[str]:
            "Ours: mean [95% CI]. Paper: Asada et al. 1994, Table 1.", "",
            *_table(table.summary), ""]
   if table.references:
-    lines += ["Reference policies, no learning, on the same trials (one run each; the "
-              "interval covers placements only):", "", *_reference_table(table.references), ""]
+    if "teacher" in table.references:
+      lead = ("Reference policies on the same trials: the hand-written ones, no learning, one "
+              "run each (the interval covers placements only); `teacher`, learned, one per "
+              "seed, reads the true poses: a reference, not a robot policy:")
+    else:
+      lead = ("Reference policies, no learning, on the same trials (one run each; the "
+              "interval covers placements only):")
+    lines += [lead, "", *_reference_table(table.references), ""]
   return lines
 
 

@@ -12,7 +12,7 @@ from mjsoccer import files
 from mjsoccer import run_folder
 from mjsoccer.learners import coordination
 from mjsoccer.learners import decisions
-from mjsoccer.perception import states
+from mjsoccer.perception import memory
 from mjsoccer.recording import StepRecord
 from mjsoccer.recording import record_episode
 from mjsoccer.recording import write_episode_video
@@ -36,7 +36,9 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
   env.task.mission_distance = evaluation.test_distance(args, test)
   env.task.reseed(evaluation.trial_seed(args.eval_seed, trial))
   rng = evaluation.tie_breaking_rng(args.eval_seed, trial, seed)
-  space = coordination.get_coordination(method).record_space
+  base, design = decisions.split_job(method)  # ``method@design``: the design's states.
+  space = coordination.get_coordination(base).record_space
+  space_name = memory.space_name(space, design)
   records = []
 
   def on_step(info: episodes.StepInfo):
@@ -51,15 +53,17 @@ def trial_records(args: TrainArgs, method: str, seed: int, trial: int, test: str
         masks={"ball": percept.masks.ball, "goal": percept.masks.goal,
                "enemy": percept.masks.enemy},
         overhead=physics.render_overhead(OVERHEAD_SIZE, OVERHEAD_SIZE),
-        state_space=space, state=state, state_label=states.state_label(space, state),
+        state_space=space_name, state=state,
+        state_label=memory.state_label(space_name, state),
         action=info.action, action_label=action_label(info.action), q_values=q_values,
         reward=float(info.reward), events={"goal": bool(obs["goal_scored"]),
                                            "collision": bool(obs["collision"])},
         poses={name: physics.pose(name) for name in physics.objects}))
 
-  outcome = episodes.run_trial(env, key=decisions.DECISION_SPACES[method],
+  outcome = episodes.run_trial(env, key=decisions.decision_space(method),
                                choose=evaluation.decide(policy, rng),
-                               max_hold_steps=args.max_hold_steps, on_step=on_step)
+                               max_hold_steps=args.max_hold_steps, on_step=on_step,
+                               design=design)
   env.physics.close_renderers()
   return records, outcome
 

@@ -26,6 +26,7 @@ from mjsoccer.training import selfplay
 from mjsoccer.training import tables
 from mjsoccer.training.config import LEARNED_ENEMY
 from mjsoccer.training.config import RESUMABLE_DIFFERENCES
+from mjsoccer.training.config import TEACHER_ROW
 from mjsoccer.training.config import TrainArgs
 
 # Arguments that may differ between a run and its resumption.
@@ -33,7 +34,8 @@ from mjsoccer.training.config import TrainArgs
 
 @dataclasses.dataclass(frozen=True)
 class Job:
-  kind: str  # "table", "eval", "gap" (the transfer-gap copy), "reference" or "samples"
+  kind: str  # "table", "taught" (a taught design's teacher or student), "eval", "gap"
+  # (the transfer-gap copy), "reference" or "samples"
   name: str  # qg, qr, learn, scratch, a method, or a reference policy
   seed: int
   steps: int
@@ -43,7 +45,7 @@ class Job:
 
   @property
   def id(self) -> str:
-    if self.kind == "table":
+    if self.kind in ("table", "taught"):
       return f"{self.name}/seed{self.seed}"
     if self.kind == "reference":
       return f"reference/{self.test}/{self.name}"
@@ -74,7 +76,7 @@ def eval_need(test: str, method: str) -> str:
 
 def _finished_key(job: Job) -> tuple[str, int] | None:
   """What a finished job provides to the jobs that need it."""
-  if job.kind == "table":
+  if job.kind in ("table", "taught"):
     return (job.name, job.seed)
   if job.kind == "eval":
     return (eval_need(job.test, job.name), job.seed)
@@ -85,6 +87,12 @@ def plan(args: TrainArgs) -> list[Job]:
   """Every job of the run, in an order that respects their needs; the
   shortest (the tests) come last, so the two workers finish together."""
   planned = []
+  if args.taught_designs:  # The longest jobs first: the teachers, then their students.
+    for seed in args.seeds:
+      planned.append(Job("taught", "teacher", seed, args.teacher_steps))
+    for seed in args.seeds:
+      planned.append(Job("taught", "student", seed, args.student_steps,
+                         needs=(("teacher", seed),)))
   for seed in args.seeds:
     planned.append(Job("table", "qg", seed, args.qg_steps))
     planned.append(Job("table", "qr", seed, args.qr_steps))
@@ -95,7 +103,12 @@ def plan(args: TrainArgs) -> list[Job]:
                       needs=(("qg", seed), ("qr", seed))))
   for design in args.memory_designs:  # Each design's own Q^g; Q^r is shared.
     for seed in args.seeds:
-      planned.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
+      if decisions.is_taught(design):  # Its student read through the design's states.
+        planned.append(Job("table", decisions.with_design("qg", design), seed,
+                           (args.student_table_rounds + 1) * args.student_table_trials
+                           * args.train_time_limit_steps, needs=(("student", seed),)))
+      else:
+        planned.append(Job("table", decisions.with_design("qg", design), seed, args.qg_steps))
   for design in args.states:
     for seed in args.seeds:
       for method in args.learned_methods:
@@ -108,13 +121,16 @@ def plan(args: TrainArgs) -> list[Job]:
       planned.append(Job("reference", policy, 0, eval_steps, test=test,
                       needs=_enemy_needs(args, args.seeds[0])))
   if args.sample_trials:  # The report's recordings, in the workers, after their tests.
-    for method in args.methods:
+    for method in args.recorded_methods:
       seed = args.seeds[0]
       planned.append(Job("samples", method, seed,
                          len(samples.OUTCOMES) * args.sample_trials * args.time_limit_steps,
                          needs=tuple((eval_need(test, method), seed)
                                      for test in evaluation.tests_run(args))))
   for seed in args.seeds:
+    for row in args.teacher_rows:  # The teacher of the seed, on the same trials.
+      for test in evaluation.tests_run(args):
+        planned.append(Job("eval", row, seed, eval_steps, needs=(("teacher", seed),), test=test))
     for method in args.all_methods:
       needs = _method_needs(args, method, seed)
       for test in evaluation.tests_run(args):
@@ -153,10 +169,19 @@ def worker_pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
       initializer=die_with_parent, initargs=(os.getpid(),))
 
 
-def _run_job(args: TrainArgs, job: Job, updates) -> str:
+def needs_taught_runner(job: Job) -> bool:
+  """Whether ``job`` trains or tests a deep agent of a taught design, which
+  the run's ``taught_runner`` does (`mjsoccer.deeprl.taught.run_job`)."""
+  return (job.kind == "taught" or (job.kind == "table" and jobs.is_taught_table(job.name))
+          or (job.kind == "eval" and job.name == TEACHER_ROW))
+
+
+def _run_job(args: TrainArgs, job: Job, updates, taught_runner=None) -> str:
   def progress(steps, figures):
     updates.put((job.id, steps, figures))
-  if job.kind == "table" and job.name == jobs.SELFPLAY_JOB:
+  if needs_taught_runner(job):
+    taught_runner(args, job.kind, job.name, job.seed, job.test, progress)
+  elif job.kind == "table" and job.name == jobs.SELFPLAY_JOB:
     selfplay.train_selfplay(args, job.seed, progress)
   elif job.kind == "table":
     tables.train_table(args, job.name, job.seed, progress)
@@ -170,6 +195,8 @@ def _run_job(args: TrainArgs, job: Job, updates) -> str:
 
 
 def _done(args: TrainArgs, job: Job) -> bool:
+  if job.kind == "taught":
+    return jobs.taught_agent_done(args.out, job.name, job.seed)
   if job.kind == "table":
     return jobs.table_job_done(args.out, job.name, job.seed)
   if job.kind == "reference":
@@ -190,11 +217,18 @@ def stop_workers(pool: concurrent.futures.ProcessPoolExecutor) -> None:
     process.terminate()
 
 
-def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
+def run_jobs(args: TrainArgs, jobs: list[Job], echo, taught_runner=None) -> None:
+  """Runs the jobs not yet done, ``args.workers`` at a time, each when its needs
+  are; ``taught_runner(args, kind, name, seed, test, progress)`` runs the deep
+  agents' jobs of taught designs (it lives above this layer, with the deep
+  extra: `mjsoccer.deeprl.taught.run_job`)."""
   pending = [job for job in jobs if not _done(args, job)]
   finished = {_finished_key(job) for job in jobs if _done(args, job)} - {None}
   if not pending:
     return
+  if taught_runner is None and any(needs_taught_runner(job) for job in pending):
+    raise ValueError(f"states={','.join(args.taught_designs)}: a taught design trains deep "
+                     "agents, which this caller cannot run; use python -m mjsoccer.train")
   # The progress queue's server process, which must die with this one too.
   manager = multiprocessing.managers.SyncManager(ctx=multiprocessing.get_context("spawn"))
   manager.start(die_with_parent, (os.getpid(),))
@@ -213,7 +247,7 @@ def run_jobs(args: TrainArgs, jobs: list[Job], echo) -> None:
           break
         if all(need in finished for need in job.needs):
           pending.remove(job)
-          running[pool.submit(_run_job, args, job, updates)] = job
+          running[pool.submit(_run_job, args, job, updates, taught_runner)] = job
       if not running:
         raise RuntimeError(f"jobs {[j.id for j in pending]} wait on jobs that cannot run")
       done, _ = concurrent.futures.wait(running, timeout=0.5,
