@@ -381,3 +381,26 @@ def test_a_starts_object_places_the_trials_and_hears_how_they_end():
   for _ in range(3):
     env.step([0, 0])
   assert starts.ended == [(0, False), (1, False)] and starts.started == [0, 1, 0, 1]
+
+
+def test_a_prior_table_pays_each_decision_that_takes_its_action_in_its_state(tmp_path):
+  from mjsoccer.learners import qtable_io
+  table_action = 3
+  values = np.zeros((memory.space_size("g@clock_near"), paper.NUM_ACTIONS))
+  values[:, table_action] = 1.0
+  path = tmp_path / "qg@clock_near_seed0.npz"
+  qtable_io.save_qtable(path, values, space="g@clock_near", seed=0, hyperparameters={})
+  options = dict(observation="privileged", action_repeat=4, time_limit_steps=50)
+  plain = SoccerVectorEnv("shoot", 4, **options)
+  prior = SoccerVectorEnv("shoot", 4, design="clock_near", prior_table=str(path),
+                          prior_bonus=0.25, **options)
+  plain.reset(seed=3)
+  prior.reset(seed=3)
+  actions = [table_action, 5, table_action, 5]
+  for _ in range(3):  # The same simulations; only the reward of agreeing differs.
+    seen, paid, *_ = plain.step(actions)
+    seen_prior, paid_prior, *_ = prior.step(actions)
+    assert np.array_equal(seen, seen_prior)
+    assert np.allclose(paid_prior - paid, [0.25, 0.0, 0.25, 0.0])
+  with pytest.raises(ValueError, match="go together"):
+    SoccerVectorEnv("shoot", 2, observation="privileged", prior_table=str(path))

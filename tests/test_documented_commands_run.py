@@ -62,6 +62,11 @@ HOW_EACH_IS_CHECKED = {
         "3 seeds of 300k PPO steps, about 2.5 min each; interrupted and resumed",
     "python -m mjsoccer.bench --sweep": "12 timed training runs: 3.2 min, busy",
     "python -m mjsoccer.sweep --preset deep": "the deep comparison, hours",
+    "python -m mjsoccer.train --states paper,clock_near,clock_near+teacher":
+        "the default run with taught rows; its taught design alone, 5 seeds, is measured in "
+        "docs/results/privileged_teacher.md; tests/test_taught.py runs it at tiny budgets",
+    "python -m mjsoccer.realrobot.run --run RUN --method only_qg@clock_near+teacher ...":
+        "a pattern: tests/test_taught.py drives the emulator with such a table",
     "python -m mjsoccer.bench --compare-models f15b6c3":
         "interleaved timing rounds against a commit's model: 11.4 min, busy",
 }

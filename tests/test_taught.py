@@ -92,3 +92,17 @@ def test_the_main_command_makes_taught_rows_the_robot_loads(tmp_path):
   simulated = hil_trials.simulate_trials(loaded, setup)
   assert [r.steps for r in hil_trials.hil_trials(loaded, setup).reports] == [
       o.steps for o in simulated]  # It drives the emulator as in the simulator.
+  # The same teacher, made imitable by the table it teaches (one short round).
+  from mjsoccer.studies import imitable_teacher
+  work = tmp_path / "imitable"
+  assert imitable_teacher.main([
+      "--teacher", str(run_folder.taught_run_dir(out, "teacher")), "--seed", "0",
+      "--rounds", "1", "--round-steps", "2048", "--fit-trials", "2", "--trials", "2",
+      "--work", str(work)]) == 0
+  rounds = files.read_json(work / "results.json")["rounds"]
+  assert [r["round"] for r in rounds] == [0, 1] and (work / "round0" / "teacher.zip").exists()
+  assert policy_lib.load_policy(run_dir=work / "round1", method="only_qg@clock_near").design == (
+      "clock_near")  # Each round's table is a robot's Q^g.
+  with pytest.raises(ValueError, match="give a new --work"):
+    imitable_teacher.main(["--teacher", str(run_folder.taught_run_dir(out, "teacher")),
+                           "--seed", "0", "--work", str(work)])

@@ -56,6 +56,11 @@ class AdapterConfig:
   with_privileged: bool = _arg(False, "append the true poses (mjsoccer.tasks.privileged.FIELDS) "
                                      "to each observation, for an asymmetric critic "
                                      "(mjsoccer.deeprl.asymmetric); simulation only")
+  prior_table: str = _arg("", "a Q^g file (.npz) on --design's states: each decision that takes "
+                              "its greedy action in the design's state earns prior_bonus (an "
+                              "imitation penalty that makes a privileged teacher imitable by "
+                              "that table; mjsoccer.studies.imitable_teacher); '' for none")
+  prior_bonus: float = _arg(0.0, "the reward of agreeing with prior_table, per decision")
   view: str | None = _arg(None, "the task whose view the agent gets (its state space; shoot's "
                                 "features show no enemy); none: the task's own. A shoot agent "
                                 "is tested in shoot_avoid with view shoot, as only_qg is")
@@ -88,7 +93,10 @@ class AdapterConfig:
                        "observation 'pixels' renders dm_control's: take shaping 'none'")
     if self.shaping != "none" and self.viewed_task == "avoid":
       raise ValueError(f"shaping {self.shaping!r} reads the ball, which task 'avoid' has not")
-    if design.size > 1 and self.observation not in ("state", "onehot"):
+    if bool(self.prior_table) != (self.prior_bonus != 0.0):
+      raise ValueError(f"prior_table={self.prior_table!r} and prior_bonus={self.prior_bonus} go "
+                       "together: a table to agree with, and the reward of agreeing")
+    if design.size > 1 and self.observation not in ("state", "onehot") and not self.prior_table:
       raise ValueError(f"design {self.design!r} shapes the quantised states only; "
                        f"observation {self.observation!r} takes design 'paper'")
     if self.hold and self.action_repeat != 1:

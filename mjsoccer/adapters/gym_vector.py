@@ -145,6 +145,7 @@ class SoccerVectorEnv(VectorEnv):
     self._episodes = np.zeros(self.num_envs, np.int64)  # Trials started per sub-env.
     self._steps = np.zeros(self.num_envs, np.int64)  # Control steps of the running trial.
     self._collisions = np.zeros(self.num_envs, np.int64)
+    self._prior = None if not self.config.prior_table else prior_actions(self.config)
 
   # --- Gymnasium's API ------------------------------------------------------------
 
@@ -228,8 +229,9 @@ class SoccerVectorEnv(VectorEnv):
     holds = holding.HeldActions(n, self.config.max_hold_steps if hold else self.config.action_repeat,
                                 discounting=holding.DISCOUNTING_DECISION)
     unchanging = np.zeros(n, np.int64)  # A repeated action lasts its count, whatever is seen.
-    holds.start(np.ones(n, bool), self._env.observe()[self.config.key] if hold else unchanging,
-                actions)
+    decided_in = (self._env.observe()[self.config.key] if hold or self._prior is not None
+                  else unchanging)
+    holds.start(np.ones(n, bool), decided_in if hold else unchanging, actions)
     goal = np.zeros(n, bool)
     collision = np.zeros(n, bool)
     fault = np.zeros(n, bool)
@@ -250,6 +252,8 @@ class SoccerVectorEnv(VectorEnv):
                             | holds.needs_decision(result.states[self.config.key] if hold
                                                    else unchanging)))
     rewards = holds.hold_return
+    if self._prior is not None:  # The imitation penalty, as a reward for agreeing.
+      rewards = rewards + self.config.prior_bonus * (actions == self._prior[decided_in])
     if self.config.shaping != "none":  # A simulation steps only while its action lasts.
       after = privileged.potentials(self._env.physics.poses(), self.config.shaping)
       rewards = rewards + shaping_rewards(before, after, goal, fault, self.config.shaping_gamma)
@@ -257,6 +261,15 @@ class SoccerVectorEnv(VectorEnv):
 
   def _observations(self) -> np.ndarray:
     return observe(self.config, self._env)
+
+
+def prior_actions(config: AdapterConfig) -> np.ndarray:
+  """The greedy action of ``config.prior_table`` in each of the design's S^g
+  states (the table's space must be the one the agent's states are in)."""
+  from mjsoccer.learners import qtable_io
+  table = qtable_io.load_qtable(config.prior_table,
+                                expected_space=memory.space_name("g", config.design))
+  return np.asarray(table.values).argmax(axis=1)
 
 
 def shaping_rewards(before: np.ndarray, after: np.ndarray, terminal: np.ndarray,

@@ -46,14 +46,18 @@ from mjsoccer.rollout import loop
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
 
+LABELLERS = ("features", "privileged")
+"""What the agent a table is read from may observe: the camera's features (a
+deep student), or the true poses (a teacher, `mjsoccer.studies.imitable_teacher`)."""
+
 
 def fit_config(args: DeepArgs, trials: int) -> AdapterConfig:
-  """The simulations the table is fitted in: the deep student's training
-  task and camera features (``design``'s states are added by `fit_env`)."""
-  if args.observation != "features":
-    raise ValueError(f"a table student reads a deep student on the camera's features; this "
-                     f"run is {args.algo} on {args.observation}")
-  return AdapterConfig(task=args.task, num_envs=min(64, trials), observation="features",
+  """The simulations the table is fitted in: the deep agent's training task
+  and observation (``design``'s states are added by `fit_env`)."""
+  if args.observation not in LABELLERS:
+    raise ValueError(f"a table student reads a deep agent on the camera's features or the "
+                     f"true poses; this run is {args.algo} on {args.observation}")
+  return AdapterConfig(task=args.task, num_envs=min(64, trials), observation=args.observation,
                        time_limit_steps=args.train_time_limit_steps)
 
 
