@@ -59,9 +59,11 @@ def test_the_student_driving_counts_only_its_won_trials_and_the_table_takes_thei
   assert counted.sum() >= dagger["states_counted"]
 
 
-def test_a_camera_student_is_needed():
-  with pytest.raises(ValueError, match="camera's features"):
-    table_student.fit_config(DeepArgs(observation="privileged"), 4)
+def test_a_table_is_read_from_a_camera_student_or_a_teacher_on_the_true_poses():
+  with pytest.raises(ValueError, match="camera's features or the true poses"):
+    table_student.fit_config(DeepArgs(observation="state"), 4)
+  assert table_student.fit_config(DeepArgs(observation="privileged"), 4).observation == (
+      "privileged")
 
 
 def test_a_table_students_q_is_tested_as_the_run_tests_only_qg_and_loads_for_the_robot(tmp_path):

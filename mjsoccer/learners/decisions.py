@@ -51,7 +51,7 @@ DECISION_KEYS = {method: _observation_key(space) for method, space in DECISION_S
 TAUGHT = "teacher"
 """The source of a taught design's Q^g, ``<design>+teacher``: a camera-only
 student of a teacher that read the true poses in simulation
-(`mjsoccer.training.taught`), not eq. 4. Its states are the design's."""
+(`mjsoccer.deeprl.taught`), not eq. 4. Its states are the design's."""
 SOURCES = (TAUGHT,)
 
 

@@ -65,7 +65,7 @@ class TrainArgs:
       + " (the paper's states, and designs with a memory, mjsoccer.perception.memory); "
       "each design learns its own Q^g and coordinated tables (Q^r is shared) and "
       "its rows are named <method>@<design>; <design>+teacher takes as its Q^g a "
-      "camera-only student of a teacher that reads the true poses (mjsoccer.training.taught: "
+      "camera-only student of a teacher that reads the true poses (mjsoccer.deeprl.taught: "
       "needs the [deep] extra, about 25 min per seed on one core at the default budgets)")
   workers: int = _arg(2, "worker processes (one per CPU core)")
   sim: str = _arg("batched", "training simulator: 'batched' (N render-free simulations in one "
