@@ -71,7 +71,7 @@ def _reference_trials(args: TrainArgs, test: str) -> dict:
 def transfer_gap(args: TrainArgs) -> dict | None:
   """The same greedy policy on the same trials, with projected and rendered states."""
   method = evaluation.TRANSFER_METHOD
-  if method not in args.methods or not args.gap_trials:
+  if method not in args.all_methods or not args.gap_trials:  # The paper's states' only_qg.
     return None
   seed, test = args.seeds[0], evaluation.gap_test(args)
   rendered = files.read_json(run_folder.eval_path(args.out, method, seed, test, "rendered"))
