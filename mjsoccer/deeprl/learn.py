@@ -69,18 +69,18 @@ class MissionCurriculum:
     return self.curriculum.state()
 
 
-def make_train_env(args: DeepArgs, curriculum: MissionCurriculum | None = None):
-  """The SB3 vector environment the agent learns in (with episode statistics)."""
+def make_train_env(args: DeepArgs, curriculum: MissionCurriculum | None = None, **options):
+  """The SB3 vector environment the agent learns in (with episode statistics);
+  ``options`` (`AdapterConfig` fields) replace the run's."""
   from stable_baselines3.common.vec_env import VecMonitor
 
   from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
-  return VecMonitor(SoccerSB3VecEnv(
-      args.task, args.num_envs, starts=curriculum, observation=args.observation,
-      design=args.design, hold=args.hold, max_hold_steps=args.max_hold_steps,
-      time_limit_steps=args.train_time_limit_steps,
-      mission_distance=args.train_mission_distance, shaping=args.shaping,
-      action_repeat=args.action_repeat,
-      with_privileged=args.critic == "privileged"))
+  config = dict(observation=args.observation, design=args.design, hold=args.hold,
+                max_hold_steps=args.max_hold_steps, time_limit_steps=args.train_time_limit_steps,
+                mission_distance=args.train_mission_distance, shaping=args.shaping,
+                action_repeat=args.action_repeat, with_privileged=args.critic == "privileged")
+  return VecMonitor(SoccerSB3VecEnv(args.task, args.num_envs, starts=curriculum,
+                                    **(config | options)))
 
 
 def _chunk_steps(args: DeepArgs) -> int:

@@ -30,8 +30,11 @@ reads the true poses. Trial i of round k is placed by
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 
+from mjsoccer import run_folder
 from mjsoccer.adapters.config import AdapterConfig
 from mjsoccer.adapters.gym_vector import make_inner_env
 from mjsoccer.adapters.gym_vector import observe
@@ -40,11 +43,14 @@ from mjsoccer.baselines.memory_proxy import proxy_q
 from mjsoccer.baselines.memory_proxy import proxy_table
 from mjsoccer.deeprl import dagger
 from mjsoccer.deeprl.config import DeepArgs
+from mjsoccer.learners import qtable_io
+from mjsoccer.learners.decisions import split_job
 from mjsoccer.paper import NUM_ACTIONS
 from mjsoccer.perception import memory
 from mjsoccer.rollout import loop
 from mjsoccer.tasks.memory_env import with_memory
 from mjsoccer.tasks.vector import TrialStart
+from mjsoccer.training.config import TrainArgs
 
 LABELLERS = ("features", "privileged")
 """What the agent a table is read from may observe: the camera's features (a
@@ -159,3 +165,15 @@ def fit_table(args: DeepArgs, model, design: str, *, seed: int, fit_trials: int,
     if on_round is not None:
       on_round(index, proxy_q(table))
   return proxy_q(table), rounds
+
+
+def save_q(args: TrainArgs, name: str, seed: int, q: np.ndarray, extra: dict) -> pathlib.Path:
+  """``q`` written as run ``args.out``'s Q^g ``name`` (``qg@<design>...``) of
+  ``seed``, with the hold cap and image size the real robot reads from it."""
+  path = run_folder.qtable_path(args.out, name, seed)
+  path.parent.mkdir(parents=True, exist_ok=True)
+  qtable_io.save_qtable(path, q, space=memory.space_name("g", split_job(name)[1]), seed=seed,
+                        extra=extra,
+                        hyperparameters=dict(max_hold_steps=args.max_hold_steps,
+                                             image_size=[args.image_width, args.image_height]))
+  return path

@@ -40,7 +40,6 @@ from mjsoccer.deeprl import evaluate
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl import table_student
 from mjsoccer.deeprl.config import DeepArgs
-from mjsoccer.learners import qtable_io
 from mjsoccer.learners.decisions import split_job
 from mjsoccer.perception import memory
 from mjsoccer.training.config import TEACHER_ROW
@@ -123,14 +122,9 @@ def fit_student_table(args: TrainArgs, name: str, seed: int, progress=None) -> N
   fit_steps = sum(r["steps"] for r in rounds)
   teacher = _agent_record(run_folder.taught_run_dir(args.out, "teacher"), seed)
   taught = _agent_record(folder, seed)
-  path = run_folder.qtable_path(args.out, name, seed)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  qtable_io.save_qtable(path, q, space=memory.space_name("g", design), seed=seed,
-                        hyperparameters=dict(max_hold_steps=args.max_hold_steps,
-                                             image_size=[args.image_width, args.image_height]),
-                        extra=dict(taught_by=TEACHER_ROW, rounds=rounds,
-                                   teacher_steps=teacher["control_steps"],
-                                   student_steps=taught["control_steps"], fit_steps=fit_steps))
+  table_student.save_q(args, name, seed, q, extra=dict(
+      taught_by=TEACHER_ROW, rounds=rounds, teacher_steps=teacher["control_steps"],
+      student_steps=taught["control_steps"], fit_steps=fit_steps))
   curve = files.read_json(learn.seed_dir(folder, seed) / "progress.json")["curve"]
   files.write_json_atomic(run_folder.curve_path(args.out, name, seed), [
       dict(point, step=point["control_steps"], trials=point.get("episodes"))

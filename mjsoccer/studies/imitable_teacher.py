@@ -58,14 +58,8 @@ def _teacher_rate(teacher_args, model_path, seed: int, trials: int) -> dict:
 def _learn_on(teacher_args, model, prior: pathlib.Path, design: str, bonus: float, steps: int,
               seed: int, round_index: int) -> None:
   """PPO on for ``steps`` control steps, agreeing with ``prior`` earning ``bonus``."""
-  from stable_baselines3.common.vec_env import VecMonitor
-
-  from mjsoccer.adapters.sb3_vec import SoccerSB3VecEnv
-  env = VecMonitor(SoccerSB3VecEnv(
-      teacher_args.task, teacher_args.num_envs, observation=teacher_args.observation,
-      design=design, time_limit_steps=teacher_args.train_time_limit_steps,
-      shaping=teacher_args.shaping, action_repeat=teacher_args.action_repeat,
-      prior_table=str(prior), prior_bonus=bonus))
+  env = learn.make_train_env(teacher_args, design=design, prior_table=str(prior),
+                             prior_bonus=bonus)
   env.seed(int(seed * 1000 + round_index))
   model.set_env(env)
   model._last_obs = None

@@ -26,7 +26,6 @@ from mjsoccer.deeprl import learn
 from mjsoccer.deeprl import table_student
 from mjsoccer.deeprl.config import read_run_args
 from mjsoccer.learners import holding
-from mjsoccer.learners import qtable_io
 from mjsoccer.learners.decisions import with_design
 from mjsoccer.perception import memory
 from mjsoccer.studies import output
@@ -43,11 +42,7 @@ def test_table(work: pathlib.Path, q, design: str, seed: int, trials: int, extra
   interval."""
   args = TrainArgs(out=str(work), seeds=(seed,), eval_trials=trials,
                    max_hold_steps=max_hold_steps)
-  path = run_folder.qtable_path(args.out, with_design("qg", design), seed)
-  path.parent.mkdir(parents=True, exist_ok=True)
-  qtable_io.save_qtable(path, q, space=memory.space_name("g", design), seed=seed, extra=extra,
-                        hyperparameters=dict(max_hold_steps=args.max_hold_steps,
-                                             image_size=[args.image_width, args.image_height]))
+  table_student.save_q(args, with_design("qg", design), seed, q, extra)
   method = with_design("only_qg", design)
   evaluation.evaluate(args, method, seed)
   outcomes = files.read_json(run_folder.eval_path(args.out, method, seed))
