@@ -20,6 +20,8 @@ import dataclasses
 
 import numpy as np
 
+from mjsoccer.learners import holding
+from mjsoccer.rollout import loop
 from mjsoccer.tasks.vector import TrialStart
 
 
@@ -70,38 +72,47 @@ def _check_table(table, env) -> np.ndarray:
 def play_table(env, table, seeds, *, key: str = "g", time_limit_steps: int,
                save: bool = False) -> TablePlay:
   """Trial i of ``seeds`` (each a trial's placement seed) played by ``table``
-  in ``env``, ``env.num_envs`` at a time; with ``save``, saved at each decision."""
+  in ``env`` through the one trial loop (`mjsoccer.rollout.loop`); with
+  ``save``, each trial saved as it enters a state."""
   table = _check_table(table, env)
   n = env.num_envs
   goal_step = np.full(len(seeds), -1, np.int64)
   decisions = np.zeros(table.size, np.int64)
   parts: list[tuple[dict, np.ndarray, np.ndarray, np.ndarray]] = []
   shared: dict = {}
-  for first in range(0, len(seeds), n):
-    trials = np.arange(first, min(first + n, len(seeds)))
-    ids = np.arange(trials.size)
-    env.start_trials(ids, [TrialStart(seed=seeds[t]) for t in trials])
-    running = np.zeros(n, bool)
-    running[ids] = True
-    previous = np.full(n, -1, np.int64)
-    for step in range(time_limit_steps):
-      if not running.any():
-        break
-      states = env.observe()[key]
-      decided = running & (states != previous)
-      np.add.at(decisions, states[decided], 1)
-      if save and decided.any():
-        rows, shared = _split_state(env.get_state()[0], n)
-        where = np.flatnonzero(decided)
-        parts.append(({k: v[where] for k, v in rows.items()}, states[where], trials[where],
-                      np.full(where.size, step)))
-      previous = states
-      result = env.step(np.where(running, table[states], 0), running)
-      goal = running & result.goal
-      goal_step[trials[goal[ids]]] = step + 1
-      running &= ~goal
-      if result.fault is not None:
-        running &= ~result.fault
+  assigned = np.full(n, -1, np.int64)
+  previous = np.full(n, -1, np.int64)  # The state each trial last decided in.
+  steps = np.zeros(n, np.int64)  # Control steps of each trial so far.
+  counter = iter(range(len(seeds)))
+
+  def next_trial(index):
+    trial = next(counter, None)
+    if trial is None:
+      return None
+    assigned[index], previous[index], steps[index] = trial, -1, 0
+    return TrialStart(seed=seeds[trial])
+
+  def decide(states, decision, ids):
+    entered = ids[decision[ids] != previous[ids]]  # A hold cap's new decision is no entry.
+    np.add.at(decisions, decision[entered], 1)
+    if save and entered.size:
+      nonlocal shared
+      rows, shared = _split_state(env.get_state()[0], n)
+      parts.append(({k: v[entered] for k, v in rows.items()}, decision[entered],
+                    assigned[entered], steps[entered]))
+    previous[ids] = decision[ids]
+    return table[decision[ids]]
+
+  def on_step(batch):
+    steps[batch.running] += 1
+
+  def on_trial_end(index, outcome):
+    if outcome.success:
+      goal_step[assigned[index]] = outcome.steps
+
+  loop.TrialRunner(env, key=key, decide=decide, next_trial=next_trial,
+                   on_trial_end=on_trial_end, max_hold_steps=holding.DEFAULT_MAX_HOLD_STEPS,
+                   time_limit_steps=time_limit_steps, on_step=on_step).run()
   saves = None
   if save:
     saves = Saves({k: np.concatenate([p[0][k] for p in parts]) for k in parts[0][0]}, shared,
