@@ -4,9 +4,10 @@ Every trial of mjsoccer, training or test, rendered or batched, one
 environment or hundreds, is stepped here from its start (a trial saved in
 the middle and played on is stepped by `mjsoccer.rollout.branches`). As in
 [8], an action is held until the quantised decision state changes, or for at
-most `max_hold_steps` control steps (`mjsoccer.learners.holding`); the learner, if any, is updated once per
-held action. Each control step is one call into the `VectorEnv` for all its
-environments, and the bookkeeping is numpy over them.
+most `max_hold_steps` control steps (`mjsoccer.learners.holding`); the
+learner, if any, is updated once per held action. Each control step is one
+call into the `VectorEnv` for all its environments, and the bookkeeping is
+numpy over them.
 
 A trial ends with a goal (a terminal transition: no bootstrap), at its time
 limit, or when the runner's step budget is spent (both truncations), or as a
