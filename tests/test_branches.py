@@ -105,6 +105,10 @@ def test_the_study_starts_only_from_a_q_g_file(tmp_path, capsys):
   with pytest.raises(SystemExit):
     branched_table.main(["--start", str(q), "--seed", "0", "--work", str(tmp_path)])
   assert "exists" in capsys.readouterr().err
+  with pytest.raises(SystemExit):
+    branched_table.main(["--start", str(q), "--seed", "0", "--search-distance", "-1",
+                         "--work", str(tmp_path / "w")])
+  assert "--search-distance -1.0" in capsys.readouterr().err
   assert not (tmp_path / "w").exists()
   path = tmp_path / "qg.npz"  # The paper's own table loads as a start.
   qtable_io.save_qtable(path, np.eye(9)[state_policy.memoryless_table()], space="g", seed=0,
@@ -170,8 +174,10 @@ def test_the_study_writes_each_iterations_table_for_the_robot_and_never_loses_go
       "--start", str(start), "--seed", "0", "--iterations", "2", "--search-trials", "8",
       "--saves", "48", "--per-state", "4", "--horizon", "60", "--candidates", "6",
       "--confirm-saves", "4", "--min-t", "0", "--screen-t", "0", "--trials", "2",
-      "--envs", "8", "--threads", "1", "--change", "whole", "--work", str(work)]) == 0
+      "--envs", "8", "--threads", "1", "--change", "whole", "--search-distance", "0.5",
+      "--work", str(work)]) == 0
   result = files.read_json(work / "results.json")
+  assert result["search_distance"] == 0.5 and result["iterations"][0]["search_goals"] > 0
   assert [i["iteration"] for i in result["iterations"]] == [0, 1, 2]
   for record in result["iterations"][:-1]:
     if "accepted_goals" in record:  # A kept change scores at least the goals it replaced.

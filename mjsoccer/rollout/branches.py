@@ -70,10 +70,11 @@ def _check_table(table, env) -> np.ndarray:
 
 
 def play_table(env, table, seeds, *, key: str = "g", time_limit_steps: int,
-               save: bool = False) -> TablePlay:
+               save: bool = False, mission_distance: float | None = None) -> TablePlay:
   """Trial i of ``seeds`` (each a trial's placement seed) played by ``table``
-  in ``env`` through the one trial loop (`mjsoccer.rollout.loop`); with
-  ``save``, each trial saved as it enters a state."""
+  in ``env`` through the one trial loop (`mjsoccer.rollout.loop`), from random
+  starts or easy missions at ``mission_distance``; with ``save``, each trial
+  saved as it enters a state."""
   table = _check_table(table, env)
   n = env.num_envs
   goal_step = np.full(len(seeds), -1, np.int64)
@@ -90,7 +91,7 @@ def play_table(env, table, seeds, *, key: str = "g", time_limit_steps: int,
     if trial is None:
       return None
     assigned[index], previous[index], steps[index] = trial, -1, 0
-    return TrialStart(seed=seeds[trial])
+    return TrialStart(seed=seeds[trial], mission_distance=mission_distance)
 
   def decide(states, decision, ids):
     entered = ids[decision[ids] != previous[ids]]  # A hold cap's new decision is no entry.

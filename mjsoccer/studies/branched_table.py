@@ -214,7 +214,8 @@ def run(options) -> dict:
   iterations = []
   changes = options.changes
   started = time.monotonic()
-  play = branches.play_table(env, table, seeds, save=True, time_limit_steps=TIME_LIMIT_STEPS)
+  play = branches.play_table(env, table, seeds, save=True, time_limit_steps=TIME_LIMIT_STEPS,
+                             mission_distance=options.search_distance)
   played = 0
   for index in range(options.iterations + 1):
     began = time.monotonic()
@@ -245,7 +246,8 @@ def run(options) -> dict:
       for change in proposed:
         candidate[change["state"]] = change["action"]
       trial_play = branches.play_table(env, candidate, seeds, save=True,
-                                       time_limit_steps=TIME_LIMIT_STEPS)
+                                       time_limit_steps=TIME_LIMIT_STEPS,
+                                       mission_distance=options.search_distance)
       played += int(np.where(trial_play.goal_step >= 0, trial_play.goal_step,
                              TIME_LIMIT_STEPS).sum())
       if trial_play.goals >= play.goals:
@@ -260,7 +262,8 @@ def run(options) -> dict:
     files.write_json_atomic(work / "iterations.json", iterations)
   env.close()
   return dict(start=str(options.start), seed=options.seed, design=design,
-              search_trials=options.search_trials, saves=options.saves,
+              search_trials=options.search_trials, search_distance=options.search_distance,
+              saves=options.saves,
               per_state=options.per_state, horizon=options.horizon, gamma=options.gamma,
               change=options.change, screen_t=options.screen_t, candidates=options.candidates,
               confirm_saves=options.confirm_saves, min_t=options.min_t,
@@ -278,6 +281,9 @@ def main(argv=None) -> int:
   parser.add_argument("--iterations", type=int, default=10)
   parser.add_argument("--search-trials", type=int, default=512,
                       help="trials each table plays, and is judged on")
+  parser.add_argument("--search-distance", type=float, default=None,
+                      help="the search trials are easy missions at this distance in metres "
+                           "([8]; default: random starts)")
   parser.add_argument("--saves", type=int, default=2048,
                       help="saves branched per iteration")
   parser.add_argument("--per-state", type=int, default=8,
@@ -314,6 +320,8 @@ def main(argv=None) -> int:
   for name in counts:
     if getattr(options, name) < (0 if name == "iterations" else 1):
       parser.error(f"--{name.replace('_', '-')} {getattr(options, name)}: give a positive count")
+  if options.search_distance is not None and options.search_distance <= 0:
+    parser.error(f"--search-distance {options.search_distance}: give a distance in metres > 0")
   if not 0 < options.gamma <= 1:
     parser.error(f"--gamma {options.gamma}: give 0 < gamma <= 1")
   if pathlib.Path(options.work).exists():
