@@ -1,7 +1,7 @@
 """A Q^g table improved by branches from saved simulator states.
 
   python -m mjsoccer.studies.branched_table --start RUN/qtables/qg@clock_near+teacher_seed0.npz \
-      --seed 0 --iterations 10 --work runs/branched_table
+      --seed 0 --iterations 12 --work runs/branched_table
 
 Policy iteration for a table over aliased states, with the simulator's
 state as its privileged critic. Each iteration the table plays
@@ -271,6 +271,28 @@ def run(options) -> dict:
               wall_s=round(time.monotonic() - started, 1))
 
 
+_OPTIONS = (  # flag, type, default, help: the study's counts and thresholds.
+    ("--iterations", int, 10, "iterations of screening, confirmation and change"),
+    ("--search-trials", int, 512, "trials each table plays, and is judged on"),
+    ("--search-distance", float, None,
+     "the search trials' easy-mission distance in metres ([8]); unset: random starts"),
+    ("--saves", int, 2048, "saves screened per iteration"),
+    ("--per-state", int, 8, "saves per state screened at most"),
+    ("--horizon", int, 300, "control steps a branch plays after its save"),
+    ("--gamma", float, 0.998, "a goal n control steps after the save is worth gamma**n"),
+    ("--screen-t", float, 1.0, "the screening's paired t that makes an action a candidate"),
+    ("--candidates", int, 64, "candidates confirmed per iteration at most"),
+    ("--confirm-saves", int, 24, "fresh saves each candidate is branched at"),
+    ("--min-t", float, 2.0, "the fresh paired t a change needs"),
+    ("--changes", int, 32, "states changed per iteration at most"),
+    ("--trials", int, 100, "Table 1's common test trials"),
+    ("--max-hold-steps", int, holding.DEFAULT_MAX_HOLD_STEPS,
+     "the hold cap of the tables' tests and files, which the real robot holds by"),
+    ("--envs", int, 1024, "simulations"),
+    ("--threads", int, 2, "physics threads"),
+)
+
+
 def main(argv=None) -> int:
   parser = cli.Parser(prog=PROG, description=__doc__.split("\n\n")[1].split("\n")[0])
   parser.add_argument("--start", required=True,
@@ -278,40 +300,13 @@ def main(argv=None) -> int:
                            "qtables/qg@clock_near+teacher_seed0.npz")
   parser.add_argument("--seed", type=int, required=True,
                       help="the seed its tests take, as the run's Q^g of that seed")
-  parser.add_argument("--iterations", type=int, default=10)
-  parser.add_argument("--search-trials", type=int, default=512,
-                      help="trials each table plays, and is judged on")
-  parser.add_argument("--search-distance", type=float, default=None,
-                      help="the search trials are easy missions at this distance in metres "
-                           "([8]; default: random starts)")
-  parser.add_argument("--saves", type=int, default=2048,
-                      help="saves branched per iteration")
-  parser.add_argument("--per-state", type=int, default=8,
-                      help="saves per state at most")
-  parser.add_argument("--horizon", type=int, default=300,
-                      help="control steps a branch plays after its save")
-  parser.add_argument("--gamma", type=float, default=0.998,
-                      help="a goal n control steps after the save is worth gamma**n")
-  parser.add_argument("--changes", type=int, default=16,
-                      help="states changed per iteration at most")
-  parser.add_argument("--change", default="first", choices=("first", "whole"),
+  for flag, kind, default, text in _OPTIONS:
+    parser.add_argument(flag, type=kind, default=default,
+                        help=f"{text} (default: %(default)s)")
+  parser.add_argument("--change", default="whole", choices=("first", "whole"),
                       help="what a branch changes: the save's decision alone (first), or its "
                            "state's action at every later visit too (whole) (default: "
                            "%(default)s)")
-  parser.add_argument("--screen-t", type=float, default=1.0,
-                      help="the paired t of the screening that makes a state a candidate")
-  parser.add_argument("--candidates", type=int, default=48,
-                      help="candidates confirmed per iteration at most")
-  parser.add_argument("--confirm-saves", type=int, default=24,
-                      help="fresh saves each candidate is branched at")
-  parser.add_argument("--min-t", type=float, default=2.0,
-                      help="the fresh paired t a change needs")
-  parser.add_argument("--trials", type=int, default=100,
-                      help="Table 1's common test trials")
-  parser.add_argument("--max-hold-steps", type=int,
-                      default=holding.DEFAULT_MAX_HOLD_STEPS)
-  parser.add_argument("--envs", type=int, default=1024, help="simulations")
-  parser.add_argument("--threads", type=int, default=2, help="physics threads")
   parser.add_argument("--work", required=True, help="a new folder for the tables and tests")
   parser.add_argument("--out", default="", help="where results.json goes (default: --work)")
   options = parser.parse_args(argv)
