@@ -21,8 +21,13 @@ from mjsoccer import atomic
 write_bytes_atomic = atomic.write_bytes
 
 
+def json_text(value) -> str:
+  """``value`` as the JSON text `write_json_atomic` writes (numpy values as plain ones)."""
+  return json.dumps(value, indent=2, default=_plain)
+
+
 def write_json_atomic(path, value) -> pathlib.Path:
-  return write_bytes_atomic(path, (json.dumps(value, indent=2, default=_plain) + "\n").encode())
+  return write_bytes_atomic(path, (json_text(value) + "\n").encode())
 
 
 def read_json(path):

@@ -244,6 +244,23 @@ def test_resume_after_kill_9_reaches_the_same_table(tmp_path, sim):
   np.testing.assert_array_equal(resumed, expected)
 
 
+def test_a_kill_between_a_checkpoints_two_files_resumes_the_same_table(tmp_path):
+  # A checkpoint is its npz, then checkpoint.json for people; a kill between the
+  # two writes leaves the previous checkpoint's JSON beside the new arrays.
+  budget = SIM_BUDGETS["batched"]
+  reference = _args(tmp_path / "reference", **budget)
+  tables.train_table(reference, "qg", 0)
+  expected = qtable_io.load_qtable(run_folder.qtable_path(reference.out, "qg", 0)).values
+  killed = _args(tmp_path / "killed", **budget)
+  _kill_at_a_checkpoint(killed, "qg", budget, budget["qg_steps"])
+  stale = pathlib.Path(killed.out) / "phases" / "qg" / "seed0" / "checkpoint.json"
+  stale.write_text(json.dumps(dict(json.loads(stale.read_text()), steps=0, trials=0,
+                                   agent_rng=None, curves=[])))
+  tables.train_table(killed, "qg", 0)
+  resumed = qtable_io.load_qtable(run_folder.qtable_path(killed.out, "qg", 0)).values
+  np.testing.assert_array_equal(resumed, expected)
+
+
 def test_a_modular_learner_resumes_after_kill_9_to_the_same_tables(tmp_path):
   reference = _args(tmp_path / "reference", **MODULAR_BUDGET)
   for name in ("qg", "qr", "gm_sarsa"):

@@ -12,6 +12,7 @@ for bit.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 
@@ -47,6 +48,9 @@ from mjsoccer.training.jobs import TABLE_JOBS
 from mjsoccer.training.jobs import Progress
 from mjsoccer.training.jobs import TableJob
 
+CHECKPOINT_META = "checkpoint_meta"
+"""The npz entry that holds a checkpoint's figures (JSON text), beside its arrays."""
+
 
 def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None = None) -> None:
   """Learns table `name` for `seed`, resuming from its last checkpoint."""
@@ -68,7 +72,10 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
   checkpoint = phase / "checkpoint.npz"
   if checkpoint.exists():
     saved = np.load(checkpoint, allow_pickle=False)
-    meta = files.read_json(phase / "checkpoint.json")
+    # The checkpoint's figures lie in its one atomic file; checkpoint.json, written
+    # after it, may be the previous checkpoint's if a kill fell between the two.
+    meta = (json.loads(str(saved[CHECKPOINT_META])) if CHECKPOINT_META in saved.files
+            else files.read_json(phase / "checkpoint.json"))  # A checkpoint of an older version.
     q = None if with_modules else np.array(saved["q"])
     trials, curves = meta["trials"], meta["curves"]
     faults = meta.get("faults", 0)
@@ -152,15 +159,17 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
       progress(min(steps, budget), _live_figures(curves, curriculum, faults))
     if steps >= next_checkpoint and not done:
       env_arrays, env_values = env.get_state()
-      files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
-                             **{f"env_{k}": v for k, v in env_arrays.items()})
-      files.write_json_atomic(phase / "checkpoint.json", dict(
+      meta = dict(
           steps=steps, trials=trials, faults=faults, curves=curves, curve_bins=bins.state(),
           step_rates=None if rates is None else rates.state(),
           curriculum=curriculum.state(),
           env=env_values, agent_rng=rng.bit_generator.state,
           decisions_since_planning=getattr(learner, "decisions_since_planning", 0),
-          replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started))
+          replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started)
+      files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
+                             **{f"env_{k}": v for k, v in env_arrays.items()},
+                             **{CHECKPOINT_META: np.array(files.json_text(meta))})
+      files.write_json_atomic(phase / "checkpoint.json", meta)  # For people; resume reads the npz.
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
   learned = ({f"{base}_{k}": v for k, v in learner.tables().items()} if with_modules
