@@ -1,6 +1,7 @@
 """The learning enemy: its camera's view, the table modes of the batched
 simulator, and self-play end to end."""
 
+import json
 import math
 
 import numpy as np
@@ -209,6 +210,10 @@ def test_interrupted_self_play_resumes_at_its_last_half(modules, tmp_path, monke
   with pytest.raises(KeyboardInterrupt):
     selfplay.train_selfplay(interrupted, 0)
   assert not jobs.table_job_done(interrupted.out, "selfplay", 0)
+  # As if killed between the halves' npz and the JSON written after it: the
+  # JSON a half behind the tables.
+  partial = selfplay._folder(interrupted.out, 0) / "curve_partial.json"
+  partial.write_text(json.dumps(json.loads(partial.read_text())[:-1]))
   monkeypatch.setattr(selfplay, "_learn_half", learn_half)
   selfplay.train_selfplay(interrupted, 0)
   for table in ("enemy", "selfplay_robot"):

@@ -33,6 +33,7 @@ starts, so an interrupted self-play resumes at the last finished half.
 
 from __future__ import annotations
 
+import json
 import pathlib
 import time
 
@@ -61,6 +62,7 @@ ROBOT_TABLE = "selfplay_robot"
 ENEMY_REWARDS = "enemy"
 SIDES = ("enemy", "robot")
 _SALT = 17
+_CURVE = "curve"  # The halves' npz entry that holds the curve so far (JSON text).
 EVAL_SEED_OFFSET = 2
 """Self-play's curve trials are seeded eval_seed + this: held out from the tests'."""
 
@@ -155,10 +157,13 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
   folder = _folder(args.out, seed)
   halves = _half_path(args.out, seed)
   curve_file = folder / "curve_partial.json"
-  if halves.exists() and curve_file.exists():
-    saved = np.load(halves, allow_pickle=False)
+  saved = np.load(halves, allow_pickle=False) if halves.exists() else None
+  if saved is not None and (_CURVE in saved.files or curve_file.exists()):
     q_robot, q_enemy = np.array(saved["q_robot"]), np.array(saved["q_enemy"])
-    curve = files.read_json(curve_file)
+    # The curve of the tables' own half lies in their one atomic file; the JSON,
+    # written after it, may be a half behind if a kill fell between the two.
+    curve = (json.loads(str(saved[_CURVE])) if _CURVE in saved.files
+             else files.read_json(curve_file))  # Halves of an older version.
     started -= curve[-1]["wall_s"]
   else:
     q_robot = coordination.learn_initial_table(factories.load_table(args, "qg", seed),
@@ -180,8 +185,9 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
                  args.eval_seed + EVAL_SEED_OFFSET, mission_distance(args))
       curve.append(dict(round=round_index, side=side, step=total,
                         wall_s=time.monotonic() - started, **learned, **met))
-      files.write_npz_atomic(halves, q_robot=q_robot, q_enemy=q_enemy)
-      files.write_json_atomic(curve_file, curve)
+      files.write_npz_atomic(halves, q_robot=q_robot, q_enemy=q_enemy,
+                             **{_CURVE: np.array(files.json_text(curve))})
+      files.write_json_atomic(curve_file, curve)  # For people; resume reads the npz.
       if progress is not None:
         progress(total, {"round": round_index, "side": side,
                          "robot_shoot%": round(met["shoot_rate"], 1)})
