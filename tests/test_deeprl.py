@@ -3,6 +3,7 @@
 import builtins
 import dataclasses
 import json
+import pathlib
 
 import pytest
 import torch
@@ -55,6 +56,30 @@ def test_a_resumed_run_reaches_the_same_agent(tmp_path, task):
   curves = [json.loads((learn.seed_dir(tmp_path / name, 0) / "progress.json").read_text())["curve"]
             for name in ("whole", "resumed")]
   assert len(curves[0]) == 2 and curves[0] == curves[1]  # The same trials, goals and tests.
+
+
+@pytest.mark.slow
+def test_a_kill_before_a_checkpoints_progress_resumes_the_previous_checkpoint(tmp_path,
+                                                                          monkeypatch):
+  args = DeepArgs(algo="ppo", observation="features", **TINY)
+  learn.train_seed(args, tmp_path / "whole", 0)
+  write_json = learn.files.write_json_atomic
+  saves = []
+
+  def killed_before_the_second_progress(path, value):
+    if pathlib.Path(path).name == "progress.json":
+      saves.append(path)
+      if len(saves) == 2:  # The agent of chunk 2 is on disk; its progress is not.
+        raise KeyboardInterrupt
+    return write_json(path, value)
+  monkeypatch.setattr(learn.files, "write_json_atomic", killed_before_the_second_progress)
+  with pytest.raises(KeyboardInterrupt):
+    learn.train_seed(args, tmp_path / "resumed", 0)
+  monkeypatch.setattr(learn.files, "write_json_atomic", write_json)
+  learn.train_seed(args, tmp_path / "resumed", 0)  # From chunk 1's checkpoint, whole.
+  whole, resumed = (agents.load_model(args, learn.model_path(tmp_path / name, 0), None)
+                    .policy.state_dict() for name in ("whole", "resumed"))
+  assert all(torch.equal(whole[key], resumed[key]) for key in whole)
 
 
 @pytest.mark.slow

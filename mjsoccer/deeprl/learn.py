@@ -144,10 +144,10 @@ def train_seed(args: DeepArgs, out, seed: int, *, max_chunks: int | None = None,
                 else None)
   env = make_train_env(args, curriculum)
   if state is not None:
-    model = agents.load_model(args, model_path(out, seed), env)
+    model = agents.load_model(args, _piece(folder, "model.zip", state), env)
     if args.algo == "dqn":
-      model.load_replay_buffer(folder / "replay.pkl")
-    _restore_generators(model, pickle.loads((folder / "generators.pkl").read_bytes()))
+      model.load_replay_buffer(_piece(folder, "replay.pkl", state))
+    _restore_generators(model, pickle.loads(_piece(folder, "generators.pkl", state).read_bytes()))
     started -= state["wall_s"]
   else:
     state = dict(chunk=0, control_steps=0, curve=[], wall_s=0.0)
@@ -212,13 +212,31 @@ def _imitate(args: DeepArgs, model, env, seed: int) -> dict:
   return dagger.train(args, model, env, seed, agents.actor_inputs(args), PRIVILEGED_FIELDS)
 
 
+_PIECES = ("model.zip", "replay.pkl", "generators.pkl")
+"""A checkpoint's files beside progress.json, which names them by its control steps."""
+
+
+def _piece(folder: pathlib.Path, name: str, state: dict) -> pathlib.Path:
+  """Where checkpoint ``state``'s piece ``name`` lies: its own file, named by
+  the checkpoint's control steps, until the next save puts it in place."""
+  own = folder / name.replace(".", f".{state.get('checkpoint')}.", 1)
+  return own if "checkpoint" in state and own.exists() else folder / name
+
+
 def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:
-  """The checkpoint: agent, replay (DQN), generators, then the progress that
-  names them (written last, so a checkpoint is whole or the previous one)."""
+  """The checkpoint: agent, replay (DQN) and generators in files of its own,
+  then the progress that names them, then the files put in place. A kill
+  at any point leaves the previous checkpoint whole or this one: the
+  previous pieces are replaced only once this progress is written."""
+  state["checkpoint"] = state["control_steps"]
+  own = {name: folder / name.replace(".", f".{state['checkpoint']}.", 1) for name in _PIECES}
   model.save(folder / "model.partial.zip")
-  (folder / "model.partial.zip").replace(folder / "model.zip")
+  (folder / "model.partial.zip").replace(own["model.zip"])
   if args.algo == "dqn":
     model.save_replay_buffer(folder / "replay.partial.pkl")
-    (folder / "replay.partial.pkl").replace(folder / "replay.pkl")
-  atomic.write_bytes(folder / "generators.pkl", pickle.dumps(_generator_states(model)))
+    (folder / "replay.partial.pkl").replace(own["replay.pkl"])
+  atomic.write_bytes(own["generators.pkl"], pickle.dumps(_generator_states(model)))
   files.write_json_atomic(folder / "progress.json", state)
+  for name, path in own.items():
+    if path.exists():
+      path.replace(folder / name)
