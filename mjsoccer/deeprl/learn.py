@@ -216,11 +216,17 @@ _PIECES = ("model.zip", "replay.pkl", "generators.pkl")
 """A checkpoint's files beside progress.json, which names them by its control steps."""
 
 
+def _own_piece(folder: pathlib.Path, name: str, checkpoint: int) -> pathlib.Path:
+  """Piece ``name`` of checkpoint ``checkpoint`` in its own file (``model.<steps>.zip``)."""
+  return folder / name.replace(".", f".{checkpoint}.", 1)
+
+
 def _piece(folder: pathlib.Path, name: str, state: dict) -> pathlib.Path:
   """Where checkpoint ``state``'s piece ``name`` lies: its own file, named by
   the checkpoint's control steps, until the next save puts it in place."""
-  own = folder / name.replace(".", f".{state.get('checkpoint')}.", 1)
-  return own if "checkpoint" in state and own.exists() else folder / name
+  if "checkpoint" in state and _own_piece(folder, name, state["checkpoint"]).exists():
+    return _own_piece(folder, name, state["checkpoint"])
+  return folder / name
 
 
 def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:
@@ -229,7 +235,7 @@ def _save(model, args: DeepArgs, folder: pathlib.Path, state: dict) -> None:
   at any point leaves the previous checkpoint whole or this one: the
   previous pieces are replaced only once this progress is written."""
   state["checkpoint"] = state["control_steps"]
-  own = {name: folder / name.replace(".", f".{state['checkpoint']}.", 1) for name in _PIECES}
+  own = {name: _own_piece(folder, name, state["checkpoint"]) for name in _PIECES}
   model.save(folder / "model.partial.zip")
   (folder / "model.partial.zip").replace(own["model.zip"])
   if args.algo == "dqn":

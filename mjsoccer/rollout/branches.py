@@ -61,7 +61,7 @@ def _split_state(arrays: dict, n: int) -> tuple[dict, dict]:
   return rows, shared
 
 
-def _check_table(table, env) -> np.ndarray:
+def _check_table(table) -> np.ndarray:
   table = np.asarray(table)
   if table.ndim != 1 or not np.issubdtype(table.dtype, np.integer):
     raise ValueError(f"a table here is one integer action per state, got shape {table.shape} "
@@ -75,7 +75,7 @@ def play_table(env, table, seeds, *, key: str = "g", time_limit_steps: int,
   in ``env`` through the one trial loop (`mjsoccer.rollout.loop`), from random
   starts or easy missions at ``mission_distance``; with ``save``, each trial
   saved as it enters a state."""
-  table = _check_table(table, env)
+  table = _check_table(table)
   n = env.num_envs
   goal_step = np.full(len(seeds), -1, np.int64)
   decisions = np.zeros(table.size, np.int64)
@@ -129,7 +129,7 @@ def branch_goal_steps(env, table, saves: Saves, actions, *, key: str = "g", hori
   control steps from the save to its goal, -1 without one. With ``whole``,
   the save's action is its state's at every later visit too: the branch
   plays the table changed in that one state."""
-  table = _check_table(table, env)
+  table = _check_table(table)
   actions = np.asarray(actions, np.int64)
   if actions.shape != (len(saves),):
     raise ValueError(f"one action per save: {len(saves)} saves, actions of shape {actions.shape}")

@@ -310,11 +310,10 @@ def main(argv=None) -> int:
   parser.add_argument("--work", required=True, help="a new folder for the tables and tests")
   parser.add_argument("--out", default="", help="where results.json goes (default: --work)")
   options = parser.parse_args(argv)
-  counts = ("iterations", "search_trials", "saves", "per_state", "horizon", "changes", "trials",
-            "max_hold_steps", "envs", "threads", "candidates", "confirm_saves")
-  for name in counts:
-    if getattr(options, name) < (0 if name == "iterations" else 1):
-      parser.error(f"--{name.replace('_', '-')} {getattr(options, name)}: give a positive count")
+  for flag, kind, _, _ in _OPTIONS:  # Every count is positive; --iterations may be 0.
+    value = getattr(options, flag[2:].replace("-", "_"))
+    if kind is int and value < (0 if flag == "--iterations" else 1):
+      parser.error(f"{flag} {value}: give a positive count")
   if options.search_distance is not None and options.search_distance <= 0:
     parser.error(f"--search-distance {options.search_distance}: give a distance in metres > 0")
   if not 0 < options.gamma <= 1:
