@@ -146,15 +146,19 @@ def propose(table: np.ndarray, found: dict, visiting: np.ndarray, trials: int, *
 
 
 class _Brancher:
-  """Branches of one iteration's table, and the control steps they cost."""
+  """Branches of one iteration's table, and the control steps they cost: to
+  the goal, else to the horizon or the time limit (a rare physics fault ends
+  a branch sooner, and is counted to its limit)."""
 
   def __init__(self, env, horizon: int, whole: bool):
     self.env, self.horizon, self.whole, self.steps = env, horizon, whole, 0
 
   def __call__(self, table, saves: branches.Saves, actions) -> np.ndarray:
-    self.steps += int(np.minimum(self.horizon, TIME_LIMIT_STEPS - saves.step).sum())
-    return branches.branch_goal_steps(self.env, table, saves, actions, horizon=self.horizon,
-                                      time_limit_steps=TIME_LIMIT_STEPS, whole=self.whole)
+    found = branches.branch_goal_steps(self.env, table, saves, actions, horizon=self.horizon,
+                                       time_limit_steps=TIME_LIMIT_STEPS, whole=self.whole)
+    limit = np.minimum(self.horizon, TIME_LIMIT_STEPS - saves.step)
+    self.steps += int(np.where(found >= 0, found, limit).sum())
+    return found
 
 
 def screen(brancher, table, play, chosen_index, gamma) -> dict:
