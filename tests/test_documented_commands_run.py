@@ -61,10 +61,14 @@ HOW_EACH_IS_CHECKED = {
     "python -m mjsoccer.deeprl --algo ppo --observation features --task shoot --steps 300000":
         "3 seeds of 300k PPO steps, about 2.5 min each; interrupted and resumed",
     "python -m mjsoccer.bench --sweep": "12 timed training runs: 3.2 min, busy",
-    "python -m mjsoccer.sweep --preset deep": "the deep comparison, hours",
+    "python -m mjsoccer.sweep --preset deep":
+        "the deep comparison, 72 runs, hours; started as written in a fresh clone, "
+        "interrupted, and resumed by the same command",
     "python -m mjsoccer.train --states paper,clock_near,clock_near+teacher":
-        "the default run with taught rows; its taught design alone, 5 seeds, is measured in "
-        "docs/results/privileged_teacher.md; tests/test_taught.py runs it at tiny budgets",
+        "the default run with taught rows, about 100 min by the estimate in "
+        "docs/results/privileged_teacher.md, which measures its taught design alone on 5 "
+        "seeds; started as written in a fresh clone, interrupted, and resumed by the same "
+        "command (it says so); tests/test_taught.py runs it at tiny budgets",
     "python -m mjsoccer.realrobot.run --run RUN --method only_qg@clock_near+teacher ...":
         "a pattern: tests/test_taught.py drives the emulator with such a table",
     "python -m mjsoccer.bench --compare-models f15b6c3":

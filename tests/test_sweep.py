@@ -168,9 +168,13 @@ def test_an_interrupted_sweep_resumes_without_redoing_finished_runs(tmp_path):
   first = list(out.glob("runs/*/results.json"))
   assert len(first) < 3
   stamps = {p: p.stat().st_mtime_ns for p in first}
+  begun = [d for d in out.glob("runs/*") if (d / "args.json").exists()
+           and not (d / "results.json").exists()]
   result = subprocess.run(command, capture_output=True, text=True, timeout=600, env=env)
   assert result.returncode == 0, result.stderr[-2000:]
   assert f"{len(first)} finished before" in result.stderr
+  # A run the kill cut short is said to resume, and only then.
+  assert (f"({len(begun)} of them resume where they stopped)" in result.stderr) == bool(begun)
   assert {p: p.stat().st_mtime_ns for p in first} == stamps
   assert len(list(out.glob("runs/*/results.json"))) == 3
 

@@ -26,6 +26,11 @@ def finished(spec: grid.RunSpec) -> bool:
   return run_folder.results_path(spec.args.out).exists()
 
 
+def started(spec: grid.RunSpec) -> bool:
+  """Whether the run was begun before: its folder holds its arguments."""
+  return (pathlib.Path(spec.args.out) / "args.json").exists()
+
+
 def _check_resumable(sweep: SweepArgs) -> None:
   files.check_resumable(pathlib.Path(sweep.out) / SWEEP_FILE, sweep.to_json(),
                         RESUMABLE_DIFFERENCES, "a sweep",
@@ -70,9 +75,11 @@ def run(sweep: SweepArgs, echo=sys.stderr) -> dict:
     _check_resumable(sweep)
     specs = grid.expand(sweep)
     pending = [s for s in specs if not finished(s)]
+    begun = sum(started(s) for s in pending)
     print(f"mjsoccer.sweep: {len(specs)} runs in {grid.runs_dir(out)}, {len(specs) - len(pending)} "
           f"finished before; {len(pending)} to run with the {sweep.executor} executor, "
-          f"{sweep.workers} at once", file=echo)
+          f"{sweep.workers} at once" + (f" ({begun} of them resume where they stopped)"
+                                        if begun else ""), file=echo)
     count = [len(specs) - len(pending)]
 
     def on_done(spec, result):
