@@ -25,6 +25,7 @@ def _save(path, table, space):
   return str(path)
 
 
+@pytest.mark.slow
 def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   design = memory.get_design("clock_near")
   source = proxy_table(design, np.zeros((memory.space_size("g@clock_near"), 9)))
