@@ -35,10 +35,11 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   args = ["--from", _save(tmp_path / "a.npz", source, "g@clock_near"),
           "--to", _save(tmp_path / "b.npz", destination, "g@clock_near"),
           "--trials", "12", "--envs", "12", "--threads", "1", "--random-orders", "1",
-          "--out", str(tmp_path / "out")]
+          "--labels", "start,end", "--out", str(tmp_path / "out")]
   assert table_path.main(args) == 0
   result = files.read_json(tmp_path / "out" / "results.json")
   assert result["states_differ"] == 5 and result["design"] == "clock_near"
+  assert result["labels"] == ["start", "end"]
   env = with_memory(BatchedVectorEnv("shoot", 12, seed=[0, 5], nthread=1), design)
   seeds = [[table_path.PATH_SEED, 0, i] for i in range(12)]
   alone = [branches.play_table(env, t, seeds, time_limit_steps=1000).goals
@@ -53,6 +54,7 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
     assert [path["path"][0]["goals"], path["path"][-1]["goals"]] == ends
     assert sorted(path["states"]) == changed.tolist()
     assert path["lowest"] == min(s["goals"] for s in path["path"])
+  assert (tmp_path / "out" / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_it_refuses_tables_of_two_designs(tmp_path, capsys):
@@ -64,4 +66,8 @@ def test_it_refuses_tables_of_two_designs(tmp_path, capsys):
                      "--to", _save(tmp_path / "b.npz", paper, "g"), "--out", str(tmp_path / "o")])
   assert stop.value.code == 2
   assert "different designs" in capsys.readouterr().err
+  with pytest.raises(SystemExit):
+    table_path.main(["--from", str(tmp_path / "a.npz"), "--to", str(tmp_path / "a.npz"),
+                     "--labels", "x,y,z", "--out", str(tmp_path / "o")])
+  assert "--labels x,y,z: give two names" in capsys.readouterr().err
   assert not (tmp_path / "o").exists()

@@ -13,16 +13,21 @@ state changes, as a Q^g acts). The order is the destination's reliance, the
 states its own trials enter most first (``order: "entries"``), and, as a
 check that the shape is not the order's, ``--random-orders`` random orders.
 Both directions are measured. A dip below both ends on every path says
-that no sequence of small improving changes joins the two.
+that no sequence of small improving changes joins the two. Beside
+results.json, paths.png draws each path's shoot rate against the states
+changed.
 """
 
 from __future__ import annotations
 
+import io
 import pathlib
 import time
 
 import numpy as np
+from matplotlib.figure import Figure
 
+from mjsoccer import atomic
 from mjsoccer import cli
 from mjsoccer.learners import qtable_io
 from mjsoccer.rollout import branches
@@ -82,11 +87,43 @@ def run(options) -> dict:
   env.close()
   ends = [paths[0]["path"][0]["goals"], paths[0]["path"][-1]["goals"]]
   return dict(source=str(options.source), destination=str(options.destination),
-              design=designs[0], seed=options.seed, trials=options.trials,
+              labels=list(options.labels) if options.labels else None, design=designs[0],
+              seed=options.seed, trials=options.trials,
               states_differ=int(differ.size), goals=dict(source=ends[0], destination=ends[1]),
               paths=paths, every_path_dips_below_both_ends=all(
                   p["lowest"] < min(ends) for p in paths),
               wall_s=round(time.monotonic() - started, 1))
+
+
+def plot(path, result: dict) -> pathlib.Path:
+  """Each path of ``result`` (`run`'s) as shoot rate against states changed,
+  written atomically as PNG to ``path``."""
+  figure = Figure(figsize=(7.0, 4.5), dpi=120)
+  axis = figure.subplots()
+  colours = {"from_to": "C0", "to_from": "C3"}
+  labels = result.get("labels") or [pathlib.Path(result[k]).name
+                                    for k in ("source", "destination")]
+  names = {"from_to": f"from {labels[0]} to {labels[1]}",
+           "to_from": f"from {labels[1]} to {labels[0]}"}
+  for path_ in result["paths"]:
+    changed = [s["changed"] for s in path_["path"]]
+    rates = [100 * s["goals"] / result["trials"] for s in path_["path"]]
+    entries = path_["order"] == "entries"
+    axis.plot(changed, rates, "-o" if entries else ":", markersize=3,
+              color=colours[path_["direction"]], alpha=1.0 if entries else 0.6,
+              label=f"{names[path_['direction']]}, "
+                    + ("the destination's most entered first" if entries else path_["order"]))
+  axis.set_xscale("symlog", linthresh=1)
+  axis.set_xlabel(f"states changed to the other table's action (of {result['states_differ']})")
+  axis.set_ylabel(f"shoot rate, {result['trials']} trials from random starts (%)")
+  axis.set_ylim(0, 100)
+  axis.grid(alpha=0.3)
+  axis.legend(fontsize=7, loc="upper left")
+  figure.tight_layout()
+  buffer = io.BytesIO()
+  figure.savefig(buffer, format="png")
+  atomic.write_bytes(pathlib.Path(path), buffer.getvalue())
+  return pathlib.Path(path)
 
 
 def main(argv=None) -> int:
@@ -94,6 +131,9 @@ def main(argv=None) -> int:
   parser.add_argument("--from", dest="source", required=True, help="a Q^g file: the path's start")
   parser.add_argument("--to", dest="destination", required=True,
                       help="a Q^g file on the same design: the path's end")
+  parser.add_argument("--labels", type=cli.text_list, default=None,
+                      help="two names for the tables in paths.png, e.g. learned,orbit "
+                           "(default: their file names)")
   parser.add_argument("--seed", type=int, default=0, help="the trials' seed (default: %(default)s)")
   parser.add_argument("--trials", type=int, default=512,
                       help="trials each table plays (default: %(default)s)")
@@ -107,6 +147,9 @@ def main(argv=None) -> int:
   for flag in ("trials", "envs", "threads"):
     if getattr(options, flag) < 1:
       parser.error(f"--{flag} {getattr(options, flag)}: give a positive count")
+  if options.labels is not None and len(options.labels) != 2:
+    parser.error(f"--labels {','.join(options.labels)}: give two names, the --from table's "
+                 "and the --to table's")
   if options.random_orders < 0:
     parser.error(f"--random-orders {options.random_orders}: give 0 or more")
   try:
@@ -118,6 +161,7 @@ def main(argv=None) -> int:
                  "give two Q^g files of one design")
   result = run(options)
   output.write(pathlib.Path(options.out), result)
+  plot(pathlib.Path(options.out) / "paths.png", result)
   return 0
 
 
