@@ -29,8 +29,12 @@ def _save(path, table, space):
 def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   design = memory.get_design("clock_near")
   source = proxy_table(design, np.zeros((memory.space_size("g@clock_near"), 9)))
+  env = with_memory(BatchedVectorEnv("shoot", 12, seed=[0, 5], nthread=1), design)
+  seeds = [[table_path.PATH_SEED, 0, i] for i in range(12)]
+  # The destination differs where the source's own trials decide most.
+  entered = branches.play_table(env, source, seeds, time_limit_steps=1000).decisions
+  changed = np.sort(np.argsort(-entered, kind="stable")[:5])
   destination = source.copy()
-  changed = np.array([3, 40, 100, 250, 600])
   destination[changed] = (source[changed] + 4) % 9
   args = ["--from", _save(tmp_path / "a.npz", source, "g@clock_near"),
           "--to", _save(tmp_path / "b.npz", destination, "g@clock_near"),
@@ -40,11 +44,10 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   result = files.read_json(tmp_path / "out" / "results.json")
   assert result["states_differ"] == 5 and result["design"] == "clock_near"
   assert result["labels"] == ["start", "end"]
-  env = with_memory(BatchedVectorEnv("shoot", 12, seed=[0, 5], nthread=1), design)
-  seeds = [[table_path.PATH_SEED, 0, i] for i in range(12)]
   alone = [branches.play_table(env, t, seeds, time_limit_steps=1000).goals
            for t in (source, destination)]
   assert [result["goals"]["source"], result["goals"]["destination"]] == alone
+  assert alone[0] != alone[1]  # The tables differ where it matters, so the path means something.
   assert {(p["direction"], p["order"]) for p in result["paths"]} == {
       ("from_to", "entries"), ("from_to", "random0"), ("to_from", "entries"),
       ("to_from", "random0")}
@@ -54,6 +57,12 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
     assert [path["path"][0]["goals"], path["path"][-1]["goals"]] == ends
     assert sorted(path["states"]) == changed.tolist()
     assert path["lowest"] == min(s["goals"] for s in path["path"])
+  # A table on the way: the source with the first two states of the order taken.
+  first = result["paths"][0]
+  halfway = source.copy()
+  halfway[first["states"][:2]] = destination[first["states"][:2]]
+  assert first["path"][2] == dict(changed=2, goals=branches.play_table(
+      env, halfway, seeds, time_limit_steps=1000).goals)
   assert (tmp_path / "out" / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

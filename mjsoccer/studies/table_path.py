@@ -52,15 +52,19 @@ def path_counts(n_differ: int) -> list[int]:
   return counts + [n_differ] if n_differ else counts
 
 
-def walk(env, source, destination, order, seeds) -> list[dict]:
+def walk(env, source, destination, order, seeds, ends: tuple[int, int]) -> list[dict]:
   """Goals of ``source`` with its first ``k`` states of ``order`` taken from
-  ``destination``, for each k of `path_counts`."""
+  ``destination``, for each k of `path_counts`; ``ends`` are the goals of
+  the two tables themselves, played already."""
   found = []
   for k in path_counts(len(order)):
-    table = source.copy()
-    table[order[:k]] = destination[order[:k]]
-    play = branches.play_table(env, table, seeds, time_limit_steps=TIME_LIMIT_STEPS)
-    found.append(dict(changed=k, goals=play.goals))
+    if k in (0, len(order)):
+      goals = ends[0] if k == 0 else ends[1]
+    else:
+      table = source.copy()
+      table[order[:k]] = destination[order[:k]]
+      goals = branches.play_table(env, table, seeds, time_limit_steps=TIME_LIMIT_STEPS).goals
+    found.append(dict(changed=k, goals=goals))
   return found
 
 
@@ -70,22 +74,21 @@ def run(options) -> dict:
   env = with_memory(BatchedVectorEnv("shoot", options.envs, seed=[options.seed, 5],
                                      nthread=options.threads), designs[0])
   seeds = [[PATH_SEED, options.seed, i] for i in range(options.trials)]
-  entries = [branches.play_table(env, t, seeds, time_limit_steps=TIME_LIMIT_STEPS).decisions
-             for t in tables]
+  plays = [branches.play_table(env, t, seeds, time_limit_steps=TIME_LIMIT_STEPS) for t in tables]
   rng = np.random.default_rng([options.seed, 11])
   differ = np.flatnonzero(tables[0] != tables[1])
   paths = []
   for name, (a, b) in (("from_to", (0, 1)), ("to_from", (1, 0))):
-    orders = [("entries", differ[np.argsort(-entries[b][differ], kind="stable")])]
+    orders = [("entries", differ[np.argsort(-plays[b].decisions[differ], kind="stable")])]
     orders += [(f"random{i}", rng.permutation(differ)) for i in range(options.random_orders)]
     for order_name, order in orders:
-      steps = walk(env, tables[a], tables[b], order, seeds)
+      steps = walk(env, tables[a], tables[b], order, seeds, (plays[a].goals, plays[b].goals))
       paths.append(dict(direction=name, order=order_name, states=order.tolist(), path=steps,
                         lowest=min(s["goals"] for s in steps)))
       print(name, order_name, " ".join(f"{s['changed']}:{s['goals']}" for s in steps),
             flush=True)
   env.close()
-  ends = [paths[0]["path"][0]["goals"], paths[0]["path"][-1]["goals"]]
+  ends = [play.goals for play in plays]
   return dict(source=str(options.source), destination=str(options.destination),
               labels=list(options.labels) if options.labels else None, design=designs[0],
               seed=options.seed, trials=options.trials,
