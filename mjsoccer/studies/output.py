@@ -9,10 +9,12 @@ ablation, memory_designs, dyna_qg) keep them in a working folder ``--work``
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import pathlib
 import sys
 
+from mjsoccer import atomic
 from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.stats import wilson_interval
@@ -50,4 +52,14 @@ def write(out, results: dict, name: str = "results.json") -> pathlib.Path:
   path = files.write_json_atomic(pathlib.Path(out) / name, results)
   json.dump(results, sys.stdout, indent=1)
   print(f"\nwritten: {path}")
+  return path
+
+
+def write_png(path, figure) -> pathlib.Path:
+  """A matplotlib ``figure`` laid out and written as PNG to ``path``, atomically."""
+  figure.tight_layout()
+  buffer = io.BytesIO()
+  figure.savefig(buffer, format="png")
+  path = pathlib.Path(path)
+  atomic.write_bytes(path, buffer.getvalue())
   return path

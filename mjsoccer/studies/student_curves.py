@@ -15,16 +15,15 @@ NAME=RATE`` as horizontal lines.
 from __future__ import annotations
 
 import argparse
-import io
 import pathlib
 
 from matplotlib.figure import Figure
 
-from mjsoccer import atomic
 from mjsoccer import cli
 from mjsoccer import files
 from mjsoccer.deeprl import learn
 from mjsoccer.deeprl.config import read_run_args
+from mjsoccer.studies import output
 
 PROG = "python -m mjsoccer.studies.student_curves"
 CURVE_KEY = "greedy_shoot_rate"
@@ -97,12 +96,7 @@ def plot(path, students: list[str], teachers: list[str], references, labels: lis
   axis.set_ylim(0, 100)
   axis.grid(alpha=0.3)
   axis.legend(fontsize=7, loc="upper left")
-  figure.tight_layout()
-  buffer = io.BytesIO()
-  figure.savefig(buffer, format="png")
-  path = pathlib.Path(path)
-  atomic.write_bytes(path, buffer.getvalue())
-  return path
+  return output.write_png(path, figure)
 
 
 def main(argv=None) -> int:

@@ -20,14 +20,12 @@ changed.
 
 from __future__ import annotations
 
-import io
 import pathlib
 import time
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from mjsoccer import atomic
 from mjsoccer import cli
 from mjsoccer.learners import qtable_io
 from mjsoccer.rollout import branches
@@ -122,11 +120,7 @@ def plot(path, result: dict) -> pathlib.Path:
   axis.set_ylim(0, 100)
   axis.grid(alpha=0.3)
   axis.legend(fontsize=7, loc="upper left")
-  figure.tight_layout()
-  buffer = io.BytesIO()
-  figure.savefig(buffer, format="png")
-  atomic.write_bytes(pathlib.Path(path), buffer.getvalue())
-  return pathlib.Path(path)
+  return output.write_png(path, figure)
 
 
 def main(argv=None) -> int:
