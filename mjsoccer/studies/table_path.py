@@ -124,9 +124,10 @@ def plot(path, result: dict) -> pathlib.Path:
 
 
 def main(argv=None) -> int:
-  parser = cli.Parser(prog=PROG, description=__doc__.split("\n\n")[1].split("\n")[0])
-  parser.add_argument("--from", dest="source", required=True, help="a Q^g file: the path's start")
-  parser.add_argument("--to", dest="destination", required=True,
+  parser = cli.Parser(prog=PROG, description=__doc__.split("\n\n")[0])
+  parser.add_argument("--from", dest="source", required=True, metavar="QG.npz",
+                      help="a Q^g file: the path's start")
+  parser.add_argument("--to", dest="destination", required=True, metavar="QG.npz",
                       help="a Q^g file on the same design: the path's end")
   parser.add_argument("--labels", type=cli.text_list, default=None,
                       help="two names for the tables in paths.png, e.g. learned,orbit "
