@@ -31,21 +31,25 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   source = proxy_table(design, np.zeros((memory.space_size("g@clock_near"), 9)))
   env = with_memory(BatchedVectorEnv("shoot", 12, seed=[0, 5], nthread=1), design)
   seeds = [[table_path.PATH_SEED, 0, i] for i in range(12)]
+
+  def play(table):  # As the study plays them with --distance 0.5 --time-limit-steps 300.
+    return branches.play_table(env, table, seeds, time_limit_steps=300, mission_distance=0.5)
+
   # The destination differs where the source's own trials decide most.
-  entered = branches.play_table(env, source, seeds, time_limit_steps=1000).decisions
+  entered = play(source).decisions
   changed = np.sort(np.argsort(-entered, kind="stable")[:5])
   destination = source.copy()
   destination[changed] = (source[changed] + 4) % 9
   args = ["--from", _save(tmp_path / "a.npz", source, "g@clock_near"),
           "--to", _save(tmp_path / "b.npz", destination, "g@clock_near"),
           "--trials", "12", "--envs", "12", "--threads", "1", "--random-orders", "1",
-          "--labels", "start,end", "--out", str(tmp_path / "out")]
+          "--labels", "start,end", "--distance", "0.5",
+          "--time-limit-steps", "300", "--out", str(tmp_path / "out")]
   assert table_path.main(args) == 0
   result = files.read_json(tmp_path / "out" / "results.json")
   assert result["states_differ"] == 5 and result["design"] == "clock_near"
-  assert result["labels"] == ["start", "end"]
-  alone = [branches.play_table(env, t, seeds, time_limit_steps=1000).goals
-           for t in (source, destination)]
+  assert result["labels"] == ["start", "end"] and result["distance"] == 0.5
+  alone = [play(t).goals for t in (source, destination)]
   assert [result["goals"]["source"], result["goals"]["destination"]] == alone
   assert alone[0] != alone[1]  # The tables differ where it matters, so the path means something.
   assert {(p["direction"], p["order"]) for p in result["paths"]} == {
@@ -61,8 +65,7 @@ def test_each_path_runs_from_one_tables_play_to_the_others(tmp_path):
   first = result["paths"][0]
   halfway = source.copy()
   halfway[first["states"][:2]] = destination[first["states"][:2]]
-  assert first["path"][2] == dict(changed=2, goals=branches.play_table(
-      env, halfway, seeds, time_limit_steps=1000).goals)
+  assert first["path"][2] == dict(changed=2, goals=play(halfway).goals)
   assert (tmp_path / "out" / "paths.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
@@ -79,4 +82,8 @@ def test_it_refuses_tables_of_two_designs(tmp_path, capsys):
     table_path.main(["--from", str(tmp_path / "a.npz"), "--to", str(tmp_path / "a.npz"),
                      "--labels", "x,y,z", "--out", str(tmp_path / "o")])
   assert "--labels x,y,z: give two names" in capsys.readouterr().err
+  with pytest.raises(SystemExit):
+    table_path.main(["--from", str(tmp_path / "a.npz"), "--to", str(tmp_path / "a.npz"),
+                     "--distance", "0", "--out", str(tmp_path / "o")])
+  assert "--distance 0.0: give a distance in metres > 0" in capsys.readouterr().err
   assert not (tmp_path / "o").exists()

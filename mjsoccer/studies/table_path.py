@@ -8,8 +8,8 @@ measures whether such a path exists between two Q^g tables on the same
 design: the states where their greedy actions differ are ordered, and the
 first ``k`` of them take the destination's actions, for ``k`` = 1, 2, 4, ...
 up to all of them; each table on the way plays the same ``--trials`` trials
-from random starts in `shoot` (batched, the greedy table held until its
-state changes, as a Q^g acts). The order is the destination's reliance, the
+from random starts in `shoot` (or easy missions at ``--distance``; batched,
+the greedy table held until its state changes, as a Q^g acts). The order is the destination's reliance, the
 states its own trials enter most first (``order: "entries"``), and, as a
 check that the shape is not the order's, ``--random-orders`` random orders.
 Both directions are measured. A dip below both ends on every path says
@@ -50,10 +50,10 @@ def path_counts(n_differ: int) -> list[int]:
   return counts + [n_differ] if n_differ else counts
 
 
-def walk(env, source, destination, order, seeds, ends: tuple[int, int]) -> list[dict]:
-  """Goals of ``source`` with its first ``k`` states of ``order`` taken from
-  ``destination``, for each k of `path_counts`; ``ends`` are the goals of
-  the two tables themselves, played already."""
+def walk(play, source, destination, order, ends: tuple[int, int]) -> list[dict]:
+  """Goals (``play(table)``'s) of ``source`` with its first ``k`` states of
+  ``order`` taken from ``destination``, for each k of `path_counts`;
+  ``ends`` are the goals of the two tables themselves, played already."""
   found = []
   for k in path_counts(len(order)):
     if k in (0, len(order)):
@@ -61,7 +61,7 @@ def walk(env, source, destination, order, seeds, ends: tuple[int, int]) -> list[
     else:
       table = source.copy()
       table[order[:k]] = destination[order[:k]]
-      goals = branches.play_table(env, table, seeds, time_limit_steps=TIME_LIMIT_STEPS).goals
+      goals = play(table).goals
     found.append(dict(changed=k, goals=goals))
   return found
 
@@ -72,7 +72,12 @@ def run(options) -> dict:
   env = with_memory(BatchedVectorEnv("shoot", options.envs, seed=[options.seed, 5],
                                      nthread=options.threads), designs[0])
   seeds = [[PATH_SEED, options.seed, i] for i in range(options.trials)]
-  plays = [branches.play_table(env, t, seeds, time_limit_steps=TIME_LIMIT_STEPS) for t in tables]
+
+  def play(table):
+    return branches.play_table(env, table, seeds, time_limit_steps=options.time_limit_steps,
+                               mission_distance=options.distance)
+
+  plays = [play(t) for t in tables]
   rng = np.random.default_rng([options.seed, 11])
   differ = np.flatnonzero(tables[0] != tables[1])
   paths = []
@@ -80,7 +85,7 @@ def run(options) -> dict:
     orders = [("entries", differ[np.argsort(-plays[b].decisions[differ], kind="stable")])]
     orders += [(f"random{i}", rng.permutation(differ)) for i in range(options.random_orders)]
     for order_name, order in orders:
-      steps = walk(env, tables[a], tables[b], order, seeds, (plays[a].goals, plays[b].goals))
+      steps = walk(play, tables[a], tables[b], order, (plays[a].goals, plays[b].goals))
       paths.append(dict(direction=name, order=order_name, states=order.tolist(), path=steps,
                         lowest=min(s["goals"] for s in steps)))
       print(name, order_name, " ".join(f"{s['changed']}:{s['goals']}" for s in steps),
@@ -89,7 +94,8 @@ def run(options) -> dict:
   ends = [play.goals for play in plays]
   return dict(source=str(options.source), destination=str(options.destination),
               labels=list(options.labels) if options.labels else None, design=designs[0],
-              seed=options.seed, trials=options.trials,
+              seed=options.seed, trials=options.trials, distance=options.distance,
+              time_limit_steps=options.time_limit_steps,
               states_differ=int(differ.size), goals=dict(source=ends[0], destination=ends[1]),
               paths=paths, every_path_dips_below_both_ends=all(
                   p["lowest"] < min(ends) for p in paths),
@@ -116,7 +122,9 @@ def plot(path, result: dict) -> pathlib.Path:
                     + ("the destination's most entered first" if entries else path_["order"]))
   axis.set_xscale("symlog", linthresh=1)
   axis.set_xlabel(f"states changed to the other table's action (of {result['states_differ']})")
-  axis.set_ylabel(f"shoot rate, {result['trials']} trials from random starts (%)")
+  starts = ("random starts" if result.get("distance") is None
+            else f"easy missions at {result['distance']} m")
+  axis.set_ylabel(f"shoot rate, {result['trials']} trials from {starts} (%)")
   axis.set_ylim(0, 100)
   axis.grid(alpha=0.3)
   axis.legend(fontsize=7, loc="upper left")
@@ -135,6 +143,11 @@ def main(argv=None) -> int:
   parser.add_argument("--seed", type=int, default=0, help="the trials' seed (default: %(default)s)")
   parser.add_argument("--trials", type=int, default=512,
                       help="trials each table plays (default: %(default)s)")
+  parser.add_argument("--distance", type=float, default=None,
+                      help="the trials' easy-mission distance in metres ([8]) (default: random "
+                           "starts)")
+  parser.add_argument("--time-limit-steps", type=int, default=TIME_LIMIT_STEPS,
+                      help="control steps a trial has to score (default: %(default)s, a test's)")
   parser.add_argument("--random-orders", type=int, default=2,
                       help="random orders walked beside the destination's (default: %(default)s)")
   parser.add_argument("--envs", type=int, default=512, help="simulations (default: %(default)s)")
@@ -142,12 +155,14 @@ def main(argv=None) -> int:
                       help="physics threads (default: %(default)s)")
   parser.add_argument("--out", required=True, help="the folder results.json goes to")
   options = parser.parse_args(argv)
-  for flag in ("trials", "envs", "threads"):
+  for flag in ("trials", "time_limit_steps", "envs", "threads"):
     if getattr(options, flag) < 1:
-      parser.error(f"--{flag} {getattr(options, flag)}: give a positive count")
+      parser.error(f"--{flag.replace('_', '-')} {getattr(options, flag)}: give a positive count")
   if options.labels is not None and len(options.labels) != 2:
     parser.error(f"--labels {','.join(options.labels)}: give two names, the --from table's "
                  "and the --to table's")
+  if options.distance is not None and options.distance <= 0:
+    parser.error(f"--distance {options.distance}: give a distance in metres > 0")
   if options.random_orders < 0:
     parser.error(f"--random-orders {options.random_orders}: give 0 or more")
   try:
