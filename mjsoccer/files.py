@@ -66,6 +66,18 @@ def arguments_digest(values: dict, may_differ) -> str:
   return hashlib.sha256(json.dumps(kept, sort_keys=True).encode("utf-8")).hexdigest()[:8]
 
 
+def json_entry(value) -> np.ndarray:
+  """``value`` as JSON text in an array, to be saved inside an npz beside the
+  arrays it describes, so that one atomic file holds both."""
+  return np.array(json_text(value))
+
+
+def read_json_entry(saved, key: str, fallback):
+  """The JSON value `json_entry` saved as ``saved[key]`` (an opened npz); the
+  JSON file ``fallback`` where the npz lacks it (written by an older version)."""
+  return json.loads(str(saved[key])) if key in saved.files else read_json(fallback)
+
+
 def write_npz_atomic(path, **arrays) -> pathlib.Path:
   buffer = io.BytesIO()
   np.savez(buffer, **arrays)

@@ -78,6 +78,7 @@ def run(options) -> dict:
                                mission_distance=options.distance)
 
   plays = [play(t) for t in tables]
+  ends = tuple(p.goals for p in plays)
   rng = np.random.default_rng([options.seed, 11])
   differ = np.flatnonzero(tables[0] != tables[1])
   paths = []
@@ -85,13 +86,12 @@ def run(options) -> dict:
     orders = [("entries", differ[np.argsort(-plays[b].decisions[differ], kind="stable")])]
     orders += [(f"random{i}", rng.permutation(differ)) for i in range(options.random_orders)]
     for order_name, order in orders:
-      steps = walk(play, tables[a], tables[b], order, (plays[a].goals, plays[b].goals))
+      steps = walk(play, tables[a], tables[b], order, (ends[a], ends[b]))
       paths.append(dict(direction=name, order=order_name, states=order.tolist(), path=steps,
                         lowest=min(s["goals"] for s in steps)))
       print(name, order_name, " ".join(f"{s['changed']}:{s['goals']}" for s in steps),
             flush=True)
   env.close()
-  ends = [play.goals for play in plays]
   return dict(source=str(options.source), destination=str(options.destination),
               labels=list(options.labels) if options.labels else None, design=designs[0],
               seed=options.seed, trials=options.trials, distance=options.distance,

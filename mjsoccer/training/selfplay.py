@@ -33,7 +33,6 @@ starts, so an interrupted self-play resumes at the last finished half.
 
 from __future__ import annotations
 
-import json
 import pathlib
 import time
 
@@ -162,8 +161,7 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
     q_robot, q_enemy = np.array(saved["q_robot"]), np.array(saved["q_enemy"])
     # The curve of the tables' own half lies in their one atomic file; the JSON,
     # written after it, may be a half behind if a kill fell between the two.
-    curve = (json.loads(str(saved[_CURVE])) if _CURVE in saved.files
-             else files.read_json(curve_file))  # Halves of an older version.
+    curve = files.read_json_entry(saved, _CURVE, curve_file)
     started -= curve[-1]["wall_s"]
   else:
     q_robot = coordination.learn_initial_table(factories.load_table(args, "qg", seed),
@@ -186,7 +184,7 @@ def train_selfplay(args: TrainArgs, seed: int, progress=None) -> None:
       curve.append(dict(round=round_index, side=side, step=total,
                         wall_s=time.monotonic() - started, **learned, **met))
       files.write_npz_atomic(halves, q_robot=q_robot, q_enemy=q_enemy,
-                             **{_CURVE: np.array(files.json_text(curve))})
+                             **{_CURVE: files.json_entry(curve)})
       files.write_json_atomic(curve_file, curve)  # For people; resume reads the npz.
       if progress is not None:
         progress(total, {"round": round_index, "side": side,

@@ -12,7 +12,6 @@ for bit.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 
@@ -74,8 +73,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
     saved = np.load(checkpoint, allow_pickle=False)
     # The checkpoint's figures lie in its one atomic file; checkpoint.json, written
     # after it, may be the previous checkpoint's if a kill fell between the two.
-    meta = (json.loads(str(saved[CHECKPOINT_META])) if CHECKPOINT_META in saved.files
-            else files.read_json(phase / "checkpoint.json"))  # A checkpoint of an older version.
+    meta = files.read_json_entry(saved, CHECKPOINT_META, phase / "checkpoint.json")
     q = None if with_modules else np.array(saved["q"])
     trials, curves = meta["trials"], meta["curves"]
     faults = meta.get("faults", 0)
@@ -168,7 +166,7 @@ def train_table(args: TrainArgs, name: str, seed: int, progress: Progress | None
           replay_rng=replay_rng.bit_generator.state, wall_s=time.monotonic() - started)
       files.write_npz_atomic(checkpoint, **_learner_arrays(learner), **runner.arrays(),
                              **{f"env_{k}": v for k, v in env_arrays.items()},
-                             **{CHECKPOINT_META: np.array(files.json_text(meta))})
+                             **{CHECKPOINT_META: files.json_entry(meta)})
       files.write_json_atomic(phase / "checkpoint.json", meta)  # For people; resume reads the npz.
       next_checkpoint = (steps // args.checkpoint_interval + 1) * args.checkpoint_interval
   qtable_path(args.out, name, seed).parent.mkdir(parents=True, exist_ok=True)
